@@ -1,0 +1,50 @@
+# Piezo MPI workspace. Every target sets itself up on a bare machine (Python 3.11, git,
+# make, cmake, g++): it makes .venv from requirements.lock, patches the ROS wheels' CMake
+# exports, and builds with colcon. A second run reuses all of it.
+SHELL       := /bin/bash
+PYTHON      ?= python3.11
+VENV        := .venv
+VENV_STAMP  := $(VENV)/.piezo-installed
+IN_ENV      := tools/in_env
+BASE_PATHS  := --base-paths src test
+BUILD_STAMP := build/.piezo-built
+SOURCES     := $(shell find src test -type f \( -name '*.py' -o -name '*.msg' -o -name 'package.xml' \
+                 -o -name 'CMakeLists.txt' -o -name 'setup.cfg' -o -name '*.yaml' \) 2>/dev/null)
+
+.PHONY: all venv build test demo lock clean distclean
+all: build
+
+venv: $(VENV_STAMP)
+$(VENV_STAMP): requirements.lock tools/patch_ros_cmake.py
+	@test -x $(VENV)/bin/python || $(PYTHON) -m venv $(VENV)
+	$(VENV)/bin/python -m pip install --disable-pip-version-check -q -r requirements.lock
+	$(VENV)/bin/python tools/patch_ros_cmake.py
+	@touch $(VENV)/COLCON_IGNORE $@
+
+build: $(BUILD_STAMP)
+$(BUILD_STAMP): $(VENV_STAMP) $(SOURCES) colcon.meta
+	$(IN_ENV) colcon build --symlink-install $(BASE_PATHS) --event-handlers console_cohesion- summary+
+	@touch $@
+
+# colcon test over every package (src/* and test/); fails on any failing test or on
+# zero tests run, and prints one "N passed, N failed, N skipped" line at the end.
+test: build
+	@rm -rf build/*/pytest.xml build/*/test_results
+	$(IN_ENV) colcon test $(BASE_PATHS) --return-code-on-test-failure \
+	    --event-handlers console_direct+ --pytest-args -q ; rc=$$?; \
+	$(IN_ENV) colcon test-result --all --verbose >/dev/null; \
+	$(IN_ENV) python tools/test_summary.py build || rc=1; exit $$rc
+
+demo: build
+	$(IN_ENV) ros2 run piezo_analysis demo
+
+# Re-resolve requirements.in into requirements.lock in a throw-away venv.
+lock:
+	rm -rf /tmp/piezo-lock-venv && $(PYTHON) -m venv /tmp/piezo-lock-venv
+	/tmp/piezo-lock-venv/bin/pip install -q -r requirements.in
+	/tmp/piezo-lock-venv/bin/python tools/freeze_lock.py > requirements.lock
+
+clean:
+	rm -rf build install log
+distclean: clean
+	rm -rf $(VENV)
