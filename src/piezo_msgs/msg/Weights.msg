@@ -1,0 +1,36 @@
+# Weights of a modified Prandtl-Ishlinskii model identified from a window of databases,
+# with the model structure they belong to, so that a receiver can check that they fit
+# its operators before swapping them in (paper Eq. 5, 6 and 8; ERRATA.md item 4).
+#
+# Units: x is the amplifier input voltage [V]; y is the displacement sensor output in the
+# unit of `output_unit` (the simulated XYZ200M strain gauge reports volts).
+
+uint8 STATUS_SOLVED = 0          # QP solved to tolerance; weights valid
+uint8 STATUS_MAX_ITER = 1        # iteration limit reached; weights not valid
+uint8 STATUS_INFEASIBLE = 2      # primal or dual infeasible; weights not valid
+uint8 STATUS_REJECTED = 3        # data or solution rejected before or after the solve
+uint8 STATUS_ERROR = 4           # solver raised; weights not valid
+
+std_msgs/Header header           # stamp: time the solve finished; frame_id: stage frame
+string axis                      # stage axis: "x", "y" or "z"
+uint32 database_index            # index of the newest database in the window (0 = first)
+uint32 window_size               # number of databases N_t summed in this solve (Eq. 9)
+string output_unit               # unit of y and of superposition_thresholds, e.g. "V" or "m"
+float64 sample_time              # T_s [s]
+
+# Model structure
+float64[] play_thresholds            # r_H, n+1 values, r_H0 = 0, increasing [V]
+float64[] superposition_thresholds   # r'_S, 2l+1 values ascending, centre 0, output domain [output_unit]
+float64[] creep_thresholds           # r_K, increasing, >= 0 [V]
+float64[] creep_eigenvalues          # a_K, m values, decreasing, > 0 [1/s]
+
+# Weights (dimensionless where y and x share a unit; otherwise [V/output_unit] for w'_S)
+float64[] play_weights               # w_H, n+1 values, w_H0 = 1 [1]
+float64[] superposition_weights      # w'_S of the inverse superposition, 2l+1 values [V/output_unit]
+float64[] creep_weights              # w_K, one per creep threshold [1]
+
+# Solver report
+uint8 status                     # one of STATUS_*
+string status_message            # human-readable reason, empty when solved
+float64 cost                     # QP objective 1/2 w'Aw + b'w + c/2 per sample [V^2]
+float64 solve_time               # wall time of the QP solve [s]
