@@ -1,0 +1,128 @@
+"""The compensator's core: feedforward x = Γ⁻¹[y_d], weight swaps, limits and databases (Fig. 1, Fig. 3 A)."""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ._checks import ModelError, finite_scalar, finite_vector
+from .inverse import InverseModel
+from .structure import ModelStructure
+from .weights import MPIWeights
+
+
+@dataclass(frozen=True)
+class Database:
+    """N_k consecutive samples of drive and measurement (what the Database message carries)."""
+
+    index: int
+    first_sample_index: int
+    x: np.ndarray
+    y: np.ndarray
+
+
+class FeedforwardCompensator:
+    """Owns the inverse model and the database being filled.
+
+    Before the first accepted weights the command follows y_d through the nominal gain
+    (the linear model ``y = gain * x``); the paper compensates only after the first
+    database. Every command is clipped into ``x_limits``.
+
+    Parameters
+    ----------
+    structure : ModelStructure
+        The structure every incoming weight set must match.
+    nominal_gain : float
+        y per x before the first weights [output unit / V].
+    x_limits : (float, float)
+        Amplifier input range [V].
+    database_size : int
+        N_k samples per database.
+    slope_eps : float
+        Lower bound on inverse-superposition partial sums required of incoming weights.
+    """
+
+    def __init__(self, structure: ModelStructure, nominal_gain: float, x_limits: tuple[float, float],
+                 database_size: int, slope_eps: float = 0.0):
+        if int(database_size) < structure.n_parameters:
+            raise ModelError(f"database size N_k = {database_size} is below the {structure.n_parameters} unknowns")
+        self.structure = structure
+        self.nominal = MPIWeights.nominal(structure, finite_scalar(nominal_gain, "nominal gain"))
+        self.inverse = InverseModel(self.nominal, x_limits=x_limits)
+        self.database_size = int(database_size)
+        self.slope_eps = float(slope_eps)
+        self.compensating = False
+        self.weights_swaps = 0
+        self.clipped_samples = 0
+        self._next_command = 0          # sample index of the next command
+        self._db_x = np.empty(self.database_size)
+        self._db_y = np.empty(self.database_size)
+        self._db_fill = 0
+        self._db_index = 0
+        self._db_first = 0
+
+    @property
+    def next_sample_index(self) -> int:
+        return self._next_command
+
+    @property
+    def x_limits(self) -> tuple[float, float]:
+        return self.inverse.x_limits
+
+    # weights ------------------------------------------------------------------
+    def offer_weights(self, weights: MPIWeights) -> str | None:
+        """Swap in ``weights`` before the next sample if they fit; returns the reason if not.
+
+        Checked: structure equal to this compensator's, every value finite (done on
+        construction of :class:`MPIWeights`), Kuhnen's constraints. Rejected weights leave
+        the current ones in place.
+        """
+        problem = weights.structure.mismatch(self.structure)
+        if problem is not None:
+            return f"structure does not match: {problem}"
+        violations = weights.violations(self.slope_eps)
+        if violations:
+            return "constraints violated: " + "; ".join(violations)
+        self.inverse.set_weights(weights)
+        self.compensating = True
+        self.weights_swaps += 1
+        return None
+
+    # commands -----------------------------------------------------------------
+    def command(self, y_desired: np.ndarray) -> np.ndarray:
+        """Commands for consecutive desired samples, shape (n,) -> (n,); advances the sample index."""
+        y_desired = finite_vector(y_desired, "y_d")
+        x = np.empty_like(y_desired)
+        for i, v in enumerate(y_desired.tolist()):
+            x[i] = self.inverse.step(v)
+            self.clipped_samples += self.inverse.clipped
+        self._next_command += x.shape[0]
+        return x
+
+    # databases ----------------------------------------------------------------
+    def record(self, first_sample_index: int, x: np.ndarray, y: np.ndarray) -> list[Database]:
+        """Add measured samples; returns the databases completed by them (usually none or one).
+
+        Samples must be consecutive. A gap (lost samples) discards the partial database
+        and starts the next one at ``first_sample_index``: a database never spans a gap.
+        """
+        x = finite_vector(x, "database x")
+        y = finite_vector(y, "database y", length=x.shape[0])
+        done: list[Database] = []
+        expected = self._db_first + self._db_fill
+        if first_sample_index != expected:
+            self._db_fill = 0
+            self._db_first = first_sample_index
+        i = 0
+        while i < x.shape[0]:
+            take = min(self.database_size - self._db_fill, x.shape[0] - i)
+            self._db_x[self._db_fill:self._db_fill + take] = x[i:i + take]
+            self._db_y[self._db_fill:self._db_fill + take] = y[i:i + take]
+            self._db_fill += take
+            i += take
+            if self._db_fill == self.database_size:
+                done.append(Database(self._db_index, self._db_first, self._db_x.copy(), self._db_y.copy()))
+                self._db_index += 1
+                self._db_first += self.database_size
+                self._db_fill = 0
+        return done

@@ -1,0 +1,58 @@
+"""Forward model Γ of Eq. (5): y = S_δ[H_δ[x] + K_δ[x]]."""
+from __future__ import annotations
+
+import numpy as np
+
+from ._checks import finite_vector
+from .operators import creep_batch, creep_step, play_batch, play_step, superposition_operators
+from .state import OperatorState
+from .weights import MPIWeights
+
+
+def simulate(weights: MPIWeights, x: np.ndarray, state: OperatorState | None = None
+             ) -> tuple[np.ndarray, OperatorState]:
+    """Output of the MPI model for a whole input signal, Eq. (5) (batch form).
+
+    Parameters
+    ----------
+    weights : MPIWeights
+        Identified weights; the forward superposition (w_S, r_S) comes from Sec. 3.2.
+    x : ndarray, shape (N,)
+        Input x(k) [V].
+    state : OperatorState, optional
+        State before x(0); relaxed at 0 if omitted. Not modified.
+
+    Returns
+    -------
+    y : ndarray, shape (N,)
+        Model output y(k).
+    final_state : OperatorState
+        State after the signal, to continue with the next one.
+    """
+    s = weights.structure
+    x = finite_vector(x, "x")
+    st = (state or OperatorState.relaxed(s)).check(s)
+    plays = play_batch(x, s.play_thresholds, st.play)
+    creeps, creep_final = creep_batch(x, s.creep_thresholds, s.creep_gains, st.creep)
+    u = plays @ weights.play + creeps @ weights.creep
+    w_s, r_s = weights.forward_superposition()
+    y = superposition_operators(u, r_s) @ w_s
+    final = OperatorState(plays[-1].copy() if x.size else st.play.copy(), creep_final)
+    return y, final
+
+
+class ForwardModel:
+    """Stateful Γ, one sample at a time (the per-sample form of :func:`simulate`)."""
+
+    def __init__(self, weights: MPIWeights, state: OperatorState | None = None):
+        self.weights = weights.validate()
+        self.state = (state or OperatorState.relaxed(weights.structure)).copy().check(weights.structure)
+        self._w_s, self._r_s = weights.forward_superposition()
+
+    def step(self, x: float) -> float:
+        s = self.weights.structure
+        creep_now = self.state.creep.mean(axis=1)
+        self.state.play = play_step(x, self.state.play, s.play_thresholds)
+        u = self.state.play @ self.weights.play + creep_now @ self.weights.creep
+        self.state.creep = creep_step(x, self.state.creep, s.creep_thresholds, s.creep_gains)
+        return float(superposition_operators(u, self._r_s) @ self._w_s)

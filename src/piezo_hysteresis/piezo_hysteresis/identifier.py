@@ -1,0 +1,167 @@
+"""Recursive identification over a window of databases (paper Sec. 4, Eq. 7-9)."""
+from __future__ import annotations
+
+from collections import deque
+from dataclasses import dataclass
+
+import numpy as np
+
+from ._checks import ModelError, finite_vector
+from .constraints import kuhnen_constraints
+from .qp import REJECTED, SOLVED, WarmStartedQP
+from .regressor import DatabaseMatrices, regressor
+from .state import OperatorState
+from .structure import ModelStructure
+from .weights import DEFAULT_SLOPE_EPS, MPIWeights
+
+
+@dataclass(frozen=True)
+class IdentificationResult:
+    """Outcome of one database: new weights, or why there are none."""
+
+    database_index: int
+    window_size: int
+    status: str
+    weights: MPIWeights | None
+    cost: float          # 1/2 sum E^2 over the window, per sample [V^2]
+    solve_time: float    # [s]
+    iterations: int
+    message: str = ""
+
+    @property
+    def ok(self) -> bool:
+        return self.status == SOLVED and self.weights is not None
+
+
+class RecursiveIdentifier:
+    """Turns each database into ``A_i, b_i, c_i``, sums the ``N_t`` newest and solves the QP.
+
+    ``min_w 1/2 w^T A w + b^T w`` s.t. Kuhnen's constraints, with ``A = sum A_i`` and
+    ``b = sum b_i`` over the window (Eq. 9, ERRATA item 5). Databases must arrive in
+    order; the operator state is carried from one to the next so the regressor of a
+    database starts where the previous one ended.
+
+    Parameters
+    ----------
+    structure : ModelStructure
+    window_size : int
+        N_t >= 1; 1 is the classic one-database identification.
+    slope_eps : float
+        Lower bound on the inverse-superposition partial sums.
+    ridge : float
+        Tikhonov term added to the averaged A (0 = the paper's QP).
+    eps_abs, max_iter
+        ProxQP settings.
+
+    Attributes
+    ----------
+    weights_ : MPIWeights or None
+        Newest valid weights.
+    n_databases_ : int
+        Databases consumed so far.
+    """
+
+    def __init__(self, structure: ModelStructure, window_size: int = 7, *, slope_eps: float = DEFAULT_SLOPE_EPS,
+                 ridge: float = 0.0, eps_abs: float = 1e-10, max_iter: int = 10_000):
+        if int(window_size) < 1:
+            raise ModelError(f"window size N_t must be >= 1, got {window_size}")
+        if not (np.isfinite(slope_eps) and slope_eps > 0):
+            raise ModelError(f"slope_eps must be > 0, got {slope_eps!r}")
+        if not (np.isfinite(ridge) and ridge >= 0):
+            raise ModelError(f"ridge must be >= 0, got {ridge!r}")
+        self.structure = structure
+        self.window_size = int(window_size)
+        self.slope_eps = float(slope_eps)
+        self.ridge = float(ridge)
+        C, lower = kuhnen_constraints(structure, self.slope_eps)
+        self._qp = WarmStartedQP(C, lower, eps_abs=eps_abs, max_iter=max_iter)
+        self._window: deque[DatabaseMatrices] = deque(maxlen=self.window_size)
+        self._state = OperatorState.relaxed(structure)
+        self._next_sample: int | None = None
+        self.weights_: MPIWeights | None = None
+        self.n_databases_ = 0
+
+    @property
+    def min_samples(self) -> int:
+        """Fewest samples a database may have (one per unknown)."""
+        return self.structure.n_parameters
+
+    def window_matrices(self) -> DatabaseMatrices:
+        total = DatabaseMatrices.zeros(self.structure.n_parameters)
+        for m in self._window:
+            total = total + m
+        return total
+
+    def warm_up(self, x: np.ndarray) -> None:
+        """Advance the operator state through inputs that form no database (e.g. an idle lead-in)."""
+        x = finite_vector(x, "warm-up x")
+        _, self._state = regressor(self.structure, x, np.zeros_like(x), self._state)
+        self._next_sample = None
+
+    def add_database(self, x: np.ndarray, y: np.ndarray, first_sample_index: int | None = None
+                     ) -> IdentificationResult:
+        """Consume one database and solve the QP over the window.
+
+        Parameters
+        ----------
+        x, y : ndarray, shape (N_k,)
+            Drive voltage and measured output.
+        first_sample_index : int, optional
+            Sample index of x[0]; a gap to the previous database re-initialises the
+            operator state (relaxed at x[0]) and says so in the result's message.
+
+        Raises
+        ------
+        ModelError
+            For non-finite or mismatched data, or too few samples. Nothing is changed then.
+        """
+        x = finite_vector(x, "database x", min_length=self.min_samples)
+        y = finite_vector(y, "database y", length=x.shape[0])
+        notes = []
+        state = self._state
+        if first_sample_index is not None and self._next_sample is not None and first_sample_index != self._next_sample:
+            notes.append(f"gap: expected sample {self._next_sample}, got {first_sample_index}; state re-initialised")
+            state = OperatorState.relaxed(self.structure, float(x[0]))
+        phi, new_state = regressor(self.structure, x, y, state)
+        matrices = DatabaseMatrices.from_regressor(phi, x)
+        # Commit data before solving: a failed solve must not lose the database.
+        self._state = new_state
+        self._next_sample = None if first_sample_index is None else first_sample_index + x.shape[0]
+        self._window.append(matrices)
+        index = self.n_databases_
+        self.n_databases_ += 1
+        return self._solve(index, notes)
+
+    def _solve(self, index: int, notes: list[str]) -> IdentificationResult:
+        total = self.window_matrices()
+        scale = 1.0 / total.n_samples
+        H = total.A * scale
+        g = total.b * scale
+        if self.ridge:
+            H = H + self.ridge * np.trace(H) / H.shape[0] * np.eye(H.shape[0])
+        solution = self._qp.solve(H, g)
+        window = len(self._window)
+        if solution.x is None:
+            return IdentificationResult(index, window, solution.status, None, float("nan"), solution.solve_time,
+                                        solution.iterations, "; ".join([*notes, solution.message]))
+        w = self._project_sign_bounds(solution.x)
+        weights = MPIWeights.from_vector(self.structure, w)
+        problems = weights.violations(self.slope_eps, tol=1e-7)
+        cost = total.cost(w) * scale
+        if problems:
+            return IdentificationResult(index, window, REJECTED, None, cost, solution.solve_time, solution.iterations,
+                                        "; ".join([*notes, "solution violates constraints: " + "; ".join(problems)]))
+        self.weights_ = weights
+        return IdentificationResult(index, window, SOLVED, weights, cost, solution.solve_time, solution.iterations,
+                                    "; ".join(notes))
+
+    def _project_sign_bounds(self, w: np.ndarray) -> np.ndarray:
+        """Set sign-constrained weights that sit on their bound within solver accuracy to exactly 0."""
+        w = w.copy()
+        n = self.structure.n_play - 1
+        n_s = self.structure.n_superposition
+        for block in (slice(0, n), slice(n + n_s, None)):
+            part = w[block]
+            part[(part < 0) & (part > -1e-7)] = 0.0
+            w[block] = part
+        return w

@@ -1,0 +1,93 @@
+"""Conversion between core objects and piezo_msgs messages, without importing rclpy.
+
+The functions fill or read any object with the message's field names (a generated
+``piezo_msgs.msg.Weights``, or a ``types.SimpleNamespace`` in tests), so the core
+stays ROS-free and the nodes stay thin.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from ._checks import ModelError
+from .compensator import Database
+from .identifier import IdentificationResult
+from .qp import ERROR, INFEASIBLE, MAX_ITER, REJECTED, SOLVED
+from .structure import ModelStructure
+from .weights import MPIWeights
+
+# piezo_msgs/Weights STATUS_* constants
+STATUS_CODES = {SOLVED: 0, MAX_ITER: 1, INFEASIBLE: 2, REJECTED: 3, ERROR: 4}
+
+
+def _floats(values) -> list[float]:
+    return [float(v) for v in np.asarray(values, dtype=np.float64).ravel()]
+
+
+def structure_to_msg(structure: ModelStructure, msg) -> None:
+    msg.sample_time = float(structure.sample_time)
+    msg.output_unit = structure.output_unit
+    msg.play_thresholds = _floats(structure.play_thresholds)
+    msg.superposition_thresholds = _floats(structure.superposition_thresholds)
+    msg.creep_thresholds = _floats(structure.creep_thresholds)
+    msg.creep_eigenvalues = _floats(structure.creep_eigenvalues)
+
+
+def structure_from_msg(msg) -> ModelStructure:
+    return ModelStructure(
+        play_thresholds=np.asarray(msg.play_thresholds, dtype=np.float64),
+        superposition_thresholds=np.asarray(msg.superposition_thresholds, dtype=np.float64),
+        creep_thresholds=np.asarray(msg.creep_thresholds, dtype=np.float64),
+        creep_eigenvalues=np.asarray(msg.creep_eigenvalues, dtype=np.float64),
+        sample_time=float(msg.sample_time),
+        output_unit=str(msg.output_unit),
+    )
+
+
+def result_to_weights_msg(result: IdentificationResult, structure: ModelStructure, msg, axis: str):
+    """Fill a Weights message from an identification result (weights empty when it failed)."""
+    structure_to_msg(structure, msg)
+    msg.axis = axis
+    msg.database_index = int(result.database_index)
+    msg.window_size = int(result.window_size)
+    w = result.weights
+    msg.play_weights = _floats(w.play) if w is not None else []
+    msg.superposition_weights = _floats(w.superposition) if w is not None else []
+    msg.creep_weights = _floats(w.creep) if w is not None else []
+    msg.status = STATUS_CODES[result.status]
+    msg.status_message = result.message
+    msg.cost = float(result.cost) if np.isfinite(result.cost) else 0.0
+    msg.solve_time = float(result.solve_time)
+    return msg
+
+
+def weights_from_msg(msg) -> MPIWeights:
+    """Weights and their structure from a Weights message; :class:`ModelError` if unusable.
+
+    Checks the status, the structure (increasing thresholds, ...), lengths and finiteness;
+    Kuhnen's constraints are left to the receiver (:meth:`MPIWeights.violations`).
+    """
+    if int(msg.status) != STATUS_CODES[SOLVED]:
+        raise ModelError(f"weights message has status {int(msg.status)} ({msg.status_message or 'no reason given'})")
+    structure = structure_from_msg(msg)
+    return MPIWeights(structure, np.asarray(msg.play_weights, dtype=np.float64),
+                      np.asarray(msg.superposition_weights, dtype=np.float64),
+                      np.asarray(msg.creep_weights, dtype=np.float64))
+
+
+def database_to_msg(database: Database, msg, axis: str, sample_time: float, output_unit: str):
+    msg.axis = axis
+    msg.database_index = int(database.index)
+    msg.first_sample_index = int(database.first_sample_index)
+    msg.sample_time = float(sample_time)
+    msg.output_unit = output_unit
+    msg.x = _floats(database.x)
+    msg.y = _floats(database.y)
+    return msg
+
+
+def database_from_msg(msg) -> Database:
+    x = np.asarray(msg.x, dtype=np.float64)
+    y = np.asarray(msg.y, dtype=np.float64)
+    if x.shape != y.shape:
+        raise ModelError(f"database {msg.database_index}: x has {x.size} samples, y has {y.size}")
+    return Database(int(msg.database_index), int(msg.first_sample_index), x, y)

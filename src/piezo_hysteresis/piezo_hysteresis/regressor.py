@@ -1,0 +1,78 @@
+"""Regressor Φ of Eq. (8) and the per-database matrices A_i, b_i, c_i of Eq. (9)."""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ._checks import ModelError, finite_vector
+from .operators import creep_batch, play_batch, superposition_operators
+from .state import OperatorState
+from .structure import ModelStructure
+
+
+def regressor(structure: ModelStructure, x: np.ndarray, y: np.ndarray, state: OperatorState | None = None
+              ) -> tuple[np.ndarray, OperatorState]:
+    """Φ[x(k), y(k)] = (H~_{r_H}[x], -S_{r'_S}[y], K_{r_K}[x]) of Eq. (8).
+
+    With it the model error is ``E(k) = x(k) + w^T Φ(k)`` (ERRATA item 4), linear in
+    ``w = (w~_H, w'_S, w_K)``.
+
+    Parameters
+    ----------
+    structure : ModelStructure
+    x : ndarray, shape (N,)
+        Drive voltage [V].
+    y : ndarray, shape (N,)
+        Measured output.
+    state : OperatorState, optional
+        Operator state before x(0); relaxed at 0 if omitted. Not modified.
+
+    Returns
+    -------
+    phi : ndarray, shape (N, n_parameters)
+    final_state : OperatorState
+        State after the signal (continue with the next database).
+    """
+    x = finite_vector(x, "x")
+    y = finite_vector(y, "y", length=x.shape[0])
+    st = (state or OperatorState.relaxed(structure)).check(structure)
+    plays = play_batch(x, structure.play_thresholds, st.play)
+    creeps, creep_final = creep_batch(x, structure.creep_thresholds, structure.creep_gains, st.creep)
+    sup = superposition_operators(y, structure.superposition_thresholds)
+    phi = np.concatenate([plays[:, 1:], -sup, creeps], axis=1)
+    final = OperatorState(plays[-1].copy() if x.size else st.play.copy(), creep_final)
+    return phi, final
+
+
+@dataclass(frozen=True)
+class DatabaseMatrices:
+    """``A_i = sum Φ Φ^T``, ``b_i = sum x Φ``, ``c_i = sum x^2`` over one database (Eq. 9).
+
+    Matrices of several databases add up (Eq. 9's recursion) with ``+``.
+    """
+
+    A: np.ndarray
+    b: np.ndarray
+    c: float
+    n_samples: int
+
+    @classmethod
+    def from_regressor(cls, phi: np.ndarray, x: np.ndarray) -> "DatabaseMatrices":
+        return cls(A=phi.T @ phi, b=phi.T @ x, c=float(x @ x), n_samples=int(x.shape[0]))
+
+    @classmethod
+    def zeros(cls, n_parameters: int) -> "DatabaseMatrices":
+        return cls(np.zeros((n_parameters, n_parameters)), np.zeros(n_parameters), 0.0, 0)
+
+    def __add__(self, other: "DatabaseMatrices") -> "DatabaseMatrices":
+        if self.A.shape != other.A.shape:
+            raise ModelError(f"cannot add database matrices of sizes {self.A.shape} and {other.A.shape}")
+        return DatabaseMatrices(self.A + other.A, self.b + other.b, self.c + other.c, self.n_samples + other.n_samples)
+
+    def scaled(self, factor: float) -> "DatabaseMatrices":
+        return DatabaseMatrices(self.A * factor, self.b * factor, self.c * factor, self.n_samples)
+
+    def cost(self, w: np.ndarray) -> float:
+        """``1/2 w^T A w + b^T w + c/2`` = 1/2 sum E(k)^2 (Eq. 9)."""
+        return float(0.5 * w @ self.A @ w + self.b @ w + 0.5 * self.c)

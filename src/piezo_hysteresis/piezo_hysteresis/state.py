@@ -1,0 +1,53 @@
+"""Operator states that depend only on the input history, never on the weights."""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ._checks import ModelError
+from .structure import ModelStructure
+
+
+@dataclass
+class OperatorState:
+    """Play outputs and creep-element outputs driven by the input x.
+
+    Both the forward model Γ and the inverse Γ⁻¹ keep *this* state: play states
+    ``z_H`` (the paper's y_H0) and creep states ``Y_K`` are functions of the x history and
+    the thresholds alone. Inverse-play states are derived from ``z_H`` through the current
+    weights (Sec. 3.1), so a weight swap never resets anything.
+
+    Attributes
+    ----------
+    play : ndarray, shape (n+1,)
+        H_{r_Hi}[x](k-1), the play outputs after the last sample.
+    creep : ndarray, shape (n_K, m)
+        Creep-element outputs for the next sample, y_K(k).
+    """
+
+    play: np.ndarray
+    creep: np.ndarray
+
+    @classmethod
+    def relaxed(cls, structure: ModelStructure, x0: float = 0.0) -> "OperatorState":
+        """The state after a long rest at ``x0`` starting from a demagnetised stage.
+
+        Play outputs ``clip(0, x0 - r, x0 + r)``, creep elements settled at the same values
+        (their input minus output is inside the dead zone).
+        """
+        play = np.clip(0.0, x0 - structure.play_thresholds, x0 + structure.play_thresholds)
+        creep_row = np.clip(0.0, x0 - structure.creep_thresholds, x0 + structure.creep_thresholds)
+        creep = np.repeat(creep_row[:, None], structure.n_eigenvalues, axis=1)
+        return cls(play=play, creep=creep)
+
+    def copy(self) -> "OperatorState":
+        return OperatorState(self.play.copy(), self.creep.copy())
+
+    def check(self, structure: ModelStructure) -> "OperatorState":
+        if self.play.shape != (structure.n_play,) or self.creep.shape != (structure.n_creep, structure.n_eigenvalues):
+            raise ModelError(f"operator state shapes {self.play.shape}, {self.creep.shape} do not fit the structure "
+                             f"({structure.n_play},), ({structure.n_creep}, {structure.n_eigenvalues})")
+        if not (np.all(np.isfinite(self.play)) and np.all(np.isfinite(self.creep))):
+            raise ModelError("operator state is not finite")
+        return self

@@ -1,0 +1,115 @@
+"""Pick-and-place trajectories of the paper's Sec. 5.2: quintic moves between final states and dwells."""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ._checks import ModelError, finite_scalar, finite_vector
+
+
+def quintic_blend(n_samples: int) -> np.ndarray:
+    """Rest-to-rest quintic ``10 s^3 - 15 s^4 + 6 s^5`` at s = k/n, k = 1..n; shape (n,).
+
+    Zero velocity and acceleration at both ends, so moves join dwells smoothly.
+    """
+    s = np.arange(1, n_samples + 1) / n_samples
+    return s**3 * (10.0 - 15.0 * s + 6.0 * s**2)
+
+
+@dataclass(frozen=True)
+class PickAndPlace:
+    """Desired output y_d(k): a quintic move to the next final state, then a dwell, repeated.
+
+    Parameters
+    ----------
+    final_states : sequence of float
+        Final states y_{d,f} (sensor volts in the paper: set A {-3, 0, 3}, set B {-3, -1, 0, 1, 3}).
+    move_time : (float, float)
+        Range of move durations [s]; each move draws one uniformly (final times varied).
+    dwell_time : (float, float)
+        Range of dwell durations [s].
+    order : {"cyclic", "random"}
+        Cyclic visits the states back and forth (0, 3, 0, -3, ... for set A); random draws the
+        next state uniformly among the others.
+    seed : int
+        Seed of the draws: the same seed gives the same trajectory.
+    sample_time : float
+        T_s [s].
+    start : float
+        y_d before the first move.
+    """
+
+    final_states: tuple
+    move_time: tuple = (0.4, 1.2)
+    dwell_time: tuple = (0.3, 1.0)
+    order: str = "random"
+    seed: int = 0
+    sample_time: float = 1e-3
+    start: float = 0.0
+
+    def __post_init__(self):
+        states = finite_vector(self.final_states, "final states", min_length=2)
+        if np.unique(states).size != states.size:
+            raise ModelError("final states must be distinct")
+        for name in ("move_time", "dwell_time"):
+            lo, hi = (finite_scalar(v, name) for v in getattr(self, name))
+            if not 0 <= lo <= hi or (name == "move_time" and lo <= 0):
+                raise ModelError(f"{name} needs 0 {'<' if name == 'move_time' else '<='} min <= max, got {lo}, {hi}")
+        if self.order not in ("cyclic", "random"):
+            raise ModelError(f"order must be 'cyclic' or 'random', got {self.order!r}")
+        if finite_scalar(self.sample_time, "sample time") <= 0:
+            raise ModelError("sample time must be > 0")
+        object.__setattr__(self, "final_states", tuple(float(v) for v in states))
+
+    def _targets(self):
+        rng = np.random.default_rng(self.seed)
+        states = np.array(self.final_states)
+        if self.order == "cyclic":
+            # Back and forth through the sorted states, starting from the one nearest `start`.
+            ordered = np.sort(states)
+            path = np.concatenate([ordered, ordered[-2:0:-1]])
+            i = int(np.argmin(np.abs(path - self.start)))
+            while True:
+                i = (i + 1) % path.size
+                yield path[i], rng
+        current = self.start
+        while True:
+            choices = states[states != current]
+            current = float(rng.choice(choices))
+            yield current, rng
+
+    def segments(self):
+        """Endless iterator of (target, move_samples, dwell_samples)."""
+        for target, rng in self._targets():
+            move = max(1, int(round(rng.uniform(*self.move_time) / self.sample_time)))
+            dwell = int(round(rng.uniform(*self.dwell_time) / self.sample_time))
+            yield float(target), move, dwell
+
+    def generate(self, n_samples: int) -> np.ndarray:
+        """The first ``n_samples`` of y_d, shape (n_samples,)."""
+        out = np.empty(n_samples)
+        level, k = self.start, 0
+        for target, move, dwell in self.segments():
+            if k >= n_samples:
+                break
+            piece = np.concatenate([level + (target - level) * quintic_blend(move), np.full(dwell, target)])
+            take = min(piece.size, n_samples - k)
+            out[k:k + take] = piece[:take]
+            k += take
+            level = target
+        return out
+
+
+class TrajectoryStream:
+    """Serves consecutive chunks of a :class:`PickAndPlace` by sample index (for the planner node)."""
+
+    def __init__(self, trajectory: PickAndPlace, buffer_samples: int = 60_000):
+        self.trajectory = trajectory
+        self._buffer = trajectory.generate(buffer_samples)
+
+    def chunk(self, first_index: int, count: int) -> np.ndarray:
+        end = first_index + count
+        if end > self._buffer.size:
+            self._buffer = self.trajectory.generate(max(end, 2 * self._buffer.size))
+        return self._buffer[first_index:end].copy()

@@ -1,0 +1,20 @@
+from setuptools import find_packages, setup
+
+package_name = "piezo_hysteresis"
+
+setup(
+    name=package_name,
+    version="0.1.0",
+    packages=find_packages(exclude=["test"]),
+    data_files=[
+        ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
+        ("share/" + package_name, ["package.xml"]),
+    ],
+    install_requires=["setuptools", "numpy", "proxsuite"],
+    zip_safe=True,
+    maintainer="piezo_mpi maintainers",
+    maintainer_email="maintainers@piezo-mpi.invalid",
+    description="ROS-free modified Prandtl-Ishlinskii core (operators, inverse, recursive identification).",
+    license="Apache-2.0",
+    extras_require={"test": ["pytest", "hypothesis"]},
+)

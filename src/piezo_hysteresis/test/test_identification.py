@@ -1,0 +1,122 @@
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from piezo_hysteresis import ModelError, RecursiveIdentifier, invert, nrmse, paper_structure, simulate
+from piezo_hysteresis.constraints import kuhnen_constraints
+from piezo_hysteresis.weights import superposition_partial_sums
+
+from conftest import random_weights, segments_signal
+
+# Thresholds matched to the excursion of the data, so every weight is identifiable.
+STRUCTURE = paper_structure(max_abs_input=2.0, y_min=-2.0, y_max=2.0, sample_time=1e-3,
+                            n_play=6, n_superposition=7, n_creep=4, n_eigenvalues=4)
+
+
+def pick_and_place(rng, n_samples):
+    segs = [(rng.uniform(-3.5, 3.5), int(rng.integers(50, 400)), int(rng.integers(0, 300))) for _ in range(400)]
+    return segments_signal(segs)[:n_samples]
+
+
+@pytest.fixture(scope="module")
+def plant_data():
+    rng = np.random.default_rng(7)
+    w_true = random_weights(rng, STRUCTURE)
+    x = invert(w_true, pick_and_place(rng, 32_000))
+    y, _ = simulate(w_true, x)
+    return w_true, x, y
+
+
+def identify(x, y, n_databases, window, n_k=1000):
+    ident = RecursiveIdentifier(STRUCTURE, window)
+    results = [ident.add_database(x[i * n_k:(i + 1) * n_k], y[i * n_k:(i + 1) * n_k], i * n_k)
+               for i in range(n_databases)]
+    return ident, results
+
+
+def test_noise_free_identification_reproduces_the_output(plant_data):
+    w_true, x, y = plant_data
+    ident, results = identify(x[:8000], y[:8000], 8, window=7)
+    assert all(r.ok for r in results)
+    y_hat, _ = simulate(ident.weights_, x)           # includes 24 000 samples no fit has seen
+    assert nrmse(y, y_hat) <= 1e-6
+    assert ident.weights_.max_abs_difference(w_true) < 1e-6
+
+
+def test_weights_converge_with_sensor_noise(plant_data):
+    w_true, x, y = plant_data
+    noisy = y + 0.02 * np.random.default_rng(1).standard_normal(y.shape)   # 0.6 % of the range
+    ident, results = identify(x, noisy, 32, window=32)
+    held_out = slice(16_000, None)
+    errors, weights = {}, {}
+    for n in (2, 4, 16, 32):
+        w = results[n - 1].weights
+        weights[n] = w.vector
+        y_hat, _ = simulate(w, x)
+        errors[n] = nrmse(y[held_out], y_hat[held_out])
+    assert errors[16] < 0.3 * errors[2]
+    assert errors[32] <= errors[16] * 1.05
+    assert np.linalg.norm(weights[32] - weights[16]) < np.linalg.norm(weights[4] - weights[2])
+
+
+@settings(max_examples=25, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), amplitude=st.floats(0.01, 3.0), dwell=st.integers(0, 900))
+def test_every_solution_satisfies_the_constraints_and_is_invertible(seed, amplitude, dwell):
+    """Also for databases that barely excite the hysteresis: small moves, long dwells."""
+    rng = np.random.default_rng(seed)
+    w_true = random_weights(rng, STRUCTURE)
+    segs = [(rng.uniform(-amplitude, amplitude), int(rng.integers(20, 200)), dwell) for _ in range(30)]
+    y_d = segments_signal(segs)[:3000]
+    x = invert(w_true, y_d)
+    y, _ = simulate(w_true, x)
+    y = y + 1e-3 * rng.standard_normal(y.shape)
+    ident = RecursiveIdentifier(STRUCTURE, window_size=2)
+    C, lower = kuhnen_constraints(STRUCTURE, ident.slope_eps)
+    for i in range(3):
+        result = ident.add_database(x[i * 1000:(i + 1) * 1000], y[i * 1000:(i + 1) * 1000], i * 1000)
+        assert result.ok, result.message
+        w = result.weights
+        assert np.all(C @ w.vector >= lower - 1e-7)
+        w_inv, _ = w.inverse_play()
+        assert w_inv[0] > 0 and np.all(w_inv[1:] <= 1e-12)
+        assert np.all(superposition_partial_sums(w.superposition) > 0)
+        x_back = invert(w, y_d[:500])
+        assert np.all(np.isfinite(x_back))
+
+
+def test_bad_databases_raise_and_change_nothing(plant_data):
+    _, x, y = plant_data
+    ident, _ = identify(x, y, 2, window=3)
+    before = (ident.n_databases_, ident.weights_, ident.window_matrices().A.copy())
+    bad_y = y[2000:3000].copy()
+    bad_y[10] = np.nan
+    with pytest.raises(ModelError, match="non-finite"):
+        ident.add_database(x[2000:3000], bad_y, 2000)
+    with pytest.raises(ModelError, match="1000 values"):
+        ident.add_database(x[2000:3000], y[2000:2999], 2000)
+    with pytest.raises(ModelError, match="at least"):
+        ident.add_database(x[2000:2005], y[2000:2005], 2000)
+    assert ident.n_databases_ == before[0] and ident.weights_ is before[1]
+    np.testing.assert_array_equal(ident.window_matrices().A, before[2])
+
+
+def test_gap_between_databases_is_reported(plant_data):
+    _, x, y = plant_data
+    ident, _ = identify(x, y, 1, window=3)
+    result = ident.add_database(x[5000:6000], y[5000:6000], 5000)
+    assert "gap" in result.message and result.ok
+
+
+def test_window_keeps_the_newest_databases(plant_data):
+    _, x, y = plant_data
+    ident, results = identify(x, y, 5, window=3)
+    assert [r.window_size for r in results] == [1, 2, 3, 3, 3]
+    assert ident.window_matrices().n_samples == 3000
+
+
+def test_identifier_rejects_bad_settings():
+    with pytest.raises(ModelError, match="N_t"):
+        RecursiveIdentifier(STRUCTURE, 0)
+    with pytest.raises(ModelError, match="slope_eps"):
+        RecursiveIdentifier(STRUCTURE, 1, slope_eps=0.0)

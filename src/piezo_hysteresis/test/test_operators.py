@@ -1,0 +1,59 @@
+import numpy as np
+from hypothesis import given
+from hypothesis import strategies as st
+from hypothesis.extra.numpy import arrays
+
+from piezo_hysteresis.operators import (creep_batch, creep_gains, creep_step, dead_zone, play_batch, play_step,
+                                        superposition_operators)
+
+finite = st.floats(-10, 10, allow_nan=False, allow_infinity=False)
+thresholds = arrays(np.float64, st.integers(1, 6), elements=st.floats(0, 3)).map(np.sort)
+
+
+@given(x=arrays(np.float64, st.integers(1, 700), elements=finite), r=thresholds, seed=st.integers(0, 1000))
+def test_play_batch_equals_per_sample(x, r, seed):
+    init = np.random.default_rng(seed).uniform(-2, 2, r.shape)
+    batch = play_batch(x, r, init)
+    state = init.copy()
+    for k, xk in enumerate(x):
+        state = play_step(xk, state, r)
+        np.testing.assert_allclose(batch[k], state, rtol=0, atol=1e-12)
+
+
+def test_play_operator_definition():
+    # Eq. (1) by hand: threshold 1, rising to 3, back to 0.
+    out = play_batch(np.array([0.0, 2.0, 3.0, 2.5, 0.0]), np.array([0.0, 1.0]))
+    np.testing.assert_array_equal(out[:, 0], [0, 2, 3, 2.5, 0])
+    np.testing.assert_array_equal(out[:, 1], [0, 1, 2, 2, 1])
+
+
+@given(x=arrays(np.float64, st.integers(1, 300), elements=finite), r=thresholds, seed=st.integers(0, 1000))
+def test_creep_batch_equals_per_sample(x, r, seed):
+    rng = np.random.default_rng(seed)
+    gains = creep_gains(1.0 / (10.0 ** np.arange(4) * 1e-3), 1e-3)
+    init = rng.uniform(-1, 1, (r.shape[0], 4))
+    out, final = creep_batch(x, r, gains, init)
+    state = init.copy()
+    for k, xk in enumerate(x):
+        np.testing.assert_allclose(out[k], state.mean(axis=1), rtol=0, atol=1e-12)
+        state = creep_step(xk, state, r, gains)
+    np.testing.assert_allclose(final, state, rtol=0, atol=1e-12)
+
+
+def test_creep_element_converges_to_dead_zone_edge():
+    # A step to 2 with threshold 0.5: the element creeps to 2 - 0.5 and stops there.
+    gains = creep_gains(np.array([1000.0, 10.0]), 1e-3)
+    out, final = creep_batch(np.full(3000, 2.0), np.array([0.5]), gains)
+    np.testing.assert_allclose(final, 1.5, atol=1e-9)
+    assert np.all(np.diff(out[:, 0]) >= 0)
+    assert dead_zone(np.array(0.3), 0.5) == 0.0
+
+
+def test_superposition_centre_is_identity():
+    r = np.array([-2.0, -1.0, 0.0, 1.5])
+    z = np.array([-3.0, -0.5, 0.7, 2.0])
+    s = superposition_operators(z, r)
+    np.testing.assert_array_equal(s[:, 2], z)                    # ERRATA item 1: S_0[x] = x
+    np.testing.assert_array_equal(s[:, 0], [-1.0, 0.0, 0.0, 0.0])
+    np.testing.assert_array_equal(s[:, 3], [0.0, 0.0, 0.0, 0.5])
+    np.testing.assert_array_equal(superposition_operators(0.7, r), s[2])
