@@ -1,0 +1,19 @@
+<?xml version="1.0"?>
+<?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
+<package format="3">
+  <name>piezo_analysis</name>
+  <version>0.1.0</version>
+  <description>Offline tools on the piezo_hysteresis core: closed-loop simulation, recordings, experiments and mismatch diagnosis.</description>
+  <maintainer email="maintainers@piezo-mpi.invalid">piezo_mpi maintainers</maintainer>
+  <license>Apache-2.0</license>
+
+  <exec_depend>piezo_hysteresis</exec_depend>
+  <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-scipy</exec_depend>
+  <exec_depend>python3-tqdm</exec_depend>
+  <test_depend>python3-pytest</test_depend>
+
+  <export>
+    <build_type>ament_python</build_type>
+  </export>
+</package>

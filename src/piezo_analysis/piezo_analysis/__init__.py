@@ -1,0 +1,1 @@
+"""Offline tools: closed-loop runs of the core, recordings, experiments and diagnosis."""

@@ -1,0 +1,72 @@
+"""The paper's loop (Fig. 1, Fig. 3) offline: planner -> compensator -> stage -> databases -> identifier.
+
+It drives the very core objects the ROS nodes own (FeedforwardCompensator,
+RecursiveIdentifier, AxisPlant), database by database, much faster than real time.
+New weights take effect at the first sample after the database that produced them.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from piezo_hysteresis import RecursiveIdentifier, nrmse
+from piezo_hysteresis.compensator import FeedforwardCompensator
+from piezo_hysteresis.identifier import IdentificationResult
+from piezo_hysteresis.stage import AxisPlant
+
+
+@dataclass
+class LoopRecord:
+    """Everything a run produced, sample by sample and database by database."""
+
+    y_desired: np.ndarray
+    x: np.ndarray
+    y: np.ndarray
+    database_size: int
+    results: list[IdentificationResult] = field(default_factory=list)
+
+    def nrmse(self, start_database: int = 0) -> float:
+        """Tracking NRMSE (Eq. 10) from the start of database ``start_database`` on."""
+        k0 = start_database * self.database_size
+        return nrmse(self.y_desired[k0:], self.y[k0:])
+
+    def nrmse_per_database(self) -> np.ndarray:
+        n = self.y.shape[0] // self.database_size
+        return np.array([nrmse(self.y_desired[i * self.database_size:(i + 1) * self.database_size],
+                               self.y[i * self.database_size:(i + 1) * self.database_size])
+                         if np.any(self.y_desired[i * self.database_size:(i + 1) * self.database_size]) else np.nan
+                         for i in range(n)])
+
+
+def run_closed_loop(y_desired: np.ndarray, plant: AxisPlant, compensator: FeedforwardCompensator,
+                    identifier: RecursiveIdentifier | None, progress=None) -> LoopRecord:
+    """Track ``y_desired`` (shape (N,)) with online re-identification; ``identifier=None`` = uncompensated.
+
+    Parameters
+    ----------
+    progress : callable, optional
+        Called with the number of samples done after each database (e.g. a tqdm update).
+    """
+    n_k = compensator.database_size
+    x_all = np.empty_like(y_desired)
+    y_all = np.empty_like(y_desired)
+    record = LoopRecord(y_desired, x_all, y_all, n_k)
+    for k0 in range(0, y_desired.shape[0], n_k):
+        chunk = y_desired[k0:k0 + n_k]
+        x = compensator.command(chunk)
+        _, y = plant.run(x)
+        x_all[k0:k0 + x.shape[0]] = x
+        y_all[k0:k0 + x.shape[0]] = y
+        for database in compensator.record(k0, x, y):
+            if identifier is None:
+                continue
+            result = identifier.add_database(database.x, database.y, database.first_sample_index)
+            record.results.append(result)
+            if result.ok:
+                reason = compensator.offer_weights(result.weights)
+                if reason:
+                    raise RuntimeError(f"identified weights were refused by the compensator: {reason}")
+        if progress is not None:
+            progress(x.shape[0])
+    return record

@@ -1,0 +1,71 @@
+"""Recordings as CSV files with the header ``t,x,y`` (time [s], drive [V], output)."""
+from __future__ import annotations
+
+import csv
+import pathlib
+from dataclasses import dataclass
+
+import numpy as np
+
+
+class RecordingError(ValueError):
+    """A recording that cannot be used; the message says why in one line."""
+
+
+@dataclass(frozen=True)
+class Recording:
+    t: np.ndarray
+    x: np.ndarray
+    y: np.ndarray
+    source: str = ""
+
+    @property
+    def sample_time(self) -> float:
+        return float(np.median(np.diff(self.t)))
+
+    def __len__(self) -> int:
+        return self.t.shape[0]
+
+
+def load_csv(path, min_samples: int = 2) -> Recording:
+    """Read a ``t,x,y`` CSV; raises :class:`RecordingError` for anything unusable.
+
+    Checked: the file exists and is readable, the header names t, x and y (any order, extra
+    columns ignored), every row has numbers in those columns, none is NaN, time strictly
+    increases, and there are at least ``min_samples`` rows.
+    """
+    p = pathlib.Path(path)
+    if not p.is_file():
+        raise RecordingError(f"{p}: no such file")
+    try:
+        with p.open(newline="") as fh:
+            reader = csv.reader(fh)
+            header = next(reader, None)
+            if header is None:
+                raise RecordingError(f"{p}: empty file")
+            names = [h.strip().lower() for h in header]
+            missing = [c for c in ("t", "x", "y") if c not in names]
+            if missing:
+                raise RecordingError(f"{p}: header {','.join(header)} lacks column(s) {','.join(missing)}; "
+                                     "expected t,x,y")
+            cols = [names.index(c) for c in ("t", "x", "y")]
+            rows = []
+            for line_no, row in enumerate(reader, start=2):
+                if not row or all(not c.strip() for c in row):
+                    continue
+                try:
+                    rows.append([float(row[c]) for c in cols])
+                except (IndexError, ValueError):
+                    raise RecordingError(f"{p}: line {line_no} is not three numbers t,x,y: {','.join(row)[:60]}")
+    except UnicodeDecodeError:
+        raise RecordingError(f"{p}: not a text CSV file") from None
+    data = np.array(rows, dtype=np.float64).reshape(-1, 3)
+    if data.shape[0] < min_samples:
+        raise RecordingError(f"{p}: {data.shape[0]} samples, need at least {min_samples}")
+    bad = ~np.all(np.isfinite(data), axis=1)
+    if np.any(bad):
+        raise RecordingError(f"{p}: line {int(np.flatnonzero(bad)[0]) + 2} has a NaN or infinite value")
+    t, x, y = data.T
+    if np.any(np.diff(t) <= 0):
+        raise RecordingError(f"{p}: time does not strictly increase at line {int(np.flatnonzero(np.diff(t) <= 0)[0]) + 3}")
+    return Recording(t, x, y, str(p))

@@ -1,0 +1,21 @@
+from setuptools import find_packages, setup
+
+package_name = "piezo_analysis"
+
+setup(
+    name=package_name,
+    version="0.1.0",
+    packages=find_packages(exclude=["test"]),
+    data_files=[
+        ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
+        ("share/" + package_name, ["package.xml"]),
+    ],
+    install_requires=["setuptools", "numpy", "scipy", "tqdm"],
+    zip_safe=True,
+    maintainer="piezo_mpi maintainers",
+    maintainer_email="maintainers@piezo-mpi.invalid",
+    description="Offline tools: closed-loop simulation, recordings, experiments, diagnosis.",
+    license="Apache-2.0",
+    extras_require={"test": ["pytest"]},
+    entry_points={"console_scripts": ["demo = piezo_analysis.demo:main"]},
+)

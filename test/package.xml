@@ -1,0 +1,19 @@
+<?xml version="1.0"?>
+<?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
+<package format="3">
+  <name>piezo_system_tests</name>
+  <version>0.1.0</version>
+  <description>Workspace-level tests: generated messages, command-line entry points and the multi-process tracking loop.</description>
+  <maintainer email="maintainers@piezo-mpi.invalid">piezo_mpi maintainers</maintainer>
+  <license>Apache-2.0</license>
+
+  <test_depend>piezo_msgs</test_depend>
+  <test_depend>piezo_hysteresis</test_depend>
+  <test_depend>piezo_analysis</test_depend>
+  <test_depend>rclpy</test_depend>
+  <test_depend>python3-pytest</test_depend>
+
+  <export>
+    <build_type>ament_python</build_type>
+  </export>
+</package>
