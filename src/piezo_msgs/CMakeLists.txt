@@ -8,6 +8,7 @@ find_package(std_msgs REQUIRED)
 rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/Weights.msg"
   "msg/Database.msg"
+  "msg/SampleChunk.msg"
   DEPENDENCIES std_msgs
 )
 
