@@ -54,6 +54,10 @@ class FeedforwardCompensator:
         self.compensating = False
         self.weights_swaps = 0
         self.clipped_samples = 0
+        self.held_samples = 0
+        self.late_weights = 0
+        self._queued: tuple[int, MPIWeights] | None = None
+        self._db_ends: dict[int, int] = {}
         self._next_command = 0          # sample index of the next command
         self._db_x = np.empty(self.database_size)
         self._db_y = np.empty(self.database_size)
@@ -70,12 +74,15 @@ class FeedforwardCompensator:
         return self.inverse.x_limits
 
     # weights ------------------------------------------------------------------
-    def offer_weights(self, weights: MPIWeights) -> str | None:
-        """Swap in ``weights`` before the next sample if they fit; returns the reason if not.
+    def offer_weights(self, weights: MPIWeights, apply_at: int | None = None) -> str | None:
+        """Queue ``weights`` for the sample ``apply_at`` (or the next sample); returns the reason if refused.
 
-        Checked: structure equal to this compensator's, every value finite (done on
-        construction of :class:`MPIWeights`), Kuhnen's constraints. Rejected weights leave
-        the current ones in place.
+        Checked now: structure equal to this compensator's, every value finite (done on
+        construction of :class:`MPIWeights`), Kuhnen's constraints. Refused weights leave
+        the current ones in place. Accepted weights take effect exactly at sample
+        ``apply_at`` -- a fixed point in the sample stream, so that a run does not depend on
+        how long the weights took to arrive -- or at the next sample when that has passed
+        (counted in ``late_weights``). A newer offer replaces a queued one.
         """
         problem = weights.structure.mismatch(self.structure)
         if problem is not None:
@@ -83,21 +90,50 @@ class FeedforwardCompensator:
         violations = weights.violations(self.slope_eps)
         if violations:
             return "constraints violated: " + "; ".join(violations)
+        if apply_at is None or apply_at <= self._next_command:
+            if apply_at is not None and apply_at < self._next_command:
+                self.late_weights += 1
+            self._swap(weights)
+        else:
+            self._queued = (int(apply_at), weights)
+        return None
+
+    def _swap(self, weights: MPIWeights) -> None:
         self.inverse.set_weights(weights)
         self.compensating = True
         self.weights_swaps += 1
-        return None
+        self._queued = None
+
+    def database_end(self, database_index: int) -> int | None:
+        """Sample index just after database ``database_index`` (None if it is not one of ours)."""
+        return self._db_ends.get(int(database_index))
 
     # commands -----------------------------------------------------------------
     def command(self, y_desired: np.ndarray) -> np.ndarray:
-        """Commands for consecutive desired samples, shape (n,) -> (n,); advances the sample index."""
-        y_desired = finite_vector(y_desired, "y_d")
+        """Commands for consecutive desired samples, shape (n,) -> (n,); advances the sample index.
+
+        A non-finite y_d(k) never reaches the output: the previous command is held for that
+        sample (the operator state follows the held command) and counted in ``held_samples``.
+        """
+        y_desired = np.asarray(y_desired, dtype=np.float64)
+        if y_desired.ndim != 1:
+            raise ModelError(f"y_d must be 1-D, got shape {y_desired.shape}")
         x = np.empty_like(y_desired)
         for i, v in enumerate(y_desired.tolist()):
-            x[i] = self.inverse.step(v)
-            self.clipped_samples += self.inverse.clipped
+            if self._queued is not None and self._queued[0] <= self._next_command + i:
+                self._swap(self._queued[1])
+            if np.isfinite(v):
+                x[i] = self.inverse.step(v)
+                self.clipped_samples += self.inverse.clipped
+            else:
+                x[i] = self.inverse.hold()
+                self.held_samples += 1
         self._next_command += x.shape[0]
         return x
+
+    def resync(self, next_sample_index: int) -> None:
+        """Continue at another sample index after lost or repeated desired samples (state kept)."""
+        self._next_command = int(next_sample_index)
 
     # databases ----------------------------------------------------------------
     def record(self, first_sample_index: int, x: np.ndarray, y: np.ndarray) -> list[Database]:
@@ -122,6 +158,8 @@ class FeedforwardCompensator:
             i += take
             if self._db_fill == self.database_size:
                 done.append(Database(self._db_index, self._db_first, self._db_x.copy(), self._db_y.copy()))
+                self._db_ends[self._db_index] = self._db_first + self.database_size
+                self._db_ends.pop(self._db_index - 64, None)
                 self._db_index += 1
                 self._db_first += self.database_size
                 self._db_fill = 0

@@ -42,6 +42,8 @@ class InverseModel:
                 raise ModelError(f"x limits need x_min < x_max, got {lo!r}, {hi!r}")
             self.x_limits = (lo, hi)
         self.clipped = False  # whether the last command was clipped
+        # The command of the last sample; initially the input the relaxed state rests at.
+        self.last_command = 0.0 if self.x_limits is None else min(max(0.0, self.x_limits[0]), self.x_limits[1])
         self.set_weights(weights)
 
     def set_weights(self, weights: MPIWeights) -> None:
@@ -68,6 +70,15 @@ class InverseModel:
             clipped = min(max(x, self.x_limits[0]), self.x_limits[1])
             self.clipped = clipped != x
             x = clipped
+        self.state.play = play_step(x, self.state.play, s.play_thresholds)
+        self.state.creep = creep_step(x, self.state.creep, s.creep_thresholds, s.creep_gains)
+        self.last_command = x
+        return x
+
+    def hold(self) -> float:
+        """Repeat the previous command for one sample (advancing the creep state), and return it."""
+        x = self.last_command
+        s = self.structure
         self.state.play = play_step(x, self.state.play, s.play_thresholds)
         self.state.creep = creep_step(x, self.state.creep, s.creep_thresholds, s.creep_gains)
         return x

@@ -91,3 +91,18 @@ def database_from_msg(msg) -> Database:
     if x.shape != y.shape:
         raise ModelError(f"database {msg.database_index}: x has {x.size} samples, y has {y.size}")
     return Database(int(msg.database_index), int(msg.first_sample_index), x, y)
+
+
+def chunk_to_msg(msg, axis: str, first_sample_index: int, values, sample_time: float, final: bool = False):
+    """Fill a SampleChunk message."""
+    msg.axis = axis
+    msg.first_sample_index = int(first_sample_index)
+    msg.sample_time = float(sample_time)
+    msg.values = _floats(values)
+    msg.final = bool(final)
+    return msg
+
+
+def chunk_values(msg) -> np.ndarray:
+    """The samples of a SampleChunk as float64 (may contain non-finite values: callers decide)."""
+    return np.asarray(msg.values, dtype=np.float64)

@@ -1,0 +1,88 @@
+"""Node parameters as data: names, defaults, ranges and descriptions, plus their validation.
+
+The nodes declare these through :func:`declare` (which needs a ROS node, duck-typed, and
+imports rcl_interfaces only when called), so the specs and the validation stay testable
+without ROS. Each shipped YAML file sets a subset of them.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from ._checks import ModelError
+from .structure import ModelStructure
+from .thresholds import paper_structure
+
+
+@dataclass(frozen=True)
+class Spec:
+    name: str
+    default: object
+    description: str
+    min: float | None = None
+    max: float | None = None
+    choices: tuple = ()
+
+    def check(self, value):
+        if isinstance(self.default, bool) != isinstance(value, bool):
+            raise ModelError(f"parameter {self.name}: expected {type(self.default).__name__}, got {value!r}")
+        if isinstance(self.default, (int, float)) and not isinstance(self.default, bool):
+            if not isinstance(value, (int, float)) or value != value:
+                raise ModelError(f"parameter {self.name}: expected a number, got {value!r}")
+            if (self.min is not None and value < self.min) or (self.max is not None and value > self.max):
+                raise ModelError(f"parameter {self.name} = {value!r} is outside [{self.min}, {self.max}]")
+        if self.choices and value not in self.choices:
+            raise ModelError(f"parameter {self.name} = {value!r}; choose one of {', '.join(map(str, self.choices))}")
+        return value
+
+
+AXIS = Spec("axis", "x", "Stage axis this node works on", choices=("x", "y", "z"))
+SAMPLE_TIME = Spec("sample_time", 1e-3, "Sample time T_s [s]", 1e-5, 1.0)
+FRAME_ID = Spec("frame_id", "stage", "frame_id stamped on every message")
+
+#: The model structure shared by compensator and identifier (they must agree).
+MODEL = (
+    Spec("model.n_play", 11, "Play operators n+1, including r_H0 = 0", 1, 100),
+    Spec("model.max_input", 3.0, "max|x| for the play thresholds r_Hi = i/(n+1) max|x| [V]", 1e-6, 1e3),
+    Spec("model.n_superposition", 11, "Inverse-superposition operators 2l+1 (odd)", 1, 101),
+    Spec("model.output_min", -3.3, "min(y) for the negative superposition thresholds [V]", -1e3, -1e-9),
+    Spec("model.output_max", 3.3, "max(y) for the positive superposition thresholds [V]", 1e-9, 1e3),
+    Spec("model.n_creep", 11, "Creep operators on the first n_creep play thresholds", 0, 100),
+    Spec("model.n_eigenvalues", 6, "Creep eigenvalues a_j = 1/(10^(j-1) T_s)", 1, 12),
+)
+
+
+def structure_from(values: dict) -> ModelStructure:
+    """The paper-sized structure from ``model.*`` and ``sample_time`` parameter values."""
+    n_sup = int(values["model.n_superposition"])
+    if n_sup % 2 != 1:
+        raise ModelError(f"parameter model.n_superposition = {n_sup} must be odd")
+    return paper_structure(
+        float(values["model.max_input"]), float(values["model.output_min"]), float(values["model.output_max"]),
+        float(values["sample_time"]), n_play=int(values["model.n_play"]), n_superposition=n_sup,
+        n_creep=int(values["model.n_creep"]), n_eigenvalues=int(values["model.n_eigenvalues"]), output_unit="V")
+
+
+def declare(node, specs) -> dict:
+    """Declare ``specs`` on an rclpy node with descriptors and ranges; return checked values.
+
+    Raises :class:`ModelError` naming the parameter when a value is out of range.
+    """
+    from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+
+    values = {}
+    for spec in specs:
+        descriptor = ParameterDescriptor(description=spec.description, read_only=True)
+        if spec.choices:
+            descriptor.additional_constraints = "one of: " + ", ".join(map(str, spec.choices))
+        if isinstance(spec.default, float):
+            descriptor.dynamic_typing = True  # accept "3" for 3.0 from YAML; checked below
+            if spec.min is not None:
+                descriptor.floating_point_range = [FloatingPointRange(from_value=float(spec.min),
+                                                                      to_value=float(spec.max))]
+        elif isinstance(spec.default, int) and not isinstance(spec.default, bool) and spec.min is not None:
+            descriptor.integer_range = [IntegerRange(from_value=int(spec.min), to_value=int(spec.max), step=1)]
+        value = node.declare_parameter(spec.name, spec.default, descriptor).value
+        if isinstance(spec.default, float) and isinstance(value, int) and not isinstance(value, bool):
+            value = float(value)
+        values[spec.name] = spec.check(value)
+    return values

@@ -1,0 +1,76 @@
+import numpy as np
+import pytest
+
+from piezo_hysteresis import MPIWeights, ModelError
+from piezo_hysteresis.compensator import FeedforwardCompensator
+
+from conftest import STRUCTURE, random_weights
+
+
+def make(n_k=100, limits=(-5.0, 5.0)):
+    return FeedforwardCompensator(STRUCTURE, 2.0, limits, n_k)
+
+
+def test_nominal_gain_until_weights_then_the_inverse_model(rng):
+    comp = make()
+    np.testing.assert_allclose(comp.command(np.array([1.0, 2.0])), [0.5, 1.0])
+    w = random_weights(rng)
+    assert comp.offer_weights(w) is None and comp.compensating
+    assert comp.command(np.array([2.0]))[0] != pytest.approx(1.0)
+
+
+def test_queued_weights_take_effect_exactly_at_their_sample(rng):
+    w = random_weights(rng)
+    y_d = np.linspace(0, 2, 300)
+    a = make()
+    a.command(y_d[:150])
+    assert a.offer_weights(w, apply_at=200) is None
+    x_a = np.concatenate([a.command(y_d[150:170]), a.command(y_d[170:300])])   # chunking is irrelevant
+    b = make()
+    b.command(y_d[:150])
+    xb1 = b.command(y_d[150:200])
+    b.offer_weights(w)
+    x_b = np.concatenate([xb1, b.command(y_d[200:300])])
+    np.testing.assert_array_equal(x_a, x_b)
+    assert a.late_weights == 0 and a.weights_swaps == 1
+
+
+def test_late_weights_apply_at_once_and_are_counted(rng):
+    comp = make()
+    comp.command(np.zeros(50))
+    comp.offer_weights(random_weights(rng), apply_at=10)
+    assert comp.late_weights == 1 and comp.compensating
+
+
+def test_refused_weights_keep_the_old_ones(rng):
+    comp = make()
+    bad = random_weights(rng)
+    bad = MPIWeights(STRUCTURE, bad.play, -bad.superposition, bad.creep)
+    assert "constraints" in comp.offer_weights(bad)
+    assert not comp.compensating
+    assert comp.command(np.array([1.0]))[0] == pytest.approx(0.5)
+
+
+def test_databases_tile_the_samples_and_never_span_a_gap():
+    comp = make(n_k=100)
+    done = []
+    for first in range(0, 250, 25):
+        done += comp.record(first, np.full(25, first, float), np.zeros(25))
+    assert [(d.index, d.first_sample_index) for d in done] == [(0, 0), (1, 100)]
+    assert comp.database_end(1) == 200
+    done = comp.record(300, np.zeros(100), np.zeros(100))      # 250..299 lost: partial database dropped
+    assert [(d.index, d.first_sample_index) for d in done] == [(2, 300)]
+
+
+def test_non_finite_desired_is_held_and_limits_hold():
+    comp = make(limits=(-1.0, 1.0))
+    x = comp.command(np.array([1.0, np.nan, 9.0, -np.inf, -9.0]))
+    np.testing.assert_array_equal(x, [0.5, 0.5, 1.0, 1.0, -1.0])
+    assert comp.held_samples == 2 and comp.clipped_samples == 2
+
+
+def test_bad_construction_and_records():
+    with pytest.raises(ModelError, match="below the"):
+        make(n_k=3)
+    with pytest.raises(ModelError, match="non-finite"):
+        make().record(0, np.array([np.nan]), np.array([0.0]))
