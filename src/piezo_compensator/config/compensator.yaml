@@ -1,0 +1,22 @@
+# piezo_compensator compensator: x = Gamma^-1[y_d] (paper Eq. 6), databases of N_k samples.
+compensator:
+  ros__parameters:
+    axis: "x"          # quoted: YAML reads a bare y as a boolean
+    sample_time: 0.001          # [s]
+    frame_id: stage
+    nominal_gain: 1.3333333333  # [V/V] before the first weights: 20 V sensor span / 15 V input span
+    x_min: -7.5                 # [V] amplifier input range (x20 -> +-150 V)
+    x_max: 7.5
+    database_size: 1000         # N_k
+    slope_eps: 0.001            # incoming weights must keep inverse-superposition slopes above this
+    weights_delay: 100          # [samples] after the end of their database new weights take effect
+    history_samples: 65536
+    # Model structure: must equal the identifier's (weights carry it and are checked against it).
+    model:
+      n_play: 11
+      max_input: 3.0            # [V] play thresholds i/(n+1) * max_input
+      n_superposition: 11
+      output_min: -3.3          # [V] superposition thresholds in the output domain
+      output_max: 3.3
+      n_creep: 11
+      n_eigenvalues: 6

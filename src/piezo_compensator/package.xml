@@ -1,0 +1,19 @@
+<?xml version="1.0"?>
+<?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
+<package format="3">
+  <name>piezo_compensator</name>
+  <version>0.1.0</version>
+  <description>Feedforward compensator node: x = inverse MPI model of y_d every sample, weight swaps without a jump, databases of N_k samples.</description>
+  <maintainer email="maintainers@piezo-mpi.invalid">piezo_mpi maintainers</maintainer>
+  <license>Apache-2.0</license>
+
+  <exec_depend>rclpy</exec_depend>
+  <exec_depend>piezo_msgs</exec_depend>
+  <exec_depend>piezo_hysteresis</exec_depend>
+  <exec_depend>diagnostic_msgs</exec_depend>
+  <test_depend>python3-pytest</test_depend>
+
+  <export>
+    <build_type>ament_python</build_type>
+  </export>
+</package>

@@ -1,0 +1,178 @@
+"""`ros2 run piezo_compensator compensator`: x = Γ⁻¹[y_d] per sample, databases of (x, y), weight swaps.
+
+Data-driven: every desired chunk is answered at once with a command chunk carrying the
+same sample indices, so the loop runs at whatever pace the planner sets. Measured
+chunks are paired with the commands sent for the same indices and cut into databases.
+"""
+from __future__ import annotations
+
+import sys
+
+import numpy as np
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+from piezo_hysteresis import ModelError
+from piezo_hysteresis.compensator import FeedforwardCompensator
+from piezo_hysteresis.messages import chunk_to_msg, chunk_values, database_to_msg, weights_from_msg
+from piezo_hysteresis.parameters import AXIS, FRAME_ID, MODEL, SAMPLE_TIME, Spec, declare, structure_from
+from piezo_msgs.msg import Database, SampleChunk, Weights
+
+SPECS = (
+    AXIS, SAMPLE_TIME, FRAME_ID, *MODEL,
+    Spec("nominal_gain", 4.0 / 3.0, "y per x before the first weights [V/V] (XYZ200M: 20 V sensor / 15 V input)",
+         1e-6, 1e6),
+    Spec("x_min", -7.5, "Lowest command: amplifier input range [V]", -1e3, 1e3),
+    Spec("x_max", 7.5, "Highest command: amplifier input range [V]", -1e3, 1e3),
+    Spec("database_size", 1000, "Samples N_k per database", 10, 10_000_000),
+    Spec("slope_eps", 1e-3, "Required lower bound of incoming inverse-superposition slopes", 0.0, 1e3),
+    Spec("weights_delay", 100, "New weights take effect this many samples after the end of their database "
+         "(a fixed point of the sample stream, so runs are reproducible); -1 = on arrival", -1, 1_000_000),
+    Spec("history_samples", 65536, "Commands kept for pairing with late measurements", 1024, 10_000_000),
+)
+
+STREAM_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000, reliability=ReliabilityPolicy.RELIABLE)
+LATCHED_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+
+class CompensatorNode(Node):
+    def __init__(self, **node_options):
+        super().__init__("compensator", **node_options)
+        p = declare(self, SPECS)
+        if not p["x_min"] < p["x_max"]:
+            raise ModelError(f"x_min = {p['x_min']} must be below x_max = {p['x_max']}")
+        self.axis, self.sample_time, self.frame_id = p["axis"], p["sample_time"], p["frame_id"]
+        self.structure = structure_from(p)
+        self.core = FeedforwardCompensator(self.structure, p["nominal_gain"], (p["x_min"], p["x_max"]),
+                                           p["database_size"], p["slope_eps"])
+        self.weights_delay = p["weights_delay"]
+        self._history = np.zeros(p["history_samples"])
+        self.desired_gaps = 0
+        self.unpaired_measurements = 0
+        self.rejected_measurements = 0
+        self.databases_published = 0
+        self.rejected_weights = 0
+        self.last_rejection = ""
+        self.command_pub = self.create_publisher(SampleChunk, f"{self.axis}/command", STREAM_QOS)
+        self.database_pub = self.create_publisher(Database, f"{self.axis}/database", STREAM_QOS)
+        self.diagnostics_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
+        self.create_subscription(SampleChunk, f"{self.axis}/desired", self.on_desired, STREAM_QOS)
+        self.create_subscription(SampleChunk, f"{self.axis}/measured", self.on_measured, STREAM_QOS)
+        self.create_subscription(Weights, f"{self.axis}/weights", self.on_weights, LATCHED_QOS)
+        self.create_timer(1.0, self.publish_diagnostics)
+        self.get_logger().info(
+            f"axis {self.axis}: N_k = {self.core.database_size}, x in [{p['x_min']}, {p['x_max']}] V, "
+            f"{self.structure.n_parameters} model parameters; uncompensated (nominal gain "
+            f"{p['nominal_gain']:.4g}) until the first weights")
+
+    # callbacks ----------------------------------------------------------------
+    def on_desired(self, msg: SampleChunk) -> None:
+        first = int(msg.first_sample_index)
+        if first != self.core.next_sample_index:
+            # A lost or repeated chunk: the inverse keeps its state and continues; count it.
+            self.desired_gaps += 1
+            self.get_logger().warning(f"desired chunk starts at {first}, expected {self.core.next_sample_index}",
+                                      throttle_duration_sec=5.0)
+            self.core.resync(first)
+        x = self.core.command(chunk_values(msg))
+        idx = np.arange(first, first + x.shape[0]) % self._history.shape[0]
+        self._history[idx] = x
+        out = chunk_to_msg(SampleChunk(), self.axis, first, x, self.sample_time, msg.final)
+        out.header.stamp = self.get_clock().now().to_msg()
+        out.header.frame_id = self.frame_id
+        self.command_pub.publish(out)
+
+    def on_measured(self, msg: SampleChunk) -> None:
+        first = int(msg.first_sample_index)
+        y = chunk_values(msg)
+        newest = self.core.next_sample_index
+        if first + y.shape[0] > newest or first < newest - self._history.shape[0]:
+            self.unpaired_measurements += 1
+            self.get_logger().warning(f"measurement {first}..{first + y.shape[0] - 1} has no command on record",
+                                      throttle_duration_sec=5.0)
+            return
+        x = self._history[np.arange(first, first + y.shape[0]) % self._history.shape[0]]
+        try:
+            databases = self.core.record(first, x, y)
+        except ModelError as exc:
+            self.rejected_measurements += 1
+            self.get_logger().warning(f"measurement rejected: {exc}", throttle_duration_sec=5.0)
+            return
+        for database in databases:
+            out = database_to_msg(database, Database(), self.axis, self.sample_time, self.structure.output_unit)
+            out.header.stamp = self.get_clock().now().to_msg()
+            out.header.frame_id = self.frame_id
+            self.database_pub.publish(out)
+            self.databases_published += 1
+
+    def on_weights(self, msg: Weights) -> None:
+        apply_at = None
+        if self.weights_delay >= 0:
+            end = self.core.database_end(msg.database_index)
+            apply_at = None if end is None else end + self.weights_delay
+        try:
+            weights = weights_from_msg(msg)
+            late_before = self.core.late_weights
+            reason = self.core.offer_weights(weights, apply_at)
+        except ModelError as exc:
+            reason = str(exc)
+        if reason is None:
+            when = (f"at sample {apply_at}" if apply_at is not None and self.core.late_weights == late_before
+                    else f"now, before sample {self.core.next_sample_index}"
+                    + (" (late)" if self.core.late_weights > late_before else ""))
+            self.get_logger().info(f"weights of database {msg.database_index} (window {msg.window_size}) "
+                                   f"accepted: in effect {when}")
+        else:
+            self.rejected_weights += 1
+            self.last_rejection = reason
+            self.get_logger().warning(f"weights of database {msg.database_index} rejected: {reason}")
+
+    def publish_diagnostics(self) -> None:
+        status = DiagnosticStatus(name=f"piezo_compensator: axis {self.axis}", hardware_id=self.frame_id)
+        problems = []
+        if self.rejected_weights:
+            problems.append(f"{self.rejected_weights} weight sets rejected")
+        if self.core.held_samples:
+            problems.append(f"{self.core.held_samples} non-finite y_d held")
+        if self.desired_gaps or self.unpaired_measurements:
+            problems.append("sample gaps")
+        status.level = DiagnosticStatus.WARN if problems else DiagnosticStatus.OK
+        status.message = "; ".join(problems) or ("compensating" if self.core.compensating else "nominal gain")
+        values = {
+            "samples": self.core.next_sample_index, "compensating": self.core.compensating,
+            "weight_swaps": self.core.weights_swaps, "rejected_weights": self.rejected_weights,
+            "late_weights": self.core.late_weights,
+            "last_rejection": self.last_rejection, "clipped_samples": self.core.clipped_samples,
+            "held_samples": self.core.held_samples, "desired_gaps": self.desired_gaps,
+            "unpaired_measurements": self.unpaired_measurements, "databases_published": self.databases_published,
+        }
+        status.values = [KeyValue(key=k, value=str(v)) for k, v in values.items()]
+        array = DiagnosticArray(status=[status])
+        array.header.stamp = self.get_clock().now().to_msg()
+        self.diagnostics_pub.publish(array)
+
+
+def main(args=None):
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = CompensatorNode()
+        rclpy.spin(node)
+    except ModelError as exc:
+        print(f"compensator: {exc}", file=sys.stderr)
+        return 2
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

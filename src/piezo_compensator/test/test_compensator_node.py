@@ -1,0 +1,117 @@
+"""The compensator node's callbacks on hand-made messages (no processes, no spinning)."""
+import os
+
+import numpy as np
+import pytest
+
+os.environ.setdefault("ROS_DOMAIN_ID", "61")
+os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+
+import rclpy  # noqa: E402
+from rclpy.parameter import Parameter  # noqa: E402
+
+from piezo_compensator.compensator_node import CompensatorNode  # noqa: E402
+from piezo_hysteresis import MPIWeights, ModelError  # noqa: E402
+from piezo_hysteresis.identifier import IdentificationResult  # noqa: E402
+from piezo_hysteresis.messages import chunk_to_msg, result_to_weights_msg  # noqa: E402
+from piezo_hysteresis.parameters import MODEL, structure_from  # noqa: E402
+from piezo_msgs.msg import SampleChunk, Weights  # noqa: E402
+
+
+class Capture(list):
+    def publish(self, msg):
+        self.append(msg)
+
+
+@pytest.fixture(scope="module", autouse=True)
+def ros():
+    rclpy.init()
+    yield
+    rclpy.shutdown()
+
+
+@pytest.fixture
+def node():
+    n = CompensatorNode(parameter_overrides=[Parameter("database_size", value=100),
+                                             Parameter("x_min", value=-2.0), Parameter("x_max", value=2.0)])
+    n.command_pub, n.database_pub, n.diagnostics_pub = Capture(), Capture(), Capture()
+    yield n
+    n.destroy_node()
+
+
+def chunk(first, values, final=False):
+    return chunk_to_msg(SampleChunk(), "x", first, values, 1e-3, final)
+
+
+def default_structure():
+    return structure_from({**{s.name: s.default for s in MODEL}, "sample_time": 1e-3})
+
+
+def weights_msg(weights, index=0):
+    return result_to_weights_msg(IdentificationResult(index, 1, "solved", weights, 0.0, 0.0, 1),
+                                 weights.structure, Weights(), "x")
+
+
+def test_commands_keep_the_sample_indices_and_follow_the_nominal_gain(node):
+    node.on_desired(chunk(0, [0.0, 0.4, 0.8]))
+    node.on_desired(chunk(3, [1.2, 1.6], final=True))
+    first, second = node.command_pub
+    assert (first.first_sample_index, second.first_sample_index) == (0, 3)
+    assert second.final and not first.final
+    np.testing.assert_allclose(list(first.values) + list(second.values),
+                               np.array([0.0, 0.4, 0.8, 1.2, 1.6]) / (4.0 / 3.0))
+
+
+def test_commands_stay_within_limits_and_nan_is_held(node):
+    node.on_desired(chunk(0, [1.0, 10.0, float("nan"), -10.0, float("inf")]))
+    x = np.array(node.command_pub[0].values)
+    assert np.all(np.isfinite(x)) and x.min() >= -2.0 and x.max() <= 2.0
+    assert x[2] == x[1] == 2.0 and x[4] == x[3] == -2.0
+    assert node.core.held_samples == 2
+
+
+def test_measurements_become_databases_of_n_k_samples(node):
+    for first in range(0, 250, 10):
+        node.on_desired(chunk(first, np.full(10, 0.5)))
+        node.on_measured(chunk(first, np.full(10, 0.49)))
+    assert [d.database_index for d in node.database_pub] == [0, 1]
+    db = node.database_pub[1]
+    assert db.first_sample_index == 100 and len(db.x) == len(db.y) == 100
+    np.testing.assert_allclose(db.x, 0.5 / (4.0 / 3.0))
+
+
+def test_measurement_without_command_is_not_used(node):
+    node.on_measured(chunk(0, np.zeros(10)))
+    assert node.unpaired_measurements == 1 and not node.database_pub
+
+
+def test_valid_weights_are_swapped_in(node):
+    w = MPIWeights.nominal(default_structure(), 1.0)
+    node.on_weights(weights_msg(w))
+    assert node.core.compensating and node.rejected_weights == 0
+    node.on_desired(chunk(0, [1.5]))
+    assert node.command_pub[0].values[0] == pytest.approx(1.5)
+
+
+@pytest.mark.parametrize("corrupt, reason", [
+    (lambda m: setattr(m, "play_thresholds", list(m.play_thresholds)[:-1] + [99.0]), "structure"),
+    (lambda m: setattr(m, "creep_weights", [float("nan")] * len(m.creep_weights)), "non-finite"),
+    (lambda m: setattr(m, "play_weights", [1.0, -0.5] + list(m.play_weights)[2:]), "constraints"),
+    (lambda m: setattr(m, "status", Weights.STATUS_MAX_ITER), "status 1"),
+])
+def test_bad_weights_are_rejected_and_the_old_ones_kept(node, corrupt, reason):
+    msg = weights_msg(MPIWeights.nominal(default_structure(), 1.0))
+    corrupt(msg)
+    node.on_weights(msg)
+    assert not node.core.compensating and node.rejected_weights == 1
+    assert reason in node.last_rejection
+    node.publish_diagnostics()
+    status = node.diagnostics_pub[-1].status[0]
+    assert status.level == status.WARN and "rejected" in status.message
+
+
+def test_bad_parameters_raise():
+    with pytest.raises(ModelError, match="x_min"):
+        CompensatorNode(parameter_overrides=[Parameter("x_min", value=3.0), Parameter("x_max", value=1.0)])
+    with pytest.raises(ModelError, match="must be odd"):
+        CompensatorNode(parameter_overrides=[Parameter("model.n_superposition", value=4)])

@@ -1,0 +1,126 @@
+"""`ros2 run piezo_identifier identifier`: Database -> A_i, b_i -> window of N_t -> QP -> Weights.
+
+Weights are state: published reliable + transient_local with depth 1, so a compensator
+that starts (or restarts) late receives the current model at once. A database that
+cannot be used, or a solve that fails, publishes no weights; the reason goes to the log
+and /diagnostics, and the next good database recovers.
+"""
+from __future__ import annotations
+
+import sys
+
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+from piezo_hysteresis import ModelError, RecursiveIdentifier
+from piezo_hysteresis.messages import database_from_msg, result_to_weights_msg
+from piezo_hysteresis.parameters import AXIS, FRAME_ID, MODEL, SAMPLE_TIME, Spec, declare, structure_from
+from piezo_msgs.msg import Database, Weights
+
+SPECS = (
+    AXIS, SAMPLE_TIME, FRAME_ID, *MODEL,
+    Spec("window_size", 7, "Databases N_t summed per solve (Eq. 9); 1 = classic", 1, 10_000),
+    Spec("slope_eps", 1e-3, "Lower bound of the inverse-superposition partial sums", 1e-12, 1e3),
+    Spec("ridge", 0.0, "Tikhonov term relative to trace(A)/n (0 = the paper's QP)", 0.0, 1.0),
+    Spec("eps_abs", 1e-10, "ProxQP absolute tolerance", 1e-14, 1e-2),
+    Spec("max_iter", 10_000, "ProxQP iteration limit", 1, 10_000_000),
+)
+
+STREAM_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100, reliability=ReliabilityPolicy.RELIABLE)
+LATCHED_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+
+class IdentifierNode(Node):
+    def __init__(self, **node_options):
+        super().__init__("identifier", **node_options)
+        p = declare(self, SPECS)
+        self.axis, self.frame_id = p["axis"], p["frame_id"]
+        self.structure = structure_from(p)
+        self.core = RecursiveIdentifier(self.structure, p["window_size"], slope_eps=p["slope_eps"],
+                                        ridge=p["ridge"], eps_abs=p["eps_abs"], max_iter=p["max_iter"])
+        self.published = 0
+        self.failures = 0
+        self.rejected_databases = 0
+        self.last_result = None
+        self.last_problem = ""
+        self.weights_pub = self.create_publisher(Weights, f"{self.axis}/weights", LATCHED_QOS)
+        self.diagnostics_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
+        self.create_subscription(Database, f"{self.axis}/database", self.on_database, STREAM_QOS)
+        self.create_timer(1.0, self.publish_diagnostics)
+        self.get_logger().info(f"axis {self.axis}: N_t = {self.core.window_size}, "
+                               f"{self.structure.n_parameters} parameters, ProxQP warm-started")
+
+    def on_database(self, msg: Database) -> None:
+        try:
+            database = database_from_msg(msg)
+            if abs(msg.sample_time - self.structure.sample_time) > 1e-12 * self.structure.sample_time:
+                raise ModelError(f"sample time {msg.sample_time} s differs from the model's "
+                                 f"{self.structure.sample_time} s")
+            result = self.core.add_database(database.x, database.y, database.first_sample_index)
+        except ModelError as exc:
+            self.rejected_databases += 1
+            self.last_problem = f"database {msg.database_index} rejected: {exc}"
+            self.get_logger().warning(self.last_problem)
+            return
+        self.last_result = result
+        if not result.ok:
+            self.failures += 1
+            self.last_problem = f"database {msg.database_index}: {result.status}: {result.message}"
+            self.get_logger().warning(f"no new weights: {self.last_problem}")
+            return
+        out = result_to_weights_msg(result, self.structure, Weights(), self.axis)
+        out.database_index = int(msg.database_index)
+        out.header.stamp = self.get_clock().now().to_msg()
+        out.header.frame_id = self.frame_id
+        self.weights_pub.publish(out)
+        self.published += 1
+        self.get_logger().info(f"database {msg.database_index}: weights published (window {result.window_size}, "
+                               f"cost {result.cost:.3g} V^2, {result.iterations} iterations, "
+                               f"{result.solve_time * 1e3:.2f} ms)"
+                               + (f"; {result.message}" if result.message else ""))
+
+    def publish_diagnostics(self) -> None:
+        status = DiagnosticStatus(name=f"piezo_identifier: axis {self.axis}", hardware_id=self.frame_id)
+        r = self.last_result
+        healthy = r is None or r.ok
+        status.level = DiagnosticStatus.OK if healthy and not self.rejected_databases else DiagnosticStatus.WARN
+        status.message = ("waiting for the first database" if r is None else
+                          f"last solve: {r.status}" + ("" if r.ok else f" ({r.message})"))
+        values = {
+            "databases": self.core.n_databases_, "weights_published": self.published,
+            "failed_solves": self.failures, "rejected_databases": self.rejected_databases,
+            "last_problem": self.last_problem,
+            "last_solve_time_ms": "" if r is None else f"{r.solve_time * 1e3:.3f}",
+            "last_cost": "" if r is None else f"{r.cost:.6g}",
+            "last_iterations": "" if r is None else r.iterations,
+        }
+        status.values = [KeyValue(key=k, value=str(v)) for k, v in values.items()]
+        array = DiagnosticArray(status=[status])
+        array.header.stamp = self.get_clock().now().to_msg()
+        self.diagnostics_pub.publish(array)
+
+
+def main(args=None):
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = IdentifierNode()
+        rclpy.spin(node)
+    except ModelError as exc:
+        print(f"identifier: {exc}", file=sys.stderr)
+        return 2
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

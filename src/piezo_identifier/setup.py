@@ -1,0 +1,22 @@
+from setuptools import find_packages, setup
+
+package_name = "piezo_identifier"
+
+setup(
+    name=package_name,
+    version="0.1.0",
+    packages=find_packages(exclude=["test"]),
+    data_files=[
+        ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
+        ("share/" + package_name, ["package.xml"]),
+        ("share/" + package_name + "/config", ["config/identifier.yaml"]),
+    ],
+    install_requires=["setuptools"],
+    zip_safe=True,
+    maintainer="piezo_mpi maintainers",
+    maintainer_email="maintainers@piezo-mpi.invalid",
+    description="Recursive identifier node: per-database A_i, b_i, window of N_t, Kuhnen-constrained QP by ProxQP, weights published latched.",
+    license="Apache-2.0",
+    extras_require={"test": ["pytest"]},
+    entry_points={"console_scripts": ["identifier = piezo_identifier.identifier_node:main"]},
+)

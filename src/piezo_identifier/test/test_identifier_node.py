@@ -1,0 +1,87 @@
+"""The identifier node's callback on hand-made Database messages."""
+import os
+
+import numpy as np
+import pytest
+
+os.environ.setdefault("ROS_DOMAIN_ID", "62")
+os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+
+import rclpy  # noqa: E402
+from rclpy.parameter import Parameter  # noqa: E402
+
+from piezo_hysteresis import invert, simulate  # noqa: E402
+from piezo_hysteresis.compensator import Database  # noqa: E402
+from piezo_hysteresis.messages import database_to_msg, weights_from_msg  # noqa: E402
+from piezo_hysteresis.stage import Stage  # noqa: E402
+from piezo_hysteresis.trajectory import PickAndPlace  # noqa: E402
+from piezo_identifier.identifier_node import IdentifierNode  # noqa: E402
+from piezo_msgs.msg import Database as DatabaseMsg  # noqa: E402
+
+
+class Capture(list):
+    def publish(self, msg):
+        self.append(msg)
+
+
+@pytest.fixture(scope="module", autouse=True)
+def ros():
+    rclpy.init()
+    yield
+    rclpy.shutdown()
+
+
+@pytest.fixture
+def node():
+    n = IdentifierNode(parameter_overrides=[Parameter("window_size", value=3)])
+    n.weights_pub, n.diagnostics_pub = Capture(), Capture()
+    yield n
+    n.destroy_node()
+
+
+@pytest.fixture(scope="module")
+def stage_data():
+    y_d = PickAndPlace((-3, -1, 0, 1, 3), seed=2).generate(4000)
+    plant = Stage()["x"]
+    x = y_d / plant.nominal_gain
+    _, y = plant.run(x)
+    return x, y
+
+
+def db_msg(x, y, index, first):
+    return database_to_msg(Database(index, first, x, y), DatabaseMsg(), "x", 1e-3, "V")
+
+
+def test_each_database_publishes_valid_weights(node, stage_data):
+    x, y = stage_data
+    for i in range(4):
+        node.on_database(db_msg(x[i * 1000:(i + 1) * 1000], y[i * 1000:(i + 1) * 1000], i, i * 1000))
+    assert [m.database_index for m in node.weights_pub] == [0, 1, 2, 3]
+    assert [m.window_size for m in node.weights_pub] == [1, 2, 3, 3]
+    last = node.weights_pub[-1]
+    assert last.status == last.STATUS_SOLVED and last.solve_time > 0
+    weights = weights_from_msg(last).validate()
+    assert np.all(np.isfinite(invert(weights, np.linspace(-3, 3, 50))))
+    y_hat, _ = simulate(weights, x)
+    assert np.linalg.norm(y - y_hat) / np.linalg.norm(y) < 0.05
+
+
+@pytest.mark.parametrize("corrupt, reason", [
+    (lambda m: setattr(m, "y", [float("nan")] + list(m.y)[1:]), "non-finite"),
+    (lambda m: setattr(m, "y", list(m.y)[:-1]), "x has 1000 samples, y has 999"),
+    (lambda m: setattr(m, "sample_time", 2e-3), "sample time"),
+    (lambda m: (setattr(m, "x", list(m.x)[:5]), setattr(m, "y", list(m.y)[:5])), "at least"),
+])
+def test_bad_database_publishes_nothing_and_says_why(node, stage_data, corrupt, reason):
+    x, y = stage_data
+    msg = db_msg(x[:1000], y[:1000], 0, 0)
+    corrupt(msg)
+    node.on_database(msg)
+    assert not node.weights_pub and reason in node.last_problem
+    node.publish_diagnostics()
+    status = node.diagnostics_pub[-1].status[0]
+    assert status.level == status.WARN
+    assert any(kv.key == "rejected_databases" and kv.value == "1" for kv in status.values)
+    # the next good database recovers
+    node.on_database(db_msg(x[1000:2000], y[1000:2000], 1, 1000))
+    assert len(node.weights_pub) == 1

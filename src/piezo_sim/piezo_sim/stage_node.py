@@ -1,0 +1,132 @@
+"""`ros2 run piezo_sim stage`: the simulated XYZ200M, driven by arriving command chunks.
+
+Each axis answers every command chunk with a measured chunk of the same sample indices
+(strain-gauge volts), so the loop can run faster than real time. A gap in the command
+indices is simulated as the amplifier holding its last input for the missing samples
+(time passes on a real stage too) and is counted on /diagnostics.
+"""
+from __future__ import annotations
+
+import dataclasses
+import sys
+
+import numpy as np
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+from piezo_hysteresis import ModelError
+from piezo_hysteresis.messages import chunk_to_msg, chunk_values
+from piezo_hysteresis.parameters import FRAME_ID, Spec, declare
+from piezo_hysteresis.stage import AXES, DEFAULT_AXES, AxisPlant
+from piezo_msgs.msg import SampleChunk
+
+STREAM_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000, reliability=ReliabilityPolicy.RELIABLE)
+
+
+def axis_specs(axis: str):
+    """One parameter per physical quantity of the axis, defaults from stage.DEFAULT_AXES."""
+    defaults = DEFAULT_AXES[axis]
+    for field in dataclasses.fields(defaults):
+        value = getattr(defaults, field.name)
+        yield Spec(f"{axis}.{field.name}", value, f"axis {axis}: {field.name.replace('_', ' ')}")
+
+
+class AxisChannel:
+    def __init__(self, node: "StageNode", axis: str, plant: AxisPlant):
+        self.node, self.axis, self.plant = node, axis, plant
+        self.next_index = 0
+        self.gaps = 0
+        self.repeats = 0
+        self.rejected = 0
+        self.last_command = 0.0
+        self.samples = 0
+        self.publisher = node.create_publisher(SampleChunk, f"{axis}/measured", STREAM_QOS)
+        node.create_subscription(SampleChunk, f"{axis}/command", self.on_command, STREAM_QOS)
+
+    def on_command(self, msg: SampleChunk) -> None:
+        first = int(msg.first_sample_index)
+        x = chunk_values(msg)
+        if not np.all(np.isfinite(x)):
+            self.rejected += 1
+            self.node.get_logger().error(f"axis {self.axis}: non-finite command at {first} ignored; "
+                                         "the amplifier holds its input", throttle_duration_sec=5.0)
+            x = np.where(np.isfinite(x), x, self.last_command)
+        if first < self.next_index:
+            self.repeats += 1
+            return
+        if first > self.next_index:
+            self.gaps += 1
+            self.node.get_logger().warning(f"axis {self.axis}: commands {self.next_index}..{first - 1} missing; "
+                                           "holding the last input", throttle_duration_sec=5.0)
+            self.plant.run(np.full(first - self.next_index, self.last_command))
+        _, y = self.plant.run(x)
+        self.next_index = first + x.shape[0]
+        self.samples += x.shape[0]
+        if x.size:
+            self.last_command = float(self.plant.clip_input(x[-1:])[0])
+        out = chunk_to_msg(SampleChunk(), self.axis, first, y, msg.sample_time, msg.final)
+        out.header.stamp = self.node.get_clock().now().to_msg()
+        out.header.frame_id = self.node.frame_id
+        self.publisher.publish(out)
+
+
+class StageNode(Node):
+    def __init__(self, **node_options):
+        super().__init__("stage", **node_options)
+        specs = [FRAME_ID, Spec("axes", list(AXES), "Axes to simulate (subsets of x, y, z)"),
+                 Spec("seed", 0, "Offset added to every axis' noise seed", 0, 2**31 - 1)]
+        p = declare(self, specs)
+        axes = list(p["axes"])
+        unknown = [a for a in axes if a not in AXES]
+        if unknown or not axes:
+            raise ModelError(f"parameter axes = {axes}: choose among {list(AXES)}")
+        self.frame_id = p["frame_id"]
+        self.channels = {}
+        for axis in axes:
+            values = declare(self, list(axis_specs(axis)))
+            fields = {k.split(".", 1)[1]: v for k, v in values.items()}
+            fields["seed"] = int(fields["seed"]) + 1000 * p["seed"]
+            params = dataclasses.replace(DEFAULT_AXES[axis], **fields)
+            self.channels[axis] = AxisChannel(self, axis, AxisPlant(params))
+        self.diagnostics_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
+        self.create_timer(1.0, self.publish_diagnostics)
+        self.get_logger().info(f"simulated XYZ200M axes {axes}: waiting for commands")
+
+    def publish_diagnostics(self) -> None:
+        array = DiagnosticArray()
+        array.header.stamp = self.get_clock().now().to_msg()
+        for axis, ch in self.channels.items():
+            status = DiagnosticStatus(name=f"piezo_sim: axis {axis}", hardware_id=self.frame_id)
+            bad = ch.gaps or ch.repeats or ch.rejected
+            status.level = DiagnosticStatus.WARN if bad else DiagnosticStatus.OK
+            status.message = "command gaps or rejected commands" if bad else "ok"
+            status.values = [KeyValue(key=k, value=str(v)) for k, v in {
+                "samples": ch.samples, "gaps": ch.gaps, "repeats": ch.repeats,
+                "non_finite_commands": ch.rejected}.items()]
+            array.status.append(status)
+        self.diagnostics_pub.publish(array)
+
+
+def main(args=None):
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = StageNode()
+        rclpy.spin(node)
+    except ModelError as exc:
+        print(f"stage: {exc}", file=sys.stderr)
+        return 2
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,22 @@
+from setuptools import find_packages, setup
+
+package_name = "piezo_sim"
+
+setup(
+    name=package_name,
+    version="0.1.0",
+    packages=find_packages(exclude=["test"]),
+    data_files=[
+        ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
+        ("share/" + package_name, ["package.xml"]),
+        ("share/" + package_name + "/config", ["config/stage.yaml"]),
+    ],
+    install_requires=["setuptools"],
+    zip_safe=True,
+    maintainer="piezo_mpi maintainers",
+    maintainer_email="maintainers@piezo-mpi.invalid",
+    description="Simulated Cedrat XYZ200M stage node: three MPI + creep axes, amplifier, strain-gauge sensor with noise and quantisation.",
+    license="Apache-2.0",
+    extras_require={"test": ["pytest"]},
+    entry_points={"console_scripts": ["stage = piezo_sim.stage_node:main"]},
+)

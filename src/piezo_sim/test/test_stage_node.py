@@ -1,0 +1,80 @@
+"""The stage node on hand-made command chunks."""
+import os
+
+import numpy as np
+import pytest
+
+os.environ.setdefault("ROS_DOMAIN_ID", "63")
+os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+
+import rclpy  # noqa: E402
+from rclpy.parameter import Parameter  # noqa: E402
+
+from piezo_hysteresis import ModelError  # noqa: E402
+from piezo_hysteresis.messages import chunk_to_msg  # noqa: E402
+from piezo_msgs.msg import SampleChunk  # noqa: E402
+from piezo_sim.stage_node import StageNode  # noqa: E402
+
+
+class Capture(list):
+    def publish(self, msg):
+        self.append(msg)
+
+
+@pytest.fixture(scope="module", autouse=True)
+def ros():
+    rclpy.init()
+    yield
+    rclpy.shutdown()
+
+
+def make(**overrides):
+    node = StageNode(parameter_overrides=[Parameter(k, value=v) for k, v in overrides.items()])
+    for ch in node.channels.values():
+        ch.publisher = Capture()
+    return node
+
+
+def cmd(first, values, axis="x"):
+    return chunk_to_msg(SampleChunk(), axis, first, values, 1e-3)
+
+
+def test_measurements_answer_commands_with_the_same_indices():
+    node = make(axes=["x", "z"])
+    x = node.channels["x"]
+    x.on_command(cmd(0, np.full(10, 2.0)))
+    x.on_command(cmd(10, np.full(10, 2.0)))
+    out = x.publisher
+    assert [m.first_sample_index for m in out] == [0, 10] and len(out[1].values) == 10
+    y = np.array(out[1].values)
+    assert 1.5 < y.mean() < 3.5          # about 20 V sensor / 15 V input times 2 V, less hysteresis
+    q = node.channels["x"].plant.quantum_v
+    np.testing.assert_allclose(y / q, np.round(y / q), atol=1e-9)   # quantised
+    assert not node.channels["z"].publisher
+    node.destroy_node()
+
+
+def test_gap_is_simulated_as_held_input_and_counted():
+    node = make(axes=["x"])
+    ch = node.channels["x"]
+    ch.on_command(cmd(0, np.full(10, 1.0)))
+    ch.on_command(cmd(50, np.full(10, 1.0)))
+    ch.on_command(cmd(50, np.full(10, 1.0)))
+    assert ch.gaps == 1 and ch.repeats == 1 and ch.next_index == 60
+    assert [m.first_sample_index for m in ch.publisher] == [0, 50]
+    node.destroy_node()
+
+
+def test_non_finite_command_never_reaches_the_plant():
+    node = make(axes=["x"])
+    ch = node.channels["x"]
+    ch.on_command(cmd(0, [1.0, float("nan"), 1.0]))
+    assert ch.rejected == 1 and np.all(np.isfinite(ch.publisher[0].values))
+    node.destroy_node()
+
+
+def test_axis_parameters_are_validated():
+    with pytest.raises(ModelError, match="axes"):
+        make(axes=["w"])
+    with pytest.raises(ModelError, match="sensor_noise_v"):
+        make(axes=["x"], **{"x.sensor_noise_v": -1.0})

@@ -1,0 +1,18 @@
+# trajectory_planner planner: pick-and-place y_d in chunks (paper Sec. 5.2).
+planner:
+  ros__parameters:
+    axis: "x"          # quoted: YAML reads a bare y as a boolean
+    sample_time: 0.001          # [s] 1 kHz as in the paper
+    frame_id: stage
+    move_time_min: 0.4          # [s] quintic move durations are drawn in [min, max]
+    move_time_max: 1.2
+    dwell_time_min: 0.3         # [s] stationary dwells
+    dwell_time_max: 1.0
+    order: random               # random (seeded) or cyclic
+    seed: 0
+    duration: 60.0              # [s] 0 = endless
+    rate_factor: 1.0            # 1 = real time; > 1 faster for tests
+    chunk_size: 10              # samples per message (see README: chosen by measurement)
+    start_when: ["desired:1"]   # topic:subscribers that must be matched before sample 0
+    exit_when_done: true
+    final_states: [-3.0, -1.0, 0.0, 1.0, 3.0]

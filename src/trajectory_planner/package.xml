@@ -1,0 +1,18 @@
+<?xml version="1.0"?>
+<?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
+<package format="3">
+  <name>trajectory_planner</name>
+  <version>0.1.0</version>
+  <description>Pick-and-place trajectory planner: quintic moves between final states with dwells (paper Sec. 5.2), published in indexed chunks.</description>
+  <maintainer email="maintainers@piezo-mpi.invalid">piezo_mpi maintainers</maintainer>
+  <license>Apache-2.0</license>
+
+  <exec_depend>rclpy</exec_depend>
+  <exec_depend>piezo_msgs</exec_depend>
+  <exec_depend>piezo_hysteresis</exec_depend>
+  <test_depend>python3-pytest</test_depend>
+
+  <export>
+    <build_type>ament_python</build_type>
+  </export>
+</package>

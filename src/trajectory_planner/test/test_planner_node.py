@@ -1,0 +1,98 @@
+"""The planner node: consecutive indices whatever the timer does, and a final chunk."""
+import os
+
+import numpy as np
+import pytest
+
+os.environ.setdefault("ROS_DOMAIN_ID", "64")
+os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+
+import rclpy  # noqa: E402
+from rclpy.parameter import Parameter  # noqa: E402
+
+import trajectory_planner.planner_node as planner_node  # noqa: E402
+from piezo_hysteresis import ModelError  # noqa: E402
+
+
+class Capture(list):
+    def publish(self, msg):
+        self.append(msg)
+
+
+class FakeClock:
+    def __init__(self):
+        self.now = 100.0
+
+    def __call__(self):
+        return self.now
+
+
+@pytest.fixture(scope="module", autouse=True)
+def ros():
+    rclpy.init()
+    yield
+    rclpy.shutdown()
+
+
+@pytest.fixture
+def clock(monkeypatch):
+    c = FakeClock()
+    monkeypatch.setattr(planner_node.time, "monotonic", c)
+    return c
+
+
+def make(**overrides):
+    defaults = {"duration": 1.0, "chunk_size": 10, "start_when": ["desired:0"]}
+    defaults.update(overrides)
+    node = planner_node.PlannerNode(parameter_overrides=[Parameter(k, value=v) for k, v in defaults.items()])
+    node.publisher = Capture()
+    return node
+
+
+def test_late_ticks_catch_up_without_losing_samples(clock):
+    node = make()
+    node._tick()                      # starts the clock, publishes sample 0's chunk when due
+    for dt in (0.004, 0.003, 0.028, 0.0, 0.2, 0.011, 0.9):   # irregular timer, a 28 ms and a 200 ms gap
+        clock.now += dt
+        node._tick()
+    firsts = [m.first_sample_index for m in node.publisher]
+    sizes = [len(m.values) for m in node.publisher]
+    assert firsts == list(range(0, 1000, 10)) and set(sizes) == {10}
+    assert node.publisher[-1].final and not any(m.final for m in node.publisher[:-1])
+    assert node.done
+    values = np.concatenate([m.values for m in node.publisher])
+    np.testing.assert_array_equal(values, node.stream.chunk(0, 1000))
+    node.destroy_node()
+
+
+def test_rate_factor_runs_faster_than_real_time(clock):
+    node = make(rate_factor=10.0)
+    node._tick()
+    clock.now += 0.05                 # 50 ms wall = 500 samples at 10x
+    node._tick()
+    assert sum(len(m.values) for m in node.publisher) == 500
+    node.destroy_node()
+
+
+def test_waits_for_subscribers(clock):
+    node = make(start_when=["desired:3"])
+    clock.now += 1.0
+    node._tick()
+    assert not node.publisher and node.t_start is None
+    node.destroy_node()
+
+
+def test_trajectory_is_seeded_and_within_the_final_states(clock):
+    a, b = make(seed=5, duration=5.0), make(seed=5, duration=5.0)
+    ya, yb = a.stream.chunk(0, 5000), b.stream.chunk(0, 5000)
+    np.testing.assert_array_equal(ya, yb)
+    assert ya.min() >= -3.0 and ya.max() <= 3.0
+    a.destroy_node()
+    b.destroy_node()
+
+
+def test_bad_parameters_raise(clock):
+    with pytest.raises(ModelError, match="min <= max"):
+        make(move_time_min=2.0, move_time_max=1.0)
+    with pytest.raises(ModelError, match="topic:count"):
+        make(start_when=["desired"])

@@ -1,0 +1,129 @@
+"""`ros2 run trajectory_planner planner`: pick-and-place y_d(k) in chunks, paced by a rate factor.
+
+Timers on these machines drop missed periods (gaps of 10-28 ms were seen), so the node
+never assumes one chunk per tick: on every tick it publishes every chunk that is due by
+the wall clock (times the rate factor) and not yet sent. Sample indices are therefore
+consecutive whatever the timer does, and a rate factor > 1 runs faster than real time.
+"""
+from __future__ import annotations
+
+import math
+import sys
+import time
+
+import rclpy
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+from piezo_hysteresis import ModelError
+from piezo_hysteresis.messages import chunk_to_msg
+from piezo_hysteresis.parameters import AXIS, FRAME_ID, SAMPLE_TIME, Spec, declare
+from piezo_hysteresis.trajectory import PickAndPlace, TrajectoryStream
+from piezo_msgs.msg import SampleChunk
+
+SPECS = (
+    AXIS, SAMPLE_TIME, FRAME_ID,
+    Spec("final_states", [-3.0, -1.0, 0.0, 1.0, 3.0], "Final states y_{d,f} [V] (sensor volts)"),
+    Spec("move_time_min", 0.4, "Shortest quintic move [s]", 1e-3, 100.0),
+    Spec("move_time_max", 1.2, "Longest quintic move [s]", 1e-3, 100.0),
+    Spec("dwell_time_min", 0.3, "Shortest dwell [s]", 0.0, 100.0),
+    Spec("dwell_time_max", 1.0, "Longest dwell [s]", 0.0, 100.0),
+    Spec("order", "random", "Order of the final states", choices=("cyclic", "random")),
+    Spec("seed", 0, "Seed of move/dwell times and random order", 0, 2**31 - 1),
+    Spec("duration", 60.0, "Length of the run [s]; 0 = endless", 0.0, 1e6),
+    Spec("rate_factor", 1.0, "Simulated seconds per wall second (1 = real time)", 0.01, 100.0),
+    Spec("chunk_size", 10, "Samples per message", 1, 10000),
+    Spec("start_when", ["desired:1"], "Wait until each 'topic:n' has n subscribers before sample 0"),
+    Spec("exit_when_done", True, "Exit after the last sample of a finite run"),
+)
+
+
+class PlannerNode(Node):
+    def __init__(self, **node_options):
+        super().__init__("planner", **node_options)
+        p = declare(self, SPECS)
+        if p["move_time_min"] > p["move_time_max"] or p["dwell_time_min"] > p["dwell_time_max"]:
+            raise ModelError("move/dwell time ranges need min <= max")
+        self.axis, self.sample_time, self.frame_id = p["axis"], p["sample_time"], p["frame_id"]
+        self.chunk_size, self.rate_factor = p["chunk_size"], p["rate_factor"]
+        self.exit_when_done = p["exit_when_done"]
+        trajectory = PickAndPlace(tuple(p["final_states"]), (p["move_time_min"], p["move_time_max"]),
+                                  (p["dwell_time_min"], p["dwell_time_max"]), p["order"], p["seed"], self.sample_time)
+        self.stream = TrajectoryStream(trajectory)
+        self.total = math.inf if p["duration"] == 0 else int(round(p["duration"] / self.sample_time))
+        self.start_when = [self._parse_wait(item) for item in p["start_when"]]
+        qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000, reliability=ReliabilityPolicy.RELIABLE)
+        self.topic = f"{self.axis}/desired"
+        self.publisher = self.create_publisher(SampleChunk, self.topic, qos)
+        self.next_index = 0
+        self.t_start = None
+        self.done = False
+        period = self.chunk_size * self.sample_time / self.rate_factor
+        self.timer = self.create_timer(period, self._tick)
+        self.get_logger().info(
+            f"axis {self.axis}: {len(trajectory.final_states)} final states {trajectory.final_states}, "
+            f"{'endless' if self.total == math.inf else f'{self.total} samples'}, chunk {self.chunk_size}, "
+            f"rate factor {self.rate_factor:g}; waiting for {', '.join(f'{t}>={n}' for t, n in self.start_when)}")
+
+    def _parse_wait(self, item: str):
+        topic, _, count = item.rpartition(":")
+        if not topic or not count.isdigit():
+            raise ModelError(f"start_when entry {item!r} must be 'topic:count'")
+        if not topic.startswith("/"):
+            topic = self.resolve_topic_name(topic)
+        return topic, int(count)
+
+    def _ready(self) -> bool:
+        return all(self.count_subscribers(topic) >= n for topic, n in self.start_when)
+
+    def _tick(self):
+        if self.done:
+            return
+        if self.t_start is None:
+            if not self._ready():
+                return
+            self.t_start = time.monotonic()
+            self.get_logger().info("subscribers ready: starting at sample 0")
+        due = int((time.monotonic() - self.t_start) * self.rate_factor / self.sample_time) + 1
+        due = min(due, self.total)
+        while self.next_index < due:
+            count = int(min(self.chunk_size, self.total - self.next_index))
+            if self.next_index + count > due and self.next_index + count < self.total:
+                break  # publish whole chunks only, except the last one
+            final = self.next_index + count >= self.total
+            msg = chunk_to_msg(SampleChunk(), self.axis, self.next_index,
+                               self.stream.chunk(self.next_index, count), self.sample_time, final)
+            msg.header.stamp = self.get_clock().now().to_msg()
+            msg.header.frame_id = self.frame_id
+            self.publisher.publish(msg)
+            self.next_index += count
+            if final:
+                self.done = True
+                self.get_logger().info(f"published all {self.next_index} samples")
+                break
+
+
+def main(args=None):
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = PlannerNode()
+        while rclpy.ok() and not (node.done and node.exit_when_done):
+            rclpy.spin_once(node, timeout_sec=0.1)
+        if node.done:
+            time.sleep(0.5)  # let reliable delivery of the last chunks finish before the writer goes
+    except ModelError as exc:
+        print(f"planner: {exc}", file=sys.stderr)
+        return 2
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
