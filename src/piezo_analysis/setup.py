@@ -9,13 +9,19 @@ setup(
     data_files=[
         ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
         ("share/" + package_name, ["package.xml"]),
+        ("share/" + package_name + "/config", ["config/recorder.yaml"]),
+        ("share/" + package_name + "/launch", ["launch/loop.launch.py"]),
     ],
-    install_requires=["setuptools", "numpy", "scipy", "tqdm"],
+    install_requires=["setuptools", "numpy", "scipy", "tqdm", "rosbags", "matplotlib"],
     zip_safe=True,
     maintainer="piezo_mpi maintainers",
     maintainer_email="maintainers@piezo-mpi.invalid",
     description="Offline tools: closed-loop simulation, recordings, experiments, diagnosis.",
     license="Apache-2.0",
     extras_require={"test": ["pytest"]},
-    entry_points={"console_scripts": ["demo = piezo_analysis.demo:main"]},
+    entry_points={"console_scripts": [
+        "demo = piezo_analysis.demo:main",
+        "recorder = piezo_analysis.recorder_node:main",
+        "run_loop = piezo_analysis.run_loop:main",
+    ]},
 )

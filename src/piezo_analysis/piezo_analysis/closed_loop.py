@@ -2,7 +2,8 @@
 
 It drives the very core objects the ROS nodes own (FeedforwardCompensator,
 RecursiveIdentifier, AxisPlant), database by database, much faster than real time.
-New weights take effect at the first sample after the database that produced them.
+New weights take effect ``weights_delay`` samples after the end of the database that
+produced them, as in the compensator node, so offline and ROS runs match sample for sample.
 """
 from __future__ import annotations
 
@@ -40,11 +41,14 @@ class LoopRecord:
 
 
 def run_closed_loop(y_desired: np.ndarray, plant: AxisPlant, compensator: FeedforwardCompensator,
-                    identifier: RecursiveIdentifier | None, progress=None) -> LoopRecord:
+                    identifier: RecursiveIdentifier | None, progress=None, weights_delay: int = 100) -> LoopRecord:
     """Track ``y_desired`` (shape (N,)) with online re-identification; ``identifier=None`` = uncompensated.
 
     Parameters
     ----------
+    weights_delay : int
+        Samples after the end of a database at which its weights take effect (the
+        compensator node's ``weights_delay``; the ROS loop uses the same rule).
     progress : callable, optional
         Called with the number of samples done after each database (e.g. a tqdm update).
     """
@@ -64,7 +68,8 @@ def run_closed_loop(y_desired: np.ndarray, plant: AxisPlant, compensator: Feedfo
             result = identifier.add_database(database.x, database.y, database.first_sample_index)
             record.results.append(result)
             if result.ok:
-                reason = compensator.offer_weights(result.weights)
+                reason = compensator.offer_weights(
+                    result.weights, database.first_sample_index + database.x.shape[0] + weights_delay)
                 if reason:
                     raise RuntimeError(f"identified weights were refused by the compensator: {reason}")
         if progress is not None:

@@ -1,15 +1,17 @@
-"""`ros2 run piezo_analysis demo`: the core on a simulated pick-and-place run, offline.
+"""`ros2 run piezo_analysis demo` (what `make demo` runs): the tracking loop over ROS 2, recorded and plotted.
 
-60 s of the paper's set B ({-3, -1, 0, 1, 3} sensor volts) on the simulated X axis,
-N_k = 1000, N_t = 7, against the same trajectory uncompensated. Prints the tracking NRMSE
-per database and overall.
+60 s of the paper's set B ({-3, -1, 0, 1, 3} sensor volts) on the simulated X axis with
+N_k = 1000 and N_t = 7: five processes (stage, identifier, compensator, recorder,
+planner), a rosbag2 of every topic, then from the bag alone the tracking NRMSE per
+database, the same trajectory uncompensated, and a plot like the paper's Fig. 6.
+`--offline` runs the same core objects without ROS, much faster than real time.
 """
 from __future__ import annotations
 
-import argparse
+import datetime
+import pathlib
 import sys
 
-import numpy as np
 from tqdm import tqdm
 
 from piezo_hysteresis import RecursiveIdentifier, paper_structure
@@ -18,45 +20,78 @@ from piezo_hysteresis.stage import Stage
 from piezo_hysteresis.trajectory import PickAndPlace
 
 from .closed_loop import run_closed_loop
+from .run_loop import config_from, parser, run
 
-SET_B = (-3.0, -1.0, 0.0, 1.0, 3.0)
+SETS = {"a": (-3.0, 0.0, 3.0), "b": (-3.0, -1.0, 0.0, 1.0, 3.0)}
 
 
-def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--duration", type=float, default=60.0, help="simulated seconds (default 60)")
-    parser.add_argument("--database-size", type=int, default=1000, help="N_k (default 1000)")
-    parser.add_argument("--window", type=int, default=7, help="N_t (default 7)")
-    parser.add_argument("--seed", type=int, default=0)
-    args = parser.parse_args(argv)
-    if args.duration <= 0 or args.database_size < 50 or args.window < 1:
-        parser.error("need duration > 0, database size >= 50, window >= 1")
+def print_table(per_unc, per_comp) -> None:
+    print(" database   uncompensated   compensated")
+    for i, (u, c) in enumerate(zip(per_unc, per_comp)):
+        print(f"{i:9d}   {u:13.4f}   {c:11.4f}")
 
+
+def offline(args) -> int:
     sample_time = 1e-3
-    y_d = PickAndPlace(SET_B, seed=args.seed, sample_time=sample_time).generate(int(round(args.duration / sample_time)))
+    y_d = PickAndPlace(SETS[args.trajectory_set], seed=args.seed, sample_time=sample_time).generate(
+        int(round(args.duration / sample_time)))
     structure = paper_structure(max_abs_input=3.0, y_min=-3.3, y_max=3.3, sample_time=sample_time)
     records = {}
     for label, identify in (("uncompensated", False), ("compensated", True)):
-        plant = Stage(seed=args.seed)["x"]
-        compensator = FeedforwardCompensator(structure, plant.nominal_gain, (plant.params.input_min_v,
-                                             plant.params.input_max_v), args.database_size)
+        plant = Stage(seed=args.seed)[args.axis]
+        compensator = FeedforwardCompensator(structure, plant.nominal_gain,
+                                             (plant.params.input_min_v, plant.params.input_max_v), args.database_size)
         identifier = RecursiveIdentifier(structure, args.window) if identify else None
-        with tqdm(total=y_d.size, desc=f"{label:>13}", unit="sample", unit_scale=True, leave=False,
-                  disable=None) as bar:
+        with tqdm(total=y_d.size, desc=f"{label:>13}", unit="sample", unit_scale=True, leave=False) as bar:
             records[label] = run_closed_loop(y_d, plant, compensator, identifier, progress=bar.update)
-
     comp, unc = records["compensated"], records["uncompensated"]
-    print(f"Set B, X axis, {args.duration:g} s, N_k = {args.database_size}, N_t = {args.window}")
-    print(" database   uncompensated   compensated")
-    for i, (u, c) in enumerate(zip(unc.nrmse_per_database(), comp.nrmse_per_database())):
-        print(f"{i:9d}   {u:13.4f}   {c:11.4f}")
+    print(f"offline: set {args.trajectory_set.upper()}, axis {args.axis}, {args.duration:g} s, "
+          f"N_k = {args.database_size}, N_t = {args.window}")
+    print_table(unc.nrmse_per_database(), comp.nrmse_per_database())
     print(f"NRMSE over the whole run:      uncompensated {unc.nrmse():.4f}   compensated {comp.nrmse():.4f}")
     print(f"NRMSE from database 3 on:      uncompensated {unc.nrmse(3):.4f}   compensated {comp.nrmse(3):.4f}"
           f"   (factor {unc.nrmse(3) / comp.nrmse(3):.1f})")
-    failed = [r for r in comp.results if not r.ok]
-    if failed:
-        print(f"{len(failed)} of {len(comp.results)} identifications gave no weights: "
-              + "; ".join(sorted({f'{r.status}: {r.message}' for r in failed})))
+    return 0
+
+
+def main(argv=None) -> int:
+    ap = parser(__doc__.splitlines()[0])
+    ap.set_defaults(out=None)
+    for action in ap._actions:
+        if action.dest == "out":
+            action.required = False
+            action.help = "output directory (default out/demo-<time>)"
+    ap.add_argument("--offline", action="store_true", help="run the core offline, without ROS processes")
+    args = ap.parse_args(argv)
+    if args.offline:
+        return offline(args)
+    if args.out is None:
+        args.out = pathlib.Path("out") / datetime.datetime.now().strftime("demo-%Y%m%d-%H%M%S")
+    if (args.out / "bag").exists():
+        print(f"demo: {args.out / 'bag'} exists already; choose another --out", file=sys.stderr)
+        return 2
+    cfg = config_from(args)
+    print(f"running the loop over ROS 2: set {cfg.trajectory_set.upper()}, axis {cfg.axis}, {cfg.duration:g} s "
+          f"at rate factor {cfg.rate_factor:g}, N_k = {cfg.database_size}, N_t = {cfg.window_size}", flush=True)
+    rc = run(cfg, args.out / "logs")
+    if rc != 0:
+        return rc
+    from .bagfile import read_loop_bag
+    from .tracking_report import plot_tracking, report_from_bag
+    bag = read_loop_bag(cfg.bag, cfg.axis)
+    report = report_from_bag(bag, cfg.axis, cfg.database_size, cfg.seed)
+    lost = {topic: len(m) for topic, m in report.missing.items()}
+    print(f"bag {cfg.bag}: {sum(bag.counts.values())} messages; samples missing per topic: {lost}; "
+          f"{len(bag.databases)} databases, {len(bag.weights)} weight messages")
+    print_table(report.per_database(report.y_uncompensated), report.per_database(report.y))
+    print(f"NRMSE over the whole run:      uncompensated {report.nrmse_uncompensated():.4f}   "
+          f"compensated {report.nrmse():.4f}")
+    print(f"NRMSE from database 3 on:      uncompensated {report.nrmse_uncompensated(3):.4f}   "
+          f"compensated {report.nrmse(3):.4f}   (factor {report.nrmse_uncompensated(3) / report.nrmse(3):.1f})")
+    plot = plot_tracking(report, args.out / "tracking.png",
+                         f"Set {cfg.trajectory_set.upper()}, axis {cfg.axis}: N_k = {cfg.database_size}, "
+                         f"N_t = {cfg.window_size} (over ROS 2, from the bag)")
+    print(f"plot: {plot}")
     return 0
 
 

@@ -1,0 +1,36 @@
+"""Full-ROS users: `ros2 launch piezo_analysis loop.launch.py bag:=/tmp/run1/bag [set:=b axis:=x ...]`.
+
+Starts the same processes with the same parameter files and overrides as
+`ros2 run piezo_analysis run_loop` (both read piezo_analysis.loop_processes).
+"""
+import os
+
+from ament_index_python.packages import get_package_share_directory
+from launch import LaunchDescription
+from launch.actions import DeclareLaunchArgument, OpaqueFunction
+from launch.substitutions import LaunchConfiguration
+from launch_ros.actions import Node
+
+from piezo_analysis.loop_processes import LoopConfig, loop_processes
+
+ARGUMENTS = {"bag": "", "axis": "x", "set": "b", "duration": "60.0", "database_size": "1000",
+             "window_size": "7", "rate_factor": "1.0", "chunk_size": "10", "seed": "0"}
+
+
+def _nodes(context):
+    value = {k: LaunchConfiguration(k).perform(context) for k in ARGUMENTS}
+    cfg = LoopConfig(bag=value["bag"], axis=value["axis"], trajectory_set=value["set"].lower(),
+                     duration=float(value["duration"]), database_size=int(value["database_size"]),
+                     window_size=int(value["window_size"]), rate_factor=float(value["rate_factor"]),
+                     chunk_size=int(value["chunk_size"]), seed=int(value["seed"]))
+    nodes = []
+    for p in loop_processes(cfg):
+        files = [os.path.join(get_package_share_directory(pkg), "config", name) for pkg, name in p.params_files]
+        nodes.append(Node(package=p.package, executable=p.executable, name=p.name, output="screen",
+                          parameters=[*files, p.parameters]))
+    return nodes
+
+
+def generate_launch_description():
+    return LaunchDescription([*(DeclareLaunchArgument(k, default_value=v) for k, v in ARGUMENTS.items()),
+                              OpaqueFunction(function=_nodes)])

@@ -1,0 +1,63 @@
+"""The processes of one tracking run, described once for `run_loop` and for `launch/loop.launch.py`."""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+
+@dataclass(frozen=True)
+class LoopConfig:
+    """A tracking run: which axis, which trajectory set, the identifier's N_k and N_t, pacing."""
+
+    bag: str
+    axis: str = "x"
+    trajectory_set: str = "b"        # "a" = {-3, 0, 3}, "b" = {-3, -1, 0, 1, 3}
+    duration: float = 60.0           # simulated seconds
+    database_size: int = 1000        # N_k
+    window_size: int = 7             # N_t
+    rate_factor: float = 1.0
+    chunk_size: int = 10
+    seed: int = 0
+
+
+@dataclass(frozen=True)
+class Process:
+    name: str
+    package: str
+    executable: str
+    params_files: tuple              # (package, file under share/<package>/config)
+    parameters: dict = field(default_factory=dict)
+
+
+def loop_processes(cfg: LoopConfig) -> list[Process]:
+    """Stage, identifier, compensator, recorder and planner, in start order."""
+    a = cfg.axis
+    recorder_topics = [f"{a}/desired:piezo_msgs/msg/SampleChunk", f"{a}/command:piezo_msgs/msg/SampleChunk",
+                       f"{a}/measured:piezo_msgs/msg/SampleChunk", f"{a}/database:piezo_msgs/msg/Database",
+                       f"{a}/weights:piezo_msgs/msg/Weights", "/diagnostics:diagnostic_msgs/msg/DiagnosticArray"]
+    # The planner holds sample 0 until every consumer is matched, so nothing is published into the void.
+    start_when = [f"/{a}/desired:2", f"/{a}/command:2", f"/{a}/measured:2", f"/{a}/database:2", f"/{a}/weights:2"]
+    return [
+        Process("stage", "piezo_sim", "stage", (("piezo_sim", "stage.yaml"),),
+                {"axes": [a], "seed": cfg.seed}),
+        Process("identifier", "piezo_identifier", "identifier", (("piezo_identifier", "identifier.yaml"),),
+                {"axis": a, "window_size": cfg.window_size}),
+        Process("compensator", "piezo_compensator", "compensator", (("piezo_compensator", "compensator.yaml"),),
+                {"axis": a, "database_size": cfg.database_size}),
+        Process("recorder", "piezo_analysis", "recorder", (("piezo_analysis", "recorder.yaml"),),
+                {"output": cfg.bag, "topics": recorder_topics, "stop_on_final": f"/{a}/measured"}),
+        Process("planner", "trajectory_planner", "planner",
+                (("trajectory_planner", "planner.yaml"), ("trajectory_planner", f"set_{cfg.trajectory_set}.yaml")),
+                {"axis": a, "duration": cfg.duration, "rate_factor": cfg.rate_factor, "chunk_size": cfg.chunk_size,
+                 "seed": cfg.seed, "start_when": start_when}),
+    ]
+
+
+def ros_value(value) -> str:
+    """A parameter value in the `-p name:=value` syntax (YAML)."""
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, str):
+        return "'" + value.replace("'", "''") + "'"   # quoted: a bare y would be read as a boolean
+    if isinstance(value, (list, tuple)):
+        return "[" + ", ".join(f"'{v}'" if isinstance(v, str) else repr(v) for v in value) + "]"
+    return repr(value)

@@ -1,0 +1,145 @@
+"""`ros2 run piezo_analysis recorder`: record topics to a rosbag2 (mcap) through `rosbags`.
+
+rosbag2 is not installable from PyPI, so this node subscribes with ``raw=True`` and writes
+the CDR bytes it receives unchanged. The bag is readable by ``ros2 bag info`` and
+PlotJuggler. SIGINT and SIGTERM close it cleanly: the node first drains what is still
+arriving (until ``drain_time`` passes with no message), then writes the metadata.
+"""
+from __future__ import annotations
+
+import importlib
+import pathlib
+import signal
+import sys
+import time
+from collections import Counter
+
+import rclpy
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.serialization import deserialize_message
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.signals import SignalHandlerOptions
+from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
+from rosbags.rosbag2 import StoragePlugin, Writer
+
+from piezo_hysteresis import ModelError
+from piezo_hysteresis.parameters import Spec, declare
+
+from .bagfile import typestore
+
+DEFAULT_TOPICS = [
+    "x/desired:piezo_msgs/msg/SampleChunk", "x/command:piezo_msgs/msg/SampleChunk",
+    "x/measured:piezo_msgs/msg/SampleChunk", "x/database:piezo_msgs/msg/Database",
+    "x/weights:piezo_msgs/msg/Weights", "/diagnostics:diagnostic_msgs/msg/DiagnosticArray",
+]
+LATCHED_TYPES = {"piezo_msgs/msg/Weights"}
+
+SPECS = (
+    Spec("output", "", "Bag directory to create (must not exist)"),
+    Spec("topics", DEFAULT_TOPICS, "Topics to record as 'topic:package/msg/Type'"),
+    Spec("storage", "mcap", "Storage plugin", choices=("mcap", "sqlite3")),
+    Spec("stop_on_final", "", "Stop after a SampleChunk with final=true arrives on this topic ('' = never)"),
+    Spec("drain_time", 0.5, "Quiet time that ends the drain after a stop request [s]", 0.0, 60.0),
+)
+
+
+def _message_class(msgtype: str):
+    package, kind, name = msgtype.split("/")
+    return getattr(importlib.import_module(f"{package}.{kind}"), name)
+
+
+def _bag_qos(latched: bool) -> Qos:
+    zero = QosTime(sec=0, nsec=0)
+    return Qos(history=QosHistory.KEEP_LAST, depth=1 if latched else 1000, reliability=QosReliability.RELIABLE,
+               durability=QosDurability.TRANSIENT_LOCAL if latched else QosDurability.VOLATILE,
+               deadline=zero, lifespan=zero, liveliness=QosLiveliness.AUTOMATIC,
+               liveliness_lease_duration=zero, avoid_ros_namespace_conventions=False)
+
+
+class RecorderNode(Node):
+    def __init__(self, **node_options):
+        super().__init__("recorder", **node_options)
+        p = declare(self, SPECS)
+        if not p["output"]:
+            raise ModelError("parameter output (the bag directory) is required")
+        self.path = pathlib.Path(p["output"])
+        if self.path.exists():
+            raise ModelError(f"bag {self.path} exists already; not overwriting")
+        self.drain_time = p["drain_time"]
+        self.stop_requested = False
+        self.counts = Counter()
+        self.last_message = time.monotonic()
+        store = typestore()
+        self.writer = Writer(self.path, version=9,
+                             storage_plugin=StoragePlugin.MCAP if p["storage"] == "mcap" else StoragePlugin.SQLITE3)
+        self.writer.open()
+        stop_topic = self.resolve_topic_name(p["stop_on_final"]) if p["stop_on_final"] else None
+        for item in p["topics"]:
+            topic, _, msgtype = item.partition(":")
+            if not topic or msgtype.count("/") != 2:
+                raise ModelError(f"topics entry {item!r} must be 'topic:package/msg/Type'")
+            topic = self.resolve_topic_name(topic)
+            latched = msgtype in LATCHED_TYPES
+            connection = self.writer.add_connection(topic, msgtype, typestore=store,
+                                                    offered_qos_profiles=[_bag_qos(latched)])
+            qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1 if latched else 1000,
+                             reliability=ReliabilityPolicy.RELIABLE,
+                             durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
+            msg_class = _message_class(msgtype)
+            watch_final = msg_class if topic == stop_topic else None
+            self.create_subscription(msg_class, topic, self._make_callback(connection, topic, watch_final), qos,
+                                     raw=True)
+        self.get_logger().info(f"recording {len(p['topics'])} topics to {self.path} ({p['storage']})")
+
+    def _make_callback(self, connection, topic, watch_final):
+        def callback(raw: bytes) -> None:
+            now = self.get_clock().now().nanoseconds
+            self.writer.write(connection, now, raw)
+            self.counts[topic] += 1
+            self.last_message = time.monotonic()
+            if watch_final is not None and deserialize_message(raw, watch_final).final:
+                self.get_logger().info(f"final chunk on {topic}: stopping after the drain")
+                self.stop_requested = True
+        return callback
+
+    def close(self) -> None:
+        self.writer.close()
+        summary = ", ".join(f"{topic} {n}" for topic, n in sorted(self.counts.items()))
+        self.get_logger().info(f"bag {self.path} closed: {sum(self.counts.values())} messages ({summary})")
+
+
+def main(args=None):
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    node = None
+    stop = {"signal": None}
+
+    def request_stop(signum, _frame):
+        stop["signal"] = signum
+
+    signal.signal(signal.SIGINT, request_stop)
+    signal.signal(signal.SIGTERM, request_stop)
+    try:
+        node = RecorderNode()
+        while stop["signal"] is None and not node.stop_requested:
+            rclpy.spin_once(node, timeout_sec=0.05)
+        # Drain: take what is already on its way before closing.
+        node.last_message = time.monotonic()
+        deadline = time.monotonic() + 30.0
+        while time.monotonic() - node.last_message < node.drain_time and time.monotonic() < deadline:
+            rclpy.spin_once(node, timeout_sec=0.02)
+    except ModelError as exc:
+        print(f"recorder: {exc}", file=sys.stderr)
+        return 2
+    except ExternalShutdownException:
+        pass
+    finally:
+        if node is not None:
+            node.close()
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,112 @@
+"""`ros2 run piezo_analysis run_loop`: the whole tracking loop as separate processes, recorded to a bag.
+
+Starts the stage, identifier, compensator, recorder and planner (`ros2 run` each, with its
+shipped YAML), waits until the planner's last sample has come back from the stage and the
+recorder has closed the bag, then stops the other nodes with SIGINT. The same processes
+and parameters as `launch/loop.launch.py` for users with a full ROS 2 install.
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import pathlib
+import signal
+import subprocess
+import sys
+import time
+
+from .loop_processes import LoopConfig, loop_processes, ros_value
+
+
+def _share(package: str) -> pathlib.Path:
+    from ament_index_python.packages import get_package_share_directory
+    return pathlib.Path(get_package_share_directory(package))
+
+
+def command_line(process) -> list[str]:
+    cmd = ["ros2", "run", process.package, process.executable, "--ros-args"]
+    for package, name in process.params_files:
+        cmd += ["--params-file", str(_share(package) / "config" / name)]
+    for key, value in process.parameters.items():
+        cmd += ["-p", f"{key}:={ros_value(value)}"]
+    return cmd
+
+
+def run(cfg: LoopConfig, log_dir: pathlib.Path, timeout: float | None = None, quiet: bool = False) -> int:
+    """Run the loop; returns 0 when the recorder closed the bag after the final sample."""
+    log_dir.mkdir(parents=True, exist_ok=True)
+    env = dict(os.environ)
+    env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    env["PYTHONUNBUFFERED"] = "1"
+    procs = {}
+    logs = {}
+    budget = timeout if timeout is not None else cfg.duration / cfg.rate_factor * 1.5 + 60.0
+    try:
+        for process in loop_processes(cfg):
+            logs[process.name] = open(log_dir / f"{process.name}.log", "w")
+            procs[process.name] = subprocess.Popen(command_line(process), stdout=logs[process.name],
+                                                   stderr=subprocess.STDOUT, env=env)
+        if not quiet:
+            print(f"started {', '.join(procs)}; logs in {log_dir}", flush=True)
+        deadline = time.monotonic() + budget
+        while time.monotonic() < deadline:
+            if procs["recorder"].poll() is not None:
+                break
+            # Only the planner may finish on its own (after its last sample).
+            crashed = [n for n, p in procs.items() if p.poll() is not None and not (n == "planner" and p.poll() == 0)]
+            if crashed:
+                print(f"run_loop: {', '.join(crashed)} exited early (see {log_dir})", file=sys.stderr)
+                return 1
+            time.sleep(0.2)
+        else:
+            print(f"run_loop: no final sample after {budget:.0f} s; stopping (see {log_dir})", file=sys.stderr)
+            return 1
+        return procs["recorder"].returncode
+    finally:
+        for name, p in procs.items():
+            if p.poll() is None:
+                p.send_signal(signal.SIGINT)
+        for name, p in procs.items():
+            try:
+                p.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                p.kill()
+                p.wait()
+        for fh in logs.values():
+            fh.close()
+
+
+def parser(description: str = __doc__.splitlines()[0]) -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(description=description)
+    ap.add_argument("--out", required=True, type=pathlib.Path, help="output directory (bag, logs, plot)")
+    ap.add_argument("--axis", default="x", choices=("x", "y", "z"))
+    ap.add_argument("--set", dest="trajectory_set", default="b", type=str.lower, choices=("a", "b"),
+                    help="trajectory set A {-3,0,3} or B {-3,-1,0,1,3} (default B)")
+    ap.add_argument("--duration", type=float, default=60.0, help="simulated seconds (default 60)")
+    ap.add_argument("--database-size", type=int, default=1000, help="N_k (default 1000)")
+    ap.add_argument("--window", type=int, default=7, help="N_t (default 7)")
+    ap.add_argument("--rate-factor", type=float, default=1.0, help="simulated s per wall s (default 1)")
+    ap.add_argument("--chunk-size", type=int, default=10, help="samples per message (default 10)")
+    ap.add_argument("--seed", type=int, default=0)
+    return ap
+
+
+def config_from(args) -> LoopConfig:
+    return LoopConfig(bag=str(args.out / "bag"), axis=args.axis, trajectory_set=args.trajectory_set,
+                      duration=args.duration, database_size=args.database_size, window_size=args.window,
+                      rate_factor=args.rate_factor, chunk_size=args.chunk_size, seed=args.seed)
+
+
+def main(argv=None) -> int:
+    args = parser().parse_args(argv)
+    if (args.out / "bag").exists():
+        print(f"run_loop: {args.out / 'bag'} exists already; choose another --out", file=sys.stderr)
+        return 2
+    rc = run(config_from(args), args.out / "logs")
+    if rc == 0:
+        print(f"bag written to {args.out / 'bag'}")
+    return rc
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,102 @@
+"""Tracking results of a recorded run: sample accounting, NRMSE per database, a Fig. 6-style plot."""
+from __future__ import annotations
+
+import dataclasses
+import pathlib
+from dataclasses import dataclass
+
+import numpy as np
+
+from piezo_hysteresis import nrmse
+from piezo_hysteresis.stage import DEFAULT_AXES, AxisPlant
+
+from .bagfile import LoopBag
+
+
+@dataclass
+class TrackingReport:
+    y_desired: np.ndarray
+    y: np.ndarray
+    y_uncompensated: np.ndarray
+    database_size: int
+    sample_time: float
+    missing: dict            # topic -> missing sample indices
+
+    def nrmse(self, start_database: int = 0) -> float:
+        k0 = start_database * self.database_size
+        return nrmse(self.y_desired[k0:], self.y[k0:])
+
+    def nrmse_uncompensated(self, start_database: int = 0) -> float:
+        k0 = start_database * self.database_size
+        return nrmse(self.y_desired[k0:], self.y_uncompensated[k0:])
+
+    def per_database(self, signal: np.ndarray) -> np.ndarray:
+        n = self.y.shape[0] // self.database_size
+        out = []
+        for i in range(n):
+            part = slice(i * self.database_size, (i + 1) * self.database_size)
+            out.append(nrmse(self.y_desired[part], signal[part]) if np.any(self.y_desired[part]) else np.nan)
+        return np.array(out)
+
+
+def uncompensated_response(y_desired: np.ndarray, axis: str, seed: int, nominal_gain: float) -> np.ndarray:
+    """The same stage (same parameters and noise seed) driven by x = y_d / nominal gain."""
+    params = dataclasses.replace(DEFAULT_AXES[axis], seed=DEFAULT_AXES[axis].seed + 1000 * seed)
+    plant = AxisPlant(params)
+    _, y = plant.run(plant.clip_input(y_desired / nominal_gain))
+    return y
+
+
+def report_from_bag(bag: LoopBag, axis: str, database_size: int, seed: int = 0,
+                    nominal_gain: float = 4.0 / 3.0) -> TrackingReport:
+    desired = bag.tracks[f"/{axis}/desired"]
+    measured = bag.tracks[f"/{axis}/measured"]
+    n = min(desired.values.shape[0], measured.values.shape[0])
+    missing = {topic: track.missing for topic, track in bag.tracks.items()}
+    y_d, y = desired.values[:n], measured.values[:n]
+    return TrackingReport(y_d, y, uncompensated_response(y_d, axis, seed, nominal_gain), database_size,
+                          1e-3, missing)
+
+
+def plot_tracking(report: TrackingReport, path: pathlib.Path, title: str) -> pathlib.Path:
+    """Tracking (top), tracking error (middle), NRMSE per database (bottom), like the paper's Fig. 6."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.ticker import MaxNLocator
+
+    t = np.arange(report.y.shape[0]) * report.sample_time
+    fig, axes = plt.subplots(3, 1, figsize=(12, 8.5), sharex=False,
+                             gridspec_kw={"height_ratios": [3, 2, 1.4]})
+    ax = axes[0]
+    boundaries = np.arange(report.database_size, report.y.shape[0], report.database_size) * report.sample_time
+    for ax_ in axes[:2]:
+        for b in boundaries:
+            ax_.axvline(b, color="0.85", lw=0.6, zorder=0)
+    ax.plot(t, report.y_uncompensated, color="tab:orange", lw=0.8, label="uncompensated")
+    ax.plot(t, report.y, color="tab:blue", lw=1.0, label="compensated (online MPI)")
+    ax.plot(t, report.y_desired, color="k", lw=0.9, ls="--", label="desired $y_d$")
+    ax.set_ylabel("sensor output y [V]")
+    ax.set_title(title)
+    ax.legend(loc="upper right", ncol=3, fontsize=9)
+    ax = axes[1]
+    ax.plot(t, report.y_desired - report.y_uncompensated, color="tab:orange", lw=0.7, label="uncompensated")
+    ax.plot(t, report.y_desired - report.y, color="tab:blue", lw=0.8, label="compensated")
+    ax.set_ylabel("error $y_d - y$ [V]")
+    ax.set_xlabel("time [s]   (grey lines: database boundaries)")
+    ax.legend(loc="upper right", fontsize=9)
+    ax = axes[2]
+    idx = np.arange(report.y.shape[0] // report.database_size)
+    ax.bar(idx - 0.2, report.per_database(report.y_uncompensated), width=0.4, color="tab:orange",
+           label="uncompensated")
+    ax.bar(idx + 0.2, report.per_database(report.y), width=0.4, color="tab:blue", label="compensated")
+    ax.set_yscale("log")
+    ax.xaxis.set_major_locator(MaxNLocator(integer=True))
+    ax.set_xlabel("database")
+    ax.set_ylabel("NRMSE")
+    ax.legend(loc="upper right", fontsize=9)
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path

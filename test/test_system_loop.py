@@ -1,0 +1,65 @@
+"""The whole loop as separate processes, judged from its rosbag2 alone (issue 3).
+
+Stage, identifier, compensator, recorder and planner run as five processes on their own
+ROS_DOMAIN_ID, loopback only; 24 s of trajectory set B at rate factor 2.
+"""
+import os
+import pathlib
+
+import numpy as np
+import pytest
+
+from piezo_analysis.bagfile import read_loop_bag
+from piezo_analysis.loop_processes import LoopConfig
+from piezo_analysis.run_loop import run
+from piezo_analysis.tracking_report import report_from_bag
+
+DURATION = 24.0
+N_K = 1000
+#: Required improvement of the tracking NRMSE from database 3 on over the same trajectory
+#: uncompensated. Measured (24 s, set B, N_k = 1000, N_t = 7, README): 107, 9.9, 47.6 and 9.4
+#: for seeds 0-3; this test runs seed 0. The low seeds show the paper's failure mode: the
+#: full range returns after the window forgot it.
+MIN_FACTOR = 5.0
+
+
+@pytest.fixture(scope="module")
+def loop_bag(tmp_path_factory):
+    out = tmp_path_factory.mktemp("loop")
+    os.environ["ROS_DOMAIN_ID"] = "71"
+    os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    cfg = LoopConfig(bag=str(out / "bag"), axis="x", trajectory_set="b", duration=DURATION, database_size=N_K,
+                     window_size=7, rate_factor=2.0, seed=0)
+    rc = run(cfg, out / "logs", timeout=180.0, quiet=True)
+    logs = "\n".join(f"--- {p.name}\n{p.read_text()[-2000:]}" for p in sorted((out / "logs").glob("*.log")))
+    assert rc == 0, logs
+    return read_loop_bag(out / "bag", "x"), logs
+
+
+def test_no_sample_index_is_missing_on_any_topic(loop_bag):
+    bag, logs = loop_bag
+    n = int(DURATION * 1000)
+    for topic in ("/x/desired", "/x/command", "/x/measured"):
+        track = bag.tracks[topic]
+        assert track.values.shape[0] == n, topic
+        assert track.missing.size == 0, f"{topic}: missing {track.missing[:10]}\n{logs}"
+        assert bag.duplicates[topic] == 0
+        assert track.final_seen
+    assert [d[1] for d in bag.databases] == list(range(0, n, N_K))
+
+
+def test_a_new_weights_message_after_every_database(loop_bag):
+    bag, _ = loop_bag
+    assert [w.database_index for w in bag.weights] == [d[0] for d in bag.databases]
+    assert all(w.status == w.STATUS_SOLVED for w in bag.weights)
+    # each one arrives after its database (bag receive times)
+    assert len(bag.weights) == int(DURATION * 1000) // N_K
+
+
+def test_tracking_beats_uncompensated_after_the_third_database(loop_bag):
+    bag, _ = loop_bag
+    report = report_from_bag(bag, "x", N_K, seed=0)
+    factor = report.nrmse_uncompensated(3) / report.nrmse(3)
+    print(f"NRMSE from database 3: compensated {report.nrmse(3):.5f}, uncompensated "
+          f"{report.nrmse_uncompensated(3):.5f}, factor {factor:.1f}")
+    assert factor > MIN_FACTOR
