@@ -18,12 +18,12 @@ import rclpy
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.serialization import deserialize_message
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
 from rosbags.rosbag2 import StoragePlugin, Writer
 
-from piezo_hysteresis import ModelError
+from piezo_hysteresis import ModelError, qos
 from piezo_hysteresis.parameters import Spec, declare
 
 from .bagfile import typestore
@@ -34,6 +34,8 @@ DEFAULT_TOPICS = [
     "x/weights:piezo_msgs/msg/Weights", "/diagnostics:diagnostic_msgs/msg/DiagnosticArray",
 ]
 LATCHED_TYPES = {"piezo_msgs/msg/Weights"}
+#: Types the loop publishes transient_local (piezo_hysteresis.qos); others are recorded volatile.
+DURABLE_TYPES = {"piezo_msgs/msg/SampleChunk", "piezo_msgs/msg/Database", *LATCHED_TYPES}
 
 SPECS = (
     Spec("output", "", "Bag directory to create (must not exist)"),
@@ -49,10 +51,10 @@ def _message_class(msgtype: str):
     return getattr(importlib.import_module(f"{package}.{kind}"), name)
 
 
-def _bag_qos(latched: bool) -> Qos:
+def _bag_qos(depth: int, durable: bool) -> Qos:
     zero = QosTime(sec=0, nsec=0)
-    return Qos(history=QosHistory.KEEP_LAST, depth=1 if latched else 1000, reliability=QosReliability.RELIABLE,
-               durability=QosDurability.TRANSIENT_LOCAL if latched else QosDurability.VOLATILE,
+    return Qos(history=QosHistory.KEEP_LAST, depth=depth, reliability=QosReliability.RELIABLE,
+               durability=QosDurability.TRANSIENT_LOCAL if durable else QosDurability.VOLATILE,
                deadline=zero, lifespan=zero, liveliness=QosLiveliness.AUTOMATIC,
                liveliness_lease_duration=zero, avoid_ros_namespace_conventions=False)
 
@@ -80,16 +82,16 @@ class RecorderNode(Node):
             if not topic or msgtype.count("/") != 2:
                 raise ModelError(f"topics entry {item!r} must be 'topic:package/msg/Type'")
             topic = self.resolve_topic_name(topic)
-            latched = msgtype in LATCHED_TYPES
+            depth = 1 if msgtype in LATCHED_TYPES else qos.STREAM_DEPTH
+            durable = msgtype in DURABLE_TYPES
             connection = self.writer.add_connection(topic, msgtype, typestore=store,
-                                                    offered_qos_profiles=[_bag_qos(latched)])
-            qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1 if latched else 1000,
-                             reliability=ReliabilityPolicy.RELIABLE,
-                             durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
+                                                    offered_qos_profiles=[_bag_qos(depth, durable)])
+            profile = qos.stream(depth) if durable else QoSProfile(
+                history=HistoryPolicy.KEEP_LAST, depth=depth, reliability=ReliabilityPolicy.RELIABLE)
             msg_class = _message_class(msgtype)
             watch_final = msg_class if topic == stop_topic else None
-            self.create_subscription(msg_class, topic, self._make_callback(connection, topic, watch_final), qos,
-                                     raw=True)
+            self.create_subscription(msg_class, topic, self._make_callback(connection, topic, watch_final),
+                                     profile, raw=True)
         self.get_logger().info(f"recording {len(p['topics'])} topics to {self.path} ({p['storage']})")
 
     def _make_callback(self, connection, topic, watch_final):

@@ -13,9 +13,8 @@ import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-from piezo_hysteresis import ModelError
+from piezo_hysteresis import ModelError, qos
 from piezo_hysteresis.compensator import FeedforwardCompensator
 from piezo_hysteresis.messages import chunk_to_msg, chunk_values, database_to_msg, weights_from_msg
 from piezo_hysteresis.parameters import AXIS, FRAME_ID, MODEL, SAMPLE_TIME, Spec, declare, structure_from
@@ -34,10 +33,6 @@ SPECS = (
     Spec("history_samples", 65536, "Commands kept for pairing with late measurements", 1024, 10_000_000),
 )
 
-STREAM_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000, reliability=ReliabilityPolicy.RELIABLE)
-LATCHED_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE,
-                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
-
 
 class CompensatorNode(Node):
     def __init__(self, **node_options):
@@ -52,17 +47,19 @@ class CompensatorNode(Node):
         self.weights_delay = p["weights_delay"]
         self._history = np.zeros(p["history_samples"])
         self.desired_gaps = 0
+        self.repeated_chunks = 0
         self.unpaired_measurements = 0
         self.rejected_measurements = 0
         self.databases_published = 0
         self.rejected_weights = 0
         self.last_rejection = ""
-        self.command_pub = self.create_publisher(SampleChunk, f"{self.axis}/command", STREAM_QOS)
-        self.database_pub = self.create_publisher(Database, f"{self.axis}/database", STREAM_QOS)
+        self.command_pub = self.create_publisher(SampleChunk, f"{self.axis}/command", qos.stream())
+        self.database_pub = self.create_publisher(Database, f"{self.axis}/database",
+                                                  qos.stream(qos.DATABASE_DEPTH))
         self.diagnostics_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
-        self.create_subscription(SampleChunk, f"{self.axis}/desired", self.on_desired, STREAM_QOS)
-        self.create_subscription(SampleChunk, f"{self.axis}/measured", self.on_measured, STREAM_QOS)
-        self.create_subscription(Weights, f"{self.axis}/weights", self.on_weights, LATCHED_QOS)
+        self.create_subscription(SampleChunk, f"{self.axis}/desired", self.on_desired, qos.stream())
+        self.create_subscription(SampleChunk, f"{self.axis}/measured", self.on_measured, qos.stream())
+        self.create_subscription(Weights, f"{self.axis}/weights", self.on_weights, qos.latched())
         self.create_timer(1.0, self.publish_diagnostics)
         self.get_logger().info(
             f"axis {self.axis}: N_k = {self.core.database_size}, x in [{p['x_min']}, {p['x_max']}] V, "
@@ -72,6 +69,9 @@ class CompensatorNode(Node):
     # callbacks ----------------------------------------------------------------
     def on_desired(self, msg: SampleChunk) -> None:
         first = int(msg.first_sample_index)
+        if first < self.core.next_sample_index:
+            self.repeated_chunks += 1   # history replayed to a late-matched reader: already done
+            return
         if first != self.core.next_sample_index:
             # A lost or repeated chunk: the inverse keeps its state and continues; count it.
             self.desired_gaps += 1
@@ -148,7 +148,7 @@ class CompensatorNode(Node):
             "late_weights": self.core.late_weights,
             "last_rejection": self.last_rejection, "clipped_samples": self.core.clipped_samples,
             "held_samples": self.core.held_samples, "desired_gaps": self.desired_gaps,
-            "unpaired_measurements": self.unpaired_measurements, "databases_published": self.databases_published,
+            "unpaired_measurements": self.unpaired_measurements, "repeated_chunks": self.repeated_chunks, "databases_published": self.databases_published,
         }
         status.values = [KeyValue(key=k, value=str(v)) for k, v in values.items()]
         array = DiagnosticArray(status=[status])

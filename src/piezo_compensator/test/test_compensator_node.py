@@ -115,3 +115,10 @@ def test_bad_parameters_raise():
         CompensatorNode(parameter_overrides=[Parameter("x_min", value=3.0), Parameter("x_max", value=1.0)])
     with pytest.raises(ModelError, match="must be odd"):
         CompensatorNode(parameter_overrides=[Parameter("model.n_superposition", value=4)])
+
+
+def test_replayed_chunks_are_ignored(node):
+    node.on_desired(chunk(0, [0.1] * 10))
+    node.on_desired(chunk(10, [0.2] * 10))
+    node.on_desired(chunk(0, [9.9] * 10))          # history replayed by transient_local
+    assert len(node.command_pub) == 2 and node.repeated_chunks == 1 and node.desired_gaps == 0

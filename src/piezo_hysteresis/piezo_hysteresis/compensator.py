@@ -56,6 +56,7 @@ class FeedforwardCompensator:
         self.clipped_samples = 0
         self.held_samples = 0
         self.late_weights = 0
+        self.repeated_samples = 0
         self._queued: tuple[int, MPIWeights] | None = None
         self._db_ends: dict[int, int] = {}
         self._next_command = 0          # sample index of the next command
@@ -141,11 +142,19 @@ class FeedforwardCompensator:
 
         Samples must be consecutive. A gap (lost samples) discards the partial database
         and starts the next one at ``first_sample_index``: a database never spans a gap.
+        Samples already recorded (a replayed chunk) are skipped and counted.
         """
         x = finite_vector(x, "database x")
         y = finite_vector(y, "database y", length=x.shape[0])
         done: list[Database] = []
         expected = self._db_first + self._db_fill
+        if first_sample_index < expected:
+            # Replayed history (transient_local to a late reader): keep only what is new.
+            skip = expected - first_sample_index
+            self.repeated_samples += min(skip, x.shape[0])
+            if skip >= x.shape[0]:
+                return done
+            x, y, first_sample_index = x[skip:], y[skip:], expected
         if first_sample_index != expected:
             self._db_fill = 0
             self._db_first = first_sample_index

@@ -58,6 +58,8 @@ def test_databases_tile_the_samples_and_never_span_a_gap():
         done += comp.record(first, np.full(25, first, float), np.zeros(25))
     assert [(d.index, d.first_sample_index) for d in done] == [(0, 0), (1, 100)]
     assert comp.database_end(1) == 200
+    assert comp.record(225, np.zeros(25), np.zeros(25)) == []   # replayed chunk: ignored
+    assert comp.repeated_samples == 25
     done = comp.record(300, np.zeros(100), np.zeros(100))      # 250..299 lost: partial database dropped
     assert [(d.index, d.first_sample_index) for d in done] == [(2, 300)]
 

@@ -13,9 +13,8 @@ import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-from piezo_hysteresis import ModelError, RecursiveIdentifier
+from piezo_hysteresis import ModelError, RecursiveIdentifier, qos
 from piezo_hysteresis.messages import database_from_msg, result_to_weights_msg
 from piezo_hysteresis.parameters import AXIS, FRAME_ID, MODEL, SAMPLE_TIME, Spec, declare, structure_from
 from piezo_msgs.msg import Database, Weights
@@ -28,10 +27,6 @@ SPECS = (
     Spec("eps_abs", 1e-10, "ProxQP absolute tolerance", 1e-14, 1e-2),
     Spec("max_iter", 10_000, "ProxQP iteration limit", 1, 10_000_000),
 )
-
-STREAM_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100, reliability=ReliabilityPolicy.RELIABLE)
-LATCHED_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE,
-                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 
 class IdentifierNode(Node):
@@ -46,15 +41,19 @@ class IdentifierNode(Node):
         self.failures = 0
         self.rejected_databases = 0
         self.last_result = None
+        self.last_database = None
         self.last_problem = ""
-        self.weights_pub = self.create_publisher(Weights, f"{self.axis}/weights", LATCHED_QOS)
+        self.weights_pub = self.create_publisher(Weights, f"{self.axis}/weights", qos.latched())
         self.diagnostics_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
-        self.create_subscription(Database, f"{self.axis}/database", self.on_database, STREAM_QOS)
+        self.create_subscription(Database, f"{self.axis}/database", self.on_database, qos.stream(qos.DATABASE_DEPTH))
         self.create_timer(1.0, self.publish_diagnostics)
         self.get_logger().info(f"axis {self.axis}: N_t = {self.core.window_size}, "
                                f"{self.structure.n_parameters} parameters, ProxQP warm-started")
 
     def on_database(self, msg: Database) -> None:
+        if self.last_database is not None and msg.database_index <= self.last_database:
+            return  # replayed history (transient_local) of a database already used
+        self.last_database = int(msg.database_index)
         try:
             database = database_from_msg(msg)
             if abs(msg.sample_time - self.structure.sample_time) > 1e-12 * self.structure.sample_time:

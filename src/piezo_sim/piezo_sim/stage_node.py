@@ -15,15 +15,12 @@ import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
-from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-from piezo_hysteresis import ModelError
+from piezo_hysteresis import ModelError, qos
 from piezo_hysteresis.messages import chunk_to_msg, chunk_values
 from piezo_hysteresis.parameters import FRAME_ID, Spec, declare
 from piezo_hysteresis.stage import AXES, DEFAULT_AXES, AxisPlant
 from piezo_msgs.msg import SampleChunk
-
-STREAM_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000, reliability=ReliabilityPolicy.RELIABLE)
 
 
 def axis_specs(axis: str):
@@ -43,8 +40,8 @@ class AxisChannel:
         self.rejected = 0
         self.last_command = 0.0
         self.samples = 0
-        self.publisher = node.create_publisher(SampleChunk, f"{axis}/measured", STREAM_QOS)
-        node.create_subscription(SampleChunk, f"{axis}/command", self.on_command, STREAM_QOS)
+        self.publisher = node.create_publisher(SampleChunk, f"{axis}/measured", qos.stream())
+        node.create_subscription(SampleChunk, f"{axis}/command", self.on_command, qos.stream())
 
     def on_command(self, msg: SampleChunk) -> None:
         first = int(msg.first_sample_index)

@@ -14,9 +14,8 @@ import time
 import rclpy
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
-from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-from piezo_hysteresis import ModelError
+from piezo_hysteresis import ModelError, qos
 from piezo_hysteresis.messages import chunk_to_msg
 from piezo_hysteresis.parameters import AXIS, FRAME_ID, SAMPLE_TIME, Spec, declare
 from piezo_hysteresis.trajectory import PickAndPlace, TrajectoryStream
@@ -53,9 +52,8 @@ class PlannerNode(Node):
         self.stream = TrajectoryStream(trajectory)
         self.total = math.inf if p["duration"] == 0 else int(round(p["duration"] / self.sample_time))
         self.start_when = [self._parse_wait(item) for item in p["start_when"]]
-        qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000, reliability=ReliabilityPolicy.RELIABLE)
         self.topic = f"{self.axis}/desired"
-        self.publisher = self.create_publisher(SampleChunk, self.topic, qos)
+        self.publisher = self.create_publisher(SampleChunk, self.topic, qos.stream())
         self.next_index = 0
         self.t_start = None
         self.done = False
