@@ -39,7 +39,7 @@ DURABLE_TYPES = {"piezo_msgs/msg/SampleChunk", "piezo_msgs/msg/Database", *LATCH
 
 SPECS = (
     Spec("output", "", "Bag directory to create (must not exist)"),
-    Spec("topics", DEFAULT_TOPICS, "Topics to record as 'topic:package/msg/Type'"),
+    Spec("topics", DEFAULT_TOPICS, "Topics to record as 'topic:package/msg/Type[:volatile|:transient_local]'"),
     Spec("storage", "mcap", "Storage plugin", choices=("mcap", "sqlite3")),
     Spec("stop_on_final", "", "Stop after a SampleChunk with final=true arrives on this topic ('' = never)"),
     Spec("drain_time", 0.5, "Quiet time that ends the drain after a stop request [s]", 0.0, 60.0),
@@ -78,12 +78,8 @@ class RecorderNode(Node):
         self.writer.open()
         stop_topic = self.resolve_topic_name(p["stop_on_final"]) if p["stop_on_final"] else None
         for item in p["topics"]:
-            topic, _, msgtype = item.partition(":")
-            if not topic or msgtype.count("/") != 2:
-                raise ModelError(f"topics entry {item!r} must be 'topic:package/msg/Type'")
-            topic = self.resolve_topic_name(topic)
+            topic, msgtype, durable = self._parse_topic(item)
             depth = 1 if msgtype in LATCHED_TYPES else qos.STREAM_DEPTH
-            durable = msgtype in DURABLE_TYPES
             connection = self.writer.add_connection(topic, msgtype, typestore=store,
                                                     offered_qos_profiles=[_bag_qos(depth, durable)])
             profile = qos.stream(depth) if durable else QoSProfile(
@@ -93,6 +89,20 @@ class RecorderNode(Node):
             self.create_subscription(msg_class, topic, self._make_callback(connection, topic, watch_final),
                                      profile, raw=True)
         self.get_logger().info(f"recording {len(p['topics'])} topics to {self.path} ({p['storage']})")
+
+    def _parse_topic(self, item: str):
+        """'topic:pkg/msg/Type[:durability]' -> (resolved topic, type, durable).
+
+        A transient_local reader does not match a volatile writer, so the durability must
+        be the publisher's: by default transient_local for the loop's own stream types
+        (piezo_hysteresis.qos), volatile for everything else.
+        """
+        topic, _, rest = item.partition(":")
+        msgtype, _, durability = rest.partition(":")
+        if not topic or msgtype.count("/") != 2 or durability not in ("", "volatile", "transient_local"):
+            raise ModelError(f"topics entry {item!r} must be 'topic:package/msg/Type[:volatile|:transient_local]'")
+        durable = msgtype in DURABLE_TYPES if not durability else durability == "transient_local"
+        return self.resolve_topic_name(topic), msgtype, durable
 
     def _make_callback(self, connection, topic, watch_final):
         def callback(raw: bytes) -> None:

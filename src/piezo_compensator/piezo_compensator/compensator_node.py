@@ -9,14 +9,13 @@ from __future__ import annotations
 import sys
 
 import numpy as np
-import rclpy
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from rclpy.executors import ExternalShutdownException
+from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.node import Node
 
 from piezo_hysteresis import ModelError, qos
 from piezo_hysteresis.compensator import FeedforwardCompensator
 from piezo_hysteresis.messages import chunk_to_msg, chunk_values, database_to_msg, weights_from_msg
+from piezo_hysteresis.node_support import OK, WARN, publish_diagnostics, run_node, status
 from piezo_hysteresis.parameters import AXIS, FRAME_ID, MODEL, SAMPLE_TIME, Spec, declare, structure_from
 from piezo_msgs.msg import Database, SampleChunk, Weights
 
@@ -132,7 +131,6 @@ class CompensatorNode(Node):
             self.get_logger().warning(f"weights of database {msg.database_index} rejected: {reason}")
 
     def publish_diagnostics(self) -> None:
-        status = DiagnosticStatus(name=f"piezo_compensator: axis {self.axis}", hardware_id=self.frame_id)
         problems = []
         if self.rejected_weights:
             problems.append(f"{self.rejected_weights} weight sets rejected")
@@ -140,38 +138,21 @@ class CompensatorNode(Node):
             problems.append(f"{self.core.held_samples} non-finite y_d held")
         if self.desired_gaps or self.unpaired_measurements:
             problems.append("sample gaps")
-        status.level = DiagnosticStatus.WARN if problems else DiagnosticStatus.OK
-        status.message = "; ".join(problems) or ("compensating" if self.core.compensating else "nominal gain")
+        message = "; ".join(problems) or ("compensating" if self.core.compensating else "nominal gain")
         values = {
             "samples": self.core.next_sample_index, "compensating": self.core.compensating,
             "weight_swaps": self.core.weights_swaps, "rejected_weights": self.rejected_weights,
-            "late_weights": self.core.late_weights,
-            "last_rejection": self.last_rejection, "clipped_samples": self.core.clipped_samples,
-            "held_samples": self.core.held_samples, "desired_gaps": self.desired_gaps,
-            "unpaired_measurements": self.unpaired_measurements, "repeated_chunks": self.repeated_chunks, "databases_published": self.databases_published,
+            "late_weights": self.core.late_weights, "last_rejection": self.last_rejection,
+            "clipped_samples": self.core.clipped_samples, "held_samples": self.core.held_samples,
+            "desired_gaps": self.desired_gaps, "unpaired_measurements": self.unpaired_measurements,
+            "repeated_chunks": self.repeated_chunks, "databases_published": self.databases_published,
         }
-        status.values = [KeyValue(key=k, value=str(v)) for k, v in values.items()]
-        array = DiagnosticArray(status=[status])
-        array.header.stamp = self.get_clock().now().to_msg()
-        self.diagnostics_pub.publish(array)
+        publish_diagnostics(self, self.diagnostics_pub, [status(
+            f"piezo_compensator: axis {self.axis}", self.frame_id, WARN if problems else OK, message, values)])
 
 
 def main(args=None):
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = CompensatorNode()
-        rclpy.spin(node)
-    except ModelError as exc:
-        print(f"compensator: {exc}", file=sys.stderr)
-        return 2
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    return run_node(CompensatorNode, "compensator", args)
 
 
 if __name__ == "__main__":

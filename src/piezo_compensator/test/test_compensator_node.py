@@ -1,13 +1,11 @@
 """The compensator node's callbacks on hand-made messages (no processes, no spinning)."""
-import os
-
 import numpy as np
 import pytest
 
-os.environ.setdefault("ROS_DOMAIN_ID", "61")
-os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+from piezo_hysteresis.testing import Capture, isolate_ros, ros_context
 
-import rclpy  # noqa: E402
+isolate_ros(61)
+
 from rclpy.parameter import Parameter  # noqa: E402
 
 from piezo_compensator.compensator_node import CompensatorNode  # noqa: E402
@@ -18,16 +16,7 @@ from piezo_hysteresis.parameters import MODEL, structure_from  # noqa: E402
 from piezo_msgs.msg import SampleChunk, Weights  # noqa: E402
 
 
-class Capture(list):
-    def publish(self, msg):
-        self.append(msg)
-
-
-@pytest.fixture(scope="module", autouse=True)
-def ros():
-    rclpy.init()
-    yield
-    rclpy.shutdown()
+ros = pytest.fixture(scope="module", autouse=True)(ros_context)
 
 
 @pytest.fixture

@@ -9,13 +9,12 @@ from __future__ import annotations
 
 import sys
 
-import rclpy
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from rclpy.executors import ExternalShutdownException
+from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.node import Node
 
 from piezo_hysteresis import ModelError, RecursiveIdentifier, qos
 from piezo_hysteresis.messages import database_from_msg, result_to_weights_msg
+from piezo_hysteresis.node_support import OK, WARN, publish_diagnostics, run_node, status
 from piezo_hysteresis.parameters import AXIS, FRAME_ID, MODEL, SAMPLE_TIME, Spec, declare, structure_from
 from piezo_msgs.msg import Database, Weights
 
@@ -83,12 +82,10 @@ class IdentifierNode(Node):
                                + (f"; {result.message}" if result.message else ""))
 
     def publish_diagnostics(self) -> None:
-        status = DiagnosticStatus(name=f"piezo_identifier: axis {self.axis}", hardware_id=self.frame_id)
         r = self.last_result
-        healthy = r is None or r.ok
-        status.level = DiagnosticStatus.OK if healthy and not self.rejected_databases else DiagnosticStatus.WARN
-        status.message = ("waiting for the first database" if r is None else
-                          f"last solve: {r.status}" + ("" if r.ok else f" ({r.message})"))
+        healthy = (r is None or r.ok) and not self.rejected_databases
+        message = ("waiting for the first database" if r is None else
+                   f"last solve: {r.status}" + ("" if r.ok else f" ({r.message})"))
         values = {
             "databases": self.core.n_databases_, "weights_published": self.published,
             "failed_solves": self.failures, "rejected_databases": self.rejected_databases,
@@ -97,28 +94,12 @@ class IdentifierNode(Node):
             "last_cost": "" if r is None else f"{r.cost:.6g}",
             "last_iterations": "" if r is None else r.iterations,
         }
-        status.values = [KeyValue(key=k, value=str(v)) for k, v in values.items()]
-        array = DiagnosticArray(status=[status])
-        array.header.stamp = self.get_clock().now().to_msg()
-        self.diagnostics_pub.publish(array)
+        publish_diagnostics(self, self.diagnostics_pub, [status(
+            f"piezo_identifier: axis {self.axis}", self.frame_id, OK if healthy else WARN, message, values)])
 
 
 def main(args=None):
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = IdentifierNode()
-        rclpy.spin(node)
-    except ModelError as exc:
-        print(f"identifier: {exc}", file=sys.stderr)
-        return 2
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    return run_node(IdentifierNode, "identifier", args)
 
 
 if __name__ == "__main__":

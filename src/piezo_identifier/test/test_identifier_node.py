@@ -1,13 +1,11 @@
 """The identifier node's callback on hand-made Database messages."""
-import os
-
 import numpy as np
 import pytest
 
-os.environ.setdefault("ROS_DOMAIN_ID", "62")
-os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+from piezo_hysteresis.testing import Capture, isolate_ros, ros_context
 
-import rclpy  # noqa: E402
+isolate_ros(62)
+
 from rclpy.parameter import Parameter  # noqa: E402
 
 from piezo_hysteresis import invert, simulate  # noqa: E402
@@ -19,16 +17,7 @@ from piezo_identifier.identifier_node import IdentifierNode  # noqa: E402
 from piezo_msgs.msg import Database as DatabaseMsg  # noqa: E402
 
 
-class Capture(list):
-    def publish(self, msg):
-        self.append(msg)
-
-
-@pytest.fixture(scope="module", autouse=True)
-def ros():
-    rclpy.init()
-    yield
-    rclpy.shutdown()
+ros = pytest.fixture(scope="module", autouse=True)(ros_context)
 
 
 @pytest.fixture

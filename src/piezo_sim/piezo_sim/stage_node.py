@@ -11,13 +11,12 @@ import dataclasses
 import sys
 
 import numpy as np
-import rclpy
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from rclpy.executors import ExternalShutdownException
+from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.node import Node
 
 from piezo_hysteresis import ModelError, qos
 from piezo_hysteresis.messages import chunk_to_msg, chunk_values
+from piezo_hysteresis.node_support import OK, WARN, publish_diagnostics, run_node, status
 from piezo_hysteresis.parameters import FRAME_ID, Spec, declare
 from piezo_hysteresis.stage import AXES, DEFAULT_AXES, AxisPlant
 from piezo_msgs.msg import SampleChunk
@@ -93,36 +92,18 @@ class StageNode(Node):
         self.get_logger().info(f"simulated XYZ200M axes {axes}: waiting for commands")
 
     def publish_diagnostics(self) -> None:
-        array = DiagnosticArray()
-        array.header.stamp = self.get_clock().now().to_msg()
+        statuses = []
         for axis, ch in self.channels.items():
-            status = DiagnosticStatus(name=f"piezo_sim: axis {axis}", hardware_id=self.frame_id)
             bad = ch.gaps or ch.repeats or ch.rejected
-            status.level = DiagnosticStatus.WARN if bad else DiagnosticStatus.OK
-            status.message = "command gaps or rejected commands" if bad else "ok"
-            status.values = [KeyValue(key=k, value=str(v)) for k, v in {
-                "samples": ch.samples, "gaps": ch.gaps, "repeats": ch.repeats,
-                "non_finite_commands": ch.rejected}.items()]
-            array.status.append(status)
-        self.diagnostics_pub.publish(array)
+            statuses.append(status(f"piezo_sim: axis {axis}", self.frame_id, WARN if bad else OK,
+                                   "command gaps or rejected commands" if bad else "ok",
+                                   {"samples": ch.samples, "gaps": ch.gaps, "repeats": ch.repeats,
+                                    "non_finite_commands": ch.rejected}))
+        publish_diagnostics(self, self.diagnostics_pub, statuses)
 
 
 def main(args=None):
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = StageNode()
-        rclpy.spin(node)
-    except ModelError as exc:
-        print(f"stage: {exc}", file=sys.stderr)
-        return 2
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    return run_node(StageNode, "stage", args)
 
 
 if __name__ == "__main__":

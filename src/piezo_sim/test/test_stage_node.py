@@ -1,13 +1,11 @@
 """The stage node on hand-made command chunks."""
-import os
-
 import numpy as np
 import pytest
 
-os.environ.setdefault("ROS_DOMAIN_ID", "63")
-os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+from piezo_hysteresis.testing import Capture, isolate_ros, ros_context
 
-import rclpy  # noqa: E402
+isolate_ros(63)
+
 from rclpy.parameter import Parameter  # noqa: E402
 
 from piezo_hysteresis import ModelError  # noqa: E402
@@ -16,16 +14,7 @@ from piezo_msgs.msg import SampleChunk  # noqa: E402
 from piezo_sim.stage_node import StageNode  # noqa: E402
 
 
-class Capture(list):
-    def publish(self, msg):
-        self.append(msg)
-
-
-@pytest.fixture(scope="module", autouse=True)
-def ros():
-    rclpy.init()
-    yield
-    rclpy.shutdown()
+ros = pytest.fixture(scope="module", autouse=True)(ros_context)
 
 
 def make(**overrides):

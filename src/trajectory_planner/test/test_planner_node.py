@@ -1,22 +1,15 @@
 """The planner node: consecutive indices whatever the timer does, and a final chunk."""
-import os
-
 import numpy as np
 import pytest
 
-os.environ.setdefault("ROS_DOMAIN_ID", "64")
-os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+from piezo_hysteresis.testing import Capture, isolate_ros, ros_context
 
-import rclpy  # noqa: E402
+isolate_ros(64)
+
 from rclpy.parameter import Parameter  # noqa: E402
 
 import trajectory_planner.planner_node as planner_node  # noqa: E402
 from piezo_hysteresis import ModelError  # noqa: E402
-
-
-class Capture(list):
-    def publish(self, msg):
-        self.append(msg)
 
 
 class FakeClock:
@@ -27,11 +20,7 @@ class FakeClock:
         return self.now
 
 
-@pytest.fixture(scope="module", autouse=True)
-def ros():
-    rclpy.init()
-    yield
-    rclpy.shutdown()
+ros = pytest.fixture(scope="module", autouse=True)(ros_context)
 
 
 @pytest.fixture

@@ -12,11 +12,11 @@ import sys
 import time
 
 import rclpy
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 
 from piezo_hysteresis import ModelError, qos
 from piezo_hysteresis.messages import chunk_to_msg
+from piezo_hysteresis.node_support import run_node
 from piezo_hysteresis.parameters import AXIS, FRAME_ID, SAMPLE_TIME, Spec, declare
 from piezo_hysteresis.trajectory import PickAndPlace, TrajectoryStream
 from piezo_msgs.msg import SampleChunk
@@ -102,25 +102,15 @@ class PlannerNode(Node):
                 break
 
 
+def _spin_until_done(node: PlannerNode) -> None:
+    while rclpy.ok() and not (node.done and node.exit_when_done):
+        rclpy.spin_once(node, timeout_sec=0.1)
+    if node.done:
+        time.sleep(0.5)  # let reliable delivery of the last chunks finish before the writer goes
+
+
 def main(args=None):
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = PlannerNode()
-        while rclpy.ok() and not (node.done and node.exit_when_done):
-            rclpy.spin_once(node, timeout_sec=0.1)
-        if node.done:
-            time.sleep(0.5)  # let reliable delivery of the last chunks finish before the writer goes
-    except ModelError as exc:
-        print(f"planner: {exc}", file=sys.stderr)
-        return 2
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    return run_node(PlannerNode, "planner", args, spin=_spin_until_done)
 
 
 if __name__ == "__main__":
