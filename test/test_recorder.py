@@ -64,7 +64,7 @@ def test_every_message_published_before_the_signal_is_in_the_bag(tmp_path, signu
 def test_refuses_to_overwrite_and_needs_an_output(tmp_path):
     (tmp_path / "bag").mkdir()
     for args, message in ((["-p", f"output:={tmp_path / 'bag'}"], "exists already"), ([], "output"),
-                          (["-p", "output:=/tmp/x", "-p", "topics:=['a:b/msg/C:sometimes']"], "must be")):
+                          (["-p", f"output:={tmp_path / 'new'}", "-p", "topics:=['a:b/msg/C:sometimes']"], "must be")):
         run = subprocess.run(["ros2", "run", "piezo_analysis", "recorder", "--ros-args", *args],
                              capture_output=True, text=True, timeout=30)
         assert run.returncode == 2 and message in run.stderr
