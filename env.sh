@@ -20,6 +20,12 @@ case ":${AMENT_PREFIX_PATH:-}:" in
     *) export AMENT_PREFIX_PATH="$VIRTUAL_ENV${AMENT_PREFIX_PATH:+:$AMENT_PREFIX_PATH}" ;;
 esac
 export ROS_AUTOMATIC_DISCOVERY_RANGE="${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}"
+# Single-threaded BLAS and OpenMP (proxsuite links libgomp): the matrices are small
+# (32 x 32, 4000 x 32), five processes share two cores, and multithreaded OpenBLAS/OpenMP
+# round differently with the thread count and under load, which made runs with the
+# ill-conditioned N_t = 1 identification differ from run to run.
+export OPENBLAS_NUM_THREADS="${OPENBLAS_NUM_THREADS:-1}"
+export OMP_NUM_THREADS="${OMP_NUM_THREADS:-1}"
 if [ -f "$_piezo_ws/install/setup.bash" ]; then
     # The venv prefix has no local_setup.*; colcon's notice about it is harmless.
     # shellcheck disable=SC1091

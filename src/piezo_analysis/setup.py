@@ -23,5 +23,6 @@ setup(
         "demo = piezo_analysis.demo:main",
         "recorder = piezo_analysis.recorder_node:main",
         "run_loop = piezo_analysis.run_loop:main",
+        "experiment = piezo_analysis.experiment:main",
     ]},
 )

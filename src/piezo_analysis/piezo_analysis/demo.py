@@ -42,7 +42,7 @@ def offline(args) -> int:
         compensator = FeedforwardCompensator(structure, plant.nominal_gain,
                                              (plant.params.input_min_v, plant.params.input_max_v), args.database_size)
         identifier = RecursiveIdentifier(structure, args.window) if identify else None
-        with tqdm(total=y_d.size, desc=f"{label:>13}", unit="sample", unit_scale=True, leave=False) as bar:
+        with tqdm(total=y_d.size, desc=f"{label:>13}", unit="sample", unit_scale=True, leave=False, disable=None) as bar:
             records[label] = run_closed_loop(y_d, plant, compensator, identifier, progress=bar.update)
     comp, unc = records["compensated"], records["uncompensated"]
     print(f"offline: set {args.trajectory_set.upper()}, axis {args.axis}, {args.duration:g} s, "

@@ -17,6 +17,8 @@ class LoopConfig:
     rate_factor: float = 1.0
     chunk_size: int = 10
     seed: int = 0
+    # Further identifier parameters; the default keeps the paper's hard window of N_t databases.
+    identifier_options: dict = field(default_factory=lambda: {"forgetting_factor": 1.0})
 
 
 @dataclass(frozen=True)
@@ -40,7 +42,7 @@ def loop_processes(cfg: LoopConfig) -> list[Process]:
         Process("stage", "piezo_sim", "stage", (("piezo_sim", "stage.yaml"),),
                 {"axes": [a], "seed": cfg.seed}),
         Process("identifier", "piezo_identifier", "identifier", (("piezo_identifier", "identifier.yaml"),),
-                {"axis": a, "window_size": cfg.window_size}),
+                {"axis": a, "window_size": cfg.window_size, **cfg.identifier_options}),
         Process("compensator", "piezo_compensator", "compensator", (("piezo_compensator", "compensator.yaml"),),
                 {"axis": a, "database_size": cfg.database_size}),
         Process("recorder", "piezo_analysis", "recorder", (("piezo_analysis", "recorder.yaml"),),

@@ -34,3 +34,16 @@ def test_mpi_beats_plain_play_fit_on_held_out_cycles(recording):
     print(f"held-out NRMSE: MPI {mpi_nrmse:.4f}, plain play LS {plain_nrmse:.4f}")
     assert plain_nrmse < 0.02      # the baseline is a real fit (about 0.011 expected)
     assert mpi_nrmse < plain_nrmse
+
+
+def test_experiment_recording_mode(recording, tmp_path):
+    """`experiment recording` on the real CSV: three drive periods to train, the rest held out."""
+    import json
+
+    from piezo_analysis.experiment import main
+    assert main(["recording", "--csv", str(RECORDING), "--out", str(tmp_path)]) == 0
+    result = json.loads((tmp_path / "results.json").read_text())
+    assert result["train"]["t_start"] == pytest.approx(3.2572, abs=1e-3)
+    assert result["train"]["t_end"] - result["train"]["t_start"] == pytest.approx(3.0, abs=0.01)
+    assert result["nrmse_holdout"]["mpi"] < result["nrmse_holdout"]["plain_play"]
+    assert (tmp_path / "recording.png").is_file()

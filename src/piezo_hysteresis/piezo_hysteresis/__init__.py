@@ -4,15 +4,24 @@ A ROS-free core (numpy, proxsuite) shared by the compensator, identifier and sta
 and by the offline tools. Paper: "Recursive Online Compensation of Piezoelectric
 Nonlinearities via a Modified Prandtl-Ishlinskii Approach"; equation numbers refer to it.
 """
-from ._checks import ModelError
-from .forward import ForwardModel, simulate
-from .identifier import IdentificationResult, RecursiveIdentifier
-from .inverse import InverseModel, invert
-from .metrics import nrmse
-from .state import OperatorState
-from .structure import ModelStructure
-from .thresholds import creep_eigenvalues, paper_structure, play_thresholds, superposition_thresholds
-from .weights import MPIWeights
+import os
+
+# Single-threaded BLAS and OpenMP unless the user chose otherwise (effective when numpy and
+# proxsuite are not loaded yet; env.sh exports the same): with several threads they round
+# differently with the thread count and under CPU load, and the ill-conditioned
+# one-database identification amplifies that into different runs.
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+
+from ._checks import ModelError  # noqa: E402
+from .forward import ForwardModel, simulate  # noqa: E402
+from .identifier import IdentificationResult, RecursiveIdentifier  # noqa: E402
+from .inverse import InverseModel, invert  # noqa: E402
+from .metrics import nrmse  # noqa: E402
+from .state import OperatorState  # noqa: E402
+from .structure import ModelStructure  # noqa: E402
+from .thresholds import creep_eigenvalues, paper_structure, play_thresholds, superposition_thresholds  # noqa: E402
+from .weights import MPIWeights  # noqa: E402
 
 __all__ = [
     "ForwardModel", "IdentificationResult", "InverseModel", "MPIWeights", "ModelError", "ModelStructure",

@@ -8,7 +8,7 @@ import numpy as np
 
 from ._checks import ModelError, finite_vector
 from .constraints import kuhnen_constraints
-from .qp import REJECTED, SOLVED, WarmStartedQP
+from .qp import REJECTED, SKIPPED, SOLVED, WarmStartedQP
 from .regressor import DatabaseMatrices, regressor
 from .state import OperatorState
 from .structure import ModelStructure
@@ -49,7 +49,18 @@ class RecursiveIdentifier:
     slope_eps : float
         Lower bound on the inverse-superposition partial sums.
     ridge : float
-        Tikhonov term added to the averaged A (0 = the paper's QP).
+        Tikhonov term ``ridge * trace(A)/n * I`` added to the averaged A (0 = the paper's QP).
+    forgetting_factor : float
+        lambda in (0, 1]: database j places back in the window enters with weight lambda^j
+        (1 = the paper's hard window). With a large ``window_size`` this is exponential
+        forgetting instead of a window.
+    weight_change_penalty : float
+        mu >= 0: adds ``mu * trace(A)/n * ||w - w_prev||^2 / 2`` to the cost, a soft limit
+        on how fast the weights move from one solve to the next (0 = the paper's QP).
+    min_excitation : float
+        A database whose drive spans less than ``min_excitation`` times the play-threshold
+        range (2 max r_H) is skipped: it is not added to the window and no new weights
+        are computed from it (0 = never skip). Status ``skipped``.
     eps_abs, max_iter
         ProxQP settings.
 
@@ -62,13 +73,23 @@ class RecursiveIdentifier:
     """
 
     def __init__(self, structure: ModelStructure, window_size: int = 7, *, slope_eps: float = DEFAULT_SLOPE_EPS,
-                 ridge: float = 0.0, eps_abs: float = 1e-10, max_iter: int = 10_000):
+                 ridge: float = 0.0, forgetting_factor: float = 1.0, weight_change_penalty: float = 0.0,
+                 min_excitation: float = 0.0, eps_abs: float = 1e-10, max_iter: int = 10_000):
         if int(window_size) < 1:
             raise ModelError(f"window size N_t must be >= 1, got {window_size}")
         if not (np.isfinite(slope_eps) and slope_eps > 0):
             raise ModelError(f"slope_eps must be > 0, got {slope_eps!r}")
         if not (np.isfinite(ridge) and ridge >= 0):
             raise ModelError(f"ridge must be >= 0, got {ridge!r}")
+        if not (np.isfinite(forgetting_factor) and 0 < forgetting_factor <= 1):
+            raise ModelError(f"forgetting_factor must be in (0, 1], got {forgetting_factor!r}")
+        if not (np.isfinite(weight_change_penalty) and weight_change_penalty >= 0):
+            raise ModelError(f"weight_change_penalty must be >= 0, got {weight_change_penalty!r}")
+        if not (np.isfinite(min_excitation) and 0 <= min_excitation <= 1):
+            raise ModelError(f"min_excitation must be in [0, 1], got {min_excitation!r}")
+        self.forgetting_factor = float(forgetting_factor)
+        self.weight_change_penalty = float(weight_change_penalty)
+        self.min_excitation = float(min_excitation)
         self.structure = structure
         self.window_size = int(window_size)
         self.slope_eps = float(slope_eps)
@@ -87,9 +108,10 @@ class RecursiveIdentifier:
         return self.structure.n_parameters
 
     def window_matrices(self) -> DatabaseMatrices:
+        """Sum over the window, newest weighted 1, older ones by powers of the forgetting factor."""
         total = DatabaseMatrices.zeros(self.structure.n_parameters)
-        for m in self._window:
-            total = total + m
+        for age, m in enumerate(reversed(self._window)):
+            total = total + (m if self.forgetting_factor == 1.0 else m.scaled(self.forgetting_factor ** age))
         return total
 
     def warm_up(self, x: np.ndarray) -> None:
@@ -123,13 +145,18 @@ class RecursiveIdentifier:
             notes.append(f"gap: expected sample {self._next_sample}, got {first_sample_index}; state re-initialised")
             state = OperatorState.relaxed(self.structure, float(x[0]))
         phi, new_state = regressor(self.structure, x, y, state)
-        matrices = DatabaseMatrices.from_regressor(phi, x)
         # Commit data before solving: a failed solve must not lose the database.
         self._state = new_state
         self._next_sample = None if first_sample_index is None else first_sample_index + x.shape[0]
-        self._window.append(matrices)
         index = self.n_databases_
         self.n_databases_ += 1
+        span = float(np.ptp(x))
+        needed = self.min_excitation * 2 * float(self.structure.play_thresholds[-1])
+        if span < needed:
+            return IdentificationResult(index, len(self._window), SKIPPED, None, float("nan"), 0.0, 0,
+                                        "; ".join([*notes, f"drive spans {span:.3g} V < {needed:.3g} V: "
+                                                   "too little excitation, database not used"]))
+        self._window.append(DatabaseMatrices.from_regressor(phi, x))
         return self._solve(index, notes)
 
     def _solve(self, index: int, notes: list[str]) -> IdentificationResult:
@@ -137,8 +164,13 @@ class RecursiveIdentifier:
         scale = 1.0 / total.n_samples
         H = total.A * scale
         g = total.b * scale
+        level = np.trace(H) / H.shape[0]
         if self.ridge:
-            H = H + self.ridge * np.trace(H) / H.shape[0] * np.eye(H.shape[0])
+            H = H + self.ridge * level * np.eye(H.shape[0])
+        if self.weight_change_penalty and self.weights_ is not None:
+            mu = self.weight_change_penalty * level
+            H = H + mu * np.eye(H.shape[0])
+            g = g - mu * self.weights_.vector
         solution = self._qp.solve(H, g)
         window = len(self._window)
         if solution.x is None:

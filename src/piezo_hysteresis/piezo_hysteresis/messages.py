@@ -11,12 +11,12 @@ import numpy as np
 from ._checks import ModelError
 from .compensator import Database
 from .identifier import IdentificationResult
-from .qp import ERROR, INFEASIBLE, MAX_ITER, REJECTED, SOLVED
+from .qp import ERROR, INFEASIBLE, MAX_ITER, REJECTED, SKIPPED, SOLVED
 from .structure import ModelStructure
 from .weights import MPIWeights
 
 # piezo_msgs/Weights STATUS_* constants
-STATUS_CODES = {SOLVED: 0, MAX_ITER: 1, INFEASIBLE: 2, REJECTED: 3, ERROR: 4}
+STATUS_CODES = {SOLVED: 0, MAX_ITER: 1, INFEASIBLE: 2, REJECTED: 3, ERROR: 4, SKIPPED: 5}
 
 
 def _floats(values) -> list[float]:

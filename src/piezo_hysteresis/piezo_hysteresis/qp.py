@@ -8,6 +8,7 @@ import numpy as np
 from proxsuite import proxqp
 
 SOLVED, MAX_ITER, INFEASIBLE, REJECTED, ERROR = "solved", "max_iter", "infeasible", "rejected", "error"
+SKIPPED = "skipped"   # the identifier chose not to solve (too little excitation)
 
 _STATUS = {
     proxqp.QPSolverOutput.PROXQP_SOLVED: SOLVED,

@@ -45,6 +45,15 @@ def regressor(structure: ModelStructure, x: np.ndarray, y: np.ndarray, state: Op
     return phi, final
 
 
+def _aligned_copy(a: np.ndarray, alignment: int = 64) -> np.ndarray:
+    """C-contiguous float64 copy of ``a`` whose data starts on an ``alignment``-byte boundary."""
+    buffer = np.empty(a.size + alignment // 8)
+    offset = (-buffer.ctypes.data % alignment) // 8
+    out = buffer[offset:offset + a.size].reshape(a.shape)
+    out[...] = a
+    return out
+
+
 @dataclass(frozen=True)
 class DatabaseMatrices:
     """``A_i = sum Φ Φ^T``, ``b_i = sum x Φ``, ``c_i = sum x^2`` over one database (Eq. 9).
@@ -59,7 +68,11 @@ class DatabaseMatrices:
 
     @classmethod
     def from_regressor(cls, phi: np.ndarray, x: np.ndarray) -> "DatabaseMatrices":
-        return cls(A=phi.T @ phi, b=phi.T @ x, c=float(x @ x), n_samples=int(x.shape[0]))
+        # OpenBLAS' Phi^T Phi rounds differently with the memory alignment of Phi (up to 1e-11
+        # here), which the ill-conditioned one-database QP amplifies into different runs; a
+        # copy at a fixed 64-byte alignment makes the result the same in every run.
+        aligned = _aligned_copy(phi)
+        return cls(A=aligned.T @ aligned, b=phi.T @ x, c=float(x @ x), n_samples=int(x.shape[0]))
 
     @classmethod
     def zeros(cls, n_parameters: int) -> "DatabaseMatrices":

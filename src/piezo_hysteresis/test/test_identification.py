@@ -120,3 +120,16 @@ def test_identifier_rejects_bad_settings():
         RecursiveIdentifier(STRUCTURE, 0)
     with pytest.raises(ModelError, match="slope_eps"):
         RecursiveIdentifier(STRUCTURE, 1, slope_eps=0.0)
+
+
+def test_database_matrices_do_not_depend_on_memory_alignment(plant_data):
+    """Same data at another address, same A_i to the bit (OpenBLAS' gram matrix alone is not)."""
+    from piezo_hysteresis.regressor import DatabaseMatrices, regressor
+    _, x, y = plant_data
+    phi, _ = regressor(STRUCTURE, x[:1000], y[:1000])
+    reference = DatabaseMatrices.from_regressor(phi, x[:1000]).A
+    for offset in range(1, 8):
+        buffer = np.empty(phi.size + 8)
+        shifted = buffer[offset:offset + phi.size].reshape(phi.shape)
+        shifted[...] = phi
+        np.testing.assert_array_equal(DatabaseMatrices.from_regressor(shifted, x[:1000]).A, reference)

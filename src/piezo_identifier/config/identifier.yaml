@@ -4,9 +4,15 @@ identifier:
     axis: "x"          # quoted: YAML reads a bare y as a boolean
     sample_time: 0.001          # [s]
     frame_id: stage
-    window_size: 7              # N_t; 1 = classic one-database identification
+    # Default: exponential forgetting (lambda = 0.85 over up to 50 databases), which beat the
+    # paper's hard window of N_t = 7 on both trajectory sets (README, "Beyond the paper").
+    # The paper's variants: window_size 1 or 7 with forgetting_factor 1.0.
+    window_size: 50             # N_t
+    forgetting_factor: 0.85     # lambda^age weights older databases; 1 = hard window
     slope_eps: 0.001            # lower bound of the inverse-superposition partial sums
     ridge: 0.0                  # 0 = the paper's QP
+    weight_change_penalty: 0.0  # soft limit on the weight change between solves; 0 = the paper
+    min_excitation: 0.0         # skip databases spanning less than this share of the play range
     eps_abs: 1.0e-10            # ProxQP absolute tolerance
     max_iter: 10000
     model:

@@ -20,9 +20,15 @@ from piezo_msgs.msg import Database, Weights
 
 SPECS = (
     AXIS, SAMPLE_TIME, FRAME_ID, *MODEL,
-    Spec("window_size", 7, "Databases N_t summed per solve (Eq. 9); 1 = classic", 1, 10_000),
+    Spec("window_size", 50, "Databases N_t summed per solve (Eq. 9); the paper uses 1 and 7", 1, 10_000),
     Spec("slope_eps", 1e-3, "Lower bound of the inverse-superposition partial sums", 1e-12, 1e3),
     Spec("ridge", 0.0, "Tikhonov term relative to trace(A)/n (0 = the paper's QP)", 0.0, 1.0),
+    Spec("forgetting_factor", 0.85, "Weight lambda^age of older databases in the window (1 = hard window)",
+         1e-6, 1.0),
+    Spec("weight_change_penalty", 0.0, "Penalty on ||w - w_prev||^2 relative to trace(A)/n (0 = the paper)",
+         0.0, 1e3),
+    Spec("min_excitation", 0.0, "Skip databases whose drive spans less than this share of the play range",
+         0.0, 1.0),
     Spec("eps_abs", 1e-10, "ProxQP absolute tolerance", 1e-14, 1e-2),
     Spec("max_iter", 10_000, "ProxQP iteration limit", 1, 10_000_000),
 )
@@ -35,7 +41,10 @@ class IdentifierNode(Node):
         self.axis, self.frame_id = p["axis"], p["frame_id"]
         self.structure = structure_from(p)
         self.core = RecursiveIdentifier(self.structure, p["window_size"], slope_eps=p["slope_eps"],
-                                        ridge=p["ridge"], eps_abs=p["eps_abs"], max_iter=p["max_iter"])
+                                        ridge=p["ridge"], forgetting_factor=p["forgetting_factor"],
+                                        weight_change_penalty=p["weight_change_penalty"],
+                                        min_excitation=p["min_excitation"], eps_abs=p["eps_abs"],
+                                        max_iter=p["max_iter"])
         self.published = 0
         self.failures = 0
         self.rejected_databases = 0

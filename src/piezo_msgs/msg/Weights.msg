@@ -10,6 +10,7 @@ uint8 STATUS_MAX_ITER = 1        # iteration limit reached; weights not valid
 uint8 STATUS_INFEASIBLE = 2      # primal or dual infeasible; weights not valid
 uint8 STATUS_REJECTED = 3        # data or solution rejected before or after the solve
 uint8 STATUS_ERROR = 4           # solver raised; weights not valid
+uint8 STATUS_SKIPPED = 5         # database not used (too little excitation); no solve
 
 std_msgs/Header header           # stamp: time the solve finished; frame_id: stage frame
 string axis                      # stage axis: "x", "y" or "z"

@@ -1,0 +1,277 @@
+"""`ros2 run piezo_analysis experiment`: the paper's experiments on the simulated stage, and real recordings.
+
+``experiment paper --out DIR`` runs both trajectory sets of the paper (A {-3, 0, 3},
+B {-3, -1, 0, 1, 3}) on the simulated X axis with (N_k, N_t) in {(1000, 1), (1000, 7),
+(4000, 1), (4000, 7)}, uncompensated, and the identifier options that go beyond the paper.
+Offline, through the same core objects as the nodes, deterministically (same seed, same
+numbers). Writes DIR/results.json and DIR/fig4.png, fig5.png, fig6.png, fig_weights.png.
+
+``experiment paper --via-ros CONFIG --set B --out DIR`` runs one configuration through the
+ROS nodes instead, records a bag, and compares its NRMSE with the offline run.
+
+``experiment recording --csv FILE --out DIR`` identifies the MPI model on the first part of
+a ``t,x,y`` recording and predicts the rest, against a plain play-operator fit.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import pathlib
+import sys
+from dataclasses import asdict, dataclass, field
+
+import numpy as np
+from tqdm import tqdm
+
+from piezo_hysteresis import RecursiveIdentifier, nrmse
+from piezo_hysteresis.compensator import FeedforwardCompensator
+from piezo_hysteresis.parameters import MODEL, structure_from
+from piezo_hysteresis.stage import Stage
+from piezo_hysteresis.trajectory import PickAndPlace
+
+from .closed_loop import LoopRecord, run_closed_loop
+from .recording import RecordingError, load_csv
+
+SETS = {"A": (-3.0, 0.0, 3.0), "B": (-3.0, -1.0, 0.0, 1.0, 3.0)}
+SAMPLE_TIME = 1e-3
+NOMINAL_GAIN = 4.0 / 3.0
+X_LIMITS = (-7.5, 7.5)
+
+#: The paper's reported NRMSE (ERRATA.md), for the README table.
+PAPER = {"set_A": {"Nk4000_Nt1": 0.0340, "Nk4000_Nt7": 0.0336},
+         "set_B": {"Nk1000_Nt1": 0.0736, "Nk4000_Nt1": 0.0675, "Nk1000_Nt7": 0.0397}}
+
+
+@dataclass(frozen=True)
+class Config:
+    """One identifier configuration (None database size = uncompensated)."""
+
+    database_size: int | None
+    window_size: int = 1
+    forgetting_factor: float = 1.0
+    weight_change_penalty: float = 0.0
+    min_excitation: float = 0.0
+    note: str = ""
+
+    def identifier(self, structure) -> RecursiveIdentifier | None:
+        if self.database_size is None:
+            return None
+        return RecursiveIdentifier(structure, self.window_size, forgetting_factor=self.forgetting_factor,
+                                   weight_change_penalty=self.weight_change_penalty,
+                                   min_excitation=self.min_excitation)
+
+
+PAPER_CONFIGS = {
+    "uncompensated": Config(None, note="x = y_d / nominal gain throughout"),
+    "Nk1000_Nt1": Config(1000, 1, note="paper"),
+    "Nk1000_Nt7": Config(1000, 7, note="paper"),
+    "Nk4000_Nt1": Config(4000, 1, note="paper"),
+    "Nk4000_Nt7": Config(4000, 7, note="paper"),
+}
+#: Beyond the paper. The option values were chosen on development seeds 100-102
+#: (bench/explore_options.py), never on the seed the table reports.
+BEYOND_CONFIGS = {
+    "Nk1000_Nt50_forget0.85": Config(1000, 50, forgetting_factor=0.85,
+                                     note="exponential forgetting instead of a hard window (node default)"),
+    "Nk1000_Nt1_prox0.01": Config(1000, 1, weight_change_penalty=0.01,
+                                  note="one database + penalty on the weight change"),
+    "Nk1000_Nt7_prox0.01": Config(1000, 7, weight_change_penalty=0.01,
+                                  note="window of 7 + penalty on the weight change"),
+    "Nk1000_Nt1_skip0.3": Config(1000, 1, min_excitation=0.3,
+                                 note="one database, skipping databases spanning < 30 % of the range"),
+}
+CONFIGS = {**PAPER_CONFIGS, **BEYOND_CONFIGS}
+
+
+def default_structure():
+    return structure_from({**{s.name: s.default for s in MODEL}, "sample_time": SAMPLE_TIME})
+
+
+def trajectory(set_name: str, seed: int, duration: float) -> np.ndarray:
+    return PickAndPlace(SETS[set_name], seed=seed, sample_time=SAMPLE_TIME).generate(int(round(duration / SAMPLE_TIME)))
+
+
+def run_config(config: Config, y_desired: np.ndarray, seed: int, progress=None) -> LoopRecord:
+    """One offline run: fresh stage (noise seeded by ``seed``), compensator and identifier."""
+    structure = default_structure()
+    compensator = FeedforwardCompensator(structure, NOMINAL_GAIN, X_LIMITS, config.database_size or 1000, 1e-3)
+    return run_closed_loop(y_desired, Stage(seed=seed)["x"], compensator, config.identifier(structure),
+                           progress=progress)
+
+
+@dataclass
+class RunSummary:
+    nrmse: float                        # whole run, as the paper reports it
+    nrmse_from_second_database: float   # from the first sample compensated by weights
+    nrmse_per_database: list = field(default_factory=list)   # per 1000 samples
+    failed_solves: int = 0
+    skipped_databases: int = 0
+    weights: list = field(default_factory=list)              # identified w per database (None if none)
+
+
+def summarise(config: Config, record: LoopRecord) -> RunSummary:
+    n_k = config.database_size or 1000
+    per_1000 = LoopRecord(record.y_desired, record.x, record.y, 1000).nrmse_per_database()
+    return RunSummary(
+        nrmse=record.nrmse(),
+        nrmse_from_second_database=nrmse(record.y_desired[n_k:], record.y[n_k:]),
+        nrmse_per_database=[None if not np.isfinite(v) else float(v) for v in per_1000],
+        failed_solves=sum(r.status not in ("solved", "skipped") for r in record.results),
+        skipped_databases=sum(r.status == "skipped" for r in record.results),
+        weights=[None if r.weights is None else [float(v) for v in r.weights.vector] for r in record.results],
+    )
+
+
+def run_paper(out: pathlib.Path, duration: float, seed: int, configs=None) -> dict:
+    configs = configs or list(CONFIGS)
+    trajectories = {s: trajectory(s, seed, duration) for s in SETS}
+    total = sum(t.size for t in trajectories.values()) * len(configs)
+    records, summaries = {}, {}
+    with tqdm(total=total, unit="sample", unit_scale=True, desc="paper experiment", disable=None) as bar:
+        for set_name, y_d in trajectories.items():
+            for name in configs:
+                bar.set_postfix_str(f"set {set_name} {name}")
+                record = run_config(CONFIGS[name], y_d, seed, progress=bar.update)
+                records[(set_name, name)] = record
+                summaries[(set_name, name)] = summarise(CONFIGS[name], record)
+    results = {f"set_{s}": {name: summaries[(s, name)].nrmse for name in configs} for s in SETS}
+    results["from_second_database"] = {f"set_{s}": {name: summaries[(s, name)].nrmse_from_second_database
+                                                    for name in configs} for s in SETS}
+    results["paper"] = PAPER
+    results["settings"] = {"duration_s": duration, "seed": seed, "axis": "x", "sample_time_s": SAMPLE_TIME,
+                           "nominal_gain": NOMINAL_GAIN, "x_limits_v": X_LIMITS,
+                           "configs": {name: asdict(CONFIGS[name]) for name in configs}}
+    results["details"] = {f"set_{s}": {name: asdict(summaries[(s, name)]) for name in configs} for s in SETS}
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "results.json").write_text(json.dumps(results, indent=1))
+    from .experiment_figures import paper_figures
+    paper_figures(records, out)
+    return results
+
+
+def print_table(results: dict) -> None:
+    names = list(results["set_A"])
+    print(f"{'configuration':24s} {'set A':>8s} {'(paper)':>8s} {'set B':>8s} {'(paper)':>8s}   from 2nd database: A, B")
+    for name in names:
+        pa, pb = results["paper"]["set_A"].get(name), results["paper"]["set_B"].get(name)
+        fa, fb = results["from_second_database"]["set_A"][name], results["from_second_database"]["set_B"][name]
+        print(f"{name:24s} {results['set_A'][name]:8.4f} {pa if pa else '':>8} {results['set_B'][name]:8.4f} "
+              f"{pb if pb else '':>8}   {fa:.4f}, {fb:.4f}")
+
+
+def via_ros(out: pathlib.Path, name: str, set_name: str, duration: float, seed: int, rate_factor: float) -> dict:
+    """One configuration through the five ROS processes, against the same configuration offline."""
+    from .bagfile import read_loop_bag
+    from .loop_processes import LoopConfig
+    from .run_loop import run
+    config = CONFIGS[name]
+    if config.database_size is None:
+        raise ValueError("--via-ros needs a compensated configuration")
+    cfg = LoopConfig(bag=str(out / "bag"), axis="x", trajectory_set=set_name.lower(), duration=duration,
+                     database_size=config.database_size, window_size=config.window_size,
+                     rate_factor=rate_factor, seed=seed,
+                     identifier_options={"forgetting_factor": config.forgetting_factor,
+                                         "weight_change_penalty": config.weight_change_penalty,
+                                         "min_excitation": config.min_excitation})
+    rc = run(cfg, out / "logs")
+    if rc != 0:
+        raise RuntimeError(f"the ROS loop failed (exit {rc}); logs in {out / 'logs'}")
+    bag = read_loop_bag(out / "bag", "x")
+    y_d, y = bag.tracks["/x/desired"].values, bag.tracks["/x/measured"].values
+    offline = run_config(config, trajectory(set_name, seed, duration), seed)
+    if not np.array_equal(offline.y_desired, y_d):
+        raise RuntimeError("the planner's trajectory differs from the offline trajectory")
+    result = {"config": name, "set": set_name, "duration_s": duration, "seed": seed, "rate_factor": rate_factor,
+              "nrmse_ros": nrmse(y_d, y), "nrmse_offline": offline.nrmse(),
+              "missing_samples": {t: int(tr.missing.size) for t, tr in bag.tracks.items()}}
+    result["relative_difference"] = abs(result["nrmse_ros"] - result["nrmse_offline"]) / result["nrmse_offline"]
+    (out / "via_ros.json").write_text(json.dumps(result, indent=1))
+    return result
+
+
+def run_recording(csv: pathlib.Path, out: pathlib.Path, train_seconds: float | None) -> dict:
+    """Identify on the first part of a recording (from the drive's switch-on), predict the rest."""
+    from .fit import fit_mpi, fit_plain_play
+    rec = load_csv(csv, min_samples=100)
+    x, y = rec.x, rec.y
+    moving = np.flatnonzero(x != x[0])
+    lead_in = int(moving[0]) if moving.size else 0
+    ts = rec.sample_time
+    if train_seconds is None:   # three periods of the drive's dominant frequency, else 45 % of the driven part
+        train_seconds = _three_periods(x[lead_in:], ts) or 0.45 * (len(x) - lead_in) * ts
+    train_end = lead_in + int(round(train_seconds / ts))
+    if train_end >= len(x) - 10 or train_end - lead_in < 100:
+        raise RecordingError(f"{csv}: cannot split {len(x)} samples into training ({train_seconds:g} s from "
+                             f"t = {rec.t[lead_in]:g} s) and a held-out part")
+    held = slice(train_end, None)
+    mpi = fit_mpi(x, y, lead_in, train_end, sample_time=ts)
+    plain = fit_plain_play(x, y, lead_in, train_end)
+    result = {"recording": str(csv), "samples": len(x), "sample_time_s": ts,
+              "train": {"t_start": float(rec.t[lead_in]), "t_end": float(rec.t[train_end])},
+              "holdout": {"t_start": float(rec.t[train_end]), "t_end": float(rec.t[-1])},
+              "nrmse_holdout": {"mpi": mpi.nrmse(y, held), "plain_play": plain.nrmse(y, held)},
+              "nrmse_train": {"mpi": mpi.nrmse(y, slice(lead_in, train_end)),
+                              "plain_play": plain.nrmse(y, slice(lead_in, train_end))},
+              "mpi_output_offset": mpi.offset}
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "results.json").write_text(json.dumps(result, indent=1))
+    from .experiment_figures import recording_figure
+    recording_figure(rec, mpi.prediction, plain.prediction, lead_in, train_end, out / "recording.png")
+    return result
+
+
+def _three_periods(x: np.ndarray, sample_time: float) -> float | None:
+    """Three periods of a periodic drive (median spacing of upward mean-crossings), or None.
+
+    None when there are fewer than four crossings or their spacing varies by more than 10 %
+    (no single period to speak of).
+    """
+    centred = x - x.mean()
+    ups = np.flatnonzero((centred[:-1] < 0) & (centred[1:] >= 0))
+    if ups.size < 4:
+        return None
+    spacing = np.diff(ups)
+    period = float(np.median(spacing))
+    if np.max(np.abs(spacing - period)) > 0.1 * period:
+        return None
+    return 3.0 * period * sample_time
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(prog="experiment", description=__doc__.splitlines()[0])
+    sub = ap.add_subparsers(dest="mode", required=True)
+    p = sub.add_parser("paper", help="the paper's experiments on the simulated stage")
+    p.add_argument("--out", type=pathlib.Path, required=True)
+    p.add_argument("--duration", type=float, default=60.0, help="simulated seconds per run (default 60)")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--configs", nargs="+", choices=list(CONFIGS), help="subset of configurations")
+    p.add_argument("--via-ros", metavar="CONFIG", choices=[c for c in CONFIGS if CONFIGS[c].database_size],
+                   help="run this configuration through the ROS nodes and compare with offline")
+    p.add_argument("--set", default="B", type=str.upper, choices=list(SETS), help="set for --via-ros")
+    p.add_argument("--rate-factor", type=float, default=2.0, help="for --via-ros (default 2)")
+    r = sub.add_parser("recording", help="identify on part of a t,x,y CSV recording, predict the rest")
+    r.add_argument("--csv", type=pathlib.Path, required=True)
+    r.add_argument("--out", type=pathlib.Path, required=True)
+    r.add_argument("--train-seconds", type=float, help="training length after the drive starts "
+                   "(default: three periods of the drive)")
+    args = ap.parse_args(argv)
+    try:
+        if args.mode == "recording":
+            result = run_recording(args.csv, args.out, args.train_seconds)
+            print(f"held-out NRMSE ({result['holdout']['t_start']:.3f}-{result['holdout']['t_end']:.3f} s): "
+                  f"MPI {result['nrmse_holdout']['mpi']:.4f}, plain play {result['nrmse_holdout']['plain_play']:.4f}")
+        elif args.via_ros:
+            result = via_ros(args.out, args.via_ros, args.set, args.duration, args.seed, args.rate_factor)
+            print(f"{args.via_ros}, set {args.set}: NRMSE over ROS {result['nrmse_ros']:.5f}, offline "
+                  f"{result['nrmse_offline']:.5f} (difference {100 * result['relative_difference']:.2f} %)")
+        else:
+            print_table(run_paper(args.out, args.duration, args.seed, args.configs))
+            print(f"results and figures in {args.out}")
+    except RecordingError as exc:
+        print(f"experiment: {exc}", file=sys.stderr)
+        return 2
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
