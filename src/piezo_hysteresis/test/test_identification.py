@@ -133,3 +133,44 @@ def test_database_matrices_do_not_depend_on_memory_alignment(plant_data):
         shifted = buffer[offset:offset + phi.size].reshape(phi.shape)
         shifted[...] = phi
         np.testing.assert_array_equal(DatabaseMatrices.from_regressor(shifted, x[:1000]).A, reference)
+
+
+def test_forgetting_factor_weights_older_databases(plant_data):
+    _, x, y = plant_data
+    hard, _ = identify(x, y, 3, window=3)
+    ident = RecursiveIdentifier(STRUCTURE, 3, forgetting_factor=0.5)
+    for i in range(3):
+        ident.add_database(x[i * 1000:(i + 1) * 1000], y[i * 1000:(i + 1) * 1000], i * 1000)
+    parts = list(hard._window)
+    expected = parts[2].A + 0.5 * parts[1].A + 0.25 * parts[0].A
+    np.testing.assert_allclose(ident.window_matrices().A, expected, rtol=1e-12)
+
+
+def test_weight_change_penalty_holds_the_weights_back(plant_data):
+    _, x, y = plant_data
+    free = RecursiveIdentifier(STRUCTURE, 1)
+    held = RecursiveIdentifier(STRUCTURE, 1, weight_change_penalty=1e3)
+    for ident in (free, held):
+        ident.add_database(x[:1000], y[:1000], 0)
+    w0 = held.weights_.vector.copy()
+    for ident in (free, held):
+        ident.add_database(x[1000:2000], y[1000:2000], 1000)
+    assert np.linalg.norm(held.weights_.vector - w0) < 0.05 * np.linalg.norm(free.weights_.vector - w0)
+
+
+def test_low_excitation_database_is_skipped(plant_data):
+    _, x, y = plant_data
+    ident = RecursiveIdentifier(STRUCTURE, 2, min_excitation=0.3)
+    assert ident.add_database(x[:1000], y[:1000], 0).ok
+    before = ident.weights_
+    flat = np.full(1000, 0.2)
+    result = ident.add_database(flat, y[1000:2000], 1000)
+    assert result.status == "skipped" and "too little excitation" in result.message
+    assert ident.weights_ is before and ident.window_matrices().n_samples == 1000
+
+
+@pytest.mark.parametrize("option, value", [("forgetting_factor", 0.0), ("forgetting_factor", 1.5),
+                                           ("weight_change_penalty", -1.0), ("min_excitation", 2.0)])
+def test_bad_options_raise(option, value):
+    with pytest.raises(ModelError, match=option):
+        RecursiveIdentifier(STRUCTURE, 2, **{option: value})
