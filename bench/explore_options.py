@@ -3,7 +3,7 @@
 
 The experiment table (`experiment paper`, seed 0) is never used to pick a value. Prints the
 mean whole-run NRMSE and NRMSE from the second database over the seeds, per set and option.
-Usage (inside `source env.sh`): python bench/explore_options.py
+Usage (inside `source env.sh`): python bench/explore_options.py [NAME-SUBSTRING ...]
 """
 import numpy as np
 
@@ -15,15 +15,20 @@ CANDIDATES = {
     **{f"forget{lam}_Nt200": Config(1000, 200, forgetting_factor=lam) for lam in (0.7, 0.85, 0.95)},
     "forget0.85_Nt50": Config(1000, 50, forgetting_factor=0.85),
     **{f"Nt1_prox{mu}": Config(1000, 1, weight_change_penalty=mu) for mu in (0.01, 0.1, 1.0)},
+    **{f"Nt1_ridge{r}": Config(1000, 1, ridge=r) for r in (1e-4, 1e-3, 1e-2)},
     **{f"Nt1_skip{e}": Config(1000, 1, min_excitation=e) for e in (0.3, 0.5)},
     "Nt7_prox0.01": Config(1000, 7, weight_change_penalty=0.01),
 }
 
 
 def main():
+    import sys
+    only = sys.argv[1:]
     print("set  option               whole run   from 2nd database   (mean over seeds 100-102)")
     for set_name in ("A", "B"):
         for name, config in CANDIDATES.items():
+            if only and not any(o in name for o in only):
+                continue
             runs = [run_config(config, trajectory(set_name, seed, 60.0), seed) for seed in DEV_SEEDS]
             whole = np.mean([r.nrmse() for r in runs])
             later = np.mean([r.nrmse(2) for r in runs])

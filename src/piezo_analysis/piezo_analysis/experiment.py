@@ -51,6 +51,7 @@ class Config:
     forgetting_factor: float = 1.0
     weight_change_penalty: float = 0.0
     min_excitation: float = 0.0
+    ridge: float = 0.0
     note: str = ""
 
     def identifier(self, structure) -> RecursiveIdentifier | None:
@@ -58,7 +59,7 @@ class Config:
             return None
         return RecursiveIdentifier(structure, self.window_size, forgetting_factor=self.forgetting_factor,
                                    weight_change_penalty=self.weight_change_penalty,
-                                   min_excitation=self.min_excitation)
+                                   min_excitation=self.min_excitation, ridge=self.ridge)
 
 
 PAPER_CONFIGS = {
