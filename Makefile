@@ -11,7 +11,7 @@ BUILD_STAMP := build/.piezo-built
 SOURCES     := $(shell find src test -type f \( -name '*.py' -o -name '*.msg' -o -name 'package.xml' \
                  -o -name 'CMakeLists.txt' -o -name 'setup.cfg' -o -name '*.yaml' \) 2>/dev/null)
 
-.PHONY: all venv build test demo lock clean distclean
+.PHONY: all venv build test demo bench lock clean distclean
 all: build
 
 venv: $(VENV_STAMP)
@@ -37,6 +37,14 @@ test: build
 
 demo: build
 	$(IN_ENV) ros2 run piezo_analysis demo
+
+# Benchmarks (not part of make test): writes bench/results.json and BENCHMARKS.md.
+BENCH_STAMP := $(VENV)/.piezo-bench-installed
+$(BENCH_STAMP): $(VENV_STAMP) requirements-bench.lock
+	$(VENV)/bin/python -m pip install --disable-pip-version-check -q -r requirements-bench.lock
+	@touch $@
+bench: build $(BENCH_STAMP)
+	$(IN_ENV) python bench/run.py
 
 # Re-resolve requirements.in into requirements.lock in a throw-away venv.
 lock:

@@ -1,0 +1,342 @@
+#!/usr/bin/env python3
+"""`make bench`: benchmarks of the compensator, identifier, QP solvers, offline runner and ROS loop.
+
+Every figure that matters is reported with min / median / max over repeats and, where a
+baseline exists, as a ratio against it measured side by side in the same run (these
+machines are noisy). Paper-sized model: 11 play, 11 inverse-superposition operators,
+creep on 11 thresholds with 6 eigenvalues. Writes bench/results.json and BENCHMARKS.md.
+Usage (inside `source env.sh`): python bench/run.py [--quick] [--skip-ros]
+"""
+from __future__ import annotations
+
+import argparse
+import datetime
+import json
+import os
+import pathlib
+import platform
+import statistics
+import sys
+import time
+
+import numpy as np
+
+from piezo_analysis.closed_loop import run_closed_loop
+from piezo_analysis.experiment import CONFIGS, default_structure, run_paper, trajectory
+from piezo_hysteresis import RecursiveIdentifier
+from piezo_hysteresis.compensator import FeedforwardCompensator
+from piezo_hysteresis.constraints import kuhnen_constraints
+from piezo_hysteresis.inverse import InverseModel
+from piezo_hysteresis.operators import creep_step, play_step, superposition_operators
+from piezo_hysteresis.qp import WarmStartedQP
+from piezo_hysteresis.regressor import DatabaseMatrices, regressor
+from piezo_hysteresis.stage import Stage
+from piezo_hysteresis.transform import invert_play_parameters
+
+HERE = pathlib.Path(__file__).resolve().parent
+
+
+def spread(values):
+    values = list(values)
+    return {"min": min(values), "median": statistics.median(values), "max": max(values), "n": len(values)}
+
+
+def machine():
+    cpu = next((line.split(":", 1)[1].strip() for line in pathlib.Path("/proc/cpuinfo").read_text().splitlines()
+                if line.startswith("model name")), platform.processor())
+    return {"cpu": cpu, "cores": os.cpu_count(), "python": platform.python_version(), "numpy": np.__version__,
+            "date": datetime.date.today().isoformat(), "command": "make bench",
+            "blas_threads": os.environ.get("OPENBLAS_NUM_THREADS", "unset")}
+
+
+def identified_weights(structure, seed=0):
+    """Realistic weights: identified from 8 s of set B on the simulated stage."""
+    y_d = trajectory("B", seed, 8.0)
+    rec = run_closed_loop(y_d, Stage(seed=seed)["x"],
+                          FeedforwardCompensator(structure, 4 / 3, (-7.5, 7.5), 1000, 1e-3),
+                          RecursiveIdentifier(structure, 7))
+    return [r.weights for r in rec.results if r.ok][-1]
+
+
+# ------------------------------------------------------------------ 1. compensator step
+class NaiveInverse:
+    """Eq. 6 written straight from the paper: inverse play states kept as such, every operator
+    evaluated with numpy per sample, no precomputed matrices (the baseline)."""
+
+    def __init__(self, weights):
+        s = weights.structure
+        self.s, self.w = s, weights
+        self.w_inv, self.r_inv = invert_play_parameters(weights.play, s.play_thresholds)
+        self.q = np.zeros(s.n_play)
+        self.creep = np.zeros((s.n_creep, s.n_eigenvalues))
+
+    def step(self, y_d):
+        s, w = self.s, self.w
+        sup = np.array([y_d - r if r == 0 else (max(y_d - r, 0.0) if r > 0 else min(y_d - r, 0.0))
+                        for r in s.superposition_thresholds])
+        creep = np.mean(self.creep, axis=1)
+        v = float(np.dot(w.superposition, sup) - np.dot(w.creep, creep))
+        self.q = np.maximum(v - self.r_inv, np.minimum(v + self.r_inv, self.q))
+        x = float(np.dot(self.w_inv, self.q))
+        u = x - self.creep
+        self.creep = self.creep + s.creep_gains[None, :] * np.maximum(
+            u - s.creep_thresholds[:, None], np.minimum(u + s.creep_thresholds[:, None], 0.0))
+        return x
+
+
+def bench_compensator(weights, repeats, n_samples):
+    y_d = trajectory("B", 1, n_samples / 1000.0)
+    out = {"ours_us": [], "ours_p99_us": [], "baseline_us": [], "ratio": []}
+    for _ in range(repeats):
+        comp = FeedforwardCompensator(weights.structure, 4 / 3, (-7.5, 7.5), 1000)
+        comp.offer_weights(weights)
+        per_chunk = []
+        for k in range(0, n_samples, 10):            # the node's code path: chunks of 10 samples
+            t0 = time.perf_counter_ns()
+            comp.command(y_d[k:k + 10])
+            per_chunk.append((time.perf_counter_ns() - t0) / 10 / 1e3)
+        naive = NaiveInverse(weights)
+        t0 = time.perf_counter_ns()
+        for v in y_d[:n_samples].tolist():
+            naive.step(v)
+        base = (time.perf_counter_ns() - t0) / n_samples / 1e3
+        ours = float(np.mean(per_chunk))
+        out["ours_us"].append(ours)
+        out["ours_p99_us"].append(float(np.percentile(per_chunk, 99)))
+        out["baseline_us"].append(base)
+        out["ratio"].append(ours / base)
+    return {k: spread(v) for k, v in out.items()} | {"target_us": 10.0}
+
+
+# ------------------------------------------------------------- 2. regressor and A_i
+def regressor_loop(structure, x, y):
+    """Per-sample baseline: play and creep stepped sample by sample, A accumulated by outer products."""
+    p = np.zeros(structure.n_play)
+    c = np.zeros((structure.n_creep, structure.n_eigenvalues))
+    A = np.zeros((structure.n_parameters, structure.n_parameters))
+    for xk, yk in zip(x.tolist(), y.tolist()):
+        creep_now = c.mean(axis=1)
+        p = play_step(xk, p, structure.play_thresholds)
+        phi = np.concatenate([p[1:], -superposition_operators(yk, structure.superposition_thresholds), creep_now])
+        A += np.outer(phi, phi)
+        c = creep_step(xk, c, structure.creep_thresholds, structure.creep_gains)
+    return A
+
+
+def bench_regressor(structure, repeats):
+    out = {}
+    rng = np.random.default_rng(0)
+    for n_k in (1000, 4000):
+        x = np.cumsum(rng.normal(0, 0.05, n_k)).clip(-2.7, 2.7)
+        y = 1.2 * x
+        ours, base = [], []
+        for _ in range(repeats):
+            t0 = time.perf_counter()
+            phi, _ = regressor(structure, x, y)
+            DatabaseMatrices.from_regressor(phi, x)
+            ours.append((time.perf_counter() - t0) * 1e3)
+            t0 = time.perf_counter()
+            regressor_loop(structure, x, y)
+            base.append((time.perf_counter() - t0) * 1e3)
+        out[f"Nk{n_k}"] = {"ours_ms": spread(ours), "per_sample_loop_ms": spread(base),
+                           "ratio": spread(o / b for o, b in zip(ours, base)), "target_ms": 10.0 if n_k == 4000 else None}
+    return out
+
+
+# ------------------------------------------------------------------------ 3. QP solvers
+def recorded_qps(structure, n_k, seconds=40.0):
+    """(H, g) of every solve of a set B run with N_t = 7, as the identifier built them."""
+    problems = []
+    original = WarmStartedQP.solve
+
+    def spy(self, H, g):
+        problems.append((H.copy(), g.copy()))
+        return original(self, H, g)
+
+    WarmStartedQP.solve = spy
+    try:
+        run_closed_loop(trajectory("B", 2, seconds), Stage(seed=2)["x"],
+                        FeedforwardCompensator(structure, 4 / 3, (-7.5, 7.5), n_k, 1e-3),
+                        RecursiveIdentifier(structure, 7))
+    finally:
+        WarmStartedQP.solve = original
+    return problems
+
+
+def bench_qp(structure, problems):
+    import warnings
+
+    import qpsolvers
+    warnings.filterwarnings("ignore", module="qpsolvers")
+    C, lower = kuhnen_constraints(structure, 1e-3)
+
+    def violation(x):
+        return float(max(0.0, np.max(lower - C @ x))) if x is not None else None
+
+    results = {}
+    warm = WarmStartedQP(C, lower)
+    times, viol = [], []
+    for H, g in problems:
+        sol = warm.solve(H, g)
+        times.append(sol.solve_time * 1e3)
+        viol.append(violation(sol.x))
+    results["proxqp_warm"] = {"ms": spread(times), "max_violation": max(v for v in viol if v is not None),
+                              "failed": sum(v is None for v in viol)}
+    times, viol = [], []
+    for H, g in problems:
+        sol = WarmStartedQP(C, lower).solve(H, g)
+        times.append(sol.solve_time * 1e3)
+        viol.append(violation(sol.x))
+    results["proxqp_cold"] = {"ms": spread(times), "max_violation": max(v for v in viol if v is not None),
+                              "failed": sum(v is None for v in viol)}
+    for solver in sorted(set(qpsolvers.available_solvers)):
+        times, viol, failed, reason = [], [], 0, ""
+        for H, g in problems:
+            t0 = time.perf_counter()
+            try:
+                x = qpsolvers.solve_qp(H, g, G=-C, h=-lower, solver=solver)
+            except Exception as exc:
+                x, reason = None, reason or f"{type(exc).__name__}: {exc}"[:120]
+            times.append((time.perf_counter() - t0) * 1e3)
+            if x is None:
+                failed += 1
+            viol.append(violation(x))
+        good = [v for v in viol if v is not None]
+        results[f"qpsolvers_{solver}"] = {"ms": spread(times), "max_violation": max(good) if good else None,
+                                          "failed": failed, "reason": reason or ("returned no solution" if failed else "")}
+    base = results["proxqp_cold"]["ms"]["median"]
+    for r in results.values():
+        r["median_vs_proxqp_cold"] = r["ms"]["median"] / base
+    return results
+
+
+def bench_identifier_step(structure, repeats):
+    rng = np.random.default_rng(3)
+    ident = RecursiveIdentifier(structure, 7)
+    times = []
+    for i in range(repeats + 7):
+        x = np.cumsum(rng.normal(0, 0.05, 4000)).clip(-2.7, 2.7)
+        y = 1.1 * x + 0.1 * np.tanh(x)
+        t0 = time.perf_counter()
+        ident.add_database(x, y, i * 4000)
+        if i >= 7:
+            times.append((time.perf_counter() - t0) * 1e3)
+    return {"Nk4000_Nt7_ms": spread(times), "target_ms": 20.0}
+
+
+# ------------------------------------------------------------------- 5. offline speed
+def bench_offline(repeats, duration):
+    ratios = []
+    for _ in range(repeats):
+        out = pathlib.Path("/tmp/piezo-bench-paper")
+        t0 = time.perf_counter()
+        run_paper(out, duration, seed=0)
+        wall = time.perf_counter() - t0
+        simulated = duration * 2 * len(CONFIGS)
+        ratios.append(simulated / wall)
+    return {"simulated_per_wall": spread(ratios), "configurations": 2 * len(CONFIGS), "duration_s": duration,
+            "target": 50.0}
+
+
+# ------------------------------------------------------------------------- 4. ROS loop
+def bench_ros(seconds, rates):
+    sys.path.insert(0, str(HERE))
+    from chunk_size import measure                       # noqa: E402  (bench helper)
+    results = {"real_time": measure(seconds, chunk=10, rate_factor=1.0)}
+    highest = None
+    for rate in rates:
+        r = measure(10.0, chunk=10, rate_factor=rate)
+        results[f"rate_{rate:g}"] = r
+        if r["missing"] == 0 and r["rc"] == 0:
+            highest = rate
+        else:
+            break
+    results["highest_lossless_rate_factor"] = highest
+    return results
+
+
+def write_markdown(results, path):
+    m = results["machine"]
+    lines = ["# Benchmarks", "", f"Machine: {m['cpu']}, {m['cores']} cores; Python {m['python']}, numpy {m['numpy']}, "
+             f"OPENBLAS_NUM_THREADS={m['blas_threads']}. Date {m['date']}. Command: `{m['command']}` "
+             "(results also in `bench/results.json`). Figures: min / median / max over repeats.", ""]
+    c = results["compensator"]
+    lines += ["## 1. Compensator Γ⁻¹ per sample (node code path, chunks of 10)", "",
+              "| | min | median | max |", "|---|---|---|---|",
+              f"| ours, mean [µs] | {c['ours_us']['min']:.2f} | {c['ours_us']['median']:.2f} | {c['ours_us']['max']:.2f} |",
+              f"| ours, p99 [µs] | {c['ours_p99_us']['min']:.2f} | {c['ours_p99_us']['median']:.2f} | {c['ours_p99_us']['max']:.2f} |",
+              f"| straightforward numpy per sample [µs] | {c['baseline_us']['min']:.2f} | {c['baseline_us']['median']:.2f} | {c['baseline_us']['max']:.2f} |",
+              f"| ratio ours / baseline | {c['ratio']['min']:.2f} | {c['ratio']['median']:.2f} | {c['ratio']['max']:.2f} |",
+              "", f"Target: at most {c['target_us']:g} µs per sample.", ""]
+    lines += ["## 2. Regressor Φ and A_i for one database", "", "| N_k | ours [ms] (median) | per-sample loop [ms] | ratio (min / median / max) |",
+              "|---|---|---|---|"]
+    for k, r in results["regressor"].items():
+        lines.append(f"| {k[2:]} | {r['ours_ms']['median']:.2f} | {r['per_sample_loop_ms']['median']:.1f} | "
+                     f"{r['ratio']['min']:.3f} / {r['ratio']['median']:.3f} / {r['ratio']['max']:.3f} |")
+    lines += ["", "Target: at most 10 ms for N_k = 4000.", ""]
+    for n_k, qp in results["qp"].items():
+        lines += [f"## 3. QP solvers on the {qp['problems']} recorded QPs of a set B run ({n_k}, N_t = 7)", "",
+                  "| solver | median [ms] | min | max | vs ProxQP cold | max constraint violation | failed |",
+                  "|---|---|---|---|---|---|---|"]
+        for name, r in qp["solvers"].items():
+            viol = "—" if r["max_violation"] is None else f"{r['max_violation']:.1e}"
+            lines.append(f"| {name} | {r['ms']['median']:.3f} | {r['ms']['min']:.3f} | {r['ms']['max']:.3f} | "
+                         f"{r['median_vs_proxqp_cold']:.2f} | {viol} | {r['failed']} |")
+        lines += [f"- {name}: {r['reason']}" for name, r in qp["solvers"].items() if r.get("reason")]
+        lines.append("")
+    s = results["identifier_step"]["Nk4000_Nt7_ms"]
+    lines += [f"Identifier's whole per-database step, N_k = 4000, N_t = 7: {s['min']:.1f} / {s['median']:.1f} / "
+              f"{s['max']:.1f} ms (target 20 ms).", ""]
+    o = results["offline"]["simulated_per_wall"]
+    lines += ["## 5. Offline paper experiment", "",
+              f"All {results['offline']['configurations']} configurations, {results['offline']['duration_s']:g} s each: "
+              f"{o['min']:.1f} / {o['median']:.1f} / {o['max']:.1f} simulated seconds per wall second (target 50).", ""]
+    if "ros" in results:
+        r = results["ros"]
+        lines += ["## 4. ROS loop (five processes, chunks of 10)", "", "| run | samples missing | y_d→x p50 / p99 [ms] | "
+                  "x→y p50 / p99 [ms] | CPU % stage / identifier / compensator / recorder / planner |", "|---|---|---|---|---|"]
+        for name, v in r.items():
+            if not isinstance(v, dict):
+                continue
+            cpu = " / ".join(f"{v['cpu'].get(n, float('nan')):.0f}" for n in
+                             ("stage", "identifier", "compensator", "recorder", "planner"))
+            lines.append(f"| {name} ({v['seconds']:g} s) | {v['missing']} | {v['desired_to_command'][0]:.2f} / "
+                         f"{v['desired_to_command'][1]:.2f} | {v['command_to_measured'][0]:.2f} / "
+                         f"{v['command_to_measured'][1]:.2f} | {cpu} |")
+        lines += ["", f"Highest rate factor tried without a lost sample: {r['highest_lossless_rate_factor']}.", ""]
+    lines += ["## Not measured yet", "", "- 6. Diagnosis of a 60 s recording: the diagnosis (issue 5) does not exist yet.",
+              "- 7. Peak RSS of each node after 10 minutes: not run yet.", ""]
+    path.write_text("\n".join(lines))
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help="fewer repeats (for a smoke test)")
+    ap.add_argument("--skip-ros", action="store_true")
+    args = ap.parse_args()
+    repeats = 2 if args.quick else 7
+    structure = default_structure()
+    weights = identified_weights(structure)
+    results = {"machine": machine()}
+    print("1. compensator step", flush=True)
+    results["compensator"] = bench_compensator(weights, repeats, 2000 if args.quick else 10000)
+    print("2. regressor", flush=True)
+    results["regressor"] = bench_regressor(structure, repeats)
+    print("3. QP solvers", flush=True)
+    results["qp"] = {}
+    for n_k in (1000, 4000):
+        problems = recorded_qps(structure, n_k, 12.0 if args.quick else 40.0)
+        results["qp"][f"Nk{n_k}"] = {"problems": len(problems), "solvers": bench_qp(structure, problems)}
+    results["identifier_step"] = bench_identifier_step(structure, repeats)
+    print("5. offline experiment", flush=True)
+    results["offline"] = bench_offline(1 if args.quick else 3, 10.0 if args.quick else 60.0)
+    if not args.skip_ros:
+        print("4. ROS loop", flush=True)
+        results["ros"] = bench_ros(15.0 if args.quick else 60.0, (2, 5, 10, 20) if not args.quick else (5,))
+    (HERE / "results.json").write_text(json.dumps(results, indent=1))
+    write_markdown(results, HERE.parent / "BENCHMARKS.md")
+    print((HERE.parent / "BENCHMARKS.md").read_text())
+
+
+if __name__ == "__main__":
+    main()
