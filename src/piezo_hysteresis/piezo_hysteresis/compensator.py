@@ -120,15 +120,27 @@ class FeedforwardCompensator:
         if y_desired.ndim != 1:
             raise ModelError(f"y_d must be 1-D, got shape {y_desired.shape}")
         x = np.empty_like(y_desired)
-        for i, v in enumerate(y_desired.tolist()):
-            if self._queued is not None and self._queued[0] <= self._next_command + i:
-                self._swap(self._queued[1])
-            if np.isfinite(v):
-                x[i] = self.inverse.step(v)
-                self.clipped_samples += self.inverse.clipped
-            else:
-                x[i] = self.inverse.hold()
-                self.held_samples += 1
+        finite = np.isfinite(y_desired)
+        start = 0
+        while start < x.shape[0]:
+            # S⁻¹[y_d] is stateless: evaluate it for the chunk up to the next weight swap at once.
+            end = x.shape[0]
+            if self._queued is not None:
+                if self._queued[0] <= self._next_command + start:
+                    self._swap(self._queued[1])
+                else:
+                    end = min(end, self._queued[0] - self._next_command)
+            part = slice(start, end)
+            z = np.zeros(end - start)
+            z[finite[part]] = self.inverse.superposed(y_desired[part][finite[part]])
+            for i, (zi, ok) in enumerate(zip(z.tolist(), finite[part].tolist()), start=start):
+                if ok:
+                    x[i] = self.inverse.step_superposed(zi)
+                    self.clipped_samples += self.inverse.clipped
+                else:
+                    x[i] = self.inverse.hold()
+                    self.held_samples += 1
+            start = end
         self._next_command += x.shape[0]
         return x
 

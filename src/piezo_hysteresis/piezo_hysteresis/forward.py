@@ -34,9 +34,11 @@ def simulate(weights: MPIWeights, x: np.ndarray, state: OperatorState | None = N
     st = (state or OperatorState.relaxed(s)).check(s)
     plays = play_batch(x, s.play_thresholds, st.play)
     creeps, creep_final = creep_batch(x, s.creep_thresholds, s.creep_gains, st.creep)
-    u = plays @ weights.play + creeps @ weights.creep
+    # Row-wise sums, not BLAS products: the rounding then does not depend on how many samples
+    # are simulated together (the stage node gets chunks of 10, the offline loop of 1000).
+    u = (plays * weights.play).sum(axis=1) + (creeps * weights.creep).sum(axis=1)
     w_s, r_s = weights.forward_superposition()
-    y = superposition_operators(u, r_s) @ w_s
+    y = (superposition_operators(u, r_s) * w_s).sum(axis=1)
     final = OperatorState(plays[-1].copy() if x.size else st.play.copy(), creep_final)
     return y, final
 
@@ -53,6 +55,6 @@ class ForwardModel:
         s = self.weights.structure
         creep_now = self.state.creep.mean(axis=1)
         self.state.play = play_step(x, self.state.play, s.play_thresholds)
-        u = self.state.play @ self.weights.play + creep_now @ self.weights.creep
+        u = (self.state.play * self.weights.play).sum() + (creep_now * self.weights.creep).sum()
         self.state.creep = creep_step(x, self.state.creep, s.creep_thresholds, s.creep_gains)
-        return float(superposition_operators(u, self._r_s) @ self._w_s)
+        return float((superposition_operators(u, self._r_s) * self._w_s).sum())

@@ -4,7 +4,7 @@ from __future__ import annotations
 import numpy as np
 
 from ._checks import ModelError, finite_scalar, finite_vector
-from .operators import creep_step, play_step, superposition_operators
+from .operators import superposition_operators
 from .state import OperatorState
 from .transform import play_state_matrix
 from .weights import MPIWeights
@@ -13,19 +13,20 @@ from .weights import MPIWeights
 class InverseModel:
     """Γ⁻¹ one sample at a time: ``x(k) = H⁻¹[S⁻¹[y_d(k)] - K_δ[x](k)]`` (Eq. 6, ERRATA item 6).
 
-    The creep term depends on x only up to k-1, so each sample is explicit. The object
-    keeps the *forward* operator state (play outputs and creep elements of x, see
-    :class:`OperatorState`); inverse-play states are ``T(w_H) z_H`` (Sec. 3.1), computed
-    from it every sample. Hence :meth:`set_weights` between two samples carries the state
-    over: swapping in equal weights changes nothing, and swapping in new weights moves
-    x only by what the new model asks for, never by a state reset.
+    The creep term depends on x only up to k-1, so each sample is explicit. Per sample the
+    object advances the inverse-play states ``z'`` and the creep elements. The *forward*
+    play states ``z_H`` (functions of the x history and the thresholds alone) follow from
+    ``z' = T(w_H) z_H`` (Sec. 3.1); :meth:`set_weights` maps ``z'`` through them to the
+    new weights, so a swap between two samples carries the state over: swapping in equal
+    weights changes nothing, and swapping in new weights moves x only by what the new model
+    asks for, never by a state reset.
 
     Parameters
     ----------
     weights : MPIWeights
         Valid weights (Kuhnen's constraints hold).
     state : OperatorState, optional
-        Operator state before the first sample; relaxed at 0 if omitted.
+        Forward operator state before the first sample; relaxed at 0 if omitted.
     x_limits : (float, float), optional
         Inclusive command range [V]. The command is clipped into it and the state follows
         the clipped command, which is what the actuator receives.
@@ -33,8 +34,8 @@ class InverseModel:
 
     def __init__(self, weights: MPIWeights, state: OperatorState | None = None,
                  x_limits: tuple[float, float] | None = None):
-        self.structure = weights.structure
-        self.state = (state or OperatorState.relaxed(self.structure)).copy().check(self.structure)
+        self.structure = s = weights.structure
+        initial = (state or OperatorState.relaxed(s)).copy().check(s)
         self.x_limits = None
         if x_limits is not None:
             lo, hi = finite_scalar(x_limits[0], "x_min"), finite_scalar(x_limits[1], "x_max")
@@ -44,7 +45,34 @@ class InverseModel:
         self.clipped = False  # whether the last command was clipped
         # The command of the last sample; initially the input the relaxed state rests at.
         self.last_command = 0.0 if self.x_limits is None else min(max(0.0, self.x_limits[0]), self.x_limits[1])
-        self.set_weights(weights)
+        m = max(s.n_eigenvalues, 1)
+        self._creep = initial.creep.reshape(-1).copy()                        # (n_K * m,)
+        self._creep_r = np.repeat(s.creep_thresholds, s.n_eigenvalues)
+        self._creep_g = np.tile(s.creep_gains, s.n_creep)
+        self._creep_scale = 1.0 / m
+        self._q = None
+        self._install(weights, initial.play)
+
+    # state ----------------------------------------------------------------------
+    def _install(self, weights: MPIWeights, play_state: np.ndarray) -> None:
+        weights.validate()
+        w_inv, r_inv = weights.inverse_play()
+        t_matrix = play_state_matrix(weights.play)
+        # All per-weight constants are prepared here, so the swap is a few attribute writes.
+        self._t_matrix = t_matrix
+        self._w_inv, self._r_inv = w_inv, r_inv
+        self._w_sup = np.array(weights.superposition)
+        self._w_creep = np.repeat(np.asarray(weights.creep) * self._creep_scale, self.structure.n_eigenvalues)
+        if play_state is not None:
+            self._q = t_matrix @ play_state
+        self.weights = weights
+
+    @property
+    def state(self) -> OperatorState:
+        """The forward operator state (play outputs z_H = T⁻¹ z' and creep elements)."""
+        s = self.structure
+        return OperatorState(np.linalg.solve(self._t_matrix, self._q),
+                             self._creep.reshape(s.n_creep, s.n_eigenvalues).copy())
 
     def set_weights(self, weights: MPIWeights) -> None:
         """Swap in new weights before the next sample; raises :class:`ModelError` if they do not fit."""
@@ -52,41 +80,64 @@ class InverseModel:
         if problem is not None:
             raise ModelError(f"weights belong to another model structure: {problem}")
         weights.validate()
-        w_inv, r_inv = weights.inverse_play()
-        # All per-weight constants are prepared here, so the swap is one attribute write.
-        self._constants = (play_state_matrix(weights.play), w_inv, r_inv,
-                           np.array(weights.superposition), np.array(weights.creep))
-        self.weights = weights
+        if np.array_equal(weights.play, self.weights.play):
+            # z' depends on the play weights only: keep it as it is (no round trip through T).
+            self._install(weights, None)
+        else:
+            self._install(weights, self.state.play)
 
-    def step(self, y_desired: float) -> float:
-        """Command x(k) for the desired output y_d(k); advances the state."""
-        t_matrix, w_inv, r_inv, w_sup, w_creep = self._constants
-        s = self.structure
-        v = superposition_operators(y_desired, s.superposition_thresholds) @ w_sup \
-            - self.state.creep.mean(axis=1) @ w_creep
-        q = t_matrix @ self.state.play
-        x = float(w_inv @ np.maximum(v - r_inv, np.minimum(v + r_inv, q)))
+    # per sample -------------------------------------------------------------------
+    def superposed(self, y_desired) -> np.ndarray:
+        """S⁻¹[y_d] for one value or a whole chunk (stateless, so it can be done ahead).
+
+        A row-wise numpy sum rather than a BLAS matrix-vector product: its rounding does not
+        depend on how many samples are evaluated together, so chunks of 10 (ROS) and of
+        1000 (offline) give the same commands to the bit.
+        """
+        ops = superposition_operators(y_desired, self.structure.superposition_thresholds)
+        return (ops * self._w_sup).sum(axis=-1)
+
+    def step_superposed(self, z: float) -> float:
+        """Command for S⁻¹[y_d(k)] = z; advances the state."""
+        creep = self._creep
+        v = z - float(self._w_creep @ creep)
+        q_before = self._q
+        q = np.maximum(v - self._r_inv, np.minimum(v + self._r_inv, q_before))
+        x = float(self._w_inv @ q)
         if self.x_limits is not None:
             clipped = min(max(x, self.x_limits[0]), self.x_limits[1])
             self.clipped = clipped != x
-            x = clipped
-        self.state.play = play_step(x, self.state.play, s.play_thresholds)
-        self.state.creep = creep_step(x, self.state.creep, s.creep_thresholds, s.creep_gains)
+            if self.clipped:
+                # The actuator gets the clipped command: move the forward play states with
+                # it and map them back, so z' stays consistent with what was applied.
+                x = clipped
+                play = np.linalg.solve(self._t_matrix, q_before)
+                r = self.structure.play_thresholds
+                q = self._t_matrix @ np.maximum(x - r, np.minimum(x + r, play))
+        self._q = q
+        u = x - creep
+        self._creep = creep + self._creep_g * (u - np.minimum(np.maximum(u, -self._creep_r), self._creep_r))
         self.last_command = x
         return x
+
+    def step(self, y_desired: float) -> float:
+        """Command x(k) for the desired output y_d(k); advances the state."""
+        return self.step_superposed(float(self.superposed(y_desired)))
 
     def hold(self) -> float:
         """Repeat the previous command for one sample (advancing the creep state), and return it."""
         x = self.last_command
-        s = self.structure
-        self.state.play = play_step(x, self.state.play, s.play_thresholds)
-        self.state.creep = creep_step(x, self.state.creep, s.creep_thresholds, s.creep_gains)
+        play = np.linalg.solve(self._t_matrix, self._q)
+        r = self.structure.play_thresholds
+        self._q = self._t_matrix @ np.maximum(x - r, np.minimum(x + r, play))
+        u = x - self._creep
+        self._creep = self._creep + self._creep_g * (u - np.minimum(np.maximum(u, -self._creep_r), self._creep_r))
         return x
 
     def run(self, y_desired: np.ndarray) -> np.ndarray:
         """Commands for a whole desired signal, shape (N,) -> (N,)."""
         y_desired = finite_vector(y_desired, "y_d")
-        return np.array([self.step(v) for v in y_desired.tolist()])
+        return np.array([self.step_superposed(z) for z in self.superposed(y_desired).tolist()])
 
 
 def invert(weights: MPIWeights, y_desired: np.ndarray, state: OperatorState | None = None) -> np.ndarray:
