@@ -14,21 +14,15 @@ import tempfile
 import numpy as np
 
 from piezo_analysis.bagfile import read_loop_bag
-from piezo_analysis.closed_loop import run_closed_loop
+from piezo_analysis.experiment import CONFIGS, run_config, trajectory
 from piezo_analysis.loop_processes import LoopConfig
 from piezo_analysis.run_loop import run
 from piezo_analysis.tracking_report import report_from_bag
-from piezo_hysteresis import RecursiveIdentifier
-from piezo_hysteresis.compensator import FeedforwardCompensator
-from piezo_hysteresis.parameters import MODEL, structure_from
-from piezo_hysteresis.stage import Stage
-from piezo_hysteresis.trajectory import PickAndPlace
 
 
 def main():
     seeds = [int(s) for s in sys.argv[1:]] or [0, 1, 2, 3]
     os.environ.setdefault("ROS_DOMAIN_ID", "78")
-    structure = structure_from({**{s.name: s.default for s in MODEL}, "sample_time": 1e-3})
     print("seed  ROS NRMSE  offline NRMSE  uncompensated  factor  max|y_ros - y_offline| [V]")
     for seed in seeds:
         out = pathlib.Path(tempfile.mkdtemp(prefix=f"ros-vs-offline-{seed}-"))
@@ -37,11 +31,9 @@ def main():
             print(f"{seed:4d}  loop failed, logs in {out / 'logs'}")
             continue
         report = report_from_bag(read_loop_bag(out / "bag"), "x", 1000, seed)
-        y_d = PickAndPlace((-3, -1, 0, 1, 3), (0.4, 1.2), (0.3, 1.0), "random", seed, 1e-3).generate(24_000)
+        y_d = trajectory("B", seed, 24.0)
         assert np.array_equal(y_d, report.y_desired)
-        offline = run_closed_loop(y_d, Stage(seed=seed)["x"],
-                                  FeedforwardCompensator(structure, 4 / 3, (-7.5, 7.5), 1000, 1e-3),
-                                  RecursiveIdentifier(structure, 7))
+        offline = run_config(CONFIGS["Nk1000_Nt7"], y_d, seed)
         print(f"{seed:4d}  {report.nrmse(3):9.5f}  {offline.nrmse(3):13.5f}  {report.nrmse_uncompensated(3):13.5f}"
               f"  {report.nrmse_uncompensated(3) / report.nrmse(3):6.1f}  {np.max(np.abs(report.y - offline.y)):.2g}")
 

@@ -14,15 +14,7 @@ import sys
 
 from tqdm import tqdm
 
-from piezo_hysteresis import RecursiveIdentifier, paper_structure
-from piezo_hysteresis.compensator import FeedforwardCompensator
-from piezo_hysteresis.stage import Stage
-from piezo_hysteresis.trajectory import PickAndPlace
-
-from .closed_loop import run_closed_loop
 from .run_loop import config_from, parser, run
-
-SETS = {"a": (-3.0, 0.0, 3.0), "b": (-3.0, -1.0, 0.0, 1.0, 3.0)}
 
 
 def print_table(per_unc, per_comp) -> None:
@@ -32,20 +24,15 @@ def print_table(per_unc, per_comp) -> None:
 
 
 def offline(args) -> int:
-    sample_time = 1e-3
-    y_d = PickAndPlace(SETS[args.trajectory_set], seed=args.seed, sample_time=sample_time).generate(
-        int(round(args.duration / sample_time)))
-    structure = paper_structure(max_abs_input=3.0, y_min=-3.3, y_max=3.3, sample_time=sample_time)
+    from .experiment import Config, run_config, trajectory
+    y_d = trajectory(args.trajectory_set.upper(), args.seed, args.duration)
     records = {}
-    for label, identify in (("uncompensated", False), ("compensated", True)):
-        plant = Stage(seed=args.seed)[args.axis]
-        compensator = FeedforwardCompensator(structure, plant.nominal_gain,
-                                             (plant.params.input_min_v, plant.params.input_max_v), args.database_size)
-        identifier = RecursiveIdentifier(structure, args.window) if identify else None
-        with tqdm(total=y_d.size, desc=f"{label:>13}", unit="sample", unit_scale=True, leave=False, disable=None) as bar:
-            records[label] = run_closed_loop(y_d, plant, compensator, identifier, progress=bar.update)
+    for label, config in (("uncompensated", Config(None)), ("compensated", Config(args.database_size, args.window))):
+        with tqdm(total=y_d.size, desc=f"{label:>13}", unit="sample", unit_scale=True, leave=False,
+                  disable=None) as bar:
+            records[label] = run_config(config, y_d, args.seed, progress=bar.update)
     comp, unc = records["compensated"], records["uncompensated"]
-    print(f"offline: set {args.trajectory_set.upper()}, axis {args.axis}, {args.duration:g} s, "
+    print(f"offline: set {args.trajectory_set.upper()}, axis x, {args.duration:g} s, "
           f"N_k = {args.database_size}, N_t = {args.window}")
     print_table(unc.nrmse_per_database(), comp.nrmse_per_database())
     print(f"NRMSE over the whole run:      uncompensated {unc.nrmse():.4f}   compensated {comp.nrmse():.4f}")

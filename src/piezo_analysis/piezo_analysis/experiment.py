@@ -36,6 +36,7 @@ SETS = {"A": (-3.0, 0.0, 3.0), "B": (-3.0, -1.0, 0.0, 1.0, 3.0)}
 SAMPLE_TIME = 1e-3
 NOMINAL_GAIN = 4.0 / 3.0
 X_LIMITS = (-7.5, 7.5)
+SLEW_RATE = 1000.0   # [V/s], the compensator node's default
 
 #: The paper's reported NRMSE (ERRATA.md), for the README table.
 PAPER = {"set_A": {"Nk4000_Nt1": 0.0340, "Nk4000_Nt7": 0.0336},
@@ -95,7 +96,8 @@ def trajectory(set_name: str, seed: int, duration: float) -> np.ndarray:
 def run_config(config: Config, y_desired: np.ndarray, seed: int, progress=None) -> LoopRecord:
     """One offline run: fresh stage (noise seeded by ``seed``), compensator and identifier."""
     structure = default_structure()
-    compensator = FeedforwardCompensator(structure, NOMINAL_GAIN, X_LIMITS, config.database_size or 1000, 1e-3)
+    compensator = FeedforwardCompensator(structure, NOMINAL_GAIN, X_LIMITS, config.database_size or 1000, 1e-3,
+                                         SLEW_RATE)
     return run_closed_loop(y_desired, Stage(seed=seed)["x"], compensator, config.identifier(structure),
                            progress=progress)
 

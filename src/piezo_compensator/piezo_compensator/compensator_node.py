@@ -25,6 +25,8 @@ SPECS = (
          1e-6, 1e6),
     Spec("x_min", -7.5, "Lowest command: amplifier input range [V]", -1e3, 1e3),
     Spec("x_max", 7.5, "Highest command: amplifier input range [V]", -1e3, 1e3),
+    Spec("slew_rate", 1000.0, "Largest rate of change of the command [V/s] (1 V per sample at 1 kHz; "
+         "an assumption: set your amplifier's)", 1e-3, 1e9),
     Spec("database_size", 1000, "Samples N_k per database", 10, 10_000_000),
     Spec("slope_eps", 1e-3, "Required lower bound of incoming inverse-superposition slopes", 0.0, 1e3),
     Spec("weights_delay", 100, "New weights take effect this many samples after the end of their database "
@@ -42,7 +44,7 @@ class CompensatorNode(Node):
         self.axis, self.sample_time, self.frame_id = p["axis"], p["sample_time"], p["frame_id"]
         self.structure = structure_from(p)
         self.core = FeedforwardCompensator(self.structure, p["nominal_gain"], (p["x_min"], p["x_max"]),
-                                           p["database_size"], p["slope_eps"])
+                                           p["database_size"], p["slope_eps"], p["slew_rate"])
         self.weights_delay = p["weights_delay"]
         self._history = np.zeros(p["history_samples"])
         self.desired_gaps = 0

@@ -21,7 +21,7 @@ ros = pytest.fixture(scope="module", autouse=True)(ros_context)
 
 @pytest.fixture
 def node():
-    n = CompensatorNode(parameter_overrides=[Parameter("database_size", value=100),
+    n = CompensatorNode(parameter_overrides=[Parameter("database_size", value=100), Parameter("slew_rate", value=1e6),
                                              Parameter("x_min", value=-2.0), Parameter("x_max", value=2.0)])
     n.command_pub, n.database_pub, n.diagnostics_pub = Capture(), Capture(), Capture()
     yield n
@@ -111,3 +111,12 @@ def test_replayed_chunks_are_ignored(node):
     node.on_desired(chunk(10, [0.2] * 10))
     node.on_desired(chunk(0, [9.9] * 10))          # history replayed by transient_local
     assert len(node.command_pub) == 2 and node.repeated_chunks == 1 and node.desired_gaps == 0
+
+
+def test_slew_rate_limits_every_step():
+    n = CompensatorNode(parameter_overrides=[Parameter("slew_rate", value=500.0)])   # 0.5 V per sample
+    n.command_pub, n.database_pub, n.diagnostics_pub = Capture(), Capture(), Capture()
+    n.on_desired(chunk(0, [0.0, 3.0, 3.0, 3.0, 3.0, -3.0]))
+    x = np.array(n.command_pub[0].values)
+    np.testing.assert_allclose(np.diff(np.concatenate([[0.0], x])), [0.0, 0.5, 0.5, 0.5, 0.5, -0.5])
+    n.destroy_node()

@@ -40,15 +40,18 @@ class FeedforwardCompensator:
         N_k samples per database.
     slope_eps : float
         Lower bound on inverse-superposition partial sums required of incoming weights.
+    slew_rate : float, optional
+        Largest rate of change of the command [V/s]; None = unlimited.
     """
 
     def __init__(self, structure: ModelStructure, nominal_gain: float, x_limits: tuple[float, float],
-                 database_size: int, slope_eps: float = 0.0):
+                 database_size: int, slope_eps: float = 0.0, slew_rate: float | None = None):
         if int(database_size) < structure.n_parameters:
             raise ModelError(f"database size N_k = {database_size} is below the {structure.n_parameters} unknowns")
         self.structure = structure
         self.nominal = MPIWeights.nominal(structure, finite_scalar(nominal_gain, "nominal gain"))
-        self.inverse = InverseModel(self.nominal, x_limits=x_limits)
+        max_step = None if slew_rate is None else finite_scalar(slew_rate, "slew rate") * structure.sample_time
+        self.inverse = InverseModel(self.nominal, x_limits=x_limits, max_step=max_step)
         self.database_size = int(database_size)
         self.slope_eps = float(slope_eps)
         self.compensating = False

@@ -30,10 +30,13 @@ class InverseModel:
     x_limits : (float, float), optional
         Inclusive command range [V]. The command is clipped into it and the state follows
         the clipped command, which is what the actuator receives.
+    max_step : float, optional
+        Largest change of the command from one sample to the next [V] (a slew limit times
+        T_s); limited the same way as the range.
     """
 
     def __init__(self, weights: MPIWeights, state: OperatorState | None = None,
-                 x_limits: tuple[float, float] | None = None):
+                 x_limits: tuple[float, float] | None = None, max_step: float | None = None):
         self.structure = s = weights.structure
         initial = (state or OperatorState.relaxed(s)).copy().check(s)
         self.x_limits = None
@@ -42,7 +45,12 @@ class InverseModel:
             if not lo < hi:
                 raise ModelError(f"x limits need x_min < x_max, got {lo!r}, {hi!r}")
             self.x_limits = (lo, hi)
-        self.clipped = False  # whether the last command was clipped
+        self.max_step = None
+        if max_step is not None:
+            self.max_step = finite_scalar(max_step, "max_step")
+            if self.max_step <= 0:
+                raise ModelError(f"max_step must be > 0, got {self.max_step!r}")
+        self.clipped = False  # whether the last command was clipped (range or slew)
         # The command of the last sample; initially the input the relaxed state rests at.
         self.last_command = 0.0 if self.x_limits is None else min(max(0.0, self.x_limits[0]), self.x_limits[1])
         m = max(s.n_eigenvalues, 1)
@@ -104,8 +112,8 @@ class InverseModel:
         q_before = self._q
         q = np.maximum(v - self._r_inv, np.minimum(v + self._r_inv, q_before))
         x = float(self._w_inv @ q)
-        if self.x_limits is not None:
-            clipped = min(max(x, self.x_limits[0]), self.x_limits[1])
+        if self.x_limits is not None or self.max_step is not None:
+            clipped = self.limit(x)
             self.clipped = clipped != x
             if self.clipped:
                 # The actuator gets the clipped command: move the forward play states with
@@ -118,6 +126,14 @@ class InverseModel:
         u = x - creep
         self._creep = creep + self._creep_g * (u - np.minimum(np.maximum(u, -self._creep_r), self._creep_r))
         self.last_command = x
+        return x
+
+    def limit(self, x: float) -> float:
+        """``x`` moved into the command range and within ``max_step`` of the last command."""
+        if self.max_step is not None:
+            x = min(max(x, self.last_command - self.max_step), self.last_command + self.max_step)
+        if self.x_limits is not None:
+            x = min(max(x, self.x_limits[0]), self.x_limits[1])
         return x
 
     def step(self, y_desired: float) -> float:

@@ -76,3 +76,28 @@ def test_bad_construction_and_records():
         make(n_k=3)
     with pytest.raises(ModelError, match="non-finite"):
         make().record(0, np.array([np.nan]), np.array([0.0]))
+
+
+from hypothesis import given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+
+from conftest import seeds, signals  # noqa: E402
+
+
+@settings(max_examples=200, deadline=None)
+@given(seed=seeds, y_d=signals, scale=st.floats(0.1, 20.0), lo=st.floats(-8, -0.1), hi=st.floats(0.1, 8),
+       slew=st.floats(1.0, 5000.0), spikes=st.lists(st.integers(0, 10_000), max_size=5))
+def test_commands_never_leave_the_range_nor_exceed_the_slew_rate(seed, y_d, scale, lo, hi, slew, spikes):
+    """Random valid weights, random desired signals (scaled far beyond reach, with NaN and
+    infinite spikes): every command is inside [x_min, x_max] and moves at most slew * T_s."""
+    y_d = y_d * scale
+    for i in spikes:
+        if i < y_d.size:
+            y_d[i] = [np.nan, np.inf, -np.inf, 1e9][i % 4]
+    comp = FeedforwardCompensator(STRUCTURE, 2.0, (lo, hi), 100, slew_rate=slew)
+    comp.offer_weights(random_weights(np.random.default_rng(seed)))
+    x = np.concatenate([comp.command(y_d[k:k + 10]) for k in range(0, y_d.size, 10)])
+    step = slew * STRUCTURE.sample_time
+    assert np.all(np.isfinite(x))
+    assert x.min() >= lo and x.max() <= hi
+    assert np.all(np.abs(np.diff(np.concatenate([[min(max(0.0, lo), hi)], x]))) <= step * (1 + 1e-12) + 1e-15)
