@@ -80,12 +80,16 @@ class CompensatorNode(Node):
                                       throttle_duration_sec=5.0)
             self.core.resync(first)
         x = self.core.command(chunk_values(msg))
-        idx = np.arange(first, first + x.shape[0]) % self._history.shape[0]
-        self._history[idx] = x
+        self._history[self._ring(first, x.shape[0])] = x
         out = chunk_to_msg(SampleChunk(), self.axis, first, x, self.sample_time, msg.final)
         out.header.stamp = self.get_clock().now().to_msg()
         out.header.frame_id = self.frame_id
         self.command_pub.publish(out)
+
+    def _ring(self, first: int, count: int) -> np.ndarray:
+        """Positions of samples first..first+count-1 in the command history (any uint64 index)."""
+        size = self._history.shape[0]
+        return (first % size + np.arange(count)) % size
 
     def on_measured(self, msg: SampleChunk) -> None:
         first = int(msg.first_sample_index)
@@ -96,7 +100,7 @@ class CompensatorNode(Node):
             self.get_logger().warning(f"measurement {first}..{first + y.shape[0] - 1} has no command on record",
                                       throttle_duration_sec=5.0)
             return
-        x = self._history[np.arange(first, first + y.shape[0]) % self._history.shape[0]]
+        x = self._history[self._ring(first, y.shape[0])]
         try:
             databases = self.core.record(first, x, y)
         except ModelError as exc:

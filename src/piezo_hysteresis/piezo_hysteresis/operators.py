@@ -105,7 +105,8 @@ def superposition_operators(z: np.ndarray | float, thresholds: np.ndarray) -> np
 # ------------------------------------------------------------------------ creep (Eq. 4)
 def creep_gains(eigenvalues: np.ndarray, sample_time: float) -> np.ndarray:
     """Discrete gains ``1 - exp(-a T_s)`` of the creep elements, shape (m,)."""
-    return -np.expm1(-np.asarray(eigenvalues, dtype=np.float64) * sample_time)
+    with np.errstate(over="ignore"):   # a T_s beyond float range: the gain's limit 1 is exact
+        return -np.expm1(-np.asarray(eigenvalues, dtype=np.float64) * sample_time)
 
 
 def dead_zone(u: np.ndarray, thresholds: np.ndarray) -> np.ndarray:

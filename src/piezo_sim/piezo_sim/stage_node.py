@@ -57,7 +57,9 @@ class AxisChannel:
             self.gaps += 1
             self.node.get_logger().warning(f"axis {self.axis}: commands {self.next_index}..{first - 1} missing; "
                                            "holding the last input", throttle_duration_sec=5.0)
-            self.plant.run(np.full(first - self.next_index, self.last_command))
+            # The actuator holds its input through the gap; beyond a minute only the first
+            # minute is simulated (creep has all but settled, and memory stays bounded).
+            self.plant.run(np.full(min(first - self.next_index, self.node.max_simulated_gap), self.last_command))
         _, y = self.plant.run(x)
         self.next_index = first + x.shape[0]
         self.samples += x.shape[0]
@@ -73,13 +75,16 @@ class StageNode(Node):
     def __init__(self, **node_options):
         super().__init__("stage", **node_options)
         specs = [FRAME_ID, Spec("axes", list(AXES), "Axes to simulate (subsets of x, y, z)"),
-                 Spec("seed", 0, "Offset added to every axis' noise seed", 0, 2**31 - 1)]
+                 Spec("seed", 0, "Offset added to every axis' noise seed", 0, 2**31 - 1),
+                 Spec("max_simulated_gap", 60_000, "Longest command gap simulated as a held input [samples]",
+                      1, 10_000_000)]
         p = declare(self, specs)
         axes = list(p["axes"])
         unknown = [a for a in axes if a not in AXES]
         if unknown or not axes:
             raise ModelError(f"parameter axes = {axes}: choose among {list(AXES)}")
         self.frame_id = p["frame_id"]
+        self.max_simulated_gap = p["max_simulated_gap"]
         self.channels = {}
         for axis in axes:
             values = declare(self, list(axis_specs(axis)))

@@ -1,0 +1,48 @@
+"""Hypothesis-generated Database messages into the identifier: nothing escapes, only valid weights go out."""
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from piezo_hysteresis.testing import Capture, isolate_ros, ros_context
+
+isolate_ros(66)
+
+from rclpy.parameter import Parameter  # noqa: E402
+
+from piezo_hysteresis.messages import weights_from_msg  # noqa: E402
+from piezo_identifier.identifier_node import IdentifierNode  # noqa: E402
+from piezo_msgs.msg import Database  # noqa: E402
+
+ros = pytest.fixture(scope="module", autouse=True)(ros_context)
+
+
+@pytest.fixture(scope="module")
+def node():
+    n = IdentifierNode(parameter_overrides=[Parameter("window_size", value=2)])
+    n.weights_pub, n.diagnostics_pub = Capture(), Capture()
+    yield n
+    n.destroy_node()
+
+
+samples = st.one_of(st.floats(-4, 4), st.floats(allow_nan=True, allow_infinity=True, width=64))
+
+
+@settings(max_examples=1000, deadline=None, suppress_health_check=list(HealthCheck))
+@given(n=st.integers(0, 300), extra=st.integers(-2, 2), seed=st.integers(0, 2**32 - 1),
+       spike=st.one_of(st.none(), samples), index=st.integers(0, 2**32 - 1),
+       first=st.integers(0, 2**63), sample_time=st.sampled_from([1e-3, 1e-3, 2e-3, float("nan")]))
+def test_database_messages(node, n, extra, seed, spike, index, first, sample_time):
+    rng = np.random.default_rng(seed)
+    x = np.cumsum(rng.normal(0, 0.2, n)).clip(-3, 3)
+    y = 1.2 * x + 0.01 * rng.standard_normal(n)
+    if spike is not None and n:
+        y[rng.integers(n)] = spike
+    msg = Database()
+    msg.axis, msg.database_index, msg.first_sample_index, msg.sample_time = "x", index, first, sample_time
+    msg.x, msg.y = x.tolist(), y[:max(n + extra, 0)].tolist()
+    node.weights_pub.clear()
+    node.on_database(msg)
+    for out in node.weights_pub:
+        assert out.status == out.STATUS_SOLVED
+        assert not weights_from_msg(out).violations(1e-3, tol=1e-7)

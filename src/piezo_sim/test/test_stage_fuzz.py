@@ -1,0 +1,44 @@
+"""Hypothesis-generated command chunks into the stage: nothing escapes, every reading is finite."""
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from piezo_hysteresis.testing import Capture, isolate_ros, ros_context
+
+isolate_ros(67)
+
+from rclpy.parameter import Parameter  # noqa: E402
+
+from piezo_msgs.msg import SampleChunk  # noqa: E402
+from piezo_sim.stage_node import StageNode  # noqa: E402
+
+ros = pytest.fixture(scope="module", autouse=True)(ros_context)
+
+
+@pytest.fixture(scope="module")
+def channel():
+    # A short cap keeps the test fast; the capping itself is what is exercised.
+    node = StageNode(parameter_overrides=[Parameter("axes", value=["x"]), Parameter("max_simulated_gap", value=200)])
+    ch = node.channels["x"]
+    ch.publisher = Capture()
+    yield ch
+    node.destroy_node()
+
+
+small = st.integers(-50, 50)
+
+
+@settings(max_examples=1000, deadline=None, suppress_health_check=list(HealthCheck))
+@given(step=st.one_of(*[small] * 9, st.sampled_from([60_001, 2**40])),   # 1 in 10: a long gap
+       vals=st.lists(st.one_of(st.floats(-10, 10), st.floats(allow_nan=True, allow_infinity=True, width=64)),
+                     max_size=30))
+def test_command_chunks(channel, step, vals):
+    msg = SampleChunk()
+    msg.axis, msg.first_sample_index, msg.sample_time = "x", max(channel.next_index + step, 0), 1e-3
+    msg.values = vals
+    channel.publisher.clear()
+    channel.on_command(msg)
+    for out in channel.publisher:
+        y = np.asarray(out.values)
+        assert y.size == len(vals) and np.all(np.isfinite(y)) and np.all(np.abs(y) <= 10.0)
