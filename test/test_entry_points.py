@@ -15,3 +15,19 @@ def test_demo_runs_and_compensation_wins():
 def test_ros2_run_reports_unknown_executables():
     out = subprocess.run(["ros2", "run", "piezo_analysis", "no_such_tool"], capture_output=True, text=True)
     assert out.returncode != 0 and "No executable 'no_such_tool'" in out.stderr
+
+
+def test_loop_tools_refuse_an_existing_bag_with_exit_code_2(tmp_path):
+    (tmp_path / "bag").mkdir()
+    for tool in ("run_loop", "demo"):
+        out = subprocess.run(["ros2", "run", "piezo_analysis", tool, "--out", str(tmp_path)],
+                             capture_output=True, text=True, timeout=60)
+        assert out.returncode == 2, (tool, out.stderr)
+        assert "exists already" in out.stderr and len(out.stderr.strip().splitlines()) == 1
+
+
+def test_experiment_refuses_a_missing_csv_with_exit_code_2(tmp_path):
+    out = subprocess.run(["ros2", "run", "piezo_analysis", "experiment", "recording", "--csv",
+                          str(tmp_path / "absent.csv"), "--out", str(tmp_path / "o")],
+                         capture_output=True, text=True, timeout=60)
+    assert out.returncode == 2 and "no such file" in out.stderr and "Traceback" not in out.stderr

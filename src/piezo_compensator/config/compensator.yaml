@@ -11,6 +11,7 @@ compensator:
     database_size: 1000         # N_k
     slope_eps: 0.001            # incoming weights must keep inverse-superposition slopes above this
     weights_delay: 100          # [samples] after the end of their database new weights take effect
+    measurement_timeout: 0.5    # [s] a longer sensor silence ends the database being filled
     history_samples: 65536
     # Model structure: must equal the identifier's (weights carry it and are checked against it).
     model:

@@ -7,6 +7,7 @@ chunks are paired with the commands sent for the same indices and cut into datab
 from __future__ import annotations
 
 import sys
+import time
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray
@@ -31,6 +32,8 @@ SPECS = (
     Spec("slope_eps", 1e-3, "Required lower bound of incoming inverse-superposition slopes", 0.0, 1e3),
     Spec("weights_delay", 100, "New weights take effect this many samples after the end of their database "
          "(a fixed point of the sample stream, so runs are reproducible); -1 = on arrival", -1, 1_000_000),
+    Spec("measurement_timeout", 0.5, "Measurements missing longer than this [s, wall time] end the "
+         "database being filled: no database mixes data from before and after a sensor silence", 1e-3, 1e6),
     Spec("history_samples", 65536, "Commands kept for pairing with late measurements", 1024, 10_000_000),
 )
 
@@ -46,6 +49,9 @@ class CompensatorNode(Node):
         self.core = FeedforwardCompensator(self.structure, p["nominal_gain"], (p["x_min"], p["x_max"]),
                                            p["database_size"], p["slope_eps"], p["slew_rate"])
         self.weights_delay = p["weights_delay"]
+        self.measurement_timeout = p["measurement_timeout"]
+        self.last_measurement = None      # monotonic time of the last measured chunk
+        self.sensor_silences = 0
         self._history = np.zeros(p["history_samples"])
         self.desired_gaps = 0
         self.repeated_chunks = 0
@@ -92,6 +98,13 @@ class CompensatorNode(Node):
         return (first % size + np.arange(count)) % size
 
     def on_measured(self, msg: SampleChunk) -> None:
+        now = time.monotonic()
+        if self.last_measurement is not None and now - self.last_measurement > self.measurement_timeout:
+            dropped = self.core.discard_partial_database()
+            self.sensor_silences += 1
+            self.get_logger().warning(f"no measurement for {now - self.last_measurement:.2f} s: the partial "
+                                      f"database ({dropped} samples) is discarded", throttle_duration_sec=5.0)
+        self.last_measurement = now
         first = int(msg.first_sample_index)
         y = chunk_values(msg)
         newest = self.core.next_sample_index
@@ -144,6 +157,8 @@ class CompensatorNode(Node):
             problems.append(f"{self.core.held_samples} non-finite y_d held")
         if self.desired_gaps or self.unpaired_measurements:
             problems.append("sample gaps")
+        if self.sensor_silences:
+            problems.append(f"{self.sensor_silences} sensor silences")
         message = "; ".join(problems) or ("compensating" if self.core.compensating else "nominal gain")
         values = {
             "samples": self.core.next_sample_index, "compensating": self.core.compensating,
@@ -152,6 +167,7 @@ class CompensatorNode(Node):
             "clipped_samples": self.core.clipped_samples, "held_samples": self.core.held_samples,
             "desired_gaps": self.desired_gaps, "unpaired_measurements": self.unpaired_measurements,
             "repeated_chunks": self.repeated_chunks, "databases_published": self.databases_published,
+            "sensor_silences": self.sensor_silences,
         }
         publish_diagnostics(self, self.diagnostics_pub, [status(
             f"piezo_compensator: axis {self.axis}", self.frame_id, WARN if problems else OK, message, values)])

@@ -120,3 +120,47 @@ def test_slew_rate_limits_every_step():
     x = np.array(n.command_pub[0].values)
     np.testing.assert_allclose(np.diff(np.concatenate([[0.0], x])), [0.0, 0.5, 0.5, 0.5, 0.5, -0.5])
     n.destroy_node()
+
+
+def test_sensor_silence_discards_the_partial_database(node, monkeypatch):
+    """During silence the compensator keeps commanding (feedforward); the samples before the
+    silence never end up in a database with samples after it."""
+    import piezo_compensator.compensator_node as module
+    now = [100.0]
+    monkeypatch.setattr(module.time, "monotonic", lambda: now[0])
+    for first in range(0, 60, 10):
+        node.on_desired(chunk(first, np.full(10, 0.5)))
+        node.on_measured(chunk(first, np.full(10, 0.49)))
+        now[0] += 0.01
+    now[0] += 2.0                                     # silence longer than measurement_timeout
+    for first in range(60, 260, 10):
+        node.on_desired(chunk(first, np.full(10, 0.5)))
+    for first in range(60, 260, 10):
+        node.on_measured(chunk(first, np.full(10, 0.49)))
+        now[0] += 0.01
+    assert node.sensor_silences == 1
+    assert [d.first_sample_index for d in node.database_pub] == [60, 160]   # 0..59 dropped, never mixed
+    assert len(node.command_pub) == 26                                     # commands went on
+
+
+def test_restarted_compensator_gets_the_current_weights_at_once():
+    """Weights are latched (transient_local): a compensator started after the identifier
+    published gets them without waiting for the next database."""
+    import time as _time
+
+    import rclpy
+    from piezo_hysteresis import qos
+    publisher_node = rclpy.create_node("weights_source")
+    pub = publisher_node.create_publisher(Weights, "x/weights", qos.latched())
+    pub.publish(weights_msg(MPIWeights.nominal(default_structure(), 1.0), index=5))
+    late = CompensatorNode()
+    executor = rclpy.executors.SingleThreadedExecutor()
+    executor.add_node(publisher_node)
+    executor.add_node(late)
+    deadline = _time.monotonic() + 10.0
+    while not late.core.compensating and _time.monotonic() < deadline:
+        executor.spin_once(timeout_sec=0.1)
+    executor.shutdown()
+    assert late.core.compensating and late.core.weights_swaps == 1
+    late.destroy_node()
+    publisher_node.destroy_node()

@@ -108,6 +108,13 @@ class FeedforwardCompensator:
         self.weights_swaps += 1
         self._queued = None
 
+    def discard_partial_database(self) -> int:
+        """Drop the samples of the database being filled (e.g. after sensor silence); returns how many."""
+        dropped = self._db_fill
+        self._db_fill = 0
+        self._db_first = None
+        return dropped
+
     def database_end(self, database_index: int) -> int | None:
         """Sample index just after database ``database_index`` (None if it is not one of ours)."""
         return self._db_ends.get(int(database_index))
@@ -162,6 +169,8 @@ class FeedforwardCompensator:
         x = finite_vector(x, "database x")
         y = finite_vector(y, "database y", length=x.shape[0])
         done: list[Database] = []
+        if self._db_first is None:            # after a discard: the next samples start a database
+            self._db_first = first_sample_index
         expected = self._db_first + self._db_fill
         if first_sample_index < expected:
             # Replayed history (transient_local to a late reader): keep only what is new.
