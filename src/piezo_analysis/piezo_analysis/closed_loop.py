@@ -14,6 +14,7 @@ import numpy as np
 from piezo_hysteresis import RecursiveIdentifier, nrmse
 from piezo_hysteresis.compensator import FeedforwardCompensator
 from piezo_hysteresis.identifier import IdentificationResult
+from piezo_hysteresis.metrics import nrmse_per_block
 from piezo_hysteresis.stage import AxisPlant
 
 
@@ -33,11 +34,7 @@ class LoopRecord:
         return nrmse(self.y_desired[k0:], self.y[k0:])
 
     def nrmse_per_database(self) -> np.ndarray:
-        n = self.y.shape[0] // self.database_size
-        return np.array([nrmse(self.y_desired[i * self.database_size:(i + 1) * self.database_size],
-                               self.y[i * self.database_size:(i + 1) * self.database_size])
-                         if np.any(self.y_desired[i * self.database_size:(i + 1) * self.database_size]) else np.nan
-                         for i in range(n)])
+        return nrmse_per_block(self.y_desired, self.y, self.database_size)
 
 
 def run_closed_loop(y_desired: np.ndarray, plant: AxisPlant, compensator: FeedforwardCompensator,

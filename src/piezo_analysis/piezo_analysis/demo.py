@@ -42,12 +42,7 @@ def offline(args) -> int:
 
 
 def main(argv=None) -> int:
-    ap = parser(__doc__.splitlines()[0])
-    ap.set_defaults(out=None)
-    for action in ap._actions:
-        if action.dest == "out":
-            action.required = False
-            action.help = "output directory (default out/demo-<time>)"
+    ap = parser(__doc__.splitlines()[0], out_help="output directory (default out/demo-<time>)")
     ap.add_argument("--offline", action="store_true", help="run the core offline, without ROS processes")
     args = ap.parse_args(argv)
     if args.offline:

@@ -8,6 +8,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from piezo_hysteresis import nrmse
+from piezo_hysteresis.metrics import nrmse_per_block
 from piezo_hysteresis.stage import DEFAULT_AXES, AxisPlant
 
 from .bagfile import LoopBag
@@ -31,12 +32,7 @@ class TrackingReport:
         return nrmse(self.y_desired[k0:], self.y_uncompensated[k0:])
 
     def per_database(self, signal: np.ndarray) -> np.ndarray:
-        n = self.y.shape[0] // self.database_size
-        out = []
-        for i in range(n):
-            part = slice(i * self.database_size, (i + 1) * self.database_size)
-            out.append(nrmse(self.y_desired[part], signal[part]) if np.any(self.y_desired[part]) else np.nan)
-        return np.array(out)
+        return nrmse_per_block(self.y_desired, signal, self.database_size)
 
 
 def uncompensated_response(y_desired: np.ndarray, axis: str, seed: int, nominal_gain: float) -> np.ndarray:

@@ -87,7 +87,6 @@ class InverseModel:
         problem = weights.structure.mismatch(self.structure)
         if problem is not None:
             raise ModelError(f"weights belong to another model structure: {problem}")
-        weights.validate()
         if np.array_equal(weights.play, self.weights.play):
             # z' depends on the play weights only: keep it as it is (no round trip through T).
             self._install(weights, None)
@@ -107,8 +106,7 @@ class InverseModel:
 
     def step_superposed(self, z: float) -> float:
         """Command for S⁻¹[y_d(k)] = z; advances the state."""
-        creep = self._creep
-        v = z - float(self._w_creep @ creep)
+        v = z - float(self._w_creep @ self._creep)
         q_before = self._q
         q = np.maximum(v - self._r_inv, np.minimum(v + self._r_inv, q_before))
         x = float(self._w_inv @ q)
@@ -116,17 +114,27 @@ class InverseModel:
             clipped = self.limit(x)
             self.clipped = clipped != x
             if self.clipped:
-                # The actuator gets the clipped command: move the forward play states with
-                # it and map them back, so z' stays consistent with what was applied.
                 x = clipped
-                play = np.linalg.solve(self._t_matrix, q_before)
-                r = self.structure.play_thresholds
-                q = self._t_matrix @ np.maximum(x - r, np.minimum(x + r, play))
+                q = self._follow(x, q_before)
         self._q = q
-        u = x - creep
-        self._creep = creep + self._creep_g * (u - np.minimum(np.maximum(u, -self._creep_r), self._creep_r))
+        self._advance_creep(x)
         self.last_command = x
         return x
+
+    def _follow(self, x: float, q_before: np.ndarray) -> np.ndarray:
+        """z' after applying the command ``x`` (not the one the inverse chose) from ``q_before``.
+
+        The forward play states move with what the actuator received and are mapped back,
+        so z' stays consistent with it (used for clipped and held commands).
+        """
+        play = np.linalg.solve(self._t_matrix, q_before)
+        r = self.structure.play_thresholds
+        return self._t_matrix @ np.maximum(x - r, np.minimum(x + r, play))
+
+    def _advance_creep(self, x: float) -> None:
+        """Creep elements one sample on with input x (ERRATA item 3; DZ_r(u) = u - clip(u, -r, r))."""
+        u = x - self._creep
+        self._creep = self._creep + self._creep_g * (u - np.minimum(np.maximum(u, -self._creep_r), self._creep_r))
 
     def limit(self, x: float) -> float:
         """``x`` moved into the command range and within ``max_step`` of the last command."""
@@ -143,11 +151,8 @@ class InverseModel:
     def hold(self) -> float:
         """Repeat the previous command for one sample (advancing the creep state), and return it."""
         x = self.last_command
-        play = np.linalg.solve(self._t_matrix, self._q)
-        r = self.structure.play_thresholds
-        self._q = self._t_matrix @ np.maximum(x - r, np.minimum(x + r, play))
-        u = x - self._creep
-        self._creep = self._creep + self._creep_g * (u - np.minimum(np.maximum(u, -self._creep_r), self._creep_r))
+        self._q = self._follow(x, self._q)
+        self._advance_creep(x)
         return x
 
     def run(self, y_desired: np.ndarray) -> np.ndarray:

@@ -101,7 +101,7 @@ class MPIWeights:
             i = int(np.argmin(self.creep))
             out.append(f"creep weight w_K{i} = {self.creep[i]:.6g} must be >= 0")
         sums = superposition_partial_sums(self.superposition)
-        limit = max(slope_eps - tol, 0.0) if slope_eps > 0 else 0.0
+        limit = max(slope_eps - tol, 0.0)
         bad = np.flatnonzero(sums <= limit)
         if bad.size:
             i = int(bad[0]) - self.structure.superposition_centre

@@ -73,3 +73,12 @@ def test_structure_mismatch_is_described():
     b = ModelStructure(**{**GOOD, "play_thresholds": [0.0, 1.0, 2.5]})
     assert a.mismatch(a) is None and a == ModelStructure(**GOOD)
     assert "play_thresholds" in a.mismatch(b) and a != b
+
+
+def test_nrmse_per_block():
+    from piezo_hysteresis.metrics import nrmse_per_block
+    desired = np.array([0.0, 0.0, 1.0, 2.0, 3.0, 4.0, 5.0])
+    actual = desired + np.array([1.0, 0.0, 0.0, 0.0, 3.0, 0.0, 9.0])
+    out = nrmse_per_block(desired, actual, 2)                 # the trailing partial block is left out
+    assert out.shape == (3,) and np.isnan(out[0])            # all-zero desired block: undefined
+    assert out[1] == 0.0 and out[2] == pytest.approx(3.0 / 5.0)
