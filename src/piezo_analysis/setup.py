@@ -12,7 +12,7 @@ setup(
         ("share/" + package_name + "/config", ["config/recorder.yaml"]),
         ("share/" + package_name + "/launch", ["launch/loop.launch.py"]),
     ],
-    install_requires=["setuptools", "numpy", "scipy", "tqdm", "rosbags", "matplotlib"],
+    install_requires=["setuptools", "numpy", "scipy", "tqdm", "rosbags", "matplotlib", "statsmodels", "pyyaml"],
     zip_safe=True,
     maintainer="piezo_mpi maintainers",
     maintainer_email="maintainers@piezo-mpi.invalid",
@@ -24,5 +24,7 @@ setup(
         "recorder = piezo_analysis.recorder_node:main",
         "run_loop = piezo_analysis.run_loop:main",
         "experiment = piezo_analysis.experiment:main",
+        "diagnose = piezo_analysis.diagnosis.cli:main",
+        "blind = piezo_analysis.diagnosis.blind:main",
     ]},
 )

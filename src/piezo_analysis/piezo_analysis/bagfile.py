@@ -45,6 +45,7 @@ class SignalTrack:
     present: np.ndarray           # bool per index
     stamps_ns: dict = field(default_factory=dict)   # first_sample_index -> receive time
     final_seen: bool = False
+    sample_time: float = float("nan")   # [s], from the messages
 
     @property
     def missing(self) -> np.ndarray:
@@ -69,6 +70,7 @@ def read_loop_bag(path, axis: str = "x") -> LoopBag:
     store = typestore()
     chunks = defaultdict(list)
     weights, databases, counts = [], [], defaultdict(int)
+    sample_times = {}
     with AnyReader([pathlib.Path(path)], default_typestore=store) as reader:
         for connection, timestamp, raw in reader.messages():
             counts[connection.topic] += 1
@@ -77,6 +79,7 @@ def read_loop_bag(path, axis: str = "x") -> LoopBag:
                 if msg.axis == axis:
                     chunks[connection.topic].append((int(msg.first_sample_index), np.asarray(msg.values),
                                                      bool(msg.final), timestamp))
+                    sample_times[connection.topic] = float(msg.sample_time)
             elif connection.msgtype == "piezo_msgs/msg/Weights":
                 msg = reader.deserialize(raw, connection.msgtype)
                 if msg.axis == axis:
@@ -90,7 +93,7 @@ def read_loop_bag(path, axis: str = "x") -> LoopBag:
         n = max(first + v.shape[0] for first, v, _, _ in items)
         values, present = np.full(n, np.nan), np.zeros(n, dtype=bool)
         dup = 0
-        track = SignalTrack(values, present)
+        track = SignalTrack(values, present, sample_time=sample_times.get(topic, float("nan")))
         for first, v, final, stamp in items:
             dup += int(present[first:first + v.shape[0]].sum())
             values[first:first + v.shape[0]] = v

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import csv
 import pathlib
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -18,6 +18,8 @@ class Recording:
     x: np.ndarray
     y: np.ndarray
     source: str = ""
+    #: Further axes' columns ``x_<axis>``, ``y_<axis>`` (several-axis recordings), name -> (N,).
+    extra: dict = field(default_factory=dict)
 
     @property
     def sample_time(self) -> float:
@@ -48,7 +50,8 @@ def load_csv(path, min_samples: int = 2) -> Recording:
             if missing:
                 raise RecordingError(f"{p}: header {','.join(header)} lacks column(s) {','.join(missing)}; "
                                      "expected t,x,y")
-            cols = [names.index(c) for c in ("t", "x", "y")]
+            extra_names = [n for n in names if n[:2] in ("x_", "y_") and len(n) > 2]
+            cols = [names.index(c) for c in ("t", "x", "y")] + [names.index(n) for n in extra_names]
             rows = []
             for line_no, row in enumerate(reader, start=2):
                 if not row or all(not c.strip() for c in row):
@@ -56,16 +59,17 @@ def load_csv(path, min_samples: int = 2) -> Recording:
                 try:
                     rows.append([float(row[c]) for c in cols])
                 except (IndexError, ValueError):
-                    raise RecordingError(f"{p}: line {line_no} is not three numbers t,x,y: {','.join(row)[:60]}")
+                    raise RecordingError(f"{p}: line {line_no} is not numbers in {','.join(['t', 'x', 'y'] + extra_names)}: "
+                                         f"{','.join(row)[:60]}")
     except UnicodeDecodeError:
         raise RecordingError(f"{p}: not a text CSV file") from None
-    data = np.array(rows, dtype=np.float64).reshape(-1, 3)
+    data = np.array(rows, dtype=np.float64).reshape(-1, 3 + len(extra_names))
     if data.shape[0] < min_samples:
         raise RecordingError(f"{p}: {data.shape[0]} samples, need at least {min_samples}")
     bad = ~np.all(np.isfinite(data), axis=1)
     if np.any(bad):
         raise RecordingError(f"{p}: line {int(np.flatnonzero(bad)[0]) + 2} has a NaN or infinite value")
-    t, x, y = data.T
+    t, x, y = data[:, :3].T
     if np.any(np.diff(t) <= 0):
         raise RecordingError(f"{p}: time does not strictly increase at line {int(np.flatnonzero(np.diff(t) <= 0)[0]) + 3}")
-    return Recording(t, x, y, str(p))
+    return Recording(t, x, y, str(p), {n: data[:, 3 + i].copy() for i, n in enumerate(extra_names)})

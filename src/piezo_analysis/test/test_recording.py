@@ -21,7 +21,7 @@ def test_reads_columns_in_any_order(tmp_path):
 @pytest.mark.parametrize("text, message", [
     ("", "empty file"),
     ("t,x\n0,1\n", "lacks column\\(s\\) y"),
-    ("t,x,y\n0,1,2\n1,oops,3\n", "line 3 is not three numbers"),
+    ("t,x,y\n0,1,2\n1,oops,3\n", "line 3 is not numbers in t,x,y"),
     ("t,x,y\n0,1,2\n1,nan,3\n", "line 3 has a NaN"),
     ("t,x,y\n0,1,2\n0,1,3\n", "does not strictly increase"),
     ("t,x,y\n0,1,2\n", "1 samples, need at least 2"),

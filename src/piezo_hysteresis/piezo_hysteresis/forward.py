@@ -34,13 +34,37 @@ def simulate(weights: MPIWeights, x: np.ndarray, state: OperatorState | None = N
     st = (state or OperatorState.relaxed(s)).check(s)
     plays = play_batch(x, s.play_thresholds, st.play)
     creeps, creep_final = creep_batch(x, s.creep_thresholds, s.creep_gains, st.creep)
+    y = output_from_operators(weights, plays, creeps)
+    final = OperatorState(plays[-1].copy() if x.size else st.play.copy(), creep_final)
+    return y, final
+
+
+def output_from_operators(weights: MPIWeights, plays: np.ndarray, creeps: np.ndarray, fast: bool = False
+                          ) -> np.ndarray:
+    """``y = S[w_H^T H + w_K^T K]`` from precomputed operator outputs, Eq. (5); shape (N,).
+
+    Parameters
+    ----------
+    plays : ndarray, shape (N, n_H)
+    creeps : ndarray, shape (N, n_K)
+    fast : bool
+        BLAS products and S as a piecewise-linear interpolation (about 5 times faster, equal
+        to rounding, but the rounding then depends on N). For fits; the simulation uses
+        the default.
+    """
+    w_s, r_s = weights.forward_superposition()
+    if fast:
+        u = plays @ weights.play + creeps @ weights.creep
+        # S is piecewise linear with kinks at r_S: interpolate between its values there,
+        # with two far knots for the outer slopes.
+        span = float(np.max(np.abs(u), initial=1.0)) + float(np.max(np.abs(r_s), initial=0.0))
+        knots = np.concatenate([[-4 * span], np.sort(r_s), [4 * span]])
+        values = (superposition_operators(knots, r_s) * w_s).sum(axis=1)
+        return np.interp(u, knots, values)
     # Row-wise sums, not BLAS products: the rounding then does not depend on how many samples
     # are simulated together (the stage node gets chunks of 10, the offline loop of 1000).
     u = (plays * weights.play).sum(axis=1) + (creeps * weights.creep).sum(axis=1)
-    w_s, r_s = weights.forward_superposition()
-    y = (superposition_operators(u, r_s) * w_s).sum(axis=1)
-    final = OperatorState(plays[-1].copy() if x.size else st.play.copy(), creep_final)
-    return y, final
+    return (superposition_operators(u, r_s) * w_s).sum(axis=1)
 
 
 class ForwardModel:

@@ -19,6 +19,10 @@ Where the default numbers come from (see also the README):
   piezo actuators (checked by ``test_stage.py``);
 - X and Y nearly point-symmetric (antagonistic pairs), Z (three actuators in parallel)
   more asymmetric.
+
+Beyond MPI + creep, every effect of :mod:`piezo_hysteresis.effects` can be switched on
+through its field below (0 = off); the mismatch diagnosis fits them with
+:func:`noise_free_output`, the same code the streaming :class:`AxisPlant` runs.
 """
 from __future__ import annotations
 
@@ -26,8 +30,10 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from . import effects
 from ._checks import ModelError, finite_scalar, finite_vector
-from .forward import simulate
+from .forward import output_from_operators, simulate
+from .operators import creep_batch, play_batch
 from .state import OperatorState
 from .structure import ModelStructure
 from .thresholds import creep_eigenvalues, superposition_thresholds
@@ -57,6 +63,20 @@ class AxisParameters:
     creep_weight: float = 0.15
     creep_eigenvalue_count: int = 8    # time constants T_s .. 10^(m-1) T_s
     seed: int = 0
+    sensor_offset_v: float = 0.0
+    # Optional physics (effects.py), 0 = off. Output quantities are in sensor volts.
+    delay_s: float = 0.0
+    slew_v_per_s: float = 0.0
+    amplifier_cutoff_hz: float = 0.0
+    rate_gain_s_per_v: float = 0.0
+    long_creep_time_constant_s: float = 0.0
+    long_creep_gain: float = 0.0
+    resonance_hz: float = 0.0
+    damping_ratio: float = 0.7          # used only with resonance_hz > 0
+    saturation_limit_v: float = 0.0
+    coupling_gain: float = 0.0          # times the displacement of coupling_axis
+    coupling_axis: str = ""
+    drift_v_per_s: float = 0.0
 
     def __post_init__(self):
         for name in ("sample_time_s", "amplifier_gain", "stroke_um", "sensor_gain_v_per_um", "adc_range_v"):
@@ -68,6 +88,18 @@ class AxisParameters:
             raise ModelError("sensor_noise_v must be >= 0")
         if not 1 <= int(self.adc_bits) <= 32:
             raise ModelError("adc_bits must be within 1..32")
+        for name in ("delay_s", "slew_v_per_s", "amplifier_cutoff_hz", "rate_gain_s_per_v",
+                     "long_creep_time_constant_s", "resonance_hz", "damping_ratio", "saturation_limit_v"):
+            if finite_scalar(getattr(self, name), name) < 0:
+                raise ModelError(f"{name} must be >= 0 (0 switches the effect off), got {getattr(self, name)!r}")
+        for name in ("sensor_offset_v", "long_creep_gain", "coupling_gain", "drift_v_per_s"):
+            finite_scalar(getattr(self, name), name)
+        if self.resonance_hz > 0 and self.damping_ratio <= 0:
+            raise ModelError("damping_ratio must be > 0 with resonance_hz > 0")
+        if self.long_creep_gain and not self.long_creep_time_constant_s > 0:
+            raise ModelError("long_creep_gain needs long_creep_time_constant_s > 0")
+        if self.coupling_gain and self.coupling_axis not in AXES:
+            raise ModelError(f"coupling_gain needs coupling_axis among {AXES}, got {self.coupling_axis!r}")
 
 
 DEFAULT_AXES = {
@@ -106,12 +138,78 @@ def plant_weights(p: AxisParameters) -> MPIWeights:
     return MPIWeights(structure, play, sup, creep).validate()
 
 
+def input_chain(p: AxisParameters) -> list:
+    """Processors between the commanded drive and the actuator (amplifier side), in order."""
+    chain = []
+    if p.delay_s > 0:
+        chain.append(effects.TimeDelay(p.delay_s, p.sample_time_s))
+    if p.slew_v_per_s > 0:
+        chain.append(effects.SlewRateLimit(p.slew_v_per_s, p.sample_time_s))
+    if p.amplifier_cutoff_hz > 0:
+        chain.append(effects.FirstOrderLowPass(p.amplifier_cutoff_hz, p.sample_time_s))
+    return chain
+
+
+def output_chain(p: AxisParameters) -> list:
+    """Processors on the actuator displacement [um] (mechanics side), in order."""
+    chain = []
+    if p.long_creep_time_constant_s > 0 and p.long_creep_gain:
+        chain.append(effects.LongCreep(p.long_creep_time_constant_s, p.long_creep_gain, p.sample_time_s))
+    if p.resonance_hz > 0:
+        chain.append(effects.SecondOrderDynamics(p.resonance_hz, p.damping_ratio, p.sample_time_s))
+    if p.saturation_limit_v > 0:
+        chain.append(effects.Saturation(p.saturation_limit_v / p.sensor_gain_v_per_um))
+    return chain
+
+
+def applied_drive(p: AxisParameters, x: np.ndarray) -> np.ndarray:
+    """What reaches the actuator for the command x, from rest: clipped, then the input chain."""
+    u = np.clip(finite_vector(x, "drive x"), p.input_min_v, p.input_max_v)
+    for stage in input_chain(p):
+        u = stage(u)
+    return u
+
+
+def operator_outputs(p: AxisParameters, weights: MPIWeights, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Play and creep operator outputs for the applied drive u, from rest; shapes (N, n_H), (N, n_K)."""
+    s = weights.structure
+    if p.rate_gain_s_per_v > 0:
+        plays = effects.RateDependentPlay(s.play_thresholds, p.rate_gain_s_per_v, p.sample_time_s)(u)
+    else:
+        plays = play_batch(u, s.play_thresholds)
+    creeps, _ = creep_batch(u, s.creep_thresholds, s.creep_gains)
+    return plays, creeps
+
+
+def noise_free_output(p: AxisParameters, x: np.ndarray, operators=None, coupled_um: np.ndarray | None = None,
+                      weights: MPIWeights | None = None, fast: bool = False) -> np.ndarray:
+    """Sensor reading [V] without noise and converter for the command x, from rest; shape (N,).
+
+    ``operators`` (from :func:`operator_outputs`) may be passed to skip their computation when
+    only the weights or the output-side effects change (the diagnosis' fits do that);
+    ``fast`` is passed to :func:`~piezo_hysteresis.forward.output_from_operators`.
+    """
+    weights = plant_weights(p) if weights is None else weights
+    if operators is None:
+        operators = operator_outputs(p, weights, applied_drive(p, x))
+    y_um = output_from_operators(weights, *operators, fast=fast)
+    for stage in output_chain(p):
+        y_um = stage(y_um)
+    if p.coupling_gain and coupled_um is not None:
+        y_um = y_um + p.coupling_gain * finite_vector(coupled_um, "coupled displacement", length=y_um.shape[0])
+    v = y_um * p.sensor_gain_v_per_um + p.sensor_offset_v
+    if p.drift_v_per_s:
+        v = effects.Drift(p.drift_v_per_s, p.sample_time_s)(v)
+    return v
+
+
 class AxisPlant:
     """One stage axis: amplifier saturation, MPI + creep actuator, strain-gauge sensor.
 
     ``run(x)`` advances the axis by ``len(x)`` samples and returns the position [m] and
     the sensor reading [V]; the noise generator is seeded, so equal inputs from equal
-    seeds give equal outputs.
+    seeds give equal outputs. The optional effects of ``params`` are applied in the order
+    of :mod:`piezo_hysteresis.effects`, with their state carried across calls.
     """
 
     def __init__(self, params: AxisParameters = AxisParameters()):
@@ -120,6 +218,11 @@ class AxisPlant:
         self.state = OperatorState.relaxed(self.weights.structure)
         self._rng = np.random.default_rng(params.seed)
         self.quantum_v = 2 * params.adc_range_v / 2**int(params.adc_bits)
+        self._inputs = input_chain(params)
+        self._outputs = output_chain(params)
+        self._rate_play = (effects.RateDependentPlay(self.weights.structure.play_thresholds, params.rate_gain_s_per_v,
+                                                     params.sample_time_s) if params.rate_gain_s_per_v > 0 else None)
+        self._drift = effects.Drift(params.drift_v_per_s, params.sample_time_s) if params.drift_v_per_s else None
 
     @property
     def nominal_gain(self) -> float:
@@ -130,22 +233,43 @@ class AxisPlant:
     def clip_input(self, x: np.ndarray) -> np.ndarray:
         return np.clip(x, self.params.input_min_v, self.params.input_max_v)
 
-    def displacement_um(self, x: np.ndarray) -> np.ndarray:
-        """Noise-free displacement for the drive x; advances the plant state."""
-        x = self.clip_input(finite_vector(x, "drive x"))
-        y_um, self.state = simulate(self.weights, x, self.state)
+    def displacement_um(self, x: np.ndarray, coupled_um: np.ndarray | None = None) -> np.ndarray:
+        """Noise-free displacement for the drive x; advances the plant state.
+
+        ``coupled_um`` is the displacement of ``coupling_axis`` over the same samples (used
+        only when ``coupling_gain`` is set).
+        """
+        u = self.clip_input(finite_vector(x, "drive x"))
+        for stage in self._inputs:
+            u = stage(u)
+        if self._rate_play is None:
+            y_um, self.state = simulate(self.weights, u, self.state)
+        else:
+            s = self.weights.structure
+            plays = self._rate_play(u)
+            creeps, creep_state = creep_batch(u, s.creep_thresholds, s.creep_gains, self.state.creep)
+            y_um = output_from_operators(self.weights, plays, creeps)
+            self.state = OperatorState(self._rate_play.state.copy(), creep_state)
+        for stage in self._outputs:
+            y_um = stage(y_um)
+        if self.params.coupling_gain and coupled_um is not None:
+            y_um = y_um + self.params.coupling_gain * finite_vector(coupled_um, "coupled displacement",
+                                                                    length=y_um.shape[0])
         return y_um
 
     def sensor(self, y_um: np.ndarray) -> np.ndarray:
-        """Strain-gauge reading [V]: gain, white noise, converter range and quantisation."""
+        """Strain-gauge reading [V]: gain, offset, drift, white noise, converter range and quantisation."""
         p = self.params
-        v = y_um * p.sensor_gain_v_per_um + p.sensor_noise_v * self._rng.standard_normal(y_um.shape)
+        v = y_um * p.sensor_gain_v_per_um + p.sensor_offset_v
+        if self._drift is not None:
+            v = self._drift(v)
+        v = v + p.sensor_noise_v * self._rng.standard_normal(y_um.shape)
         v = np.clip(v, -p.adc_range_v, p.adc_range_v - self.quantum_v)
         return np.round(v / self.quantum_v) * self.quantum_v
 
-    def run(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def run(self, x: np.ndarray, coupled_um: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
         """Advance by len(x) samples; returns (position [m], sensor [V]), each shape (N,)."""
-        y_um = self.displacement_um(x)
+        y_um = self.displacement_um(x, coupled_um)
         return y_um * 1e-6, self.sensor(y_um)
 
 

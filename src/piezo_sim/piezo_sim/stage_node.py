@@ -39,6 +39,7 @@ class AxisChannel:
         self.rejected = 0
         self.last_command = 0.0
         self.samples = 0
+        self.last_displacement = (0, np.zeros(0))   # (first sample index, displacement [um])
         self.publisher = node.create_publisher(SampleChunk, f"{axis}/measured", qos.stream())
         node.create_subscription(SampleChunk, f"{axis}/command", self.on_command, qos.stream())
 
@@ -60,7 +61,9 @@ class AxisChannel:
             # The actuator holds its input through the gap; beyond a minute only the first
             # minute is simulated (creep has all but settled, and memory stays bounded).
             self.plant.run(np.full(min(first - self.next_index, self.node.max_simulated_gap), self.last_command))
-        _, y = self.plant.run(x)
+        y_um = self.plant.displacement_um(x, self.coupled_displacement(first, x.shape[0]))
+        y = self.plant.sensor(y_um)
+        self.last_displacement = (first, y_um)
         self.next_index = first + x.shape[0]
         self.samples += x.shape[0]
         if x.size:
@@ -69,6 +72,22 @@ class AxisChannel:
         out.header.stamp = self.node.get_clock().now().to_msg()
         out.header.frame_id = self.node.frame_id
         self.publisher.publish(out)
+
+
+    def coupled_displacement(self, first: int, count: int) -> np.ndarray | None:
+        """The coupling axis' displacement over samples first..first+count-1 (cross_coupling).
+
+        Chunks of different axes arrive separately; samples the coupling axis has not
+        simulated yet take its latest displacement (held), so the coupled axis never waits.
+        """
+        source = self.plant.params.coupling_axis
+        if not self.plant.params.coupling_gain or source not in self.node.channels:
+            return None
+        src_first, src_y = self.node.channels[source].last_displacement
+        if src_y.size == 0:
+            return np.zeros(count)
+        idx = np.clip(np.arange(first, first + count) - src_first, 0, src_y.size - 1)
+        return src_y[idx]
 
 
 class StageNode(Node):

@@ -1,0 +1,278 @@
+"""Prove the diagnosis blind: hidden effects, concealed under noise and parameter mismatch.
+
+    blind --cases 60 --out DIR [--seed 0] [--jobs 2]
+
+For each case the generator draws a hidden effect (or none, or a mixture of two) with
+random parameters, applies it to a stage whose nominal parameters are a few per cent off
+the simulator's, and writes ``real.csv`` and ``sim.csv`` (the simulator's response to the
+same drive) and, apart, ``truth.json``. The diagnosis sees only the two CSV files; the
+scorer then compares its ``report.json`` with the truth.
+
+Concealment: every case records two axes (x diagnosed, y beside it, so the columns give
+nothing away); effect parameters are drawn from physically plausible ranges, the sensor
+noise from one range for all cases, and a draw is kept only if the effect's RMS
+contribution is between 0.5 and 12 times the noise RMS and below the error of the
+nominal model that is a few per cent off.
+"""
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import math
+import pathlib
+import sys
+from concurrent.futures import ProcessPoolExecutor
+
+import numpy as np
+
+from piezo_hysteresis.effects import EFFECT_KEYS, STAGE_FIELDS
+from piezo_hysteresis.stage import DEFAULT_AXES, AxisPlant, noise_free_output
+from piezo_hysteresis.trajectory import PickAndPlace
+
+SAMPLE_TIME = 1e-3
+NOMINAL_FIELDS = ("stroke_um", "hysteresis_weight", "hysteresis_decay_v", "asymmetry", "stiffening", "creep_weight")
+EFFECTS = tuple(EFFECT_KEYS)
+#: Per case index modulo 12: the nine effects, two cases without effect, one mixture.
+CATEGORIES = EFFECTS + ("none", "none", "mixture")
+RATIO_RANGE = (0.5, 12.0)
+
+
+def _loguniform(rng, lo, hi):
+    return float(math.exp(rng.uniform(math.log(lo), math.log(hi))))
+
+
+def draw_effect(name: str, rng, max_rate: float, y_peak: float) -> dict:
+    """Stage fields of one effect with random, physically plausible parameters."""
+    sign = 1.0 if rng.random() < 0.5 else -1.0
+    if name == "time_delay":
+        return {"delay_s": rng.uniform(0.5, 3.0) * SAMPLE_TIME}
+    if name == "amplifier_bandwidth":
+        return {"amplifier_cutoff_hz": _loguniform(rng, 50.0, 300.0)}
+    if name == "actuator_dynamics":
+        return {"resonance_hz": _loguniform(rng, 80.0, 400.0), "damping_ratio": _loguniform(rng, 0.05, 0.8)}
+    if name == "rate_dependent_hysteresis":
+        return {"rate_gain_s_per_v": _loguniform(rng, 3e-4, 3e-3)}
+    if name == "slew_rate_limit":
+        return {"slew_v_per_s": rng.uniform(0.6, 0.95) * max_rate}
+    if name == "output_drift":
+        return {"drift_v_per_s": sign * _loguniform(rng, 2e-4, 2e-3)}
+    if name == "long_creep":
+        return {"long_creep_time_constant_s": _loguniform(rng, 0.2, 3.0),
+                "long_creep_gain": _loguniform(rng, 1e-3, 1e-2)}
+    if name == "saturation":
+        return {"saturation_limit_v": rng.uniform(0.985, 0.999) * y_peak}
+    if name == "cross_coupling":
+        return {"coupling_gain": sign * _loguniform(rng, 3e-4, 3e-3), "coupling_axis": "y"}
+    raise ValueError(name)
+
+
+def drive(rng, n: int) -> np.ndarray:
+    states = np.sort(rng.uniform(-6.5, 6.5, size=int(rng.integers(5, 9))))
+    return PickAndPlace(final_states=tuple(states), move_time=(0.05, 0.8), dwell_time=(0.1, 1.5),
+                        seed=int(rng.integers(2**31))).generate(n)
+
+
+def make_case(index: int, seed: int, duration: float = 30.0) -> dict:
+    """Draw case ``index`` of study ``seed``; returns the signals and the truth."""
+    rng = np.random.default_rng([seed, index])
+    category = CATEGORIES[index % len(CATEGORIES)]
+    if category == "mixture":
+        names = list(rng.choice(EFFECTS, size=2, replace=False))
+    elif category == "none":
+        names = []
+    else:
+        names = [category]
+    n = int(round(duration / SAMPLE_TIME))
+    x, x_other = drive(rng, n), drive(rng, n)
+    noise = _loguniform(rng, 2e-3, 8e-3)
+    base = dataclasses.replace(DEFAULT_AXES["x"], sensor_noise_v=noise)
+    other = dataclasses.replace(DEFAULT_AXES["y"], sensor_noise_v=noise)
+    mismatch = {f: getattr(base, f) * (1 + rng.choice([-1, 1]) * rng.uniform(0.02, 0.05)) for f in NOMINAL_FIELDS}
+    true = dataclasses.replace(base, **mismatch, sensor_offset_v=rng.uniform(-5e-3, 5e-3))
+    other_true = dataclasses.replace(other, **{f: getattr(other, f) * (1 + rng.uniform(-0.05, 0.05))
+                                               for f in NOMINAL_FIELDS})
+    other_plant = AxisPlant(dataclasses.replace(other_true, seed=int(rng.integers(2**31))))
+    y_other_um = other_plant.displacement_um(x_other)
+    y_other = other_plant.sensor(y_other_um)
+
+    y_true0 = noise_free_output(true, x)
+    y_sim0 = noise_free_output(base, x)
+    nominal_error = float(np.sqrt(np.mean((y_true0 - y_sim0) ** 2)))
+    # Slew limits are drawn below the fastest move of the training part (the first 65 %), so
+    # that the effect is in the data the diagnosis fits, not only in the part it predicts.
+    max_rate = float(np.max(np.abs(np.diff(x[:int(0.65 * n)])))) / SAMPLE_TIME
+    y_peak = float(np.max(np.abs(y_true0 - true.sensor_offset_v)))
+    fields, contributions = {}, {}
+    for attempt in range(200):
+        fields, contributions = {}, {}
+        for name in names:
+            f = draw_effect(name, rng, max_rate, y_peak)
+            alone = noise_free_output(dataclasses.replace(true, **f), x, coupled_um=y_other_um)
+            contributions[name] = float(np.sqrt(np.mean((alone - y_true0) ** 2)))
+            fields.update(f)
+        ratios = [c / noise for c in contributions.values()]
+        if all(RATIO_RANGE[0] <= r <= RATIO_RANGE[1] for r in ratios) and \
+                all(c < nominal_error for c in contributions.values()):
+            break
+    else:
+        raise RuntimeError(f"case {index}: no concealed draw of {names} in 200 attempts")
+    real_params = dataclasses.replace(true, **fields, seed=int(rng.integers(2**31)))
+    plant = AxisPlant(real_params)
+    y_real = plant.sensor(plant.displacement_um(x, y_other_um))
+    sim_plant = AxisPlant(dataclasses.replace(base, seed=int(rng.integers(2**31))))
+    y_sim = sim_plant.sensor(sim_plant.displacement_um(x))
+    order = sorted(names, key=lambda nm: -contributions[nm])
+    truth = {
+        "index": index, "seed": seed, "category": category, "effects": order,
+        "params": {nm: {k: float(real_params.__dict__[STAGE_FIELDS[(nm, k)]]) for k in EFFECT_KEYS[nm]} for nm in order},
+        "effect_rms": {nm: contributions[nm] for nm in order},
+        "ratio_to_noise": {nm: contributions[nm] / noise for nm in order},
+        "noise_rms": noise, "nominal_error_rms": nominal_error,
+        "nominal_mismatch": {k: v / getattr(base, k) - 1 for k, v in mismatch.items()},
+    }
+    t = np.arange(n) * SAMPLE_TIME
+    return {"t": t, "x": x, "y_real": y_real, "y_sim": y_sim, "x_other": x_other, "y_other": y_other,
+            "y_other_sim": y_other, "truth": truth}
+
+
+def write_case(case: dict, directory: pathlib.Path) -> tuple[pathlib.Path, pathlib.Path]:
+    directory.mkdir(parents=True, exist_ok=True)
+    header = "t,x,y,x_y,y_y"
+    real, sim = directory / "real.csv", directory / "sim.csv"
+    np.savetxt(real, np.column_stack([case["t"], case["x"], case["y_real"], case["x_other"], case["y_other"]]),
+               delimiter=",", header=header, comments="", fmt="%.9g")
+    np.savetxt(sim, np.column_stack([case["t"], case["x"], case["y_sim"], case["x_other"], case["y_other_sim"]]),
+               delimiter=",", header=header, comments="", fmt="%.9g")
+    (directory / "truth.json").write_text(json.dumps(case["truth"], indent=2) + "\n")
+    return real, sim
+
+
+# ------------------------------------------------------------------------------- scoring
+KEY_PARAM = {"time_delay": "delay_s", "amplifier_bandwidth": "cutoff_hz", "actuator_dynamics": "resonance_hz",
+             "rate_dependent_hysteresis": "rate_gain_s_per_v", "slew_rate_limit": "slew_v_per_s",
+             "output_drift": "drift_per_s", "long_creep": "time_constant_s", "saturation": "limit",
+             "cross_coupling": "gain"}
+
+
+def parameter_ok(name: str, truth: float, found: float) -> tuple[bool, float]:
+    """Key parameter right? Delays within one sample, everything else within 20 %."""
+    if name == "time_delay":
+        err = abs(found - truth)
+        return err <= SAMPLE_TIME, err
+    err = abs(found - truth) / abs(truth)
+    return err <= 0.2, err
+
+
+def score(truth: dict, report: dict) -> dict:
+    """Compare one report.json with its truth.json."""
+    named = [e["name"] for e in report["effects"]]
+    hidden = truth["effects"]
+    out = {"index": truth["index"], "category": truth["category"], "hidden": hidden, "named": named,
+           "min_ratio": min(truth["ratio_to_noise"].values()) if hidden else None,
+           "names_right": named == hidden if len(hidden) < 2 else set(named) == set(hidden),
+           "order_right": named == hidden, "false_alarm": bool(named) and not hidden,
+           "heldout_never_rises": all(e["nrmse_after"] <= e["nrmse_before"] for e in report["effects"]),
+           "nrmse_nominal": report["nominal"]["nrmse_holdout"], "nrmse_final": report["final"]["nrmse_holdout"],
+           "params": {}}
+    for e in report["effects"]:
+        if e["name"] in hidden:
+            key = KEY_PARAM[e["name"]]
+            ok, err = parameter_ok(e["name"], truth["params"][e["name"]][key], e["params"][key])
+            out["params"][e["name"]] = {"key": key, "truth": truth["params"][e["name"]][key],
+                                        "found": e["params"][key], "error": err, "ok": ok}
+    out["params_right"] = all(p["ok"] for p in out["params"].values()) and len(out["params"]) == len(hidden)
+    return out
+
+
+def run_case(args) -> dict:
+    index, seed, out, duration = args
+    from .cli import diagnose
+    directory = out / f"case_{index:03d}"
+    real, sim = write_case(make_case(index, seed, duration), directory / "input")
+    truth = json.loads((directory / "input" / "truth.json").read_text())
+    # The tool sees only the two CSV files.
+    report = diagnose(real, directory / "report", sim=sim, axis="x", figures=False, quiet=True, jobs=1)
+    result = score(truth, report)
+    result["elapsed_s"] = report["elapsed_s"]
+    result["truth"] = truth
+    result["report_effects"] = report["effects"]
+    return result
+
+
+def summarise(results: list[dict]) -> dict:
+    """Confusion matrix and the acceptance figures of the issue."""
+    labels = list(EFFECTS) + ["none"]
+    confusion = {h: {n: 0 for n in labels + ["other"]} for h in labels}
+    for r in results:
+        if len(r["hidden"]) > 1:
+            continue
+        h = r["hidden"][0] if r["hidden"] else "none"
+        n = r["named"][0] if len(r["named"]) == 1 else ("none" if not r["named"] else "other")
+        confusion[h][n] += 1
+    judged = [r for r in results if r["hidden"] and r["min_ratio"] >= 3.0]
+    none = [r for r in results if not r["hidden"]]
+    mixtures = [r for r in results if len(r["hidden"]) > 1]
+    return {
+        "cases": len(results),
+        "judged_ratio_ge_3": len(judged),
+        "names_right_ge_3": sum(r["names_right"] for r in judged),
+        "params_right_ge_3": sum(r["params_right"] for r in judged if r["names_right"]),
+        "names_right_all": sum(r["names_right"] for r in results if r["hidden"]),
+        "with_effect": sum(1 for r in results if r["hidden"]),
+        "none_cases": len(none),
+        "false_alarms": sum(r["false_alarm"] for r in none),
+        "mixtures": len(mixtures),
+        "mixtures_both_named": sum(r["names_right"] for r in mixtures),
+        "mixtures_order_right": sum(r["order_right"] for r in mixtures),
+        "heldout_never_rises": all(r["heldout_never_rises"] for r in results),
+        "confusion": confusion,
+        "max_elapsed_s": max(r["elapsed_s"] for r in results),
+    }
+
+
+def acceptance(summary: dict) -> list[str]:
+    """The issue's acceptance criteria; returns the failures (empty: all met)."""
+    fails = []
+    j = summary["judged_ratio_ge_3"]
+    if j and summary["names_right_ge_3"] < 0.9 * j:
+        fails.append(f"names right {summary['names_right_ge_3']}/{j} < 90 % (ratio >= 3)")
+    if summary["names_right_ge_3"] and summary["params_right_ge_3"] < 0.9 * summary["names_right_ge_3"]:
+        fails.append(f"key parameter right {summary['params_right_ge_3']}/{summary['names_right_ge_3']} < 90 %")
+    if summary["none_cases"] and summary["false_alarms"] > 0.05 * summary["none_cases"]:
+        fails.append(f"false alarms {summary['false_alarms']}/{summary['none_cases']} > 5 %")
+    if not summary["heldout_never_rises"]:
+        fails.append("held-out NRMSE rose with an accepted effect")
+    return fails
+
+
+def run_study(out: pathlib.Path, cases, seed: int = 0, duration: float = 30.0, jobs: int = 2, progress=True) -> dict:
+    from tqdm import tqdm
+    out.mkdir(parents=True, exist_ok=True)
+    work = [(i, seed, out, duration) for i in cases]
+    results = []
+    with ProcessPoolExecutor(max_workers=jobs) as pool:
+        for r in tqdm(pool.map(run_case, work), total=len(work), desc="blind cases", disable=None if progress else True):
+            results.append(r)
+    summary = summarise(results)
+    summary["failures"] = acceptance(summary)
+    (out / "results.json").write_text(json.dumps({"summary": summary, "cases": results}, indent=2, default=float) + "\n")
+    return summary
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(prog="blind", description=__doc__.splitlines()[0])
+    ap.add_argument("--cases", type=int, default=60)
+    ap.add_argument("--first", type=int, default=0, help="first case index")
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--duration", type=float, default=30.0, help="seconds per recording (default 30)")
+    ap.add_argument("--jobs", type=int, default=2)
+    ap.add_argument("--out", type=pathlib.Path, required=True)
+    args = ap.parse_args(argv)
+    s = run_study(args.out, range(args.first, args.first + args.cases), args.seed, args.duration, args.jobs)
+    print(json.dumps({k: v for k, v in s.items() if k != "confusion"}, indent=2))
+    return 1 if s["failures"] else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,75 @@
+"""`ros2 run piezo_analysis diagnose`: locate a sim/real mismatch, name the missing physics, fit it.
+
+    diagnose --real REAL [--sim SIM] [--axis x] --out DIR
+
+REAL and SIM are CSV files (t,x,y) or rosbag2 recordings of the project (the axis'
+command and measured topics). Writes DIR/report.json, DIR/report.md with figures and
+DIR/sim_params.yaml. Exit code 2 with one line for unusable input.
+"""
+from __future__ import annotations
+
+import argparse
+import pathlib
+import sys
+import time
+
+from piezo_hysteresis import ModelError
+
+from ..recording import RecordingError
+from . import report
+from .core import Diagnosis
+from .signals import load, prepare
+
+
+def diagnose(real, out, sim=None, axis: str = "x", figures: bool = True, quiet: bool = False, jobs: int = 2) -> dict:
+    """Run the diagnosis and write its files; returns the report.json content."""
+    t0 = time.perf_counter()
+
+    def say(msg):
+        if not quiet:
+            print(f"[{time.perf_counter() - t0:5.1f} s] {msg}", file=sys.stderr, flush=True)
+
+    real_rec = load(real, axis)
+    sim_rec = load(sim, axis) if sim is not None else None
+    sig = prepare(real_rec, sim_rec, axis)
+    out = pathlib.Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    say(f"{len(sig.t)} samples at {1 / sig.sample_time:.0f} Hz; holdout is the last 35 %")
+    diag = Diagnosis(progress=say, jobs=jobs).fit(sig, axis)
+    summary = report.write_json(diag, out / "report.json")
+    report.write_sim_params(diag, axis, out / "sim_params.yaml")
+    if figures:
+        figs = report.write_figures(diag, out)
+        report.write_markdown(diag, summary, figs, out / "report.md",
+                              {"real": str(real), "sim": str(sim) if sim is not None else ""})
+    say(f"done: {summary['verdict']}")
+    return summary
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(prog="diagnose", description=__doc__.splitlines()[0])
+    ap.add_argument("--real", type=pathlib.Path, required=True, help="the real recording (CSV t,x,y or rosbag2)")
+    ap.add_argument("--sim", type=pathlib.Path, help="the simulation of the same drive (CSV or rosbag2); "
+                    "without it the nominal model calibrated on REAL stands in")
+    ap.add_argument("--axis", default="x", help="stage axis (picks the bag topics and the nominal model; default x)")
+    ap.add_argument("--out", type=pathlib.Path, required=True, help="output directory")
+    ap.add_argument("--no-figures", action="store_true", help="only report.json and sim_params.yaml")
+    ap.add_argument("--quiet", action="store_true")
+    ap.add_argument("--jobs", type=int, default=2, help="processes for the candidate fits (default 2)")
+    args = ap.parse_args(argv)
+    try:
+        summary = diagnose(args.real, args.out, args.sim, args.axis, not args.no_figures, args.quiet, args.jobs)
+    except (RecordingError, ModelError) as exc:
+        print(f"diagnose: {exc}", file=sys.stderr)
+        return 2
+    except OSError as exc:
+        print(f"diagnose: {exc.filename or ''}: {exc.strerror or exc}", file=sys.stderr)
+        return 2
+    names = ", ".join(f"{e['name']} {e['params']}" for e in summary["effects"]) or "none"
+    print(f"{summary['verdict']}; accepted effects: {names}; held-out NRMSE {summary['nominal']['nrmse_holdout']:.5f}"
+          f" -> {summary['final']['nrmse_holdout']:.5f}; report in {args.out}/report.md")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,75 @@
+"""Tests on held-out residuals: is one simulation significantly closer to the recording?"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import statsmodels.api as sm
+from scipy import stats
+from statsmodels.stats.diagnostic import acorr_ljungbox
+
+
+def hac_lags(n: int, sample_time: float, memory_s: float = 0.01) -> int:
+    """Newey-West lags: 10 ms, the memory of sensor noise and quantisation.
+
+    Under the null hypothesis (the candidate is not there) the nominal model's held-out
+    residual is sensor noise, and the loss differential is then correlated over the noise'
+    memory only. Structured residuals (the alternative) are what the test should reject;
+    lags spanning whole moves would make it blind to them.
+    """
+    return int(min(max(5, round(memory_s / sample_time)), max(5, n // 20)))
+
+
+def improvement_p_value_hac(y: np.ndarray, before: np.ndarray, after: np.ndarray, sample_time: float) -> float:
+    """One-sided p-value of "after is closer to y than before" (a Diebold-Mariano test).
+
+    The loss differential ``d = (y - before)^2 - (y - after)^2`` is regressed on a
+    constant with a Newey-West (HAC) standard error (statsmodels); p = P(t > t_observed)
+    under no improvement.
+    """
+    d = (y - before) ** 2 - (y - after) ** 2
+    if not np.any(d):
+        return 1.0
+    res = sm.OLS(d, np.ones_like(d)).fit(cov_type="HAC", cov_kwds={"maxlags": hac_lags(d.size, sample_time)})
+    t = float(res.tvalues[0])
+    return float(stats.norm.sf(t)) if math.isfinite(t) else 1.0
+
+
+def ljung_box_p(residual: np.ndarray, lags: int = 20, decimate: int = 1) -> float:
+    """Ljung-Box p-value of the residual (decimated so slow structure shows at few lags)."""
+    r = np.asarray(residual, dtype=np.float64)[::max(1, decimate)]
+    r = r - r.mean()
+    if r.size <= lags + 1 or not np.any(r):
+        return 1.0
+    return float(acorr_ljungbox(r, lags=[lags], return_df=True)["lb_pvalue"].iloc[0])
+
+
+def noise_floor(residual: np.ndarray) -> float:
+    """Sensor noise rms from first differences (robust: MAD), blind to slow model error."""
+    d = np.diff(np.asarray(residual, dtype=np.float64))
+    if d.size == 0:
+        return 0.0
+    return float(1.4826 * np.median(np.abs(d - np.median(d))) / math.sqrt(2))
+
+
+def improvement_p_value(y: np.ndarray, before: np.ndarray, after: np.ndarray, noise_rms: float) -> float:
+    """One-sided p-value of "after is closer to y than before", given the sensor noise.
+
+    Under the null hypothesis the candidate effect is absent, so ``y = before + e`` with
+    white noise e of rms sigma, and the fitted candidate only moves the prediction by
+    ``delta = after - before`` (learnt from training noise). The held-out loss
+    differential ``sum (y - before)^2 - (y - after)^2 = sum 2 e delta - delta^2`` then has
+    mean ``-sum delta^2`` and standard deviation ``2 sigma sqrt(sum delta^2)``; the
+    observed value is compared with that normal law. Residual structure that the
+    candidate does not explain (a second effect) does not weaken the test, which is why it
+    is preferred here to a HAC Diebold-Mariano test (kept as
+    :func:`improvement_p_value_hac`): that one loses its power whenever anything else is
+    still unexplained.
+    """
+    delta = after - before
+    ss = float(delta @ delta)
+    if ss == 0 or not noise_rms > 0:
+        return 1.0
+    gain = float(np.sum((y - before) ** 2 - (y - after) ** 2))
+    z = (gain + ss) / (2.0 * noise_rms * math.sqrt(ss))
+    return float(stats.norm.sf(z))
