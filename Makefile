@@ -11,7 +11,7 @@ BUILD_STAMP := build/.piezo-built
 SOURCES     := $(shell find src test -type f \( -name '*.py' -o -name '*.msg' -o -name 'package.xml' \
                  -o -name 'CMakeLists.txt' -o -name 'setup.cfg' -o -name '*.yaml' \) 2>/dev/null)
 
-.PHONY: all venv build test demo bench lock clean distclean
+.PHONY: all venv build test demo bench blind diagnose-real lock clean distclean
 all: build
 
 venv: $(VENV_STAMP)
@@ -45,6 +45,16 @@ $(BENCH_STAMP): $(VENV_STAMP) requirements-bench.lock
 	@touch $@
 bench: build $(BENCH_STAMP)
 	$(IN_ENV) python bench/run.py
+
+# Blind study of the mismatch diagnosis (about 10 min on 2 cores): out/blind/results.json.
+BLIND_CASES ?= 60
+blind: build
+	$(IN_ENV) ros2 run piezo_analysis blind --cases $(BLIND_CASES) --seed 0 --out out/blind
+
+# The diagnosis of the real recording (needs ../shared/data beside the clone): out/diagnose_real.
+REAL_CSV ?= ../shared/data/smarthysteresis_150V_1Hz/piezo_150V_1Hz.csv
+diagnose-real: build
+	$(IN_ENV) ros2 run piezo_analysis diagnose --real $(REAL_CSV) --out out/diagnose_real
 
 # Re-resolve requirements.in into requirements.lock in a throw-away venv.
 lock:

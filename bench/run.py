@@ -238,6 +238,25 @@ def bench_offline(repeats, duration):
             "target": 50.0}
 
 
+# ------------------------------------------------------------------------- 6. diagnosis
+def bench_diagnosis(repeats, duration=60.0):
+    """Wall time of `diagnose` (2 processes, figures included) on 60 s, 1 kHz blind cases."""
+    from piezo_analysis.diagnosis.blind import make_case, write_case
+    from piezo_analysis.diagnosis.cli import diagnose
+    walls, per_case = [], []
+    for index in range(repeats):
+        d = pathlib.Path(f"/tmp/piezo-bench-diagnosis/case_{index}")
+        case = make_case(index, seed=900, duration=duration)     # a study seed of its own
+        real, sim = write_case(case, d / "input")
+        t0 = time.perf_counter()
+        report = diagnose(real, d / "report", sim=sim, quiet=True, jobs=2)
+        walls.append(time.perf_counter() - t0)
+        per_case.append({"hidden": case["truth"]["effects"], "named": [e["name"] for e in report["effects"]],
+                         "wall_s": walls[-1]})
+    return {"wall_s": spread(walls), "duration_s": duration, "samples": int(duration * 1000), "cases": per_case,
+            "target_s": 60.0}
+
+
 # ------------------------------------------------------------------------- 4. ROS loop
 def bench_ros(seconds, rates):
     sys.path.insert(0, str(HERE))
@@ -304,8 +323,17 @@ def write_markdown(results, path):
                          f"{v['desired_to_command'][1]:.2f} | {v['command_to_measured'][0]:.2f} / "
                          f"{v['command_to_measured'][1]:.2f} | {cpu} |")
         lines += ["", f"Highest rate factor tried without a lost sample: {r['highest_lossless_rate_factor']}.", ""]
-    lines += ["## Not measured yet", "", "- 6. Diagnosis of a 60 s recording: the diagnosis (issue 5) does not exist yet.",
-              "- 7. Peak RSS of each node after 10 minutes: not run yet.", ""]
+    if "diagnosis" in results:
+        dg = results["diagnosis"]
+        w = dg["wall_s"]
+        lines += ["## 6. Diagnosis of a 60 s, 1 kHz recording", "",
+                  f"`diagnose --real --sim` (2 processes, figures included) on {len(dg['cases'])} blind cases of "
+                  f"{dg['duration_s']:g} s ({dg['samples']} samples): {w['min']:.1f} / {w['median']:.1f} / "
+                  f"{w['max']:.1f} s wall (target {dg['target_s']:g} s).", ""]
+        lines += [f"- hidden {c['hidden'] or 'none'}, named {c['named'] or 'none'}: {c['wall_s']:.1f} s"
+                  for c in dg["cases"]]
+        lines.append("")
+    lines += ["## Not measured yet", "", "- 7. Peak RSS of each node after 10 minutes: not run yet.", ""]
     path.write_text("\n".join(lines))
 
 
@@ -330,6 +358,8 @@ def main():
     results["identifier_step"] = bench_identifier_step(structure, repeats)
     print("5. offline experiment", flush=True)
     results["offline"] = bench_offline(1 if args.quick else 3, 10.0 if args.quick else 60.0)
+    print("6. diagnosis", flush=True)
+    results["diagnosis"] = bench_diagnosis(1 if args.quick else 3)
     if not args.skip_ros:
         print("4. ROS loop", flush=True)
         results["ros"] = bench_ros(15.0 if args.quick else 60.0, (2, 5, 10, 20) if not args.quick else (5,))

@@ -68,3 +68,62 @@ def test_refuses_to_overwrite_and_needs_an_output(tmp_path):
         run = subprocess.run(["ros2", "run", "piezo_analysis", "recorder", "--ros-args", *args],
                              capture_output=True, text=True, timeout=30)
         assert run.returncode == 2 and message in run.stderr
+
+
+def test_after_sigkill_the_closed_parts_of_a_split_recording_are_readable(tmp_path):
+    """SIGKILL cannot be caught: with split_seconds the parts closed before it are complete bags."""
+    bag = tmp_path / "bag"
+    recorder = subprocess.Popen(
+        ["ros2", "run", "piezo_analysis", "recorder", "--ros-args", "-p", f"output:={bag}", "-p", "split_seconds:=1.0",
+         "-p", "topics:=['rec_kill/desired:piezo_msgs/msg/SampleChunk']"],
+        stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    node = rclpy.create_node("recorder_kill_publisher")
+    pub = node.create_publisher(SampleChunk, "rec_kill/desired", qos.stream())
+    published = []
+    try:
+        deadline = time.monotonic() + 30
+        while pub.get_subscription_count() < 1:
+            assert time.monotonic() < deadline, "recorder never subscribed"
+            time.sleep(0.05)
+        t0 = time.monotonic()
+        i = 0
+        while time.monotonic() - t0 < 3.5:            # three closed parts and one open
+            pub.publish(chunk_to_msg(SampleChunk(), "x", 10 * i, [float(i)] * 10, 1e-3))
+            published.append(i)
+            i += 1
+            time.sleep(0.01)
+        recorder.kill()
+        recorder.communicate(timeout=30)
+    finally:
+        node.destroy_node()
+        if recorder.poll() is None:
+            recorder.kill()
+    parts = sorted(bag.glob("part_*"))
+    closed = [p for p in parts if (p / "metadata.yaml").is_file()]
+    assert len(closed) >= 2 and len(parts) == len(closed) + 1, parts    # the open part is the loss
+    loop = read_loop_bag(bag, "x")
+    n = loop.counts["/rec_kill/desired"]
+    # Every message of the closed parts is there, in order from the first, none twice.
+    track = loop.tracks["/rec_kill/desired"]
+    assert n >= 100 and track.missing.size == 0 and loop.duplicates["/rec_kill/desired"] == 0
+    assert n < len(published)
+
+
+def test_recorder_reports_counts_and_rates_on_diagnostics(tmp_path):
+    from rclpy.parameter import Parameter
+
+    from piezo_analysis.recorder_node import RecorderNode
+    from piezo_hysteresis.testing import Capture
+    rec = RecorderNode(parameter_overrides=[Parameter("output", value=str(tmp_path / "bag")),
+                                            Parameter("topics", value=["rec_diag/a:piezo_msgs/msg/SampleChunk"])])
+    try:
+        rec.diagnostics_pub = Capture()
+        rec.counts["/rec_diag/a"] = 42
+        rec.publish_diagnostics()
+        status = rec.diagnostics_pub[-1].status[0]
+        values = {kv.key: kv.value for kv in status.values}
+        assert status.name == "piezo_analysis: recorder" and values["messages"] == "42"
+        assert values["/rec_diag/a rate [1/s]"] == "42"
+    finally:
+        rec.close()
+        rec.destroy_node()

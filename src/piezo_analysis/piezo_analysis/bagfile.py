@@ -63,6 +63,21 @@ class LoopBag:
     duplicates: dict       # topic -> number of sample indices received twice
 
 
+def bag_paths(path) -> list[pathlib.Path]:
+    """The readable bags of a recording: the bag itself, or the closed parts of a split one.
+
+    A part without metadata.yaml was still open when the recorder died (SIGKILL) and is
+    skipped. Raises FileNotFoundError when nothing is readable.
+    """
+    path = pathlib.Path(path)
+    if (path / "metadata.yaml").is_file() or path.suffix in (".mcap", ".db3"):
+        return [path]
+    parts = sorted(p for p in path.glob("part_*") if (p / "metadata.yaml").is_file())
+    if not parts:
+        raise FileNotFoundError(f"{path}: no closed rosbag2 bag (metadata.yaml) in it")
+    return parts
+
+
 def read_loop_bag(path, axis: str = "x") -> LoopBag:
     """Read the SampleChunk, Database and Weights topics of ``axis`` from a bag the project wrote."""
     from rosbags.highlevel import AnyReader
@@ -71,7 +86,7 @@ def read_loop_bag(path, axis: str = "x") -> LoopBag:
     chunks = defaultdict(list)
     weights, databases, counts = [], [], defaultdict(int)
     sample_times = {}
-    with AnyReader([pathlib.Path(path)], default_typestore=store) as reader:
+    with AnyReader(bag_paths(path), default_typestore=store) as reader:
         for connection, timestamp, raw in reader.messages():
             counts[connection.topic] += 1
             if connection.msgtype == "piezo_msgs/msg/SampleChunk":

@@ -4,6 +4,12 @@ rosbag2 is not installable from PyPI, so this node subscribes with ``raw=True`` 
 the CDR bytes it receives unchanged. The bag is readable by ``ros2 bag info`` and
 PlotJuggler. SIGINT and SIGTERM close it cleanly: the node first drains what is still
 arriving (until ``drain_time`` passes with no message), then writes the metadata.
+
+A SIGKILL gives no chance to close: rosbags' writers keep the mcap summary and the sqlite
+transaction open until close, so an unclosed bag is not readable. With ``split_seconds``
+> 0 the recording is a directory of bags ``part_000``, ``part_001``, ... each closed after
+that many seconds, so a SIGKILL loses at most the part being written
+(:func:`piezo_analysis.bagfile.bag_paths` lists the readable parts).
 """
 from __future__ import annotations
 
@@ -17,6 +23,7 @@ from collections import Counter
 import rclpy
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
+from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.serialization import deserialize_message
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
@@ -24,6 +31,7 @@ from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, Qo
 from rosbags.rosbag2 import StoragePlugin, Writer
 
 from piezo_hysteresis import ModelError, qos
+from piezo_hysteresis.node_support import OK, publish_diagnostics, status
 from piezo_hysteresis.parameters import Spec, declare
 
 from .bagfile import typestore
@@ -43,6 +51,8 @@ SPECS = (
     Spec("storage", "mcap", "Storage plugin", choices=("mcap", "sqlite3")),
     Spec("stop_on_final", "", "Stop after a SampleChunk with final=true arrives on this topic ('' = never)"),
     Spec("drain_time", 0.5, "Quiet time that ends the drain after a stop request [s]", 0.0, 60.0),
+    Spec("split_seconds", 0.0, "Close the bag and start the next part after this long (0 = one bag); "
+         "closed parts survive a SIGKILL [s]", 0.0, 86400.0),
 )
 
 
@@ -69,26 +79,58 @@ class RecorderNode(Node):
         if self.path.exists():
             raise ModelError(f"bag {self.path} exists already; not overwriting")
         self.drain_time = p["drain_time"]
+        self.split_seconds = p["split_seconds"]
+        self.storage = StoragePlugin.MCAP if p["storage"] == "mcap" else StoragePlugin.SQLITE3
         self.stop_requested = False
         self.counts = Counter()
+        self.parts_closed = 0
         self.last_message = time.monotonic()
-        store = typestore()
-        self.writer = Writer(self.path, version=9,
-                             storage_plugin=StoragePlugin.MCAP if p["storage"] == "mcap" else StoragePlugin.SQLITE3)
-        self.writer.open()
+        self.store = typestore()
+        self.topics = [self._parse_topic(item) for item in p["topics"]]
+        self.writer, self.connections = None, {}
+        self._open_part()
         stop_topic = self.resolve_topic_name(p["stop_on_final"]) if p["stop_on_final"] else None
-        for item in p["topics"]:
-            topic, msgtype, durable = self._parse_topic(item)
+        for topic, msgtype, durable in self.topics:
             depth = 1 if msgtype in LATCHED_TYPES else qos.STREAM_DEPTH
-            connection = self.writer.add_connection(topic, msgtype, typestore=store,
-                                                    offered_qos_profiles=[_bag_qos(depth, durable)])
             profile = qos.stream(depth) if durable else QoSProfile(
                 history=HistoryPolicy.KEEP_LAST, depth=depth, reliability=ReliabilityPolicy.RELIABLE)
             msg_class = _message_class(msgtype)
             watch_final = msg_class if topic == stop_topic else None
-            self.create_subscription(msg_class, topic, self._make_callback(connection, topic, watch_final),
-                                     profile, raw=True)
-        self.get_logger().info(f"recording {len(p['topics'])} topics to {self.path} ({p['storage']})")
+            self.create_subscription(msg_class, topic, self._make_callback(topic, watch_final), profile, raw=True)
+        self.diagnostics_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
+        self._last_counts = Counter()
+        self.create_timer(1.0, self.publish_diagnostics)
+        if self.split_seconds > 0:
+            self.create_timer(self.split_seconds, self._split)
+        self.get_logger().info(f"recording {len(self.topics)} topics to {self.path} ({p['storage']}"
+                               + (f", a new part every {self.split_seconds:g} s)" if self.split_seconds > 0 else ")"))
+
+    def _open_part(self) -> None:
+        """Open the bag (or, when splitting, the next part) and register every topic in it."""
+        path = self.path / f"part_{self.parts_closed:03d}" if self.split_seconds > 0 else self.path
+        if self.split_seconds > 0:
+            self.path.mkdir(parents=True, exist_ok=True)
+        self.writer = Writer(path, version=9, storage_plugin=self.storage)
+        self.writer.open()
+        self.connections = {}
+        for topic, msgtype, durable in self.topics:
+            depth = 1 if msgtype in LATCHED_TYPES else qos.STREAM_DEPTH
+            self.connections[topic] = self.writer.add_connection(
+                topic, msgtype, typestore=self.store, offered_qos_profiles=[_bag_qos(depth, durable)])
+
+    def _split(self) -> None:
+        self.writer.close()
+        self.parts_closed += 1
+        self._open_part()
+
+    def publish_diagnostics(self) -> None:
+        rates = {t: self.counts[t] - self._last_counts[t] for t, _, _ in self.topics}
+        self._last_counts = Counter(self.counts)
+        values = {"bag": str(self.path), "messages": sum(self.counts.values()), "parts_closed": self.parts_closed}
+        values.update({f"{t} messages": self.counts[t] for t, _, _ in self.topics})
+        values.update({f"{t} rate [1/s]": r for t, r in rates.items()})
+        publish_diagnostics(self, self.diagnostics_pub,
+                            [status("piezo_analysis: recorder", "", OK, "recording", values)])
 
     def _parse_topic(self, item: str):
         """'topic:pkg/msg/Type[:durability]' -> (resolved topic, type, durable).
@@ -104,10 +146,10 @@ class RecorderNode(Node):
         durable = msgtype in DURABLE_TYPES if not durability else durability == "transient_local"
         return self.resolve_topic_name(topic), msgtype, durable
 
-    def _make_callback(self, connection, topic, watch_final):
+    def _make_callback(self, topic, watch_final):
         def callback(raw: bytes) -> None:
             now = self.get_clock().now().nanoseconds
-            self.writer.write(connection, now, raw)
+            self.writer.write(self.connections[topic], now, raw)
             self.counts[topic] += 1
             self.last_message = time.monotonic()
             if watch_final is not None and deserialize_message(raw, watch_final).final:

@@ -14,6 +14,7 @@ import signal
 import subprocess
 import sys
 import time
+from dataclasses import dataclass
 
 from .loop_processes import LoopConfig, loop_processes, ros_value
 
@@ -32,7 +33,21 @@ def command_line(process) -> list[str]:
     return cmd
 
 
-def run(cfg: LoopConfig, log_dir: pathlib.Path, timeout: float | None = None, quiet: bool = False) -> int:
+@dataclass
+class Restart:
+    """A fault to inject: kill process ``name`` with ``sig`` once its log contains ``kill_after``,
+    start it again ``down_s`` wall seconds later. For tests of a node restarted mid-run."""
+
+    name: str
+    kill_after: str
+    down_s: float
+    sig: int = signal.SIGKILL
+    state: str = "waiting"       # waiting -> down -> restarted
+    killed_at: float = 0.0
+
+
+def run(cfg: LoopConfig, log_dir: pathlib.Path, timeout: float | None = None, quiet: bool = False,
+        restart: Restart | None = None) -> int:
     """Run the loop; returns 0 when the recorder closed the bag after the final sample."""
     log_dir.mkdir(parents=True, exist_ok=True)
     env = dict(os.environ)
@@ -41,19 +56,35 @@ def run(cfg: LoopConfig, log_dir: pathlib.Path, timeout: float | None = None, qu
     procs = {}
     logs = {}
     budget = timeout if timeout is not None else cfg.duration / cfg.rate_factor * 1.5 + 60.0
+    commands = {process.name: command_line(process) for process in loop_processes(cfg)}
     try:
-        for process in loop_processes(cfg):
-            logs[process.name] = open(log_dir / f"{process.name}.log", "w")
-            procs[process.name] = subprocess.Popen(command_line(process), stdout=logs[process.name],
-                                                   stderr=subprocess.STDOUT, env=env)
+        for name, cmd in commands.items():
+            logs[name] = open(log_dir / f"{name}.log", "w")
+            procs[name] = subprocess.Popen(cmd, stdout=logs[name], stderr=subprocess.STDOUT, env=env)
         if not quiet:
             print(f"started {', '.join(procs)}; logs in {log_dir}", flush=True)
-        deadline = time.monotonic() + budget
+        started = time.monotonic()
+        deadline = started + budget
         while time.monotonic() < deadline:
             if procs["recorder"].poll() is not None:
                 break
-            # Only the planner may finish on its own (after its last sample).
-            crashed = [n for n, p in procs.items() if p.poll() is not None and not (n == "planner" and p.poll() == 0)]
+            if restart is not None:
+                elapsed = time.monotonic() - started
+                if restart.state == "waiting" and restart.kill_after in (log_dir / f"{restart.name}.log").read_text():
+                    procs[restart.name].send_signal(restart.sig)
+                    procs[restart.name].wait()
+                    restart.state, restart.killed_at = "down", elapsed
+                elif restart.state == "down" and elapsed >= restart.killed_at + restart.down_s:
+                    logs[restart.name].write(f"\n--- restarted by run_loop at {elapsed:.1f} s ---\n")
+                    logs[restart.name].flush()
+                    procs[restart.name] = subprocess.Popen(commands[restart.name], stdout=logs[restart.name],
+                                                           stderr=subprocess.STDOUT, env=env)
+                    restart.state = "restarted"
+            # Only the planner may finish on its own (after its last sample), and a process
+            # the injected fault has taken down.
+            down = restart.name if restart is not None and restart.state == "down" else None
+            crashed = [n for n, p in procs.items() if p.poll() is not None and n != down
+                       and not (n == "planner" and p.poll() == 0)]
             if crashed:
                 print(f"run_loop: {', '.join(crashed)} exited early (see {log_dir})", file=sys.stderr)
                 return 1

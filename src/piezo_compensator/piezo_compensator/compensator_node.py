@@ -59,6 +59,8 @@ class CompensatorNode(Node):
         self.rejected_measurements = 0
         self.databases_published = 0
         self.rejected_weights = 0
+        self.stale_weights = 0
+        self.weights_database = -1     # database index of the newest weights accepted
         self.last_rejection = ""
         self.command_pub = self.create_publisher(SampleChunk, f"{self.axis}/command", qos.stream())
         self.database_pub = self.create_publisher(Database, f"{self.axis}/database",
@@ -128,6 +130,13 @@ class CompensatorNode(Node):
             self.databases_published += 1
 
     def on_weights(self, msg: Weights) -> None:
+        if msg.database_index <= self.weights_database:
+            # A restarted identifier re-identifies from the replayed (transient_local) database
+            # history and republishes weights of old databases: keep the newer ones in effect.
+            self.stale_weights += 1
+            self.get_logger().info(f"weights of database {msg.database_index} ignored: those of database "
+                                   f"{self.weights_database} are newer", throttle_duration_sec=5.0)
+            return
         apply_at = None
         if self.weights_delay >= 0:
             end = self.core.database_end(msg.database_index)
@@ -139,6 +148,7 @@ class CompensatorNode(Node):
         except ModelError as exc:
             reason = str(exc)
         if reason is None:
+            self.weights_database = int(msg.database_index)
             when = (f"at sample {apply_at}" if apply_at is not None and self.core.late_weights == late_before
                     else f"now, before sample {self.core.next_sample_index}"
                     + (" (late)" if self.core.late_weights > late_before else ""))
@@ -163,6 +173,7 @@ class CompensatorNode(Node):
         values = {
             "samples": self.core.next_sample_index, "compensating": self.core.compensating,
             "weight_swaps": self.core.weights_swaps, "rejected_weights": self.rejected_weights,
+            "stale_weights": self.stale_weights,
             "late_weights": self.core.late_weights, "last_rejection": self.last_rejection,
             "clipped_samples": self.core.clipped_samples, "held_samples": self.core.held_samples,
             "desired_gaps": self.desired_gaps, "unpaired_measurements": self.unpaired_measurements,

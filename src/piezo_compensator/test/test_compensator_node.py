@@ -164,3 +164,17 @@ def test_restarted_compensator_gets_the_current_weights_at_once():
     assert late.core.compensating and late.core.weights_swaps == 1
     late.destroy_node()
     publisher_node.destroy_node()
+
+
+def test_weights_of_older_databases_are_ignored(node):
+    """A restarted identifier republishes weights of replayed databases: the newer ones stay."""
+    newer = MPIWeights.nominal(default_structure(), 1.0)
+    older = MPIWeights.nominal(default_structure(), 2.0)
+    node.on_weights(weights_msg(newer, index=5))
+    for index in (0, 3, 5):
+        node.on_weights(weights_msg(older, index=index))
+    assert node.stale_weights == 3 and node.rejected_weights == 0
+    node.on_desired(chunk(0, [1.5]))
+    assert node.command_pub[0].values[0] == pytest.approx(1.5)      # still the gain-1 weights
+    node.on_weights(weights_msg(older, index=6))
+    assert node.weights_database == 6

@@ -67,3 +67,29 @@ def test_axis_parameters_are_validated():
         make(axes=["w"])
     with pytest.raises(ModelError, match="sensor_noise_v"):
         make(axes=["x"], **{"x.sensor_noise_v": -1.0})
+
+
+def test_effects_from_a_params_file_switch_on_the_optional_physics(tmp_path):
+    """A sim_params.yaml as `diagnose` writes it (with --params-file) configures the plant."""
+    path = tmp_path / "sim_params.yaml"
+    path.write_text('stage:\n  ros__parameters:\n    axes: ["x", "y"]\n    x:\n      delay_s: 0.002\n'
+                    '      resonance_hz: 150.0\n      damping_ratio: 0.3\n      saturation_limit_v: 6.0\n'
+                    '      coupling_gain: 0.01\n      coupling_axis: "y"\n      stroke_um: 190.0\n')
+    node = StageNode(cli_args=["--ros-args", "--params-file", str(path)])
+    p = node.channels["x"].plant.params
+    assert (p.delay_s, p.resonance_hz, p.damping_ratio, p.saturation_limit_v, p.coupling_axis, p.stroke_um) == \
+        (0.002, 150.0, 0.3, 6.0, "y", 190.0)
+    for ch in node.channels.values():
+        ch.publisher = Capture()
+    # The coupled axis x sees y's displacement: y moves, x is held at 0 V.
+    node.channels["y"].on_command(cmd(0, np.full(10, 5.0), axis="y"))
+    node.channels["x"].on_command(cmd(0, np.zeros(10)))
+    y_um = node.channels["y"].last_displacement[1]
+    x_v = np.array(node.channels["x"].publisher[0].values)
+    np.testing.assert_allclose(x_v, 0.01 * y_um * p.sensor_gain_v_per_um, atol=3 * p.sensor_noise_v + 1e-3)
+    node.destroy_node()
+
+
+def test_an_invalid_effect_parameter_is_refused():
+    with pytest.raises(ModelError):
+        make(**{"x.delay_s": -0.001})

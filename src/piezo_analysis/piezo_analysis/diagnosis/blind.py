@@ -54,7 +54,7 @@ def draw_effect(name: str, rng, max_rate: float, y_peak: float) -> dict:
     if name == "rate_dependent_hysteresis":
         return {"rate_gain_s_per_v": _loguniform(rng, 3e-4, 3e-3)}
     if name == "slew_rate_limit":
-        return {"slew_v_per_s": rng.uniform(0.6, 0.95) * max_rate}
+        return {"slew_v_per_s": rng.uniform(0.85, 0.99) * max_rate}
     if name == "output_drift":
         return {"drift_v_per_s": sign * _loguniform(rng, 2e-4, 2e-3)}
     if name == "long_creep":
@@ -78,7 +78,7 @@ def make_case(index: int, seed: int, duration: float = 30.0) -> dict:
     rng = np.random.default_rng([seed, index])
     category = CATEGORIES[index % len(CATEGORIES)]
     if category == "mixture":
-        names = list(rng.choice(EFFECTS, size=2, replace=False))
+        names = [str(v) for v in rng.choice(EFFECTS, size=2, replace=False)]
     elif category == "none":
         names = []
     else:
@@ -105,6 +105,8 @@ def make_case(index: int, seed: int, duration: float = 30.0) -> dict:
     y_peak = float(np.max(np.abs(y_true0 - true.sensor_offset_v)))
     fields, contributions = {}, {}
     for attempt in range(200):
+        if category == "mixture" and attempt and attempt % 40 == 0:
+            names = [str(v) for v in rng.choice(EFFECTS, size=2, replace=False)]   # this pair hardly hides: another
         fields, contributions = {}, {}
         for name in names:
             f = draw_effect(name, rng, max_rate, y_peak)

@@ -59,11 +59,23 @@ def sim_params(diag: Diagnosis, axis: str) -> dict:
     return {"stage": {"ros__parameters": {"axes": axes, axis: typed}}}
 
 
+class _QuotedStrings(yaml.SafeDumper):
+    """Quotes every string: ROS' YAML parser reads a bare ``y`` (the axis) as a boolean."""
+
+
+_QuotedStrings.add_representer(str, lambda dumper, value: dumper.represent_scalar(
+    "tag:yaml.org,2002:str", value, style='"'))
+
+
+def dump_ros_yaml(data: dict) -> str:
+    return yaml.dump(data, Dumper=_QuotedStrings, sort_keys=False)
+
+
 def write_sim_params(diag: Diagnosis, axis: str, path: pathlib.Path) -> None:
     header = ("# piezo_sim stage parameters from `diagnose`: the nominal model re-calibrated on the recording\n"
               "# and the accepted effects switched on. Use:\n"
               f"#   ros2 run piezo_sim stage --ros-args --params-file {path.name}\n")
-    path.write_text(header + yaml.safe_dump(sim_params(diag, axis), sort_keys=False))
+    path.write_text(header + dump_ros_yaml(sim_params(diag, axis)))
 
 
 def _fmt(v, digits=4):

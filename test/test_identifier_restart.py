@@ -1,0 +1,69 @@
+"""The identifier killed (SIGKILL) mid-run and started again: the loop goes on (issue 7).
+
+The compensator keeps its current weights while the identifier is down; the restarted
+identifier rebuilds its window from the replayed database history (transient_local) and
+publishes weights for the new databases; its republished weights of old databases are
+ignored by the compensator. No sample is lost on any stream.
+"""
+import os
+
+import numpy as np
+import pytest
+
+from piezo_analysis.bagfile import read_loop_bag
+from piezo_analysis.loop_processes import LoopConfig
+from piezo_analysis.run_loop import Restart, run
+from piezo_analysis.tracking_report import report_from_bag
+
+DURATION = 24.0
+N_K = 1000
+RATE = 2.0
+KILL_AFTER = "database 8: weights published"
+DOWN_S = 3.0                          # wall seconds: about 6 databases at rate 2
+
+
+@pytest.fixture(scope="module")
+def restarted_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("restart")
+    os.environ["ROS_DOMAIN_ID"] = "73"
+    os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    cfg = LoopConfig(bag=str(out / "bag"), axis="x", trajectory_set="b", duration=DURATION, database_size=N_K,
+                     window_size=7, rate_factor=RATE, seed=0)
+    fault = Restart("identifier", KILL_AFTER, DOWN_S)
+    rc = run(cfg, out / "logs", timeout=180.0, quiet=True, restart=fault)
+    logs = {p.stem: p.read_text() for p in (out / "logs").glob("*.log")}
+    assert rc == 0 and fault.state == "restarted", "\n".join(f"--- {k}\n{v[-2000:]}" for k, v in logs.items())
+    return read_loop_bag(out / "bag", "x"), logs
+
+
+def test_no_sample_is_lost_while_the_identifier_is_down(restarted_run):
+    bag, _ = restarted_run
+    for topic in ("/x/desired", "/x/command", "/x/measured"):
+        assert bag.tracks[topic].missing.size == 0, topic
+    assert [d[1] for d in bag.databases] == list(range(0, int(DURATION * 1000), N_K))
+
+
+def test_weights_stop_while_down_and_resume_for_new_databases(restarted_run):
+    bag, logs = restarted_run
+    indices = [w.database_index for w in bag.weights]
+    n_db = int(DURATION * 1000) // N_K
+    assert "restarted by run_loop" in logs["identifier"]
+    assert indices and max(indices) == n_db - 1, indices            # weights for the last database
+    # While the identifier was down some databases got no weights, or the restarted one
+    # republished old ones from the replayed history (the compensator ignores those).
+    republished = any(b <= a for a, b in zip(indices, indices[1:]))
+    assert republished or set(range(n_db)) - set(indices), indices
+    if republished:
+        assert "ignored" in logs["compensator"]
+    assert "rejected" not in logs["compensator"]
+
+
+def test_tracking_stays_compensated_through_the_restart(restarted_run):
+    bag, _ = restarted_run
+    report = report_from_bag(bag, "x", N_K, seed=0)
+    factor = report.nrmse_uncompensated(3) / report.nrmse(3)
+    per_db = np.round(report.per_database(report.y), 4)
+    print(f"NRMSE from database 3 with a restart: {report.nrmse(3):.5f} vs uncompensated "
+          f"{report.nrmse_uncompensated(3):.5f} (factor {factor:.1f}); per database {per_db}")
+    # The same bar as the uninterrupted loop (test_system_loop.py).
+    assert factor > 5.0
