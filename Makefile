@@ -46,8 +46,8 @@ $(BENCH_STAMP): $(VENV_STAMP) requirements-bench.lock
 bench: build $(BENCH_STAMP)
 	$(IN_ENV) python bench/run.py
 
-# Blind study of the mismatch diagnosis (about 10 min on 2 cores): out/blind/results.json.
-BLIND_CASES ?= 60
+# Blind study of the mismatch diagnosis (about 20 min on 2 cores): out/blind/results.json.
+BLIND_CASES ?= 72
 blind: build
 	$(IN_ENV) ros2 run piezo_analysis blind --cases $(BLIND_CASES) --seed 0 --out out/blind
 

@@ -279,6 +279,8 @@ def write_markdown(results, path):
     lines = ["# Benchmarks", "", f"Machine: {m['cpu']}, {m['cores']} cores; Python {m['python']}, numpy {m['numpy']}, "
              f"OPENBLAS_NUM_THREADS={m['blas_threads']}. Date {m['date']}. Command: `{m['command']}` "
              "(results also in `bench/results.json`). Figures: min / median / max over repeats.", ""]
+    for added in results.get("added", []):
+        lines += [f"Items {', '.join(added['items'])} re-measured on {added['date']} with `{added['command']}`.", ""]
     c = results["compensator"]
     lines += ["## 1. Compensator Γ⁻¹ per sample (node code path, chunks of 10)", "",
               "| | min | median | max |", "|---|---|---|---|",
@@ -333,7 +335,16 @@ def write_markdown(results, path):
         lines += [f"- hidden {c['hidden'] or 'none'}, named {c['named'] or 'none'}: {c['wall_s']:.1f} s"
                   for c in dg["cases"]]
         lines.append("")
-    lines += ["## Not measured yet", "", "- 7. Peak RSS of each node after 10 minutes: not run yet.", ""]
+    if "memory" in results:
+        mem = results["memory"]
+        lines += ["## 7. Memory of each node over a 10-minute run", "",
+                  f"{mem['simulated_s']:g} simulated seconds at rate factor {mem['rate_factor']:g} "
+                  f"(`bench/memory.py`, exit code {mem['rc']}); VmRSS sampled every second.", "",
+                  "| node | RSS after 1/10 of the run [MiB] | at the end | peak | growth over the last 9/10 |",
+                  "|---|---|---|---|---|"]
+        lines += [f"| {n} | {v['rss_after_tenth_mib']:.1f} | {v['rss_end_mib']:.1f} | {v['peak_mib']:.1f} | "
+                  f"{v['growth_mib']:+.1f} |" for n, v in mem["nodes"].items()]
+        lines.append("")
     path.write_text("\n".join(lines))
 
 
@@ -341,7 +352,25 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="fewer repeats (for a smoke test)")
     ap.add_argument("--skip-ros", action="store_true")
+    ap.add_argument("--only", nargs="+", choices=("diagnosis", "memory"),
+                    help="run only these items and merge them into the existing bench/results.json")
     args = ap.parse_args()
+    if args.only:
+        results = json.loads((HERE / "results.json").read_text())
+        if "diagnosis" in args.only:
+            print("6. diagnosis", flush=True)
+            results["diagnosis"] = bench_diagnosis(1 if args.quick else 3)
+        if "memory" in args.only:
+            print("7. memory over 10 simulated minutes", flush=True)
+            sys.path.insert(0, str(HERE))
+            from memory import measure as measure_memory    # noqa: E402  (bench helper)
+            results["memory"] = measure_memory(60.0 if args.quick else 600.0, 5.0)
+        results.setdefault("added", []).append({"items": args.only, "date": machine()["date"],
+                                                "command": "python bench/run.py --only " + " ".join(args.only)})
+        (HERE / "results.json").write_text(json.dumps(results, indent=1))
+        write_markdown(results, HERE.parent / "BENCHMARKS.md")
+        print((HERE.parent / "BENCHMARKS.md").read_text())
+        return
     repeats = 2 if args.quick else 7
     structure = default_structure()
     weights = identified_weights(structure)
@@ -363,6 +392,10 @@ def main():
     if not args.skip_ros:
         print("4. ROS loop", flush=True)
         results["ros"] = bench_ros(15.0 if args.quick else 60.0, (2, 5, 10, 20) if not args.quick else (5,))
+        print("7. memory over 10 simulated minutes", flush=True)
+        sys.path.insert(0, str(HERE))
+        from memory import measure as measure_memory    # noqa: E402  (bench helper)
+        results["memory"] = measure_memory(60.0 if args.quick else 600.0, 5.0)
     (HERE / "results.json").write_text(json.dumps(results, indent=1))
     write_markdown(results, HERE.parent / "BENCHMARKS.md")
     print((HERE.parent / "BENCHMARKS.md").read_text())

@@ -1,6 +1,6 @@
 """Prove the diagnosis blind: hidden effects, concealed under noise and parameter mismatch.
 
-    blind --cases 60 --out DIR [--seed 0] [--jobs 2]
+    blind --cases 72 --out DIR [--seed 0] [--jobs 2]
 
 For each case the generator draws a hidden effect (or none, or a mixture of two) with
 random parameters, applies it to a stage whose nominal parameters are a few per cent off
@@ -67,10 +67,38 @@ def draw_effect(name: str, rng, max_rate: float, y_peak: float) -> dict:
     raise ValueError(name)
 
 
-def drive(rng, n: int) -> np.ndarray:
-    states = np.sort(rng.uniform(-6.5, 6.5, size=int(rng.integers(5, 9))))
-    return PickAndPlace(final_states=tuple(states), move_time=(0.05, 0.8), dwell_time=(0.1, 1.5),
-                        seed=int(rng.integers(2**31))).generate(n)
+#: Effects whose size is a limit just below the drive's fastest rate or the largest output:
+#: their contribution changes by decades within a few per cent of the limit, so the limit is
+#: solved for a drawn concealment ratio (bisection) instead of drawn and rejected.
+LIMITS = {"slew_rate_limit": "slew_v_per_s", "saturation": "saturation_limit_v"}
+
+
+def _limit_for_ratio(name: str, contribution, target_rms: float, peak: float) -> dict:
+    """The limit (a fraction 0.5-0.9999 of ``peak``) whose contribution is ``target_rms``."""
+    field = LIMITS[name]
+    lo, hi = 0.5, 0.9999                     # contribution falls as the limit rises
+    for _ in range(10):
+        mid = 0.5 * (lo + hi)
+        if contribution({field: mid * peak}) > target_rms:
+            lo = mid
+        else:
+            hi = mid
+    return {field: 0.5 * (lo + hi) * peak}
+
+
+def drive(rng, n: int, balanced: bool = False) -> np.ndarray:
+    """A random pick-and-place drive [V]; ``balanced``: redrawn until its fastest move in the
+    training part (first 65 %) and in the held-out part differ by less than 3 %, so that a
+    rate limit acts on both (applied to every case alike, it tells nothing about the effect)."""
+    split = int(0.65 * n)
+    for _ in range(1000):
+        states = np.sort(rng.uniform(-6.5, 6.5, size=int(rng.integers(5, 9))))
+        x = PickAndPlace(final_states=tuple(states), move_time=(0.05, 0.8), dwell_time=(0.1, 1.5),
+                         seed=int(rng.integers(2**31))).generate(n)
+        rate = np.abs(np.diff(x, prepend=0.0))
+        if not balanced or abs(rate[:split].max() / rate[split:].max() - 1) < 0.03:
+            return x
+    return x
 
 
 def make_case(index: int, seed: int, duration: float = 30.0) -> dict:
@@ -84,7 +112,7 @@ def make_case(index: int, seed: int, duration: float = 30.0) -> dict:
     else:
         names = [category]
     n = int(round(duration / SAMPLE_TIME))
-    x, x_other = drive(rng, n), drive(rng, n)
+    x, x_other = drive(rng, n, balanced=True), drive(rng, n)
     noise = _loguniform(rng, 2e-3, 8e-3)
     base = dataclasses.replace(DEFAULT_AXES["x"], sensor_noise_v=noise)
     other = dataclasses.replace(DEFAULT_AXES["y"], sensor_noise_v=noise)
@@ -99,26 +127,36 @@ def make_case(index: int, seed: int, duration: float = 30.0) -> dict:
     y_true0 = noise_free_output(true, x)
     y_sim0 = noise_free_output(base, x)
     nominal_error = float(np.sqrt(np.mean((y_true0 - y_sim0) ** 2)))
-    # Slew limits are drawn below the fastest move of the training part (the first 65 %), so
-    # that the effect is in the data the diagnosis fits, not only in the part it predicts.
-    max_rate = float(np.max(np.abs(np.diff(x[:int(0.65 * n)])))) / SAMPLE_TIME
-    y_peak = float(np.max(np.abs(y_true0 - true.sensor_offset_v)))
+    # Slew and saturation limits are drawn below the fastest move and the largest output of
+    # both the training part (the first 65 %) and the held-out part, so that the effect is in
+    # the data the diagnosis fits as well as in the part it predicts.
+    split = int(0.65 * n)
+    rate = np.abs(np.diff(x, prepend=0.0)) / SAMPLE_TIME
+    max_rate = float(min(rate[:split].max(), rate[split:].max()))
+    y_abs = np.abs(y_true0 - true.sensor_offset_v)
+    y_peak = float(min(y_abs[:split].max(), y_abs[split:].max()))
     fields, contributions = {}, {}
-    for attempt in range(200):
-        if category == "mixture" and attempt and attempt % 40 == 0:
+    for attempt in range(60):
+        if category == "mixture" and attempt and attempt % 15 == 0:
             names = [str(v) for v in rng.choice(EFFECTS, size=2, replace=False)]   # this pair hardly hides: another
         fields, contributions = {}, {}
         for name in names:
-            f = draw_effect(name, rng, max_rate, y_peak)
-            alone = noise_free_output(dataclasses.replace(true, **f), x, coupled_um=y_other_um)
-            contributions[name] = float(np.sqrt(np.mean((alone - y_true0) ** 2)))
+            def contribution(f):
+                alone = noise_free_output(dataclasses.replace(true, **f), x, coupled_um=y_other_um)
+                return float(np.sqrt(np.mean((alone - y_true0) ** 2)))
+            if name in LIMITS:
+                f = _limit_for_ratio(name, contribution, _loguniform(rng, 0.7, 10.0) * noise,
+                                     max_rate if name == "slew_rate_limit" else y_peak)
+            else:
+                f = draw_effect(name, rng, max_rate, y_peak)
+            contributions[name] = contribution(f)
             fields.update(f)
         ratios = [c / noise for c in contributions.values()]
         if all(RATIO_RANGE[0] <= r <= RATIO_RANGE[1] for r in ratios) and \
                 all(c < nominal_error for c in contributions.values()):
             break
     else:
-        raise RuntimeError(f"case {index}: no concealed draw of {names} in 200 attempts")
+        raise RuntimeError(f"case {index}: no concealed draw of {names} in 60 attempts")
     real_params = dataclasses.replace(true, **fields, seed=int(rng.integers(2**31)))
     plant = AxisPlant(real_params)
     y_real = plant.sensor(plant.displacement_um(x, y_other_um))
@@ -191,7 +229,11 @@ def run_case(args) -> dict:
     index, seed, out, duration = args
     from .cli import diagnose
     directory = out / f"case_{index:03d}"
-    real, sim = write_case(make_case(index, seed, duration), directory / "input")
+    try:
+        case = make_case(index, seed, duration)
+    except RuntimeError as exc:          # no concealed draw: counted, not hidden
+        return {"index": index, "generator_failed": str(exc)}
+    real, sim = write_case(case, directory / "input")
     truth = json.loads((directory / "input" / "truth.json").read_text())
     # The tool sees only the two CSV files.
     report = diagnose(real, directory / "report", sim=sim, axis="x", figures=False, quiet=True, jobs=1)
@@ -248,6 +290,50 @@ def acceptance(summary: dict) -> list[str]:
     return fails
 
 
+def summary_markdown(summary: dict, results: list[dict]) -> str:
+    """The README tables: acceptance, confusion matrix, parameter errors, held-out NRMSE."""
+    s = summary
+    pct = lambda a, b: f"{a}/{b} ({100 * a / b:.0f} %)" if b else "0/0"     # noqa: E731
+    lines = ["| criterion | result |", "|---|---|",
+             f"| names right, effect ≥ 3 × noise rms | {pct(s['names_right_ge_3'], s['judged_ratio_ge_3'])} |",
+             f"| key parameter within 20 % (delay: 1 sample), of those | "
+             f"{pct(s['params_right_ge_3'], s['names_right_ge_3'])} |",
+             f"| names right, all cases with an effect (0.5-12 × noise) | {pct(s['names_right_all'], s['with_effect'])} |",
+             f"| false alarms (cases without effect) | {pct(s['false_alarms'], s['none_cases'])} |",
+             f"| mixtures: both named / in the right order | {s['mixtures_both_named']}/{s['mixtures']} / "
+             f"{s['mixtures_order_right']}/{s['mixtures']} |",
+             f"| held-out NRMSE never rises with an accepted effect | {'yes' if s['heldout_never_rises'] else 'NO'} |",
+             f"| slowest case (30 s at 1 kHz, one process) | {s['max_elapsed_s']:.0f} s |", ""]
+    labels = list(EFFECTS) + ["none"]
+    short = {n: n.replace("_", " ") for n in labels}
+    lines += ["Confusion matrix (single-effect and no-effect cases; rows hidden, columns named; "
+              "'other' = more than one named):", "",
+              "| hidden \\ named | " + " | ".join(short[n] for n in labels) + " | other |",
+              "|---|" + "---|" * (len(labels) + 1)]
+    for h in labels:
+        row = s["confusion"][h]
+        lines.append(f"| {short[h]} | " + " | ".join(str(row[n]) if row[n] else "·" for n in labels + ["other"]) + " |")
+    lines += ["", "Key parameter of every correctly named effect (truth → found, relative error; delays in samples):", "",
+              "| case | effect | ratio to noise | key | truth | found | error |", "|---|---|---|---|---|---|---|"]
+    for r in results:
+        for name, p in r["params"].items():
+            ratio = r["truth"]["ratio_to_noise"][name]
+            err = f"{p['error'] / SAMPLE_TIME:.2f} samples" if name == "time_delay" else f"{100 * p['error']:.1f} %"
+            lines.append(f"| {r['index']} | {name} | {ratio:.1f} | {p['key']} | {p['truth']:.4g} | {p['found']:.4g} | "
+                         f"{err}{'' if p['ok'] else ' ✗'} |")
+    misses = [r for r in results if (r["hidden"] and not r["names_right"]) or r["false_alarm"]]
+    lines += ["", "Every miss:", ""] + [
+        f"- case {r['index']}: hidden {r['hidden'] or 'none'} (ratio "
+        f"{', '.join(f'{v:.1f}' for v in r['truth']['ratio_to_noise'].values()) or '-'}), named {r['named'] or 'none'}"
+        for r in misses] + ([] if misses else ["- none"])
+    gains = [1 - r["nrmse_final"] / r["nrmse_nominal"] for r in results if r["named"]]
+    if gains:
+        lines += ["", f"Held-out NRMSE with the accepted effects vs the re-calibrated nominal model, over the "
+                  f"{len(gains)} cases with an accepted effect: median {100 * float(np.median(gains)):.1f} % lower "
+                  f"(min {100 * min(gains):.1f} %, max {100 * max(gains):.1f} %)."]
+    return "\n".join(lines) + "\n"
+
+
 def run_study(out: pathlib.Path, cases, seed: int = 0, duration: float = 30.0, jobs: int = 2, progress=True) -> dict:
     from tqdm import tqdm
     out.mkdir(parents=True, exist_ok=True)
@@ -256,15 +342,19 @@ def run_study(out: pathlib.Path, cases, seed: int = 0, duration: float = 30.0, j
     with ProcessPoolExecutor(max_workers=jobs) as pool:
         for r in tqdm(pool.map(run_case, work), total=len(work), desc="blind cases", disable=None if progress else True):
             results.append(r)
+    failed = [r for r in results if "generator_failed" in r]
+    results = [r for r in results if "generator_failed" not in r]
     summary = summarise(results)
+    summary["generator_failed"] = [r["generator_failed"] for r in failed]
     summary["failures"] = acceptance(summary)
     (out / "results.json").write_text(json.dumps({"summary": summary, "cases": results}, indent=2, default=float) + "\n")
+    (out / "summary.md").write_text(summary_markdown(summary, results))
     return summary
 
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="blind", description=__doc__.splitlines()[0])
-    ap.add_argument("--cases", type=int, default=60)
+    ap.add_argument("--cases", type=int, default=72)
     ap.add_argument("--first", type=int, default=0, help="first case index")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--duration", type=float, default=30.0, help="seconds per recording (default 30)")

@@ -266,21 +266,12 @@ class Diagnosis:
             accepted.append(best.candidate)
             self.effects_.append(self._effect_entry(best))
             current = best.fit
+            if len(accepted) > 1:
+                current = self._refit_jointly(accepted, current)
             # Candidates that did not come near significance are not refitted again.
             pool = [tr.candidate for tr in trials if tr is not best and tr.fit is not None and tr.p_value < 0.05]
             if not pool:
                 break
-        if len(accepted) > 1:
-            # Screening held earlier effects at the values of their round; refit all together.
-            self.progress("refitting the accepted effects together")
-            values = {f.field: getattr(current.params_, f.field) for f in self.nominal_free_}
-            joint, _ = self._fit_with(accepted, {**values, **self._held(accepted, current)}, max_nfev=40)
-            if joint.sse_train_ < current.sse_train_:
-                current = joint
-                for entry, cand in zip(self.effects_, accepted):
-                    entry["params"] = cand.report_params(current.params_.__dict__)
-                    entry["params_std"] = {k: current.std_.get(STAGE_FIELDS[(cand.name, k)], float("nan"))
-                                           for k in entry["params"]}
         self.final_ = current
         self.accepted_ = accepted
         final_res = sig.y - current.prediction_
@@ -298,6 +289,20 @@ class Diagnosis:
                              else "no significant mismatch")
         self.elapsed_s_ = time.perf_counter() - t0
         return self
+
+    def _refit_jointly(self, accepted: list[Candidate], current: FitResult) -> FitResult:
+        """Screening held the earlier effects at the values of their round; refit all together
+        (training data only), so the next round starts from an unbiased residual."""
+        self.progress("refitting the accepted effects together")
+        values = {f.field: getattr(current.params_, f.field) for f in self.nominal_free_}
+        joint, _ = self._fit_with(accepted, {**values, **self._held(accepted, current)}, max_nfev=40)
+        if joint.sse_train_ >= current.sse_train_:
+            return current
+        for entry, cand in zip(self.effects_, accepted):
+            entry["params"] = cand.report_params(joint.params_.__dict__)
+            entry["params_std"] = {k: joint.std_.get(STAGE_FIELDS[(cand.name, k)], float("nan"))
+                                   for k in entry["params"]}
+        return joint
 
     def _effect_entry(self, tr: Trial) -> dict:
         cand = tr.candidate

@@ -1,0 +1,77 @@
+#!/usr/bin/env python3
+"""Peak RSS of every node process over a 10-minute tracking run, and whether it grows.
+
+Runs the five-process loop for 600 simulated seconds (set B, N_k 1000, N_t 7) at a rate
+factor (default 5: two minutes of wall time), samples VmRSS of each process every second
+and reports the RSS after the first tenth of the run, at the end, the peak and the growth
+over the last nine tenths. Usage (inside `source env.sh`): python bench/memory.py [SECONDS [RATE]]
+"""
+import json
+import os
+import pathlib
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+
+from piezo_analysis import run_loop
+from piezo_analysis.loop_processes import LoopConfig
+
+NODES = ("stage", "identifier", "compensator", "recorder", "planner")
+
+
+def rss_mib(pid):
+    try:
+        for line in pathlib.Path(f"/proc/{pid}/status").read_text().splitlines():
+            if line.startswith("VmRSS:"):
+                return int(line.split()[1]) / 1024
+    except (FileNotFoundError, ProcessLookupError):
+        pass
+    return None
+
+
+def measure(seconds=600.0, rate_factor=5.0):
+    os.environ.setdefault("ROS_DOMAIN_ID", "78")
+    out = pathlib.Path(tempfile.mkdtemp(prefix="loop-memory-"))
+    cfg = LoopConfig(bag=str(out / "bag"), duration=seconds, rate_factor=rate_factor, window_size=7)
+    started, popen, samples = [], subprocess.Popen, {n: [] for n in NODES}
+    done = threading.Event()
+
+    def tracking_popen(*a, **k):
+        p = popen(*a, **k)
+        started.append((a[0][3], p))
+        return p
+
+    def sample():
+        while not done.is_set():
+            t = time.monotonic()
+            for name, p in started:
+                r = rss_mib(p.pid)
+                if r is not None:
+                    samples[name].append((t, r))
+            done.wait(1.0)
+
+    subprocess.Popen = tracking_popen
+    sampler = threading.Thread(target=sample, daemon=True)
+    sampler.start()
+    try:
+        rc = run_loop.run(cfg, out / "logs", timeout=seconds / rate_factor * 2 + 120, quiet=True)
+    finally:
+        subprocess.Popen = popen
+        done.set()
+        sampler.join()
+    result = {"rc": rc, "simulated_s": seconds, "rate_factor": rate_factor, "nodes": {}}
+    for name, s in samples.items():
+        if len(s) < 10:
+            continue
+        t0, t1 = s[0][0], s[-1][0]
+        after_tenth = [r for t, r in s if t >= t0 + 0.1 * (t1 - t0)]
+        result["nodes"][name] = {"rss_after_tenth_mib": after_tenth[0], "rss_end_mib": s[-1][1],
+                                 "peak_mib": max(r for _, r in s), "growth_mib": s[-1][1] - after_tenth[0]}
+    return result
+
+
+if __name__ == "__main__":
+    args = [float(a) for a in sys.argv[1:]]
+    print(json.dumps(measure(*args), indent=1))
