@@ -188,6 +188,14 @@ class Diagnosis:
                 trial_fit, free = self._fit_with([cand], values, start, held=held)
                 if fitted is None or trial_fit.sse_train_ < fitted.sse_train_:
                     fitted = trial_fit
+            if accepted and fitted.bic_ - current.bic_ < -self.config.bic_margin:
+                # Promising on the training data: free the accepted effects too, since holding
+                # them at the values of their round (fitted without this candidate) biases both.
+                joint, _ = self._fit_with(accepted + [cand], {**values, **fitted.values_, **held},
+                                          held={k: v for k, v in held.items() if k == "coupling_axis"},
+                                          max_nfev=40)
+                if joint.sse_train_ < fitted.sse_train_:
+                    fitted = joint
         except ValueError as exc:
             return Trial(cand, None, reason=f"fit failed: {exc}")
         tr = Trial(cand, fitted)
@@ -296,13 +304,13 @@ class Diagnosis:
         self.progress("refitting the accepted effects together")
         values = {f.field: getattr(current.params_, f.field) for f in self.nominal_free_}
         joint, _ = self._fit_with(accepted, {**values, **self._held(accepted, current)}, max_nfev=40)
-        if joint.sse_train_ >= current.sse_train_:
-            return current
+        best = joint if joint.sse_train_ < current.sse_train_ else current
+        # The reported parameters of every accepted effect are those of the fit carried on.
         for entry, cand in zip(self.effects_, accepted):
-            entry["params"] = cand.report_params(joint.params_.__dict__)
-            entry["params_std"] = {k: joint.std_.get(STAGE_FIELDS[(cand.name, k)], float("nan"))
+            entry["params"] = cand.report_params(best.params_.__dict__)
+            entry["params_std"] = {k: best.std_.get(STAGE_FIELDS[(cand.name, k)], float("nan"))
                                    for k in entry["params"]}
-        return joint
+        return best
 
     def _effect_entry(self, tr: Trial) -> dict:
         cand = tr.candidate
