@@ -47,3 +47,17 @@ def test_experiment_recording_mode(recording, tmp_path):
     assert result["train"]["t_end"] - result["train"]["t_start"] == pytest.approx(3.0, abs=0.01)
     assert result["nrmse_holdout"]["mpi"] < result["nrmse_holdout"]["plain_play"]
     assert (tmp_path / "recording.png").is_file()
+
+
+def test_diagnosis_of_the_real_recording_runs_and_says_what_it_found(recording, tmp_path):
+    """README: no candidate passes on this recording; the report says so instead of guessing."""
+    import json
+
+    from piezo_analysis.diagnosis.cli import main
+    assert main(["--real", str(RECORDING.resolve()), "--out", str(tmp_path), "--quiet", "--no-figures"]) == 0
+    report = json.loads((tmp_path / "report.json").read_text())
+    # What the README reports for this recording; a change of method must update both.
+    assert report["verdict"] == "structured residual that no candidate explains"
+    assert not report["mismatch"] and report["effects"] == []
+    assert report["final"]["residual_rms_over_noise"] > 5
+    assert len(report["candidates"]) == 9 and (tmp_path / "sim_params.yaml").is_file()
