@@ -25,7 +25,7 @@ DOWN_S = 3.0                          # wall seconds: about 6 databases at rate 
 @pytest.fixture(scope="module")
 def restarted_run(tmp_path_factory):
     out = tmp_path_factory.mktemp("restart")
-    os.environ["ROS_DOMAIN_ID"] = "73"
+    os.environ["ROS_DOMAIN_ID"] = "74"
     os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
     cfg = LoopConfig(bag=str(out / "bag"), axis="x", trajectory_set="b", duration=DURATION, database_size=N_K,
                      window_size=7, rate_factor=RATE, seed=0)

@@ -36,7 +36,9 @@ def loop_processes(cfg: LoopConfig) -> list[Process]:
     recorder_topics = [f"{a}/desired:piezo_msgs/msg/SampleChunk", f"{a}/command:piezo_msgs/msg/SampleChunk",
                        f"{a}/measured:piezo_msgs/msg/SampleChunk", f"{a}/database:piezo_msgs/msg/Database",
                        f"{a}/weights:piezo_msgs/msg/Weights", "/diagnostics:diagnostic_msgs/msg/DiagnosticArray"]
-    # The planner holds sample 0 until every consumer is matched, so nothing is published into the void.
+    # The planner holds sample 0 until every consumer is matched, so nothing is published into the void,
+    # and 2 s longer: it sees only its own matches, and a database that reaches the identifier
+    # late (discovery between compensator and identifier still going on) makes its weights late.
     start_when = [f"/{a}/desired:2", f"/{a}/command:2", f"/{a}/measured:2", f"/{a}/database:2", f"/{a}/weights:2"]
     return [
         Process("stage", "piezo_sim", "stage", (("piezo_sim", "stage.yaml"),),
@@ -50,7 +52,7 @@ def loop_processes(cfg: LoopConfig) -> list[Process]:
         Process("planner", "trajectory_planner", "planner",
                 (("trajectory_planner", "planner.yaml"), ("trajectory_planner", f"set_{cfg.trajectory_set}.yaml")),
                 {"axis": a, "duration": cfg.duration, "rate_factor": cfg.rate_factor, "chunk_size": cfg.chunk_size,
-                 "seed": cfg.seed, "start_when": start_when}),
+                 "seed": cfg.seed, "start_when": start_when, "start_delay": 2.0}),
     ]
 
 

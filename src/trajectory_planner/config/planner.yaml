@@ -14,5 +14,6 @@ planner:
     rate_factor: 1.0            # 1 = real time; > 1 faster for tests
     chunk_size: 10              # samples per message (see README: chosen by measurement)
     start_when: ["desired:1"]   # topic:subscribers that must be matched before sample 0
+    start_delay: 0.0            # [s] further wait after start_when (run_loop uses 2 s)
     exit_when_done: true
     final_states: [-3.0, -1.0, 0.0, 1.0, 3.0]

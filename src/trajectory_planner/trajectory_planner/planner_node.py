@@ -34,6 +34,8 @@ SPECS = (
     Spec("rate_factor", 1.0, "Simulated seconds per wall second (1 = real time)", 0.01, 100.0),
     Spec("chunk_size", 10, "Samples per message", 1, 10000),
     Spec("start_when", ["desired:1"], "Wait until each 'topic:n' has n subscribers before sample 0"),
+    Spec("start_delay", 0.0, "Further wall time after start_when is met, so that the other nodes' endpoints "
+         "(which the planner cannot see) have matched too [s]", 0.0, 60.0),
     Spec("exit_when_done", True, "Exit after the last sample of a finite run"),
 )
 
@@ -52,6 +54,8 @@ class PlannerNode(Node):
         self.stream = TrajectoryStream(trajectory)
         self.total = math.inf if p["duration"] == 0 else int(round(p["duration"] / self.sample_time))
         self.start_when = [self._parse_wait(item) for item in p["start_when"]]
+        self.start_delay = p["start_delay"]
+        self.ready_at = None
         self.topic = f"{self.axis}/desired"
         self.publisher = self.create_publisher(SampleChunk, self.topic, qos.stream())
         self.next_index = 0
@@ -79,7 +83,11 @@ class PlannerNode(Node):
         if self.done:
             return
         if self.t_start is None:
-            if not self._ready():
+            if self.ready_at is None:
+                if not self._ready():
+                    return
+                self.ready_at = time.monotonic()
+            if time.monotonic() < self.ready_at + self.start_delay:
                 return
             self.t_start = time.monotonic()
             self.get_logger().info("subscribers ready: starting at sample 0")
