@@ -173,7 +173,7 @@ def make_case(index: int, seed: int, duration: float = 30.0) -> dict:
     }
     t = np.arange(n) * SAMPLE_TIME
     return {"t": t, "x": x, "y_real": y_real, "y_sim": y_sim, "x_other": x_other, "y_other": y_other,
-            "y_other_sim": y_other, "truth": truth}
+            "truth": truth}
 
 
 def write_case(case: dict, directory: pathlib.Path) -> tuple[pathlib.Path, pathlib.Path]:
@@ -182,7 +182,8 @@ def write_case(case: dict, directory: pathlib.Path) -> tuple[pathlib.Path, pathl
     real, sim = directory / "real.csv", directory / "sim.csv"
     np.savetxt(real, np.column_stack([case["t"], case["x"], case["y_real"], case["x_other"], case["y_other"]]),
                delimiter=",", header=header, comments="", fmt="%.9g")
-    np.savetxt(sim, np.column_stack([case["t"], case["x"], case["y_sim"], case["x_other"], case["y_other_sim"]]),
+    # The other axis has no hidden effect: its recording is the same in both files.
+    np.savetxt(sim, np.column_stack([case["t"], case["x"], case["y_sim"], case["x_other"], case["y_other"]]),
                delimiter=",", header=header, comments="", fmt="%.9g")
     (directory / "truth.json").write_text(json.dumps(case["truth"], indent=2) + "\n")
     return real, sim

@@ -83,9 +83,9 @@ class StageModel:
         self._cache: dict = {}
         weights = plant_weights(base)
         self._structure = weights.structure
-        self._raw_ops = operator_outputs(dataclasses.replace(base, **{f: 0.0 for f in INPUT_FIELDS}), weights,
-                                         applied_drive(dataclasses.replace(base, **{f: 0.0 for f in INPUT_FIELDS}),
-                                                       self.x))
+        without_input_effects = dataclasses.replace(base, **{f: 0.0 for f in INPUT_FIELDS})
+        self._raw_ops = operator_outputs(without_input_effects, weights,
+                                         applied_drive(without_input_effects, self.x))
 
     def params(self, values: dict) -> AxisParameters:
         return dataclasses.replace(self.base, **values)

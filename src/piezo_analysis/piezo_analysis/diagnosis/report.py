@@ -48,8 +48,6 @@ def sim_params(diag: Diagnosis, axis: str) -> dict:
     for name in (e["name"] for e in diag.effects_):
         for key in EFFECT_KEYS[name]:
             fields[STAGE_FIELDS[(name, key)]] = getattr(p, STAGE_FIELDS[(name, key)])
-        if name == "actuator_dynamics":
-            fields["damping_ratio"] = p.damping_ratio
         if name == "cross_coupling":
             fields["coupling_axis"] = p.coupling_axis
     defaults = DEFAULT_AXES[axis]
