@@ -88,28 +88,45 @@ class PickAndPlace:
 
     def generate(self, n_samples: int) -> np.ndarray:
         """The first ``n_samples`` of y_d, shape (n_samples,)."""
-        out = np.empty(n_samples)
-        level, k = self.start, 0
-        for target, move, dwell in self.segments():
-            if k >= n_samples:
-                break
-            piece = np.concatenate([level + (target - level) * quintic_blend(move), np.full(dwell, target)])
-            take = min(piece.size, n_samples - k)
-            out[k:k + take] = piece[:take]
-            k += take
-            level = target
-        return out
+        return TrajectoryStream(self).chunk(0, n_samples)
 
 
 class TrajectoryStream:
-    """Serves consecutive chunks of a :class:`PickAndPlace` by sample index (for the planner node)."""
+    """Serves consecutive chunks of a :class:`PickAndPlace` (for the planner node).
 
-    def __init__(self, trajectory: PickAndPlace, buffer_samples: int = 60_000):
+    Segments are generated as they are needed and only the rest of the current one is kept,
+    so memory stays flat over an endless run (a buffer of the whole history grew by 7 MiB
+    in 10 minutes, ``bench/memory.py``). The samples are bit for bit those of
+    :meth:`PickAndPlace.generate`.
+    """
+
+    def __init__(self, trajectory: PickAndPlace):
         self.trajectory = trajectory
-        self._buffer = trajectory.generate(buffer_samples)
+        self._segments = trajectory.segments()
+        self._level = trajectory.start
+        self._pending = np.empty(0)
+        self.next_index = 0
 
     def chunk(self, first_index: int, count: int) -> np.ndarray:
-        end = first_index + count
-        if end > self._buffer.size:
-            self._buffer = self.trajectory.generate(max(end, 2 * self._buffer.size))
-        return self._buffer[first_index:end].copy()
+        """y_d(first_index .. first_index + count - 1), shape (count,).
+
+        Raises
+        ------
+        ModelError
+            If ``first_index`` is not the sample after the previous chunk (the stream does
+            not keep its history) or ``count`` is negative.
+        """
+        if first_index != self.next_index or count < 0:
+            raise ModelError(f"trajectory chunks are consecutive: expected first index {self.next_index} "
+                             f"and a count >= 0, got {first_index} and {count}")
+        pieces, available = [self._pending], self._pending.size
+        while available < count:
+            target, move, dwell = next(self._segments)
+            piece = np.concatenate([self._level + (target - self._level) * quintic_blend(move), np.full(dwell, target)])
+            self._level = target
+            pieces.append(piece)
+            available += piece.size
+        buffer = np.concatenate(pieces) if len(pieces) > 1 else self._pending
+        self._pending = buffer[count:].copy()
+        self.next_index += count
+        return buffer[:count].copy()

@@ -50,7 +50,7 @@ def test_late_ticks_catch_up_without_losing_samples(clock):
     assert node.publisher[-1].final and not any(m.final for m in node.publisher[:-1])
     assert node.done
     values = np.concatenate([m.values for m in node.publisher])
-    np.testing.assert_array_equal(values, node.stream.chunk(0, 1000))
+    np.testing.assert_array_equal(values, node.stream.trajectory.generate(1000))
     node.destroy_node()
 
 
