@@ -4,7 +4,7 @@ from __future__ import annotations
 import numpy as np
 
 from ._checks import finite_vector
-from .operators import creep_batch, creep_step, play_batch, play_step, superposition_operators
+from .operators import creep_step, play_and_creep_batch, play_step, superposition_operators
 from .state import OperatorState
 from .weights import MPIWeights
 
@@ -32,11 +32,9 @@ def simulate(weights: MPIWeights, x: np.ndarray, state: OperatorState | None = N
     s = weights.structure
     x = finite_vector(x, "x")
     st = (state or OperatorState.relaxed(s)).check(s)
-    plays = play_batch(x, s.play_thresholds, st.play)
-    creeps, creep_final = creep_batch(x, s.creep_thresholds, s.creep_gains, st.creep)
-    y = output_from_operators(weights, plays, creeps)
-    final = OperatorState(plays[-1].copy() if x.size else st.play.copy(), creep_final)
-    return y, final
+    plays, creeps, play_final, creep_final = play_and_creep_batch(
+        x, s.play_thresholds, s.creep_thresholds, s.creep_gains, st.play, st.creep)
+    return output_from_operators(weights, plays, creeps), OperatorState(play_final, creep_final)
 
 
 def output_from_operators(weights: MPIWeights, plays: np.ndarray, creeps: np.ndarray, fast: bool = False

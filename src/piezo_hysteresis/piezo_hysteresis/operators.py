@@ -1,7 +1,7 @@
 """Elementary operators of the modified Prandtl-Ishlinskii model (paper Sec. 2).
 
 Each operator comes as a stateful per-sample step and as a whole-signal batch form; the two
-agree to rounding (tests check 1e-12). Arrays follow numpy conventions: signals are
+agree to rounding (tests check 1e-12; the creep pair bit for bit). Arrays follow numpy conventions: signals are
 ``(N,)``, operator banks are ``(N, n)`` with one column per threshold.
 """
 from __future__ import annotations
@@ -9,6 +9,12 @@ from __future__ import annotations
 import numpy as np
 
 from ._checks import ModelError, finite_vector
+
+try:   # the clip ufunc itself: np.clip's Python wrapper costs more than the clipping here
+    from numpy._core.umath import clip as _clip
+except ImportError:  # pragma: no cover - other numpy layouts
+    def _clip(a, lower, upper, out):
+        return np.maximum(np.minimum(a, upper, out=out), lower, out=out)
 
 
 # --------------------------------------------------------------------------- play (Eq. 1)
@@ -145,7 +151,7 @@ def creep_batch(x: np.ndarray, thresholds: np.ndarray, gains: np.ndarray,
     elements. Its output at k depends on x up to k-1 only, which is what makes the inverse
     of Eq. (6) explicit. The dead zone makes the recursion nonlinear and non-associative
     in a fixed-size form, so this runs one vectorised update over all ``n_K * m`` elements
-    per sample.
+    per sample (bit-identical to :func:`creep_step`).
 
     Parameters
     ----------
@@ -165,17 +171,105 @@ def creep_batch(x: np.ndarray, thresholds: np.ndarray, gains: np.ndarray,
     x = np.asarray(x, dtype=np.float64)
     r = np.asarray(thresholds, dtype=np.float64)
     g = np.asarray(gains, dtype=np.float64)
-    state = np.zeros((r.shape[0], g.shape[0])) if initial is None else np.array(initial, dtype=np.float64)
-    if state.shape != (r.shape[0], g.shape[0]):
-        raise ModelError(f"creep_batch: initial state must be {(r.shape[0], g.shape[0])}, got {state.shape}")
+    state = _creep_initial(r, g, initial, "creep_batch")
     if x.shape[0] == 0 or g.shape[0] == 0:
         return np.zeros((x.shape[0], r.shape[0])), state
-    history = np.empty((x.shape[0], r.shape[0], g.shape[0]))
-    r_col = r[:, None]
-    g_row = g[None, :]
-    for k, xk in enumerate(x.tolist()):
-        history[k] = state
-        u = xk - state
-        state = state + g_row * np.maximum(u - r_col, np.minimum(u + r_col, 0.0))
-    return history.mean(axis=2), state
+    history = _lagged_dead_zone_pass(x, np.repeat(r, g.shape[0]), np.tile(g, r.shape[0]), state.ravel())
+    return _creep_means(history[:-1], r.shape[0], g.shape[0]), history[-1].reshape(state.shape).copy()
 
+
+def play_and_creep_batch(x: np.ndarray, play_thresholds: np.ndarray, creep_thresholds: np.ndarray,
+                         gains: np.ndarray, play_initial: np.ndarray | None = None,
+                         creep_initial: np.ndarray | None = None
+                         ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Play operators (Eq. 1) and creep operators (Eq. 4) over a whole signal in one pass.
+
+    A play operator is the creep element with gain 1: ``y + (u - clip(u, -r, r))`` with
+    ``u = x - y`` is ``max(x - r, min(x + r, y))`` up to rounding. The per-sample loop costs
+    the same for 11 more elements, so this saves the separate play scan (the hot path of
+    the regressor and of the forward model). The creep outputs are bit-identical to
+    :func:`creep_batch`, the plays equal :func:`play_batch` to rounding (tests check 1e-12).
+
+    Parameters
+    ----------
+    x : ndarray, shape (N,)
+    play_thresholds : ndarray, shape (n_H,)
+    creep_thresholds : ndarray, shape (n_K,)
+    gains : ndarray, shape (m,)
+    play_initial : ndarray, shape (n_H,), optional
+        Play outputs before x(0); zeros if omitted.
+    creep_initial : ndarray, shape (n_K, m), optional
+        Creep element outputs at k = 0; zeros if omitted.
+
+    Returns
+    -------
+    plays : ndarray, shape (N, n_H)
+        H_r[x](k), including x(k).
+    creeps : ndarray, shape (N, n_K)
+        K_r[x](k), from x up to k-1.
+    play_final : ndarray, shape (n_H,)
+    creep_final : ndarray, shape (n_K, m)
+    """
+    x = np.asarray(x, dtype=np.float64)
+    rp = np.asarray(play_thresholds, dtype=np.float64)
+    rc = np.asarray(creep_thresholds, dtype=np.float64)
+    g = np.asarray(gains, dtype=np.float64)
+    n_h, n_k, m = rp.shape[0], rc.shape[0], g.shape[0]
+    play0 = np.zeros(n_h) if play_initial is None else np.asarray(play_initial, dtype=np.float64)
+    if x.ndim != 1 or rp.ndim != 1 or play0.shape != rp.shape:
+        raise ModelError(f"play_and_creep_batch: x must be (N,), play thresholds (n,), play initial (n,); "
+                         f"got {x.shape}, {rp.shape}, {play0.shape}")
+    creep0 = _creep_initial(rc, g, creep_initial, "play_and_creep_batch")
+    if x.shape[0] == 0:
+        return np.zeros((0, n_h)), np.zeros((0, n_k)), play0.copy(), creep0
+    history = _lagged_dead_zone_pass(x, np.concatenate([rp, np.repeat(rc, m)]),
+                                     np.concatenate([np.ones(n_h), np.tile(g, n_k)]),
+                                     np.concatenate([play0, creep0.ravel()]))
+    creeps = _creep_means(history[:-1, n_h:], n_k, m) if m else np.zeros((x.shape[0], n_k))
+    return history[1:, :n_h].copy(), creeps, history[-1, :n_h].copy(), history[-1, n_h:].reshape(n_k, m).copy()
+
+
+def _creep_initial(r, g, initial, caller):
+    state = np.zeros((r.shape[0], g.shape[0])) if initial is None else np.array(initial, dtype=np.float64)
+    if state.shape != (r.shape[0], g.shape[0]):
+        raise ModelError(f"{caller}: initial creep state must be {(r.shape[0], g.shape[0])}, got {state.shape}")
+    return state
+
+
+def _lagged_dead_zone_pass(x, thresholds, gains, initial):
+    """States of independent elements ``y(k+1) = y(k) + g DZ_r(x(k) - y(k))``; shape (N+1, n).
+
+    Row k is the state before x(k), row N the final one. The loop runs once per sample, so
+    its cost is numpy's per-call overhead, not the number of elements: five ufunc calls on
+    preallocated rows, the new state written in place into the history (profiled: this loop
+    in its allocating form was 88 % of the identifier's step). ``u - clip(u, -r, r)`` is
+    bit-identical to :func:`dead_zone`, so the creep elements match :func:`creep_step`.
+    """
+    history = np.empty((x.shape[0] + 1, thresholds.shape[0]))
+    history[0] = initial
+    upper, lower = thresholds, -thresholds
+    u = np.empty(thresholds.shape[0])
+    clipped = np.empty(thresholds.shape[0])
+    rows = list(history)
+    subtract, multiply, add, clip = np.subtract, np.multiply, np.add, _clip   # locals: ~1 µs per sample less
+    for before, after, xk in zip(rows, rows[1:], x.tolist()):
+        subtract(xk, before, u)
+        clip(u, lower, upper, clipped)
+        subtract(u, clipped, u)
+        multiply(u, gains, u)
+        add(before, u, after)
+    return history
+
+
+def _creep_means(elements, n_k, m):
+    """Mean over the m elements of each threshold, (N, n_K * m) -> (N, n_K).
+
+    Summed column by column: half the cost of ``mean(axis=2)`` on this short axis, and for
+    m < 8 (a sequential sum there) the same bits.
+    """
+    elements = elements.reshape(elements.shape[0], n_k, m)
+    outputs = elements[:, :, 0].copy()
+    for j in range(1, m):
+        outputs += elements[:, :, j]
+    outputs /= m
+    return outputs

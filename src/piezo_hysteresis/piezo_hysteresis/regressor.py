@@ -6,7 +6,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ._checks import ModelError, finite_vector
-from .operators import creep_batch, play_batch, superposition_operators
+from .operators import play_and_creep_batch, superposition_operators
 from .state import OperatorState
 from .structure import ModelStructure
 
@@ -37,12 +37,11 @@ def regressor(structure: ModelStructure, x: np.ndarray, y: np.ndarray, state: Op
     x = finite_vector(x, "x")
     y = finite_vector(y, "y", length=x.shape[0])
     st = (state or OperatorState.relaxed(structure)).check(structure)
-    plays = play_batch(x, structure.play_thresholds, st.play)
-    creeps, creep_final = creep_batch(x, structure.creep_thresholds, structure.creep_gains, st.creep)
+    plays, creeps, play_final, creep_final = play_and_creep_batch(
+        x, structure.play_thresholds, structure.creep_thresholds, structure.creep_gains, st.play, st.creep)
     sup = superposition_operators(y, structure.superposition_thresholds)
     phi = np.concatenate([plays[:, 1:], -sup, creeps], axis=1)
-    final = OperatorState(plays[-1].copy() if x.size else st.play.copy(), creep_final)
-    return phi, final
+    return phi, OperatorState(play_final, creep_final)
 
 
 def _aligned_copy(a: np.ndarray, alignment: int = 64) -> np.ndarray:

@@ -1,10 +1,12 @@
 import numpy as np
+import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
-from piezo_hysteresis.operators import (creep_batch, creep_gains, creep_step, dead_zone, play_batch, play_step,
-                                        superposition_operators)
+from piezo_hysteresis import ModelError
+from piezo_hysteresis.operators import (creep_batch, creep_gains, creep_step, dead_zone, play_and_creep_batch,
+                                        play_batch, play_step, superposition_operators)
 
 finite = st.floats(-10, 10, allow_nan=False, allow_infinity=False)
 thresholds = arrays(np.float64, st.integers(1, 6), elements=st.floats(0, 3)).map(np.sort)
@@ -35,9 +37,44 @@ def test_creep_batch_equals_per_sample(x, r, seed):
     out, final = creep_batch(x, r, gains, init)
     state = init.copy()
     for k, xk in enumerate(x):
-        np.testing.assert_allclose(out[k], state.mean(axis=1), rtol=0, atol=1e-12)
+        # Bit for bit: the batch loop is the step's arithmetic in place (identification and
+        # the compensator's running state must not drift apart by rounding).
+        np.testing.assert_array_equal(out[k], state.mean(axis=1))
         state = creep_step(xk, state, r, gains)
-    np.testing.assert_allclose(final, state, rtol=0, atol=1e-12)
+    np.testing.assert_array_equal(final, state)
+
+
+@given(x=arrays(np.float64, st.integers(1, 50), elements=finite), n_eigenvalues=st.integers(1, 12))
+def test_creep_batch_mean_matches_numpy_mean_for_any_number_of_eigenvalues(x, n_eigenvalues):
+    r = np.array([0.0, 0.5])
+    gains = creep_gains(np.geomspace(1000.0, 0.01, n_eigenvalues), 1e-3)
+    out, _ = creep_batch(x, r, gains)
+    state = np.zeros((2, n_eigenvalues))
+    for k, xk in enumerate(x):
+        np.testing.assert_allclose(out[k], state.mean(axis=1), rtol=1e-14, atol=1e-15)
+        state = creep_step(xk, state, r, gains)
+
+
+@given(x=arrays(np.float64, st.integers(0, 300), elements=finite), rp=thresholds, rc=thresholds,
+       n_eigenvalues=st.integers(0, 6), seed=st.integers(0, 1000))
+def test_one_pass_bank_is_play_batch_and_creep_batch(x, rp, rc, n_eigenvalues, seed):
+    rng = np.random.default_rng(seed)
+    gains = creep_gains(np.geomspace(1000.0, 0.01, n_eigenvalues), 1e-3)
+    play0, creep0 = rng.uniform(-2, 2, rp.shape), rng.uniform(-1, 1, (rc.shape[0], n_eigenvalues))
+    plays, creeps, play_final, creep_final = play_and_creep_batch(x, rp, rc, gains, play0, creep0)
+    expected_plays = play_batch(x, rp, play0)
+    expected_creeps, expected_creep_final = creep_batch(x, rc, gains, creep0)
+    np.testing.assert_allclose(plays, expected_plays, rtol=0, atol=1e-12)
+    np.testing.assert_array_equal(creeps, expected_creeps)
+    np.testing.assert_allclose(play_final, expected_plays[-1] if x.size else play0, rtol=0, atol=1e-12)
+    np.testing.assert_array_equal(creep_final, expected_creep_final)
+
+
+def test_one_pass_bank_refuses_wrong_initial_states():
+    with pytest.raises(ModelError, match="play initial"):
+        play_and_creep_batch(np.zeros(3), np.array([0.0, 1.0]), np.array([0.5]), np.array([0.1]), np.zeros(3))
+    with pytest.raises(ModelError, match="initial creep state"):
+        play_and_creep_batch(np.zeros(3), np.array([0.0]), np.array([0.5]), np.array([0.1]), None, np.zeros((2, 1)))
 
 
 def test_creep_element_converges_to_dead_zone_edge():
