@@ -4,7 +4,7 @@ from __future__ import annotations
 import numpy as np
 
 from ._checks import ModelError, finite_scalar, finite_vector
-from .operators import superposition_operators
+from .operators import clip_ufunc, superposition_operators
 from .state import OperatorState
 from .transform import play_state_matrix
 from .weights import MPIWeights
@@ -57,6 +57,9 @@ class InverseModel:
         self._creep = initial.creep.reshape(-1).copy()                        # (n_K * m,)
         self._creep_r = np.repeat(s.creep_thresholds, s.n_eigenvalues)
         self._creep_g = np.tile(s.creep_gains, s.n_creep)
+        self._creep_lower = -self._creep_r
+        self._creep_u = np.empty_like(self._creep)          # scratch rows of the in-place update
+        self._creep_clipped = np.empty_like(self._creep)
         self._creep_scale = 1.0 / m
         self._q = None
         self._install(weights, initial.play)
@@ -108,7 +111,7 @@ class InverseModel:
         """Command for S⁻¹[y_d(k)] = z; advances the state."""
         v = z - float(self._w_creep @ self._creep)
         q_before = self._q
-        q = np.maximum(v - self._r_inv, np.minimum(v + self._r_inv, q_before))
+        q = clip_ufunc(q_before, v - self._r_inv, v + self._r_inv)   # max(v - r, min(v + r, q)), r >= 0
         x = float(self._w_inv @ q)
         if self.x_limits is not None or self.max_step is not None:
             clipped = self.limit(x)
@@ -133,8 +136,13 @@ class InverseModel:
 
     def _advance_creep(self, x: float) -> None:
         """Creep elements one sample on with input x (ERRATA item 3; DZ_r(u) = u - clip(u, -r, r))."""
-        u = x - self._creep
-        self._creep = self._creep + self._creep_g * (u - np.minimum(np.maximum(u, -self._creep_r), self._creep_r))
+        # In place, five ufunc calls (the same arithmetic as operators.creep_step, bit for bit).
+        u, clipped, creep = self._creep_u, self._creep_clipped, self._creep
+        np.subtract(x, creep, u)
+        clip_ufunc(u, self._creep_lower, self._creep_r, clipped)
+        np.subtract(u, clipped, u)
+        np.multiply(u, self._creep_g, u)
+        np.add(creep, u, creep)
 
     def limit(self, x: float) -> float:
         """``x`` moved into the command range and within ``max_step`` of the last command."""

@@ -11,9 +11,9 @@ import numpy as np
 from ._checks import ModelError, finite_vector
 
 try:   # the clip ufunc itself: np.clip's Python wrapper costs more than the clipping here
-    from numpy._core.umath import clip as _clip
+    from numpy._core.umath import clip as clip_ufunc
 except ImportError:  # pragma: no cover - other numpy layouts
-    def _clip(a, lower, upper, out):
+    def clip_ufunc(a, lower, upper, out=None):
         return np.maximum(np.minimum(a, upper, out=out), lower, out=out)
 
 
@@ -251,7 +251,7 @@ def _lagged_dead_zone_pass(x, thresholds, gains, initial):
     u = np.empty(thresholds.shape[0])
     clipped = np.empty(thresholds.shape[0])
     rows = list(history)
-    subtract, multiply, add, clip = np.subtract, np.multiply, np.add, _clip   # locals: ~1 µs per sample less
+    subtract, multiply, add, clip = np.subtract, np.multiply, np.add, clip_ufunc   # locals: ~1 µs per sample less
     for before, after, xk in zip(rows, rows[1:], x.tolist()):
         subtract(xk, before, u)
         clip(u, lower, upper, clipped)
