@@ -36,7 +36,9 @@ def cpu_seconds(pid):
 def _latency(bag, a, b):
     ta, tb = bag.tracks[a].stamps_ns, bag.tracks[b].stamps_ns
     lat = np.array([(tb[k] - ta[k]) / 1e6 for k in ta if k in tb])
-    return [float(np.percentile(lat, 50)), float(np.percentile(lat, 99))]
+    # p50, p99, max [ms]: a single stall of the machine shows in the max (and, if it is long
+    # enough to hold 1 % of the samples, in the p99).
+    return [float(np.percentile(lat, 50)), float(np.percentile(lat, 99)), float(lat.max())]
 
 
 def measure(seconds, chunk=10, rate_factor=1.0):
@@ -52,13 +54,19 @@ def measure(seconds, chunk=10, rate_factor=1.0):
         return p
 
     def sample_cpu():
-        while len(started) < len(NODES):
-            time.sleep(0.05)
+        # From the planner's first sample (after discovery and its start delay) over 60 % of
+        # the run's wall time: the start-up, idle at high rate factors, is not the loop's load.
+        planner_log = out / "logs" / "planner.log"
+        deadline = time.monotonic() + 120.0
+        while time.monotonic() < deadline and not (
+                len(started) == len(NODES) and planner_log.exists()
+                and "starting at sample 0" in planner_log.read_text(errors="replace")):
+            time.sleep(0.02)
         wall = seconds / rate_factor
-        time.sleep(min(2.0, 0.2 * wall))                       # skip start-up
+        time.sleep(min(1.0, 0.1 * wall))
         t0 = time.monotonic()
         first = {n: cpu_seconds(p.pid) for n, p in started}
-        time.sleep(max(0.5, 0.6 * wall))
+        time.sleep(max(0.2, 0.6 * wall))
         dt = time.monotonic() - t0
         for n, p in started:
             a, b = first[n], cpu_seconds(p.pid)
@@ -92,7 +100,7 @@ def main():
     print(f"{seconds:g} s per size at 1 kHz, rate factor 1; CPU in % of one core")
     print("chunk  rc  missing  latency p50/p99 [ms]  " + "  ".join(f"{n:>11}" for n in NODES))
     for r in rows:
-        p50, p99 = r["desired_to_measured"]
+        p50, p99, _ = r["desired_to_measured"]
         print(f"{r['chunk']:5d}  {r['rc']:2d}  {r['missing']:7d}  {p50:8.2f} / {p99:7.2f}     "
               + "  ".join(f"{r['cpu'].get(n, float('nan')):11.1f}" for n in NODES))
 

@@ -4,7 +4,9 @@
 Runs the five-process loop for 600 simulated seconds (set B, N_k 1000, N_t 7) at a rate
 factor (default 5: two minutes of wall time), samples VmRSS of each process every second
 and reports the RSS after the first tenth of the run, at the end, the peak and the growth
-over the last nine tenths. Usage (inside `source env.sh`): python bench/memory.py [SECONDS [RATE]]
+over the last nine tenths and over the second half. The transient_local histories fill
+by design in the first 100 s (qos.py: 1000 chunks, 10 s; 100 databases, 100 s at N_k 1000),
+so growth after that is what would be a leak. Usage (inside `source env.sh`): python bench/memory.py [SECONDS [RATE]]
 """
 import json
 import os
@@ -67,8 +69,10 @@ def measure(seconds=600.0, rate_factor=5.0):
             continue
         t0, t1 = s[0][0], s[-1][0]
         after_tenth = [r for t, r in s if t >= t0 + 0.1 * (t1 - t0)]
+        second_half = [r for t, r in s if t >= t0 + 0.5 * (t1 - t0)]
         result["nodes"][name] = {"rss_after_tenth_mib": after_tenth[0], "rss_end_mib": s[-1][1],
-                                 "peak_mib": max(r for _, r in s), "growth_mib": s[-1][1] - after_tenth[0]}
+                                 "peak_mib": max(r for _, r in s), "growth_mib": s[-1][1] - after_tenth[0],
+                                 "growth_second_half_mib": s[-1][1] - second_half[0]}
     return result
 
 

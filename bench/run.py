@@ -258,13 +258,20 @@ def bench_diagnosis(repeats, duration=60.0):
 
 
 # ------------------------------------------------------------------------- 4. ROS loop
+#: Rate factors tried in turn until one loses a sample (100 is the planner's upper bound).
+ROS_RATES = (2, 5, 10, 20, 50, 100)
+#: Simulated length of each rate run: three times the streams' history (qos.STREAM_DEPTH
+#: chunks = 10 s), so a backlog that outgrows the history would lose samples and show here.
+ROS_RATE_SECONDS = 30.0
+
+
 def bench_ros(seconds, rates):
     sys.path.insert(0, str(HERE))
     from chunk_size import measure                       # noqa: E402  (bench helper)
     results = {"real_time": measure(seconds, chunk=10, rate_factor=1.0)}
     highest = None
     for rate in rates:
-        r = measure(10.0, chunk=10, rate_factor=rate)
+        r = measure(ROS_RATE_SECONDS, chunk=10, rate_factor=rate)
         results[f"rate_{rate:g}"] = r
         if r["missing"] == 0 and r["rc"] == 0:
             highest = rate
@@ -272,6 +279,14 @@ def bench_ros(seconds, rates):
             break
     results["highest_lossless_rate_factor"] = highest
     return results
+
+
+def run_profiles(structure):
+    sys.path.insert(0, str(HERE))
+    import hotspots    # noqa: E402  (bench helper)
+    out = HERE.parent / "out" / "profile"
+    out.mkdir(parents=True, exist_ok=True)
+    return {name: hotspots.profile(name, structure, out) for name in hotspots.WORKLOADS}
 
 
 def write_markdown(results, path):
@@ -289,10 +304,13 @@ def write_markdown(results, path):
               f"| straightforward numpy per sample [µs] | {c['baseline_us']['min']:.2f} | {c['baseline_us']['median']:.2f} | {c['baseline_us']['max']:.2f} |",
               f"| ratio ours / baseline | {c['ratio']['min']:.2f} | {c['ratio']['median']:.2f} | {c['ratio']['max']:.2f} |",
               "", f"Target: at most {c['target_us']:g} µs per sample.", ""]
-    lines += ["## 2. Regressor Φ and A_i for one database", "", "| N_k | ours [ms] (median) | per-sample loop [ms] | ratio (min / median / max) |",
+    lines += ["## 2. Regressor Φ and A_i for one database", "",
+              "| N_k | ours [ms] min / median / max | per-sample loop [ms] (median) | ratio (min / median / max) |",
               "|---|---|---|---|"]
     for k, r in results["regressor"].items():
-        lines.append(f"| {k[2:]} | {r['ours_ms']['median']:.2f} | {r['per_sample_loop_ms']['median']:.1f} | "
+        o = r["ours_ms"]
+        lines.append(f"| {k[2:]} | {o['min']:.2f} / {o['median']:.2f} / {o['max']:.2f} | "
+                     f"{r['per_sample_loop_ms']['median']:.1f} | "
                      f"{r['ratio']['min']:.3f} / {r['ratio']['median']:.3f} / {r['ratio']['max']:.3f} |")
     lines += ["", "Target: at most 10 ms for N_k = 4000.", ""]
     for n_k, qp in results["qp"].items():
@@ -314,16 +332,16 @@ def write_markdown(results, path):
               f"{o['min']:.1f} / {o['median']:.1f} / {o['max']:.1f} simulated seconds per wall second (target 50).", ""]
     if "ros" in results:
         r = results["ros"]
-        lines += ["## 4. ROS loop (five processes, chunks of 10)", "", "| run | samples missing | y_d→x p50 / p99 [ms] | "
-                  "x→y p50 / p99 [ms] | CPU % stage / identifier / compensator / recorder / planner |", "|---|---|---|---|---|"]
+        lines += ["## 4. ROS loop (five processes, chunks of 10)", "", "| run | samples missing | y_d→x p50 / p99 / max [ms] | "
+                  "x→y p50 / p99 / max [ms] | CPU % stage / identifier / compensator / recorder / planner |",
+                  "|---|---|---|---|---|"]
         for name, v in r.items():
             if not isinstance(v, dict):
                 continue
             cpu = " / ".join(f"{v['cpu'].get(n, float('nan')):.0f}" for n in
                              ("stage", "identifier", "compensator", "recorder", "planner"))
-            lines.append(f"| {name} ({v['seconds']:g} s) | {v['missing']} | {v['desired_to_command'][0]:.2f} / "
-                         f"{v['desired_to_command'][1]:.2f} | {v['command_to_measured'][0]:.2f} / "
-                         f"{v['command_to_measured'][1]:.2f} | {cpu} |")
+            lat = [" / ".join(f"{q:.2f}" for q in v[k]) for k in ("desired_to_command", "command_to_measured")]
+            lines.append(f"| {name} ({v['seconds']:g} s) | {v['missing']} | {lat[0]} | {lat[1]} | {cpu} |")
         lines += ["", f"Highest rate factor tried without a lost sample: {r['highest_lossless_rate_factor']}.", ""]
     if "diagnosis" in results:
         dg = results["diagnosis"]
@@ -340,10 +358,23 @@ def write_markdown(results, path):
         lines += ["## 7. Memory of each node over a 10-minute run", "",
                   f"{mem['simulated_s']:g} simulated seconds at rate factor {mem['rate_factor']:g} "
                   f"(`bench/memory.py`, exit code {mem['rc']}); VmRSS sampled every second.", "",
-                  "| node | RSS after 1/10 of the run [MiB] | at the end | peak | growth over the last 9/10 |",
-                  "|---|---|---|---|---|"]
+                  "| node | RSS after 1/10 of the run [MiB] | at the end | peak | growth over the last 9/10 | "
+                  "over the second half |", "|---|---|---|---|---|---|"]
         lines += [f"| {n} | {v['rss_after_tenth_mib']:.1f} | {v['rss_end_mib']:.1f} | {v['peak_mib']:.1f} | "
-                  f"{v['growth_mib']:+.1f} |" for n, v in mem["nodes"].items()]
+                  f"{v['growth_mib']:+.1f} | {v.get('growth_second_half_mib', float('nan')):+.1f} |"
+                  for n, v in mem["nodes"].items()]
+        lines += ["", "The publishers' transient_local histories (1000 chunks, 100 databases) fill during the "
+                  "first 100 s by design; growth over the second half is what would be a leak."]
+        lines.append("")
+    if "profile" in results:
+        lines += ["## Profile (pyinstrument, `bench/hotspots.py`)", "",
+                  "Functions with the most self time in each hot path; call trees in out/profile/.", "",
+                  "| workload | wall [s] | function | share of wall |", "|---|---|---|---|"]
+        for name, prof in results["profile"].items():
+            for i, f in enumerate(prof["top_self"][:3]):
+                lines.append(f"| {name if i == 0 else ''} | {prof['duration_s']:.2f} | `{f['function']}` | "
+                             f"{100 * f['share']:.0f} % |" if i == 0 else
+                             f"| | | `{f['function']}` | {100 * f['share']:.0f} % |")
         lines.append("")
     path.write_text("\n".join(lines))
 
@@ -352,11 +383,22 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="fewer repeats (for a smoke test)")
     ap.add_argument("--skip-ros", action="store_true")
-    ap.add_argument("--only", nargs="+", choices=("diagnosis", "memory"),
+    ap.add_argument("--only", nargs="+", choices=("profile", "regressor", "ros", "diagnosis", "memory"),
                     help="run only these items and merge them into the existing bench/results.json")
     args = ap.parse_args()
     if args.only:
         results = json.loads((HERE / "results.json").read_text())
+        structure = default_structure()
+        if "profile" in args.only:
+            print("profile", flush=True)
+            results["profile"] = run_profiles(structure)
+        if "regressor" in args.only:
+            print("2. regressor and the identifier step", flush=True)
+            results["regressor"] = bench_regressor(structure, 1 if args.quick else 7)
+            results["identifier_step"] = bench_identifier_step(structure, 2 if args.quick else 7)
+        if "ros" in args.only:
+            print("4. ROS loop", flush=True)
+            results["ros"] = bench_ros(15.0 if args.quick else 60.0, (5,) if args.quick else ROS_RATES)
         if "diagnosis" in args.only:
             print("6. diagnosis", flush=True)
             results["diagnosis"] = bench_diagnosis(1 if args.quick else 3)
@@ -365,8 +407,10 @@ def main():
             sys.path.insert(0, str(HERE))
             from memory import measure as measure_memory    # noqa: E402  (bench helper)
             results["memory"] = measure_memory(60.0 if args.quick else 600.0, 5.0)
-        results.setdefault("added", []).append({"items": args.only, "date": machine()["date"],
-                                                "command": "python bench/run.py --only " + " ".join(args.only)})
+        # One line per item, the newest measurement's.
+        added = [a for a in results.get("added", []) if not set(a["items"]) <= set(args.only)]
+        results["added"] = added + [{"items": args.only, "date": machine()["date"],
+                                     "command": "python bench/run.py --only " + " ".join(args.only)}]
         (HERE / "results.json").write_text(json.dumps(results, indent=1))
         write_markdown(results, HERE.parent / "BENCHMARKS.md")
         print((HERE.parent / "BENCHMARKS.md").read_text())
@@ -375,6 +419,8 @@ def main():
     structure = default_structure()
     weights = identified_weights(structure)
     results = {"machine": machine()}
+    print("profile", flush=True)
+    results["profile"] = run_profiles(structure)
     print("1. compensator step", flush=True)
     results["compensator"] = bench_compensator(weights, repeats, 2000 if args.quick else 10000)
     print("2. regressor", flush=True)
@@ -391,7 +437,7 @@ def main():
     results["diagnosis"] = bench_diagnosis(1 if args.quick else 3)
     if not args.skip_ros:
         print("4. ROS loop", flush=True)
-        results["ros"] = bench_ros(15.0 if args.quick else 60.0, (2, 5, 10, 20) if not args.quick else (5,))
+        results["ros"] = bench_ros(15.0 if args.quick else 60.0, (5,) if args.quick else ROS_RATES)
         print("7. memory over 10 simulated minutes", flush=True)
         sys.path.insert(0, str(HERE))
         from memory import measure as measure_memory    # noqa: E402  (bench helper)
