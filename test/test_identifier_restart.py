@@ -5,35 +5,23 @@ identifier rebuilds its window from the replayed database history (transient_loc
 publishes weights for the new databases; its republished weights of old databases are
 ignored by the compensator. No sample is lost on any stream.
 """
-import os
-
 import numpy as np
 import pytest
 
-from piezo_analysis.bagfile import read_loop_bag
-from piezo_analysis.loop_processes import LoopConfig
-from piezo_analysis.run_loop import Restart, run
+from loop_fixture import SETTINGS, run_loop_and_read_bag
+from piezo_analysis.run_loop import Restart
 from piezo_analysis.tracking_report import report_from_bag
 
-DURATION = 24.0
-N_K = 1000
-RATE = 2.0
+DURATION = SETTINGS["duration"]
+N_K = SETTINGS["database_size"]
 KILL_AFTER = "database 8: weights published"
-DOWN_S = 3.0                          # wall seconds: about 6 databases at rate 2
+DOWN_S = 3.0                          # wall seconds: about 6 databases at rate factor 2
 
 
 @pytest.fixture(scope="module")
 def restarted_run(tmp_path_factory):
-    out = tmp_path_factory.mktemp("restart")
-    os.environ["ROS_DOMAIN_ID"] = "74"
-    os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
-    cfg = LoopConfig(bag=str(out / "bag"), axis="x", trajectory_set="b", duration=DURATION, database_size=N_K,
-                     window_size=7, rate_factor=RATE, seed=0)
-    fault = Restart("identifier", KILL_AFTER, DOWN_S)
-    rc = run(cfg, out / "logs", timeout=180.0, quiet=True, restart=fault)
-    logs = {p.stem: p.read_text() for p in (out / "logs").glob("*.log")}
-    assert rc == 0 and fault.state == "restarted", "\n".join(f"--- {k}\n{v[-2000:]}" for k, v in logs.items())
-    return read_loop_bag(out / "bag", "x"), logs
+    return run_loop_and_read_bag(tmp_path_factory.mktemp("restart"), domain_id=74,
+                                 restart=Restart("identifier", KILL_AFTER, DOWN_S))
 
 
 def test_no_sample_is_lost_while_the_identifier_is_down(restarted_run):

@@ -3,19 +3,13 @@
 Stage, identifier, compensator, recorder and planner run as five processes on their own
 ROS_DOMAIN_ID, loopback only; 24 s of trajectory set B at rate factor 2.
 """
-import os
-import pathlib
-
-import numpy as np
 import pytest
 
-from piezo_analysis.bagfile import read_loop_bag
-from piezo_analysis.loop_processes import LoopConfig
-from piezo_analysis.run_loop import run
+from loop_fixture import SETTINGS, run_loop_and_read_bag
 from piezo_analysis.tracking_report import report_from_bag
 
-DURATION = 24.0
-N_K = 1000
+DURATION = SETTINGS["duration"]
+N_K = SETTINGS["database_size"]
 #: Required improvement of the tracking NRMSE from database 3 on over the same trajectory
 #: uncompensated. Measured (24 s, set B, N_k = 1000, N_t = 7, README): 107, 9.9, 47.6 and 9.4
 #: for seeds 0-3; this test runs seed 0. The low seeds show the paper's failure mode: the
@@ -25,15 +19,8 @@ MIN_FACTOR = 5.0
 
 @pytest.fixture(scope="module")
 def loop_bag(tmp_path_factory):
-    out = tmp_path_factory.mktemp("loop")
-    os.environ["ROS_DOMAIN_ID"] = "71"
-    os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
-    cfg = LoopConfig(bag=str(out / "bag"), axis="x", trajectory_set="b", duration=DURATION, database_size=N_K,
-                     window_size=7, rate_factor=2.0, seed=0)
-    rc = run(cfg, out / "logs", timeout=180.0, quiet=True)
-    logs = "\n".join(f"--- {p.name}\n{p.read_text()[-2000:]}" for p in sorted((out / "logs").glob("*.log")))
-    assert rc == 0, logs
-    return read_loop_bag(out / "bag", "x"), logs
+    bag, logs = run_loop_and_read_bag(tmp_path_factory.mktemp("loop"), domain_id=71)
+    return bag, "\n".join(f"--- {name}\n{text[-2000:]}" for name, text in logs.items())
 
 
 def test_no_sample_index_is_missing_on_any_topic(loop_bag):
