@@ -278,6 +278,8 @@ def bench_ros(seconds, rates):
         else:
             break
     results["highest_lossless_rate_factor"] = highest
+    from node_profile import measure as profile_nodes    # noqa: E402  (bench helper)
+    results["node_profile"] = profile_nodes(5.0)
     return results
 
 
@@ -342,7 +344,21 @@ def write_markdown(results, path):
                              ("stage", "identifier", "compensator", "recorder", "planner"))
             lat = [" / ".join(f"{q:.2f}" for q in v[k]) for k in ("desired_to_command", "command_to_measured")]
             lines.append(f"| {name} ({v['seconds']:g} s) | {v['missing']} | {lat[0]} | {lat[1]} | {cpu} |")
-        lines += ["", f"Highest rate factor tried without a lost sample: {r['highest_lossless_rate_factor']}.", ""]
+        lines += ["", f"Highest rate factor tried without a lost sample: {r['highest_lossless_rate_factor']} "
+                  f"(runs of {ROS_RATE_SECONDS:g} simulated seconds, tried in "
+                  f"turn: {', '.join(f'{x:g}' for x in ROS_RATES)}).", ""]
+        prof = r.get("node_profile")
+        if prof is not None and not prof["nodes"]:
+            lines += ["py-spy could not attach to the node processes (it needs ptrace permission).", ""]
+        if prof and prof["nodes"]:
+            kinds = ("idle (waiting for messages)", "rclpy executor and callbacks' glue", "Publisher.publish",
+                     "project code")
+            lines += [f"Where each node's time goes at rate factor {prof['rate_factor']:g} (py-spy, "
+                      f"{prof['profile_s']:g} s per process, `bench/node_profile.py`):", "",
+                      "| node | " + " | ".join(kinds) + " |", "|---|" + "---|" * len(kinds)]
+            for name, v in prof["nodes"].items():
+                lines.append(f"| {name} | " + " | ".join(f"{100 * v['shares'].get(k, 0.0):.0f} %" for k in kinds) + " |")
+            lines.append("")
     if "diagnosis" in results:
         dg = results["diagnosis"]
         w = dg["wall_s"]

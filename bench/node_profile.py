@@ -1,0 +1,99 @@
+#!/usr/bin/env python3
+"""Where the node processes spend their CPU: py-spy on the running loop (issue 6, item 4).
+
+Runs the five-process loop (set B, chunks of 10) at a rate factor, attaches py-spy to the
+stage, compensator and recorder for a few seconds once the planner has started, and
+splits each process's samples into: waiting in the executor (idle), rclpy's executor
+bookkeeping, Publisher.publish (serialisation + the DDS write), and the project's own code.
+Usage (inside `source env.sh`): python bench/node_profile.py [RATE [SECONDS]]
+"""
+from __future__ import annotations
+
+import collections
+import json
+import os
+import pathlib
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+
+from piezo_analysis import run_loop
+from piezo_analysis.loop_processes import LoopConfig
+
+PROFILED = ("stage", "compensator", "recorder")
+
+
+def _idle_location() -> str:
+    """py-spy's location of the executor blocking in its wait set (found in rclpy's source)."""
+    import rclpy.executors
+    lines = pathlib.Path(rclpy.executors.__file__).read_text().splitlines()
+    line = next(i for i, text in enumerate(lines, start=1) if "wait_set.wait(" in text)
+    return f"(rclpy/executors.py:{line})"
+
+
+IDLE_LOCATION = _idle_location()
+
+
+def _classify(frames: list[str]) -> str:
+    if frames[-1].endswith(IDLE_LOCATION):
+        return "idle (waiting for messages)"
+    if any(f.startswith("Publisher.publish ") for f in frames):
+        return "Publisher.publish"
+    if any(("piezo_" in f or "/piezo" in f) and "rclpy" not in f for f in frames[-3:]):
+        return "project code"
+    return "rclpy executor and callbacks' glue"
+
+
+def summarise(raw: pathlib.Path) -> dict:
+    shares: collections.Counter = collections.Counter()
+    total = 0
+    for line in raw.read_text().splitlines():
+        stack, _, count = line.rpartition(" ")
+        if not count.isdigit():
+            continue
+        total += int(count)
+        shares[_classify(stack.split(";"))] += int(count)
+    return {"samples": total, "shares": {k: v / total for k, v in shares.most_common()}} if total else {}
+
+
+def measure(rate_factor: float = 5.0, seconds: float = 40.0, profile_s: float = 5.0) -> dict:
+    os.environ.setdefault("ROS_DOMAIN_ID", "77")
+    out = pathlib.Path(tempfile.mkdtemp(prefix="node-profile-"))
+    cfg = LoopConfig(bag=str(out / "bag"), duration=seconds, rate_factor=rate_factor, chunk_size=10)
+    started, popen = [], subprocess.Popen
+
+    def tracking_popen(*a, **k):
+        p = popen(*a, **k)
+        started.append((a[0][3], p))
+        return p
+
+    def attach():
+        log = out / "logs" / "planner.log"
+        deadline = time.monotonic() + 120.0
+        while time.monotonic() < deadline and not (log.exists() and "starting at sample 0" in log.read_text()):
+            time.sleep(0.05)
+        time.sleep(0.5)
+        spies = [popen(["py-spy", "record", "--pid", str(p.pid), "--duration", str(int(profile_s)), "--format", "raw",
+                        "--output", str(out / f"{name}.txt"), "--nonblocking"],
+                       stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+                 for name, p in started if name in PROFILED]
+        for spy in spies:
+            spy.wait()
+
+    run_loop.subprocess.Popen = tracking_popen
+    spy_thread = threading.Thread(target=attach, daemon=True)
+    spy_thread.start()
+    try:
+        rc = run_loop.run(cfg, out / "logs", quiet=True)
+    finally:
+        run_loop.subprocess.Popen = popen
+    spy_thread.join(timeout=30)
+    nodes = {name: summarise(out / f"{name}.txt") for name in PROFILED if (out / f"{name}.txt").exists()}
+    return {"rc": rc, "rate_factor": rate_factor, "profile_s": profile_s, "nodes": nodes}
+
+
+if __name__ == "__main__":
+    args = [float(a) for a in sys.argv[1:]]
+    print(json.dumps(measure(*args), indent=1))
