@@ -328,17 +328,13 @@ def write_markdown(results, path):
     s = results["identifier_step"]["Nk4000_Nt7_ms"]
     lines += [f"Identifier's whole per-database step, N_k = 4000, N_t = 7: {s['min']:.1f} / {s['median']:.1f} / "
               f"{s['max']:.1f} ms (target 20 ms).", ""]
-    o = results["offline"]["simulated_per_wall"]
-    lines += ["## 5. Offline paper experiment", "",
-              f"All {results['offline']['configurations']} configurations, {results['offline']['duration_s']:g} s each: "
-              f"{o['min']:.1f} / {o['median']:.1f} / {o['max']:.1f} simulated seconds per wall second (target 50).", ""]
     if "ros" in results:
         r = results["ros"]
         lines += ["## 4. ROS loop (five processes, chunks of 10)", "", "| run | samples missing | y_d→x p50 / p99 / max [ms] | "
                   "x→y p50 / p99 / max [ms] | CPU % stage / identifier / compensator / recorder / planner |",
                   "|---|---|---|---|---|"]
         for name, v in r.items():
-            if not isinstance(v, dict):
+            if not (name == "real_time" or name.startswith("rate_")):
                 continue
             cpu = " / ".join(f"{v['cpu'].get(n, float('nan')):.0f}" for n in
                              ("stage", "identifier", "compensator", "recorder", "planner"))
@@ -359,6 +355,10 @@ def write_markdown(results, path):
             for name, v in prof["nodes"].items():
                 lines.append(f"| {name} | " + " | ".join(f"{100 * v['shares'].get(k, 0.0):.0f} %" for k in kinds) + " |")
             lines.append("")
+    o = results["offline"]["simulated_per_wall"]
+    lines += ["## 5. Offline paper experiment", "",
+              f"All {results['offline']['configurations']} configurations, {results['offline']['duration_s']:g} s each: "
+              f"{o['min']:.1f} / {o['median']:.1f} / {o['max']:.1f} simulated seconds per wall second (target 50).", ""]
     if "diagnosis" in results:
         dg = results["diagnosis"]
         w = dg["wall_s"]
