@@ -9,20 +9,17 @@ Usage (inside `source env.sh`): python bench/chunk_size.py [SECONDS [CHUNK ...]]
 import os
 import pathlib
 import shutil
-import subprocess
 import sys
 import tempfile
-import threading
 import time
 
 import numpy as np
 
-from piezo_analysis import run_loop
+from loop_probe import NODES, LoopProbe
 from piezo_analysis.bagfile import read_loop_bag
 from piezo_analysis.loop_processes import LoopConfig
 
 TICKS = os.sysconf("SC_CLK_TCK")
-NODES = ("stage", "identifier", "compensator", "recorder", "planner")
 
 
 def cpu_seconds(pid):
@@ -46,40 +43,24 @@ def measure(seconds, chunk=10, rate_factor=1.0):
     os.environ.setdefault("ROS_DOMAIN_ID", "79")
     out = pathlib.Path(tempfile.mkdtemp(prefix=f"loop-{chunk}-{rate_factor:g}-"))
     cfg = LoopConfig(bag=str(out / "bag"), duration=seconds, rate_factor=rate_factor, chunk_size=chunk)
-    cpu, started, popen = {}, [], subprocess.Popen
+    cpu = {}
+    probe = LoopProbe(cfg, out)
 
-    def tracking_popen(*a, **k):
-        p = popen(*a, **k)
-        started.append((a[0][3], p))
-        return p
-
-    def sample_cpu():
-        # From the planner's first sample (after discovery and its start delay) over 60 % of
-        # the run's wall time: the start-up, idle at high rate factors, is not the loop's load.
-        planner_log = out / "logs" / "planner.log"
-        deadline = time.monotonic() + 120.0
-        while time.monotonic() < deadline and not (
-                len(started) == len(NODES) and planner_log.exists()
-                and "starting at sample 0" in planner_log.read_text(errors="replace")):
-            time.sleep(0.02)
+    def sample_cpu(probe):
+        # From the planner's first sample over 60 % of the run's wall time: the start-up,
+        # idle at high rate factors, is not the loop's load.
+        probe.wait_for_first_sample()
         wall = seconds / rate_factor
         time.sleep(min(1.0, 0.1 * wall))
         t0 = time.monotonic()
-        first = {n: cpu_seconds(p.pid) for n, p in started}
+        first = {n: cpu_seconds(p.pid) for n, p in probe.started}
         time.sleep(max(0.2, 0.6 * wall))
         dt = time.monotonic() - t0
-        for n, p in started:
+        for n, p in probe.started:
             a, b = first[n], cpu_seconds(p.pid)
             cpu[n] = float("nan") if a is None or b is None else 100 * (b - a) / dt
 
-    run_loop.subprocess.Popen = tracking_popen
-    sampler = threading.Thread(target=sample_cpu, daemon=True)
-    sampler.start()
-    try:
-        rc = run_loop.run(cfg, out / "logs", quiet=True)
-    finally:
-        run_loop.subprocess.Popen = popen
-    sampler.join(timeout=2)
+    rc = probe.run(sample_cpu)
     bag = read_loop_bag(out / "bag")
     result = {"seconds": seconds, "chunk": chunk, "rate_factor": rate_factor, "rc": rc,
               "missing": int(sum(t.missing.size for t in bag.tracks.values())),

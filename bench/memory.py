@@ -11,16 +11,12 @@ so growth after that is what would be a leak. Usage (inside `source env.sh`): py
 import json
 import os
 import pathlib
-import subprocess
 import sys
 import tempfile
-import threading
 import time
 
-from piezo_analysis import run_loop
+from loop_probe import NODES, LoopProbe
 from piezo_analysis.loop_processes import LoopConfig
-
-NODES = ("stage", "identifier", "compensator", "recorder", "planner")
 
 
 def rss_mib(pid):
@@ -37,32 +33,19 @@ def measure(seconds=600.0, rate_factor=5.0):
     os.environ.setdefault("ROS_DOMAIN_ID", "78")
     out = pathlib.Path(tempfile.mkdtemp(prefix="loop-memory-"))
     cfg = LoopConfig(bag=str(out / "bag"), duration=seconds, rate_factor=rate_factor, window_size=7)
-    started, popen, samples = [], subprocess.Popen, {n: [] for n in NODES}
-    done = threading.Event()
+    samples = {n: [] for n in NODES}
+    probe = LoopProbe(cfg, out)
 
-    def tracking_popen(*a, **k):
-        p = popen(*a, **k)
-        started.append((a[0][3], p))
-        return p
-
-    def sample():
-        while not done.is_set():
+    def sample(probe):
+        while not probe.finished.is_set():
             t = time.monotonic()
-            for name, p in started:
+            for name, p in probe.started:
                 r = rss_mib(p.pid)
                 if r is not None:
                     samples[name].append((t, r))
-            done.wait(1.0)
+            probe.finished.wait(1.0)
 
-    subprocess.Popen = tracking_popen
-    sampler = threading.Thread(target=sample, daemon=True)
-    sampler.start()
-    try:
-        rc = run_loop.run(cfg, out / "logs", timeout=seconds / rate_factor * 2 + 120, quiet=True)
-    finally:
-        subprocess.Popen = popen
-        done.set()
-        sampler.join()
+    rc = probe.run(sample, timeout=seconds / rate_factor * 2 + 120)
     result = {"rc": rc, "simulated_s": seconds, "rate_factor": rate_factor, "nodes": {}}
     for name, s in samples.items():
         if len(s) < 10:

@@ -16,10 +16,9 @@ import pathlib
 import subprocess
 import sys
 import tempfile
-import threading
 import time
 
-from piezo_analysis import run_loop
+from loop_probe import POPEN, LoopProbe
 from piezo_analysis.loop_processes import LoopConfig
 
 PROFILED = ("stage", "compensator", "recorder")
@@ -62,34 +61,19 @@ def measure(rate_factor: float = 5.0, seconds: float = 40.0, profile_s: float = 
     os.environ.setdefault("ROS_DOMAIN_ID", "77")
     out = pathlib.Path(tempfile.mkdtemp(prefix="node-profile-"))
     cfg = LoopConfig(bag=str(out / "bag"), duration=seconds, rate_factor=rate_factor, chunk_size=10)
-    started, popen = [], subprocess.Popen
+    probe = LoopProbe(cfg, out)
 
-    def tracking_popen(*a, **k):
-        p = popen(*a, **k)
-        started.append((a[0][3], p))
-        return p
-
-    def attach():
-        log = out / "logs" / "planner.log"
-        deadline = time.monotonic() + 120.0
-        while time.monotonic() < deadline and not (log.exists() and "starting at sample 0" in log.read_text()):
-            time.sleep(0.05)
+    def attach(probe):
+        probe.wait_for_first_sample()
         time.sleep(0.5)
-        spies = [popen(["py-spy", "record", "--pid", str(p.pid), "--duration", str(int(profile_s)), "--format", "raw",
+        spies = [POPEN(["py-spy", "record", "--pid", str(p.pid), "--duration", str(int(profile_s)), "--format", "raw",
                         "--output", str(out / f"{name}.txt"), "--nonblocking"],
                        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-                 for name, p in started if name in PROFILED]
+                 for name, p in probe.started if name in PROFILED]
         for spy in spies:
             spy.wait()
 
-    run_loop.subprocess.Popen = tracking_popen
-    spy_thread = threading.Thread(target=attach, daemon=True)
-    spy_thread.start()
-    try:
-        rc = run_loop.run(cfg, out / "logs", quiet=True)
-    finally:
-        run_loop.subprocess.Popen = popen
-    spy_thread.join(timeout=30)
+    rc = probe.run(attach)
     nodes = {name: summarise(out / f"{name}.txt") for name in PROFILED if (out / f"{name}.txt").exists()}
     return {"rc": rc, "rate_factor": rate_factor, "profile_s": profile_s, "nodes": nodes}
 
