@@ -12,7 +12,8 @@ compensator:
     slope_eps: 0.001            # incoming weights must keep inverse-superposition slopes above this
     weights_delay: 100          # [samples] after the end of their database new weights take effect
     measurement_timeout: 0.5    # [s] a longer sensor silence ends the database being filled
-    history_samples: 65536
+    history_samples: 65536      # commands kept for pairing with late measurements
+    causality_tolerance: 0.5    # [s] a measurement stamped this much before our command for it is a predecessor's (restart)
     # Model structure: must equal the identifier's (weights carry it and are checked against it).
     model:
       n_play: 11

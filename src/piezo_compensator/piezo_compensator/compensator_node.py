@@ -35,6 +35,9 @@ SPECS = (
     Spec("measurement_timeout", 0.5, "Measurements missing longer than this [s, wall time] end the "
          "database being filled: no database mixes data from before and after a sensor silence", 1e-3, 1e6),
     Spec("history_samples", 65536, "Commands kept for pairing with late measurements", 1024, 10_000_000),
+    Spec("causality_tolerance", 0.5, "A measurement stamped more than this before the command this node sent "
+         "for its samples answers another command (a predecessor's, replayed after a restart) and goes into no "
+         "database [s]; allows for clock offsets between hosts", 0.0, 1e6),
 )
 
 
@@ -53,11 +56,15 @@ class CompensatorNode(Node):
         self.last_measurement = None      # monotonic time of the last measured chunk
         self.sensor_silences = 0
         self._history = np.zeros(p["history_samples"])
+        self._history_stamp_ns = np.zeros(p["history_samples"], dtype=np.int64)   # when each command was sent
+        self.causality_tolerance_ns = int(p["causality_tolerance"] * 1e9)
+        self.foreign_measurements = 0
         self.desired_gaps = 0
         self.repeated_chunks = 0
         self.unpaired_measurements = 0
         self.rejected_measurements = 0
         self.databases_published = 0
+        self.command_chunks = 0
         self.rejected_weights = 0
         self.stale_weights = 0
         self.weights_database = -1     # database index of the newest weights accepted
@@ -88,11 +95,15 @@ class CompensatorNode(Node):
                                       throttle_duration_sec=5.0)
             self.core.resync(first)
         x = self.core.command(chunk_values(msg))
-        self._history[self._ring(first, x.shape[0])] = x
+        now = self.get_clock().now()
+        ring = self._ring(first, x.shape[0])
+        self._history[ring] = x
+        self._history_stamp_ns[ring] = now.nanoseconds
         out = chunk_to_msg(SampleChunk(), self.axis, first, x, self.sample_time, msg.final)
-        out.header.stamp = self.get_clock().now().to_msg()
+        out.header.stamp = now.to_msg()
         out.header.frame_id = self.frame_id
         self.command_pub.publish(out)
+        self.command_chunks += 1
 
     def _ring(self, first: int, count: int) -> np.ndarray:
         """Positions of samples first..first+count-1 in the command history (any uint64 index)."""
@@ -115,7 +126,17 @@ class CompensatorNode(Node):
             self.get_logger().warning(f"measurement {first}..{first + y.shape[0] - 1} has no command on record",
                                       throttle_duration_sec=5.0)
             return
-        x = self._history[self._ring(first, y.shape[0])]
+        ring = self._ring(first, y.shape[0])
+        measured_ns = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+        if measured_ns and np.max(self._history_stamp_ns[ring]) - measured_ns > self.causality_tolerance_ns:
+            # Measured before this node's command for these samples was sent: the response to a
+            # predecessor's command (replayed history after a restart). A zero stamp is unset.
+            self.foreign_measurements += 1
+            self.core.discard_partial_database()
+            self.get_logger().info(f"measurement {first}..{first + y.shape[0] - 1} predates this node's command "
+                                   "for it: not used", throttle_duration_sec=5.0)
+            return
+        x = self._history[ring]
         try:
             databases = self.core.record(first, x, y)
         except ModelError as exc:
@@ -138,7 +159,9 @@ class CompensatorNode(Node):
                                    f"{self.weights_database} are newer", throttle_duration_sec=5.0)
             return
         apply_at = None
-        if self.weights_delay >= 0:
+        if self.weights_delay >= 0 and self.command_chunks:
+            # Weights that arrive before the first command (a compensator started or restarted
+            # after the identifier published) are used from the first sample on.
             end = self.core.database_end(msg.database_index)
             apply_at = None if end is None else end + self.weights_delay
         try:
@@ -179,6 +202,8 @@ class CompensatorNode(Node):
             "desired_gaps": self.desired_gaps, "unpaired_measurements": self.unpaired_measurements,
             "repeated_chunks": self.repeated_chunks, "databases_published": self.databases_published,
             "sensor_silences": self.sensor_silences,
+            "unaligned_samples": self.core.unaligned_samples,   # measured, but before a database boundary
+            "foreign_measurements": self.foreign_measurements,
         }
         publish_diagnostics(self, self.diagnostics_pub, [status(
             f"piezo_compensator: axis {self.axis}", self.frame_id, WARN if problems else OK, message, values)])

@@ -74,12 +74,16 @@ def test_measurement_without_command_is_not_used(node):
     assert node.unpaired_measurements == 1 and not node.database_pub
 
 
-def test_valid_weights_are_swapped_in(node):
+def test_valid_weights_are_swapped_in_at_their_sample(node):
+    # Weights of database 0 (samples 0..99) take effect weights_delay = 100 samples after it.
     w = MPIWeights.nominal(default_structure(), 1.0)
+    node.on_desired(chunk(0, np.zeros(150)))
     node.on_weights(weights_msg(w))
+    assert node.core.queued_weights_at == 200 and not node.core.compensating
+    node.on_desired(chunk(150, np.full(51, 1.5)))
     assert node.core.compensating and node.rejected_weights == 0
-    node.on_desired(chunk(0, [1.5]))
-    assert node.command_pub[0].values[0] == pytest.approx(1.5)
+    values = node.command_pub[-1].values
+    assert values[49] == pytest.approx(1.5 / (4.0 / 3.0)) and values[50] == pytest.approx(1.5)
 
 
 @pytest.mark.parametrize("corrupt, reason", [
@@ -139,7 +143,8 @@ def test_sensor_silence_discards_the_partial_database(node, monkeypatch):
         node.on_measured(chunk(first, np.full(10, 0.49)))
         now[0] += 0.01
     assert node.sensor_silences == 1
-    assert [d.first_sample_index for d in node.database_pub] == [60, 160]   # 0..59 dropped, never mixed
+    # 0..59 dropped, never mixed with later samples; the next database starts at 100 (N_k = 100)
+    assert [d.first_sample_index for d in node.database_pub] == [100]
     assert len(node.command_pub) == 26                                     # commands went on
 
 
@@ -161,6 +166,8 @@ def test_restarted_compensator_gets_the_current_weights_at_once():
     while not late.core.compensating and _time.monotonic() < deadline:
         executor.spin_once(timeout_sec=0.1)
     executor.shutdown()
+    # Before its first command: in effect from the first sample on, not at database 5's point.
+    assert late.weights_database == 5 and late.core.queued_weights_at is None
     assert late.core.compensating and late.core.weights_swaps == 1
     late.destroy_node()
     publisher_node.destroy_node()
@@ -170,11 +177,28 @@ def test_weights_of_older_databases_are_ignored(node):
     """A restarted identifier republishes weights of replayed databases: the newer ones stay."""
     newer = MPIWeights.nominal(default_structure(), 1.0)
     older = MPIWeights.nominal(default_structure(), 2.0)
+    node.on_desired(chunk(0, np.zeros(700)))          # past database 5's apply point (600 + 100)
     node.on_weights(weights_msg(newer, index=5))
     for index in (0, 3, 5):
         node.on_weights(weights_msg(older, index=index))
     assert node.stale_weights == 3 and node.rejected_weights == 0
-    node.on_desired(chunk(0, [1.5]))
-    assert node.command_pub[0].values[0] == pytest.approx(1.5)      # still the gain-1 weights
+    node.on_desired(chunk(700, [1.5]))
+    assert node.command_pub[-1].values[0] == pytest.approx(1.5)     # still the gain-1 weights
     node.on_weights(weights_msg(older, index=6))
     assert node.weights_database == 6
+
+
+def test_a_measurement_stamped_before_the_command_sent_for_it_is_not_used(node):
+    """After a restart the stage's replayed measurements answer the predecessor's commands."""
+    node.on_desired(chunk(0, np.full(200, 0.5)))                 # stamped now
+    replayed = chunk(0, np.full(100, 0.49))
+    replayed.header.stamp.sec = 1                                 # long before our command
+    node.on_measured(replayed)
+    assert node.foreign_measurements == 1 and not node.database_pub
+    fresh = chunk(100, np.full(100, 0.49))
+    fresh.header.stamp = node.get_clock().now().to_msg()
+    node.on_measured(fresh)
+    assert [d.database_index for d in node.database_pub] == [1]   # samples 100..199
+    node.publish_diagnostics()
+    values = {v.key: v.value for v in node.diagnostics_pub[-1].status[0].values}
+    assert values["foreign_measurements"] == "1"

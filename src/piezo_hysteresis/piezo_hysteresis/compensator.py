@@ -61,17 +61,21 @@ class FeedforwardCompensator:
         self.late_weights = 0
         self.repeated_samples = 0
         self._queued: tuple[int, MPIWeights] | None = None
-        self._db_ends: dict[int, int] = {}
+        self.unaligned_samples = 0
         self._next_command = 0          # sample index of the next command
         self._db_x = np.empty(self.database_size)
         self._db_y = np.empty(self.database_size)
-        self._db_fill = 0
-        self._db_index = 0
-        self._db_first = 0
+        self._db_fill = 0               # samples in the database being filled
+        self._next_record: int | None = None   # sample index expected next by record()
 
     @property
     def next_sample_index(self) -> int:
         return self._next_command
+
+    @property
+    def queued_weights_at(self) -> int | None:
+        """Sample at which queued weights take effect (None if none are queued)."""
+        return None if self._queued is None else self._queued[0]
 
     @property
     def x_limits(self) -> tuple[float, float]:
@@ -109,15 +113,17 @@ class FeedforwardCompensator:
         self._queued = None
 
     def discard_partial_database(self) -> int:
-        """Drop the samples of the database being filled (e.g. after sensor silence); returns how many."""
+        """Drop the samples of the database being filled (e.g. after sensor silence); returns how many.
+
+        The next database starts at the next multiple of N_k."""
         dropped = self._db_fill
         self._db_fill = 0
-        self._db_first = None
         return dropped
 
     def database_end(self, database_index: int) -> int | None:
-        """Sample index just after database ``database_index`` (None if it is not one of ours)."""
-        return self._db_ends.get(int(database_index))
+        """Sample index just after database ``database_index``: (i + 1) N_k (None for i < 0)."""
+        index = int(database_index)
+        return None if index < 0 else (index + 1) * self.database_size
 
     # commands -----------------------------------------------------------------
     def command(self, y_desired: np.ndarray) -> np.ndarray:
@@ -162,38 +168,45 @@ class FeedforwardCompensator:
     def record(self, first_sample_index: int, x: np.ndarray, y: np.ndarray) -> list[Database]:
         """Add measured samples; returns the databases completed by them (usually none or one).
 
-        Samples must be consecutive. A gap (lost samples) discards the partial database
-        and starts the next one at ``first_sample_index``: a database never spans a gap.
-        Samples already recorded (a replayed chunk) are skipped and counted.
+        Database i holds samples i N_k .. (i + 1) N_k - 1, so its index names its place in
+        the sample stream: a restarted compensator numbers its databases as its predecessor
+        did, and the identifier's replay check and the weights' apply point
+        (:meth:`database_end`) stay right across the restart. Samples must be consecutive; a
+        gap discards the partial database. Samples before the next multiple of N_k (at a
+        start mid-stream, after a gap or a discard) go into no database and are counted in
+        ``unaligned_samples``; samples already recorded (a replayed chunk) are skipped and
+        counted in ``repeated_samples``.
         """
         x = finite_vector(x, "database x")
         y = finite_vector(y, "database y", length=x.shape[0])
+        first = int(first_sample_index)
+        n_k = self.database_size
         done: list[Database] = []
-        if self._db_first is None:            # after a discard: the next samples start a database
-            self._db_first = first_sample_index
-        expected = self._db_first + self._db_fill
-        if first_sample_index < expected:
+        if self._next_record is not None and first < self._next_record:
             # Replayed history (transient_local to a late reader): keep only what is new.
-            skip = expected - first_sample_index
+            skip = self._next_record - first
             self.repeated_samples += min(skip, x.shape[0])
             if skip >= x.shape[0]:
                 return done
-            x, y, first_sample_index = x[skip:], y[skip:], expected
-        if first_sample_index != expected:
-            self._db_fill = 0
-            self._db_first = first_sample_index
+            x, y, first = x[skip:], y[skip:], self._next_record
+        elif self._next_record is not None and first != self._next_record:
+            self._db_fill = 0                       # a gap: no database spans it
         i = 0
         while i < x.shape[0]:
-            take = min(self.database_size - self._db_fill, x.shape[0] - i)
+            k = first + i
+            if self._db_fill == 0 and k % n_k:      # wait for the next database boundary
+                take = min(n_k - k % n_k, x.shape[0] - i)
+                self.unaligned_samples += take
+                i += take
+                continue
+            take = min(n_k - self._db_fill, x.shape[0] - i)
             self._db_x[self._db_fill:self._db_fill + take] = x[i:i + take]
             self._db_y[self._db_fill:self._db_fill + take] = y[i:i + take]
             self._db_fill += take
             i += take
-            if self._db_fill == self.database_size:
-                done.append(Database(self._db_index, self._db_first, self._db_x.copy(), self._db_y.copy()))
-                self._db_ends[self._db_index] = self._db_first + self.database_size
-                self._db_ends.pop(self._db_index - 64, None)
-                self._db_index += 1
-                self._db_first += self.database_size
+            if self._db_fill == n_k:
+                db_first = first + i - n_k
+                done.append(Database(db_first // n_k, db_first, self._db_x.copy(), self._db_y.copy()))
                 self._db_fill = 0
+        self._next_record = first + x.shape[0]
         return done

@@ -61,7 +61,23 @@ def test_databases_tile_the_samples_and_never_span_a_gap():
     assert comp.record(225, np.zeros(25), np.zeros(25)) == []   # replayed chunk: ignored
     assert comp.repeated_samples == 25
     done = comp.record(300, np.zeros(100), np.zeros(100))      # 250..299 lost: partial database dropped
-    assert [(d.index, d.first_sample_index) for d in done] == [(2, 300)]
+    assert [(d.index, d.first_sample_index) for d in done] == [(3, 300)]   # index = first sample / N_k
+
+
+def test_databases_start_at_multiples_of_n_k_after_a_late_start_a_gap_or_a_discard():
+    # A compensator started mid-stream (e.g. restarted) numbers databases as its predecessor.
+    comp = make(n_k=100)
+    done = comp.record(150, np.zeros(150), np.zeros(150))    # 150..199 wait for the boundary
+    assert [(d.index, d.first_sample_index) for d in done] == [(2, 200)] and comp.unaligned_samples == 50
+    assert comp.database_end(2) == 300 and comp.database_end(-1) is None
+    comp.record(310, np.zeros(40), np.zeros(40))              # gap 300..309: 310..349 unaligned
+    assert comp.unaligned_samples == 90
+    done = comp.record(350, np.zeros(150), np.zeros(150))     # 350..399 wait, 400..499 fill
+    assert [(d.index, d.first_sample_index) for d in done] == [(4, 400)] and comp.unaligned_samples == 140
+    comp.record(500, np.zeros(30), np.zeros(30))
+    assert comp.discard_partial_database() == 30             # e.g. a sensor silence
+    done = comp.record(530, np.zeros(170), np.zeros(170))     # consecutive, but 530..599 wait
+    assert [(d.index, d.first_sample_index) for d in done] == [(6, 600)] and comp.unaligned_samples == 210
 
 
 def test_non_finite_desired_is_held_and_limits_hold():
