@@ -13,6 +13,7 @@ import pytest
 from loop_fixture import SETTINGS, run_loop_and_read_bag
 from piezo_analysis.run_loop import Restart
 from piezo_analysis.tracking_report import report_from_bag
+from piezo_hysteresis.metrics import nrmse
 
 DURATION = SETTINGS["duration"]
 N_K = SETTINGS["database_size"]
@@ -58,10 +59,14 @@ def test_databases_keep_their_numbers_and_weights_resume(restarted_run):
 def test_tracking_stays_compensated_through_the_restart(restarted_run):
     bag, _ = restarted_run
     report = report_from_bag(bag, "x", N_K, seed=0)
-    factor = report.nrmse_uncompensated(3) / report.nrmse(3)
-    error = (report.y - report.y_desired)[: len(report.y) // N_K * N_K].reshape(-1, N_K)
-    rmse_mv = 1e3 * np.sqrt(np.mean(error ** 2, axis=1))
-    print(f"NRMSE from database 3 with a compensator restart: {report.nrmse(3):.5f} vs uncompensated "
-          f"{report.nrmse_uncompensated(3):.5f} (factor {factor:.1f}); RMSE per database [mV] {np.round(rmse_mv, 1)}")
+    # From database 3 on, over the samples that were measured (see the test above).
+    measured = np.isfinite(report.y) & (np.arange(report.y.size) >= 3 * N_K)
+    compensated = nrmse(report.y_desired[measured], report.y[measured])
+    uncompensated = nrmse(report.y_desired[measured], report.y_uncompensated[measured])
+    error = (report.y - report.y_desired)[: report.y.size // N_K * N_K].reshape(-1, N_K)
+    rmse_mv = 1e3 * np.sqrt(np.nanmean(error ** 2, axis=1))
+    print(f"NRMSE from database 3 with a compensator restart: {compensated:.5f} vs uncompensated "
+          f"{uncompensated:.5f} (factor {uncompensated / compensated:.1f}); RMSE per database [mV] "
+          f"{np.round(rmse_mv, 1)}")
     # The same bar as the uninterrupted loop (test_system_loop.py).
-    assert factor > 5.0
+    assert uncompensated / compensated > 5.0
