@@ -17,7 +17,6 @@ import collections
 import json
 import pathlib
 
-import numpy as np
 from pyinstrument import Profiler
 
 from piezo_analysis.closed_loop import run_closed_loop
@@ -25,17 +24,14 @@ from piezo_analysis.experiment import default_structure, trajectory
 from piezo_hysteresis import RecursiveIdentifier
 from piezo_hysteresis.compensator import FeedforwardCompensator
 from piezo_hysteresis.stage import Stage
+from workloads import identified_weights, identifier_databases
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 INTERVAL_S = 2e-4
 
 
 def _identifier(structure):
-    rng = np.random.default_rng(3)
-    databases = []
-    for _ in range(27):
-        x = np.cumsum(rng.normal(0, 0.05, 4000)).clip(-2.7, 2.7)
-        databases.append((x, 1.1 * x + 0.1 * np.tanh(x)))
+    databases = identifier_databases(27)
     identifier = RecursiveIdentifier(structure, 7)
     for i, (x, y) in enumerate(databases[:7]):      # fill the window first
         identifier.add_database(x, y, i * 4000)
@@ -48,12 +44,8 @@ def _identifier(structure):
 
 def _compensator(structure):
     y_d = trajectory("B", 1, 10.0)
-    rec = run_closed_loop(trajectory("B", 0, 8.0), Stage(seed=0)["x"],
-                          FeedforwardCompensator(structure, 4 / 3, (-7.5, 7.5), 1000, 1e-3),
-                          RecursiveIdentifier(structure, 7))
-    weights = [r.weights for r in rec.results if r.ok][-1]
     compensator = FeedforwardCompensator(structure, 4 / 3, (-7.5, 7.5), 1000)
-    compensator.offer_weights(weights)
+    compensator.offer_weights(identified_weights(structure))
 
     def work():
         for k in range(0, y_d.shape[0], 10):

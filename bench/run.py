@@ -32,6 +32,7 @@ from piezo_hysteresis.qp import WarmStartedQP
 from piezo_hysteresis.regressor import DatabaseMatrices, regressor
 from piezo_hysteresis.stage import Stage
 from piezo_hysteresis.transform import invert_play_parameters
+from workloads import identified_weights, identifier_databases
 
 HERE = pathlib.Path(__file__).resolve().parent
 
@@ -47,15 +48,6 @@ def machine():
     return {"cpu": cpu, "cores": os.cpu_count(), "python": platform.python_version(), "numpy": np.__version__,
             "date": datetime.date.today().isoformat(), "command": "make bench",
             "blas_threads": os.environ.get("OPENBLAS_NUM_THREADS", "unset")}
-
-
-def identified_weights(structure, seed=0):
-    """Realistic weights: identified from 8 s of set B on the simulated stage."""
-    y_d = trajectory("B", seed, 8.0)
-    rec = run_closed_loop(y_d, Stage(seed=seed)["x"],
-                          FeedforwardCompensator(structure, 4 / 3, (-7.5, 7.5), 1000, 1e-3),
-                          RecursiveIdentifier(structure, 7))
-    return [r.weights for r in rec.results if r.ok][-1]
 
 
 # ------------------------------------------------------------------ 1. compensator step
@@ -211,12 +203,9 @@ def bench_qp(structure, problems):
 
 
 def bench_identifier_step(structure, repeats):
-    rng = np.random.default_rng(3)
     ident = RecursiveIdentifier(structure, 7)
     times = []
-    for i in range(repeats + 7):
-        x = np.cumsum(rng.normal(0, 0.05, 4000)).clip(-2.7, 2.7)
-        y = 1.1 * x + 0.1 * np.tanh(x)
+    for i, (x, y) in enumerate(identifier_databases(repeats + 7)):
         t0 = time.perf_counter()
         ident.add_database(x, y, i * 4000)
         if i >= 7:
@@ -395,69 +384,61 @@ def write_markdown(results, path):
     path.write_text("\n".join(lines))
 
 
+def _memory(quick):
+    sys.path.insert(0, str(HERE))
+    from memory import measure as measure_memory    # noqa: E402  (bench helper)
+    return measure_memory(60.0 if quick else 600.0, 5.0)
+
+
+def _qp(structure, quick):
+    out = {}
+    for n_k in (1000, 4000):
+        problems = recorded_qps(structure, n_k, 12.0 if quick else 40.0)
+        out[f"Nk{n_k}"] = {"problems": len(problems), "solvers": bench_qp(structure, problems)}
+    return out
+
+
+#: Every item in the order `make bench` runs them: (label, {result key: measure(structure, quick)}).
+ITEMS = {
+    "profile": ("profile", {"profile": lambda s, q: run_profiles(s)}),
+    "compensator": ("1. compensator step", {"compensator": lambda s, q: bench_compensator(
+        identified_weights(s), 2 if q else 7, 2000 if q else 10000)}),
+    "regressor": ("2. regressor and the identifier step", {
+        "regressor": lambda s, q: bench_regressor(s, 2 if q else 7),
+        "identifier_step": lambda s, q: bench_identifier_step(s, 2 if q else 7)}),
+    "qp": ("3. QP solvers", {"qp": _qp}),
+    "offline": ("5. offline experiment", {"offline": lambda s, q: bench_offline(1 if q else 3, 10.0 if q else 60.0)}),
+    "diagnosis": ("6. diagnosis", {"diagnosis": lambda s, q: bench_diagnosis(1 if q else 3)}),
+    "ros": ("4. ROS loop", {"ros": lambda s, q: bench_ros(15.0 if q else 60.0, (5,) if q else ROS_RATES)}),
+    "memory": ("7. memory over 10 simulated minutes", {"memory": lambda s, q: _memory(q)}),
+}
+ROS_ITEMS = ("ros", "memory")
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="fewer repeats (for a smoke test)")
     ap.add_argument("--skip-ros", action="store_true")
-    ap.add_argument("--only", nargs="+", choices=("profile", "regressor", "ros", "diagnosis", "memory"),
+    ap.add_argument("--only", nargs="+", choices=tuple(ITEMS),
                     help="run only these items and merge them into the existing bench/results.json")
     args = ap.parse_args()
+    structure = default_structure()
     if args.only:
         results = json.loads((HERE / "results.json").read_text())
-        structure = default_structure()
-        if "profile" in args.only:
-            print("profile", flush=True)
-            results["profile"] = run_profiles(structure)
-        if "regressor" in args.only:
-            print("2. regressor and the identifier step", flush=True)
-            results["regressor"] = bench_regressor(structure, 1 if args.quick else 7)
-            results["identifier_step"] = bench_identifier_step(structure, 2 if args.quick else 7)
-        if "ros" in args.only:
-            print("4. ROS loop", flush=True)
-            results["ros"] = bench_ros(15.0 if args.quick else 60.0, (5,) if args.quick else ROS_RATES)
-        if "diagnosis" in args.only:
-            print("6. diagnosis", flush=True)
-            results["diagnosis"] = bench_diagnosis(1 if args.quick else 3)
-        if "memory" in args.only:
-            print("7. memory over 10 simulated minutes", flush=True)
-            sys.path.insert(0, str(HERE))
-            from memory import measure as measure_memory    # noqa: E402  (bench helper)
-            results["memory"] = measure_memory(60.0 if args.quick else 600.0, 5.0)
+        names = [n for n in ITEMS if n in args.only]
+    else:
+        results = {"machine": machine()}
+        names = [n for n in ITEMS if not (args.skip_ros and n in ROS_ITEMS)]
+    for name in names:
+        label, measures = ITEMS[name]
+        print(label, flush=True)
+        for key, measure in measures.items():
+            results[key] = measure(structure, args.quick)
+    if args.only:
         # One line per item, the newest measurement's.
         added = [a for a in results.get("added", []) if not set(a["items"]) <= set(args.only)]
         results["added"] = added + [{"items": args.only, "date": machine()["date"],
                                      "command": "python bench/run.py --only " + " ".join(args.only)}]
-        (HERE / "results.json").write_text(json.dumps(results, indent=1))
-        write_markdown(results, HERE.parent / "BENCHMARKS.md")
-        print((HERE.parent / "BENCHMARKS.md").read_text())
-        return
-    repeats = 2 if args.quick else 7
-    structure = default_structure()
-    weights = identified_weights(structure)
-    results = {"machine": machine()}
-    print("profile", flush=True)
-    results["profile"] = run_profiles(structure)
-    print("1. compensator step", flush=True)
-    results["compensator"] = bench_compensator(weights, repeats, 2000 if args.quick else 10000)
-    print("2. regressor", flush=True)
-    results["regressor"] = bench_regressor(structure, repeats)
-    print("3. QP solvers", flush=True)
-    results["qp"] = {}
-    for n_k in (1000, 4000):
-        problems = recorded_qps(structure, n_k, 12.0 if args.quick else 40.0)
-        results["qp"][f"Nk{n_k}"] = {"problems": len(problems), "solvers": bench_qp(structure, problems)}
-    results["identifier_step"] = bench_identifier_step(structure, repeats)
-    print("5. offline experiment", flush=True)
-    results["offline"] = bench_offline(1 if args.quick else 3, 10.0 if args.quick else 60.0)
-    print("6. diagnosis", flush=True)
-    results["diagnosis"] = bench_diagnosis(1 if args.quick else 3)
-    if not args.skip_ros:
-        print("4. ROS loop", flush=True)
-        results["ros"] = bench_ros(15.0 if args.quick else 60.0, (5,) if args.quick else ROS_RATES)
-        print("7. memory over 10 simulated minutes", flush=True)
-        sys.path.insert(0, str(HERE))
-        from memory import measure as measure_memory    # noqa: E402  (bench helper)
-        results["memory"] = measure_memory(60.0 if args.quick else 600.0, 5.0)
     (HERE / "results.json").write_text(json.dumps(results, indent=1))
     write_markdown(results, HERE.parent / "BENCHMARKS.md")
     print((HERE.parent / "BENCHMARKS.md").read_text())
