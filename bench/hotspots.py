@@ -87,7 +87,8 @@ def profile(name, structure, out_dir: pathlib.Path, top=5):
     totals: collections.Counter = collections.Counter()
     _self_times(session.root_frame(), totals)
     duration = session.duration
-    return {"duration_s": duration, "tree": str((out_dir / f"{name}.txt").relative_to(ROOT)),
+    tree = (out_dir / f"{name}.txt").resolve()
+    return {"duration_s": duration, "tree": str(tree.relative_to(ROOT) if tree.is_relative_to(ROOT) else tree),
             "top_self": [{"function": k, "seconds": v, "share": v / duration} for k, v in totals.most_common(top)]}
 
 
