@@ -3,7 +3,8 @@
 
 For each run: samples missing in the bag, latency desired -> command and command -> measured
 for chunks with the same first index (as the recorder received them, so both include one
-hop to the recorder), and the CPU share of every node process over the middle of the run.
+hop to the recorder), and the CPU share of every node process over 60 % of the run from the
+planner's first sample.
 Usage (inside `source env.sh`): python bench/chunk_size.py [SECONDS [CHUNK ...]]
 """
 import os

@@ -64,7 +64,6 @@ class CompensatorNode(Node):
         self.unpaired_measurements = 0
         self.rejected_measurements = 0
         self.databases_published = 0
-        self.command_chunks = 0
         self.rejected_weights = 0
         self.stale_weights = 0
         self.weights_database = -1     # database index of the newest weights accepted
@@ -103,7 +102,6 @@ class CompensatorNode(Node):
         out.header.stamp = now.to_msg()
         out.header.frame_id = self.frame_id
         self.command_pub.publish(out)
-        self.command_chunks += 1
 
     def _ring(self, first: int, count: int) -> np.ndarray:
         """Positions of samples first..first+count-1 in the command history (any uint64 index)."""
@@ -159,7 +157,7 @@ class CompensatorNode(Node):
                                    f"{self.weights_database} are newer", throttle_duration_sec=5.0)
             return
         apply_at = None
-        if self.weights_delay >= 0 and self.command_chunks:
+        if self.weights_delay >= 0 and self.core.next_sample_index > 0:
             # Weights that arrive before the first command (a compensator started or restarted
             # after the identifier published) are used from the first sample on.
             end = self.core.database_end(msg.database_index)
