@@ -7,6 +7,7 @@ import numpy as np
 
 from ._checks import ModelError, finite_scalar, finite_vector
 from .inverse import InverseModel
+from .state import OperatorState
 from .structure import ModelStructure
 from .weights import MPIWeights
 
@@ -19,6 +20,7 @@ class Database:
     first_sample_index: int
     x: np.ndarray
     y: np.ndarray
+    initial_state: OperatorState | None = None   # operator state before x[0] (None: unknown)
 
 
 class FeedforwardCompensator:
@@ -60,13 +62,15 @@ class FeedforwardCompensator:
         self.held_samples = 0
         self.late_weights = 0
         self.repeated_samples = 0
-        self._queued: tuple[int, MPIWeights] | None = None
+        self._queued: tuple[int, MPIWeights, int] | None = None
+        self.weights_label = -1          # label of the weights in effect (-1: nominal gain)
         self.unaligned_samples = 0
         self._next_command = 0          # sample index of the next command
         self._db_x = np.empty(self.database_size)
         self._db_y = np.empty(self.database_size)
         self._db_fill = 0               # samples in the database being filled
         self._next_record: int | None = None   # sample index expected next by record()
+        self._boundary_states: dict[int, OperatorState] = {}   # database index -> state before its first sample
 
     @property
     def next_sample_index(self) -> int:
@@ -82,7 +86,7 @@ class FeedforwardCompensator:
         return self.inverse.x_limits
 
     # weights ------------------------------------------------------------------
-    def offer_weights(self, weights: MPIWeights, apply_at: int | None = None) -> str | None:
+    def offer_weights(self, weights: MPIWeights, apply_at: int | None = None, label: int = -1) -> str | None:
         """Queue ``weights`` for the sample ``apply_at`` (or the next sample); returns the reason if refused.
 
         Checked now: structure equal to this compensator's, every value finite (done on
@@ -90,7 +94,9 @@ class FeedforwardCompensator:
         the current ones in place. Accepted weights take effect exactly at sample
         ``apply_at`` -- a fixed point in the sample stream, so that a run does not depend on
         how long the weights took to arrive -- or at the next sample when that has passed
-        (counted in ``late_weights``). A newer offer replaces a queued one.
+        (counted in ``late_weights``). A newer offer replaces a queued one. ``label`` (the
+        node passes the database index) is reported by :attr:`weights_label` while they are
+        in effect.
         """
         problem = weights.structure.mismatch(self.structure)
         if problem is not None:
@@ -101,13 +107,14 @@ class FeedforwardCompensator:
         if apply_at is None or apply_at <= self._next_command:
             if apply_at is not None and apply_at < self._next_command:
                 self.late_weights += 1
-            self._swap(weights)
+            self._swap(weights, label)
         else:
-            self._queued = (int(apply_at), weights)
+            self._queued = (int(apply_at), weights, int(label))
         return None
 
-    def _swap(self, weights: MPIWeights) -> None:
+    def _swap(self, weights: MPIWeights, label: int) -> None:
         self.inverse.set_weights(weights)
+        self.weights_label = label
         self.compensating = True
         self.weights_swaps += 1
         self._queued = None
@@ -140,10 +147,16 @@ class FeedforwardCompensator:
         start = 0
         while start < x.shape[0]:
             # S⁻¹[y_d] is stateless: evaluate it for the chunk up to the next weight swap at once.
-            end = x.shape[0]
+            k = self._next_command + start
+            if k % self.database_size == 0:
+                # Database k / N_k starts here: keep the state the identifier will start it from.
+                self._boundary_states[k // self.database_size] = self.inverse.state
+                while len(self._boundary_states) > 16:
+                    del self._boundary_states[min(self._boundary_states)]
+            end = min(x.shape[0], start + self.database_size - k % self.database_size)
             if self._queued is not None:
                 if self._queued[0] <= self._next_command + start:
-                    self._swap(self._queued[1])
+                    self._swap(self._queued[1], self._queued[2])
                 else:
                     end = min(end, self._queued[0] - self._next_command)
             part = slice(start, end)
@@ -160,9 +173,52 @@ class FeedforwardCompensator:
         self._next_command += x.shape[0]
         return x
 
-    def resync(self, next_sample_index: int) -> None:
-        """Continue at another sample index after lost or repeated desired samples (state kept)."""
-        self._next_command = int(next_sample_index)
+    def skip_to(self, next_sample_index: int, max_hold: int = 60_000) -> int:
+        """Continue at a later sample index after desired samples that never came.
+
+        The amplifier holds its input through samples it gets no command for, so the
+        operator state is advanced through them with the last command held (at most
+        ``max_hold`` samples: beyond a minute creep has settled to float precision, as in the
+        simulated stage). Returns the number of samples skipped.
+        """
+        index = int(next_sample_index)
+        if index < self._next_command:
+            raise ModelError(f"cannot skip back from sample {self._next_command} to {index}")
+        skipped = index - self._next_command
+        self.inverse.hold_for(min(skipped, int(max_hold)))
+        self._next_command = index
+        return skipped
+
+    # restart handover ------------------------------------------------------------
+    @property
+    def last_command(self) -> float:
+        """The command of the last sample [V] (what the amplifier holds if no more come)."""
+        return self.inverse.last_command
+
+    @property
+    def operator_state(self) -> OperatorState:
+        """Forward operator state after the last command (weight-independent; see OperatorState)."""
+        return self.inverse.state
+
+    def resume(self, next_sample_index: int, state: OperatorState, last_command: float,
+               weights: MPIWeights | None = None, weights_label: int = -1) -> str | None:
+        """Take over from a predecessor that commanded samples up to ``next_sample_index - 1``.
+
+        Only before this compensator's first command. The inverse continues from the
+        predecessor's operator state and last command, so its hysteresis memory is the
+        stage's (a relaxed start would be wrong for every play operator whose threshold the
+        trajectory never crosses again). ``weights`` (the ones in effect) are offered as by
+        :meth:`offer_weights`; returns the reason if they are refused (the state is taken
+        either way).
+        """
+        if self._next_command != 0 or self._next_record is not None:
+            raise ModelError("resume() is only possible before the first command")
+        index = int(next_sample_index)
+        if index < 0:
+            raise ModelError(f"sample index {index} is negative")
+        self.inverse.resume(state, last_command)
+        self._next_command = index
+        return None if weights is None else self.offer_weights(weights, label=weights_label)
 
     # databases ----------------------------------------------------------------
     def record(self, first_sample_index: int, x: np.ndarray, y: np.ndarray) -> list[Database]:
@@ -206,7 +262,9 @@ class FeedforwardCompensator:
             i += take
             if self._db_fill == n_k:
                 db_first = first + i - n_k
-                done.append(Database(db_first // n_k, db_first, self._db_x.copy(), self._db_y.copy()))
+                index = db_first // n_k
+                done.append(Database(index, db_first, self._db_x.copy(), self._db_y.copy(),
+                                     self._boundary_states.pop(index, None)))
                 self._db_fill = 0
         self._next_record = first + x.shape[0]
         return done

@@ -96,6 +96,45 @@ class InverseModel:
         else:
             self._install(weights, self.state.play)
 
+    def resume(self, state: OperatorState, last_command: float) -> None:
+        """Continue from a forward operator state another inverse left (a restart's handover).
+
+        ``state`` is the forward state after the actuator received ``last_command``; it does
+        not depend on the weights, so it fits whatever weights are installed now. The next
+        command is slew-limited from ``last_command``: the amplifier has been holding it.
+        """
+        state = state.copy().check(self.structure)
+        x = finite_scalar(last_command, "last command")
+        if self.x_limits is not None and not self.x_limits[0] <= x <= self.x_limits[1]:
+            raise ModelError(f"last command {x} V is outside the command range {self.x_limits}")
+        self._q = self._t_matrix @ state.play
+        self._creep[:] = state.creep.reshape(-1)
+        self.last_command = x
+
+    def hold_for(self, samples: int) -> None:
+        """Advance the state through ``samples`` samples of the last command held (an actuator
+        holding its input through missing commands).
+
+        The play states do not move under a constant input that they have already seen. Each
+        creep element outside its dead zone decays geometrically towards ``x -/+ r``:
+        ``y_K(k+n) = T + (1 - g)^n (y_K(k) - T)`` with ``T = x - r sign(x - y_K(k))``, the
+        closed form of ERRATA item 3's recursion for a constant input (0 <= g <= 1 keeps
+        every element on its side of T), so a long hold costs one step.
+        """
+        n = int(samples)
+        if n < 0:
+            raise ModelError(f"cannot hold for {n} samples")
+        if n == 0:
+            return
+        x = self.last_command
+        self._q = self._follow(x, self._q)
+        creep = self._creep
+        offset = x - creep
+        outside = np.abs(offset) > self._creep_r
+        target = x - np.sign(offset) * self._creep_r
+        decay = np.power(1.0 - self._creep_g, n)
+        creep[outside] = (target + decay * (creep - target))[outside]
+
     # per sample -------------------------------------------------------------------
     def superposed(self, y_desired) -> np.ndarray:
         """S⁻¹[y_d] for one value or a whole chunk (stateless, so it can be done ahead).

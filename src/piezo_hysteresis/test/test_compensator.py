@@ -117,3 +117,19 @@ def test_commands_never_leave_the_range_nor_exceed_the_slew_rate(seed, y_d, scal
     assert np.all(np.isfinite(x))
     assert x.min() >= lo and x.max() <= hi
     assert np.all(np.abs(np.diff(np.concatenate([[min(max(0.0, lo), hi)], x]))) <= step * (1 + 1e-12) + 1e-15)
+
+
+def test_databases_carry_the_operator_state_before_their_first_sample(rng):
+    """The state the identifier needs to start a database after a gap: the regressor's over
+    every command from the start."""
+    from piezo_hysteresis.regressor import regressor
+    comp = make(n_k=100)
+    comp.offer_weights(random_weights(rng))
+    y_d = np.sin(np.linspace(0, 12, 450)) * 3
+    x = np.concatenate([comp.command(y_d[i:i + 7]) for i in range(0, 450, 7)])
+    databases = comp.record(0, x, np.zeros_like(x))
+    assert [d.index for d in databases] == [0, 1, 2, 3]
+    for d in databases:
+        _, expected = regressor(STRUCTURE, x[:d.first_sample_index], np.zeros(d.first_sample_index))
+        np.testing.assert_allclose(d.initial_state.play, expected.play, atol=1e-12)
+        np.testing.assert_allclose(d.initial_state.creep, expected.creep, atol=1e-12)

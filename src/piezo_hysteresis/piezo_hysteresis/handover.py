@@ -1,0 +1,162 @@
+"""The compensator's handover record: a memory-mapped file that outlives a crash.
+
+A compensator killed mid-run leaves the stage holding its last input, and the stage's
+hysteresis memory lives on in the play and creep operators. The forward operator state
+(:class:`~piezo_hysteresis.state.OperatorState`) depends on the command history alone, so
+the compensator writes it, with the last command, the sample index and the weights in
+effect, after every command chunk. Writes go into a ``MAP_SHARED`` mapping: what a killed
+process wrote stays in the kernel's page cache and reaches the file, and no write costs a
+system call. Two slots alternate and a header field names the complete one, so a kill in
+the middle of a write leaves the previous record intact. A clean shutdown marks the file
+closed: only a compensator that died leaves a record to resume from.
+
+Not a substitute for DDS durability (the predecessor's publishers die with it): it is
+what makes a restart independent of whether DDS hands the new process the planner's
+history, which Fast DDS does not always do for late-joining readers
+(eProsima/Fast-DDS#3822).
+"""
+from __future__ import annotations
+
+import os
+import pathlib
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from ._checks import ModelError
+from .state import OperatorState
+from .structure import ModelStructure
+from .weights import MPIWeights
+
+MAGIC = b"PIEZOCK1"
+
+
+HEADER = np.dtype([("magic", "S8"), ("axis", "S8"), ("n_play", "<u4"), ("n_superposition", "<u4"),
+                   ("n_creep", "<u4"), ("n_eigenvalues", "<u4"), ("sample_time", "<f8"),
+                   ("thresholds_sum", "<f8"), ("active", "<u4"), ("closed", "<u4")])
+
+
+def _dtype(structure: ModelStructure) -> np.dtype:
+    s = structure
+    slot = np.dtype([("next_sample_index", "<u8"), ("last_command", "<f8"), ("written_ns", "<i8"),
+                     ("weights_database", "<i8"), ("play_state", "<f8", (s.n_play,)),
+                     ("creep_state", "<f8", (s.n_creep, s.n_eigenvalues)),
+                     ("play_weights", "<f8", (s.n_play,)), ("superposition_weights", "<f8", (s.n_superposition,)),
+                     ("creep_weights", "<f8", (s.n_creep,))])
+    return np.dtype([("header", HEADER), ("slots", slot, (2,))])
+
+
+def _thresholds_sum(structure: ModelStructure) -> float:
+    """A fingerprint of the thresholds: a record of another structure must not be resumed."""
+    return float(np.sum(structure.play_thresholds) + np.sum(structure.superposition_thresholds)
+                 + np.sum(structure.creep_thresholds) + np.sum(structure.creep_gains))
+
+
+@dataclass(frozen=True)
+class Handover:
+    """What a predecessor left: it had commanded samples up to ``next_sample_index - 1``."""
+
+    next_sample_index: int
+    last_command: float
+    state: OperatorState
+    weights: MPIWeights | None      # the weights in effect (None: still the nominal gain)
+    weights_database: int           # their database index (-1 with None)
+    age_s: float                    # wall seconds since the record was written
+
+
+class HandoverWriter:
+    """Writes a :class:`Handover` record after every command chunk (a few microseconds).
+
+    Creating the writer replaces any record at ``path`` (read it first with
+    :func:`read_handover`).
+    """
+
+    def __init__(self, path: str | os.PathLike, structure: ModelStructure, axis: str):
+        self.path = pathlib.Path(path)
+        self.structure = structure
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        self._map = np.memmap(self.path, dtype=_dtype(structure), mode="w+", shape=(1,))
+        h = self._map["header"]
+        h["magic"], h["axis"] = MAGIC, axis.encode()
+        h["n_play"], h["n_superposition"] = structure.n_play, structure.n_superposition
+        h["n_creep"], h["n_eigenvalues"] = structure.n_creep, structure.n_eigenvalues
+        h["sample_time"], h["thresholds_sum"] = structure.sample_time, _thresholds_sum(structure)
+        h["active"], h["closed"] = 0, 1            # no complete record yet
+        self._slots = self._map["slots"][0]
+        self._header = self._map["header"]
+        self._map.flush()
+
+    def write(self, next_sample_index: int, last_command: float, state: OperatorState,
+              weights: MPIWeights | None, weights_database: int) -> None:
+        target = 1 - int(self._header["active"][0]) if not self._header["closed"][0] else 0
+        slot = self._slots[target]
+        slot["next_sample_index"] = next_sample_index
+        slot["last_command"] = last_command
+        slot["written_ns"] = time.time_ns()
+        slot["play_state"] = state.play
+        slot["creep_state"] = state.creep
+        slot["weights_database"] = weights_database if weights is not None else -1
+        if weights is not None:
+            slot["play_weights"] = weights.play
+            slot["superposition_weights"] = weights.superposition
+            slot["creep_weights"] = weights.creep
+        # The slot is complete before the header points at it (one process, program order).
+        self._header["active"] = target
+        self._header["closed"] = 0
+
+    def close(self) -> None:
+        """Mark the record as ended cleanly (nothing to resume) and unmap it."""
+        if self._map is None:
+            return
+        self._header["closed"] = 1
+        self._map.flush()
+        self._map = None
+
+
+def read_handover(path: str | os.PathLike, structure: ModelStructure, axis: str,
+                  max_age_s: float) -> tuple[Handover | None, str]:
+    """The record at ``path`` if a predecessor on this axis and structure died less than
+    ``max_age_s`` ago; otherwise None. The string says why (for the log).
+
+    Never raises for a bad file: a missing, foreign, truncated or stale record means a
+    start without handover.
+    """
+    path = pathlib.Path(path)
+    if not path.is_file():
+        return None, f"no handover record at {path}"
+    raw = path.read_bytes()
+    if len(raw) < HEADER.itemsize:
+        return None, f"{path} is {len(raw)} bytes: not a handover record"
+    h = np.frombuffer(raw[:HEADER.itemsize], dtype=HEADER)[0]
+    if bytes(h["magic"]) != MAGIC:
+        return None, f"{path} is not a handover record"
+    if bytes(h["axis"]).decode(errors="replace") != axis:
+        return None, f"{path} belongs to axis {bytes(h['axis']).decode(errors='replace')!r}, not {axis!r}"
+    if (h["n_play"], h["n_superposition"], h["n_creep"], h["n_eigenvalues"]) != (
+            structure.n_play, structure.n_superposition, structure.n_creep, structure.n_eigenvalues) \
+            or h["sample_time"] != structure.sample_time or h["thresholds_sum"] != _thresholds_sum(structure):
+        return None, f"{path} was written for another model structure"
+    dtype = _dtype(structure)
+    if len(raw) != dtype.itemsize:
+        return None, f"{path} is {len(raw)} bytes, a record of this model structure is {dtype.itemsize}"
+    record = np.frombuffer(raw, dtype=dtype)[0]
+    if h["closed"]:
+        return None, f"{path}: the previous compensator ended cleanly"
+    slot = record["slots"][int(h["active"]) & 1]
+    age = (time.time_ns() - int(slot["written_ns"])) * 1e-9
+    if not 0.0 <= age <= max_age_s:
+        return None, f"{path} was written {age:.1f} s ago (resume only within {max_age_s} s)"
+    try:
+        state = OperatorState(np.array(slot["play_state"]), np.array(slot["creep_state"])).check(structure)
+        weights = None
+        if int(slot["weights_database"]) >= 0:
+            weights = MPIWeights(structure, np.array(slot["play_weights"]),
+                                 np.array(slot["superposition_weights"]), np.array(slot["creep_weights"]))
+    except (ModelError, ValueError) as exc:
+        return None, f"{path}: unusable record ({exc})"
+    last = float(slot["last_command"])
+    if not np.isfinite(last):
+        return None, f"{path}: unusable record (last command {last})"
+    return Handover(int(slot["next_sample_index"]), last, state, weights,
+                    int(slot["weights_database"]) if weights is not None else -1, age), "resumed"

@@ -1,0 +1,140 @@
+"""Restart handover: a compensator that resumes from its predecessor's record commands what the
+predecessor would have, and the record survives a kill in the middle of a write."""
+import numpy as np
+import pytest
+
+from piezo_hysteresis import ModelError, paper_structure
+from piezo_hysteresis.handover import HandoverWriter, read_handover
+from piezo_hysteresis.compensator import FeedforwardCompensator
+from piezo_hysteresis.inverse import InverseModel
+from piezo_hysteresis.operators import creep_step
+
+from conftest import STRUCTURE, random_weights, segments_signal
+
+LIMITS = (-5.0, 5.0)
+Y_D = segments_signal([(3.0, 200, 50), (-2.5, 300, 80), (1.0, 150, 300), (2.0, 100, 40)])
+
+
+def make():
+    return FeedforwardCompensator(STRUCTURE, 2.0, LIMITS, 100, slew_rate=500.0)
+
+
+def record_of(comp, path):
+    writer = HandoverWriter(path, STRUCTURE, "x")
+    writer.write(comp.next_sample_index, comp.last_command, comp.operator_state,
+                 comp.inverse.weights if comp.compensating else None, 7)
+    return writer
+
+
+def test_hold_for_is_the_per_sample_recursion_in_closed_form(rng):
+    inv = InverseModel(random_weights(rng), x_limits=LIMITS)
+    inv.run(Y_D[:400])
+    creep = inv.state.creep.reshape(-1).copy()
+    x = inv.last_command
+    s = STRUCTURE
+    for _ in range(5000):
+        creep = creep_step(x, creep.reshape(s.n_creep, s.n_eigenvalues), s.creep_thresholds,
+                           s.creep_gains).reshape(-1)
+    play = inv.state.play
+    inv.hold_for(5000)
+    np.testing.assert_allclose(inv.state.creep.reshape(-1), creep, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(inv.state.play, play, rtol=0, atol=1e-12)
+    with pytest.raises(ModelError):
+        inv.hold_for(-1)
+
+
+@pytest.mark.parametrize("gap", [0, 1, 250])
+def test_a_resumed_compensator_commands_what_its_predecessor_would_have(rng, tmp_path, gap):
+    weights = random_weights(rng)
+    first = make()
+    first.offer_weights(weights)
+    cut = 610
+    first.command(Y_D[:cut])
+    record_of(first, tmp_path / "x.handover")          # never closed: the process was killed
+
+    handover, why = read_handover(tmp_path / "x.handover", STRUCTURE, "x", max_age_s=60.0)
+    assert handover is not None, why
+    assert handover.next_sample_index == cut and handover.weights_database == 7
+    successor = make()
+    assert successor.resume(handover.next_sample_index, handover.state, handover.last_command,
+                            handover.weights) is None
+    assert successor.compensating
+
+    # Samples cut..cut+gap-1 got no command: the amplifier held its input through them.
+    assert first.skip_to(cut + gap) == gap and successor.skip_to(cut + gap) == gap
+    expected = first.command(Y_D[cut + gap:])
+    resumed = successor.command(Y_D[cut + gap:])
+    np.testing.assert_allclose(resumed, expected, rtol=0, atol=1e-9)
+
+    relaxed = make()
+    relaxed.offer_weights(weights)
+    relaxed.skip_to(cut + gap)
+    assert np.max(np.abs(relaxed.command(Y_D[cut + gap:]) - expected)) > 1e-3   # what the handover buys
+
+
+def test_the_first_resumed_command_is_slew_limited_from_the_held_input(rng, tmp_path):
+    first = make()
+    first.command(np.full(300, 4.0))                    # holds x = 2 V (nominal gain 2)
+    record_of(first, tmp_path / "x.handover")
+    handover, _ = read_handover(tmp_path / "x.handover", STRUCTURE, "x", 60.0)
+    successor = make()
+    successor.resume(handover.next_sample_index, handover.state, handover.last_command)
+    x = successor.command(np.array([-4.0]))
+    assert x[0] == pytest.approx(2.0 - 0.5)           # 500 V/s at 1 kHz from 2 V, not from 0 V
+
+
+def test_a_kill_during_a_write_leaves_the_previous_record(rng, tmp_path, monkeypatch):
+    comp = make()
+    comp.command(Y_D[:200])
+    writer = record_of(comp, tmp_path / "x.handover")
+    comp.command(Y_D[200:300])
+    # The next write dies after filling half its slot: the header still names the old one.
+    target = 1 - int(writer._header["active"][0])
+    writer._slots[target]["next_sample_index"] = 300
+    writer._slots[target]["play_state"] = np.nan
+    handover, why = read_handover(tmp_path / "x.handover", STRUCTURE, "x", 60.0)
+    assert handover is not None and handover.next_sample_index == 200, why
+    writer.write(comp.next_sample_index, comp.last_command, comp.operator_state, None, -1)
+    assert read_handover(tmp_path / "x.handover", STRUCTURE, "x", 60.0)[0].next_sample_index == 300
+
+
+def test_records_that_must_not_be_resumed_are_refused_with_a_reason(rng, tmp_path):
+    path = tmp_path / "x.handover"
+    assert read_handover(path, STRUCTURE, "x", 60.0) == (None, f"no handover record at {path}")
+    comp = make()
+    comp.command(Y_D[:100])
+    writer = record_of(comp, path)
+    cases = {
+        "axis 'x', not 'y'": dict(axis="y"),
+        "another model structure": dict(structure=paper_structure(5.0, -4.0, 4.0, 1e-3, n_play=6, n_superposition=7,
+                                                                   n_creep=4, n_eigenvalues=3)),
+        "resume only within": dict(max_age_s=-1.0),
+    }
+    for reason, kwargs in cases.items():
+        args = dict(structure=STRUCTURE, axis="x", max_age_s=60.0) | kwargs
+        handover, why = read_handover(path, **args)
+        assert handover is None and reason in why, why
+    writer.close()
+    handover, why = read_handover(path, STRUCTURE, "x", 60.0)
+    assert handover is None and "ended cleanly" in why
+    raw = path.read_bytes()
+    path.write_bytes(raw[:-8])
+    assert "bytes, a record of this model structure is" in read_handover(path, STRUCTURE, "x", 60.0)[1]
+    path.write_bytes(b"not a handover record, just long enough to hold a header; " * 2)
+    assert "is not a handover record" in read_handover(path, STRUCTURE, "x", 60.0)[1]
+
+
+def test_resume_only_before_the_first_command_and_from_a_valid_state(rng):
+    comp = make()
+    state = comp.operator_state
+    comp.command(np.zeros(3))
+    with pytest.raises(ModelError, match="before the first command"):
+        comp.resume(10, state, 0.0)
+    with pytest.raises(ModelError, match="outside the command range"):
+        make().resume(10, state, 9.0)
+    bad = state.copy()
+    bad.play[0] = np.nan
+    with pytest.raises(ModelError, match="not finite"):
+        make().resume(10, bad, 0.0)
+    with pytest.raises(ModelError, match="skip back"):
+        comp.skip_to(1)
