@@ -62,7 +62,8 @@ def run_closed_loop(y_desired: np.ndarray, plant: AxisPlant, compensator: Feedfo
         for database in compensator.record(k0, x, y):
             if identifier is None:
                 continue
-            result = identifier.add_database(database.x, database.y, database.first_sample_index)
+            result = identifier.add_database(database.x, database.y, database.first_sample_index,
+                                             database.initial_state)
             record.results.append(result)
             if result.ok:
                 reason = compensator.offer_weights(

@@ -120,8 +120,8 @@ class RecursiveIdentifier:
         _, self._state = regressor(self.structure, x, np.zeros_like(x), self._state)
         self._next_sample = None
 
-    def add_database(self, x: np.ndarray, y: np.ndarray, first_sample_index: int | None = None
-                     ) -> IdentificationResult:
+    def add_database(self, x: np.ndarray, y: np.ndarray, first_sample_index: int | None = None,
+                     initial_state: OperatorState | None = None) -> IdentificationResult:
         """Consume one database and solve the QP over the window.
 
         Parameters
@@ -130,7 +130,12 @@ class RecursiveIdentifier:
             Drive voltage and measured output.
         first_sample_index : int, optional
             Sample index of x[0]; a gap to the previous database re-initialises the
-            operator state (relaxed at x[0]) and says so in the result's message.
+            operator state and says so in the result's message.
+        initial_state : OperatorState, optional
+            The operator state before x[0] as the compensator tracked it. Used where the
+            carried state does not reach (the first database, or after a gap); without it
+            those start relaxed at x[0], which is wrong for every play operator whose
+            threshold the drive does not cross within the database.
 
         Raises
         ------
@@ -140,10 +145,15 @@ class RecursiveIdentifier:
         x = finite_vector(x, "database x", min_length=self.min_samples)
         y = finite_vector(y, "database y", length=x.shape[0])
         notes = []
+        if initial_state is not None:
+            initial_state = initial_state.copy().check(self.structure)
         state = self._state
         if first_sample_index is not None and self._next_sample is not None and first_sample_index != self._next_sample:
-            notes.append(f"gap: expected sample {self._next_sample}, got {first_sample_index}; state re-initialised")
-            state = OperatorState.relaxed(self.structure, float(x[0]))
+            source = "the database's" if initial_state is not None else "relaxed at x[0]"
+            notes.append(f"gap: expected sample {self._next_sample}, got {first_sample_index}; state from {source}")
+            state = initial_state if initial_state is not None else OperatorState.relaxed(self.structure, float(x[0]))
+        elif self._next_sample is None and self.n_databases_ == 0 and initial_state is not None:
+            state = initial_state      # the first database this identifier sees (maybe mid-run)
         phi, new_state = regressor(self.structure, x, y, state)
         # Commit data before solving: a failed solve must not lose the database.
         self._state = new_state

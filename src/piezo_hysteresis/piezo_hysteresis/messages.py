@@ -12,6 +12,7 @@ from ._checks import ModelError
 from .compensator import Database
 from .identifier import IdentificationResult
 from .qp import ERROR, INFEASIBLE, MAX_ITER, REJECTED, SKIPPED, SOLVED
+from .state import OperatorState
 from .structure import ModelStructure
 from .weights import MPIWeights
 
@@ -82,15 +83,29 @@ def database_to_msg(database: Database, msg, axis: str, sample_time: float, outp
     msg.output_unit = output_unit
     msg.x = _floats(database.x)
     msg.y = _floats(database.y)
+    state = database.initial_state
+    msg.initial_play_state = _floats(state.play) if state is not None else []
+    msg.initial_creep_state = _floats(state.creep.reshape(-1)) if state is not None else []
     return msg
 
 
-def database_from_msg(msg) -> Database:
+def database_from_msg(msg, structure: ModelStructure | None = None) -> Database:
+    """The database of a message; its initial operator state is read (and checked) when
+    ``structure`` is given and the message carries one."""
     x = np.asarray(msg.x, dtype=np.float64)
     y = np.asarray(msg.y, dtype=np.float64)
     if x.shape != y.shape:
         raise ModelError(f"database {msg.database_index}: x has {x.size} samples, y has {y.size}")
-    return Database(int(msg.database_index), int(msg.first_sample_index), x, y)
+    state = None
+    play, creep = np.asarray(msg.initial_play_state, dtype=np.float64), np.asarray(msg.initial_creep_state,
+                                                                                  dtype=np.float64)
+    if structure is not None and (play.size or creep.size):
+        s = structure
+        if play.size != s.n_play or creep.size != s.n_creep * s.n_eigenvalues:
+            raise ModelError(f"database {msg.database_index}: initial state has {play.size} play and {creep.size} "
+                             f"creep values, the model structure {s.n_play} and {s.n_creep * s.n_eigenvalues}")
+        state = OperatorState(play, creep.reshape(s.n_creep, s.n_eigenvalues)).check(s)
+    return Database(int(msg.database_index), int(msg.first_sample_index), x, y, state)
 
 
 def chunk_to_msg(msg, axis: str, first_sample_index: int, values, sample_time: float, final: bool = False):

@@ -174,3 +174,26 @@ def test_low_excitation_database_is_skipped(plant_data):
 def test_bad_options_raise(option, value):
     with pytest.raises(ModelError, match=option):
         RecursiveIdentifier(STRUCTURE, 2, **{option: value})
+
+
+def test_a_database_after_a_gap_starts_from_the_state_it_carries(plant_data):
+    """With the compensator's state at the database start, a gap costs the identifier nothing."""
+    from piezo_hysteresis.regressor import regressor
+    _, x, y = plant_data
+    seen_all, _ = identify(x, y, 4, window=1)
+    _, state_at_3000 = regressor(STRUCTURE, x[:3000], y[:3000])
+    after_gap = RecursiveIdentifier(STRUCTURE, 1)
+    after_gap.add_database(x[:1000], y[:1000], 0)
+    result = after_gap.add_database(x[3000:4000], y[3000:4000], 3000, state_at_3000)
+    assert "state from the database's" in result.message
+    # Equal to the solver's tolerance (warm starts differ).
+    np.testing.assert_allclose(after_gap.weights_.vector, seen_all.weights_.vector, rtol=1e-4, atol=1e-6)
+    relaxed = RecursiveIdentifier(STRUCTURE, 1)
+    relaxed.add_database(x[:1000], y[:1000], 0)
+    assert "relaxed at x[0]" in relaxed.add_database(x[3000:4000], y[3000:4000], 3000).message
+    print("relaxed after a gap: largest weight error", np.max(np.abs(relaxed.weights_.vector - seen_all.weights_.vector)))
+    assert not np.allclose(relaxed.weights_.vector, seen_all.weights_.vector, rtol=1e-2, atol=1e-3)
+    # A restarted identifier's first database may be mid-run: its state is used there too.
+    restarted = RecursiveIdentifier(STRUCTURE, 1)
+    restarted.add_database(x[3000:4000], y[3000:4000], 3000, state_at_3000)
+    np.testing.assert_allclose(restarted.weights_.vector, seen_all.weights_.vector, rtol=1e-4, atol=1e-6)

@@ -53,3 +53,23 @@ def test_database_round_trip_and_length_check():
     msg.y = msg.y[:-1]
     with pytest.raises(ModelError, match="x has 5 samples, y has 4"):
         database_from_msg(msg)
+
+
+def test_database_initial_state_round_trip_and_size_check():
+    from piezo_hysteresis.state import OperatorState
+    from conftest import STRUCTURE as S
+    state = OperatorState(np.linspace(-1, 1, S.n_play), np.arange(S.n_creep * S.n_eigenvalues, dtype=float)
+                          .reshape(S.n_creep, S.n_eigenvalues) / 10)
+    msg = database_to_msg(Database(1, 100, np.zeros(3), np.zeros(3), state), SimpleNamespace(), "x", 1e-3, "V")
+    back = database_from_msg(msg, S).initial_state
+    np.testing.assert_array_equal(back.play, state.play)
+    np.testing.assert_array_equal(back.creep, state.creep)
+    assert database_from_msg(msg).initial_state is None                 # no structure: not read
+    unknown = database_to_msg(Database(1, 100, np.zeros(3), np.zeros(3)), SimpleNamespace(), "x", 1e-3, "V")
+    assert unknown.initial_play_state == [] and database_from_msg(unknown, S).initial_state is None
+    msg.initial_creep_state = msg.initial_creep_state[:-1]
+    with pytest.raises(ModelError, match="initial state has"):
+        database_from_msg(msg, S)
+    msg.initial_creep_state = [float("nan")] * (S.n_creep * S.n_eigenvalues)
+    with pytest.raises(ModelError, match="not finite"):
+        database_from_msg(msg, S)

@@ -63,11 +63,12 @@ class IdentifierNode(Node):
             return  # replayed history (transient_local) of a database already used
         self.last_database = int(msg.database_index)
         try:
-            database = database_from_msg(msg)
+            database = database_from_msg(msg, self.structure)
             if abs(msg.sample_time - self.structure.sample_time) > 1e-12 * self.structure.sample_time:
                 raise ModelError(f"sample time {msg.sample_time} s differs from the model's "
                                  f"{self.structure.sample_time} s")
-            result = self.core.add_database(database.x, database.y, database.first_sample_index)
+            result = self.core.add_database(database.x, database.y, database.first_sample_index,
+                                            database.initial_state)
         except ModelError as exc:
             self.rejected_databases += 1
             self.last_problem = f"database {msg.database_index} rejected: {exc}"
