@@ -30,6 +30,11 @@ class Process:
     parameters: dict = field(default_factory=dict)
 
 
+def handover_path(cfg: LoopConfig) -> str:
+    """The compensator's restart handover record of this run (beside the bag, one per run)."""
+    return f"{cfg.bag}.{cfg.axis}.handover"
+
+
 def loop_processes(cfg: LoopConfig) -> list[Process]:
     """Stage, identifier, compensator, recorder and planner, in start order."""
     a = cfg.axis
@@ -46,7 +51,7 @@ def loop_processes(cfg: LoopConfig) -> list[Process]:
         Process("identifier", "piezo_identifier", "identifier", (("piezo_identifier", "identifier.yaml"),),
                 {"axis": a, "window_size": cfg.window_size, **cfg.identifier_options}),
         Process("compensator", "piezo_compensator", "compensator", (("piezo_compensator", "compensator.yaml"),),
-                {"axis": a, "database_size": cfg.database_size}),
+                {"axis": a, "database_size": cfg.database_size, "handover_file": handover_path(cfg)}),
         Process("recorder", "piezo_analysis", "recorder", (("piezo_analysis", "recorder.yaml"),),
                 {"output": cfg.bag, "topics": recorder_topics, "stop_on_final": f"/{a}/measured"}),
         Process("planner", "trajectory_planner", "planner",

@@ -16,7 +16,7 @@ import sys
 import time
 from dataclasses import dataclass
 
-from .loop_processes import LoopConfig, loop_processes, ros_value
+from .loop_processes import LoopConfig, handover_path, loop_processes, ros_value
 
 
 def _share(package: str) -> pathlib.Path:
@@ -50,6 +50,9 @@ def run(cfg: LoopConfig, log_dir: pathlib.Path, timeout: float | None = None, qu
         restart: Restart | None = None) -> int:
     """Run the loop; returns 0 when the recorder closed the bag after the final sample."""
     log_dir.mkdir(parents=True, exist_ok=True)
+    # A record left by a compensator killed in an earlier run into the same place is not this
+    # run's: the new compensator must start from the relaxed stage, not resume it.
+    pathlib.Path(handover_path(cfg)).unlink(missing_ok=True)
     env = dict(os.environ)
     env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     env["PYTHONUNBUFFERED"] = "1"

@@ -13,7 +13,12 @@ compensator:
     weights_delay: 100          # [samples] after the end of their database new weights take effect
     measurement_timeout: 0.5    # [s] a longer sensor silence ends the database being filled
     history_samples: 65536      # commands kept for pairing with late measurements
-    causality_tolerance: 0.5    # [s] a measurement stamped this much before our command for it is a predecessor's (restart)
+    causality_tolerance: 0.5    # [s] a measurement stamped this much before our command for it is a predecessor's (restart);
+                                #     desired chunks published this much before the node started are not commanded
+    handover_file: ""           # restart handover record (memory-mapped, local disk or /dev/shm), e.g.
+                                #     /dev/shm/piezo_compensator_x.handover; one per axis and run. Empty: none
+    handover_max_age: 10.0      # [s] an older record is not resumed
+    max_hold_simulated: 60000   # [samples] a gap in the commands is tracked as the amplifier holding, up to this
     # Model structure: must equal the identifier's (weights carry it and are checked against it).
     model:
       n_play: 11

@@ -6,6 +6,7 @@ chunks are paired with the commands sent for the same indices and cut into datab
 """
 from __future__ import annotations
 
+import collections
 import sys
 import time
 
@@ -14,6 +15,7 @@ from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.node import Node
 
 from piezo_hysteresis import ModelError, qos
+from piezo_hysteresis.handover import HandoverWriter, read_handover
 from piezo_hysteresis.compensator import FeedforwardCompensator
 from piezo_hysteresis.messages import chunk_to_msg, chunk_values, database_to_msg, weights_from_msg
 from piezo_hysteresis.node_support import OK, WARN, publish_diagnostics, run_node, status
@@ -38,6 +40,13 @@ SPECS = (
     Spec("causality_tolerance", 0.5, "A measurement stamped more than this before the command this node sent "
          "for its samples answers another command (a predecessor's, replayed after a restart) and goes into no "
          "database [s]; allows for clock offsets between hosts", 0.0, 1e6),
+    Spec("handover_file", "", "Restart handover record, rewritten after every command chunk (a memory-mapped "
+         "file on local disk or tmpfs); a compensator started after its predecessor died resumes from it with "
+         "the stage's hysteresis state. Empty: no handover"),
+    Spec("handover_max_age", 10.0, "A record older than this is not resumed: the stage may have been "
+         "restarted or moved since [s]", 0.0, 1e6),
+    Spec("max_hold_simulated", 60_000, "Samples without a command are tracked as the amplifier holding its input, "
+         "up to this many (creep has settled by then) [samples]", 1, 10_000_000),
 )
 
 
@@ -68,6 +77,14 @@ class CompensatorNode(Node):
         self.stale_weights = 0
         self.weights_database = -1     # database index of the newest weights accepted
         self.last_rejection = ""
+        self.max_hold = p["max_hold_simulated"]
+        self.resumed_at = -1            # sample index the handover continued from (-1: none)
+        self._started = False           # whether this node has sent a command
+        self._pending = collections.deque()   # desired chunks held until the stage listens
+        self._pending_samples = 0
+        self.dropped_desired = 0
+        self.stale_desired = 0
+        self._born_ns = self.get_clock().now().nanoseconds
         self.command_pub = self.create_publisher(SampleChunk, f"{self.axis}/command", qos.stream())
         self.database_pub = self.create_publisher(Database, f"{self.axis}/database",
                                                   qos.stream(qos.DATABASE_DEPTH))
@@ -76,23 +93,86 @@ class CompensatorNode(Node):
         self.create_subscription(SampleChunk, f"{self.axis}/measured", self.on_measured, qos.stream())
         self.create_subscription(Weights, f"{self.axis}/weights", self.on_weights, qos.latched())
         self.create_timer(1.0, self.publish_diagnostics)
+        self.handover = None
+        if p["handover_file"]:
+            self._take_over(p["handover_file"], p["handover_max_age"])
         self.get_logger().info(
             f"axis {self.axis}: N_k = {self.core.database_size}, x in [{p['x_min']}, {p['x_max']}] V, "
-            f"{self.structure.n_parameters} model parameters; uncompensated (nominal gain "
-            f"{p['nominal_gain']:.4g}) until the first weights")
+            f"{self.structure.n_parameters} model parameters; "
+            + ("compensating with the handed-over weights" if self.core.compensating else
+               f"uncompensated (nominal gain {p['nominal_gain']:.4g}) until the first weights"))
+
+    def _take_over(self, path: str, max_age: float) -> None:
+        """Resume from a predecessor's handover record if it died recently; then keep our own."""
+        found, why = read_handover(path, self.structure, self.axis, max_age)
+        if found is None:
+            self.get_logger().info(f"no handover: {why}")
+        else:
+            reason = self.core.resume(found.next_sample_index, found.state, found.last_command, found.weights,
+                                      found.weights_database)
+            if reason is None and found.weights is not None:
+                self.weights_database = found.weights_database
+            self.resumed_at = found.next_sample_index
+            self.get_logger().warning(
+                f"resuming from {path} ({found.age_s:.1f} s old): the predecessor commanded samples up to "
+                f"{found.next_sample_index - 1}; the amplifier holds {found.last_command:.4f} V; weights of "
+                + (f"database {found.weights_database}" if found.weights is not None else "none (nominal gain)")
+                + ("" if reason is None else f" refused: {reason}"))
+        self.handover = HandoverWriter(path, self.structure, self.axis)
+
+    def destroy_node(self):
+        if self.handover is not None:
+            self.handover.close()       # ended cleanly: nothing for a successor to resume
+        return super().destroy_node()
 
     # callbacks ----------------------------------------------------------------
     def on_desired(self, msg: SampleChunk) -> None:
+        stamp_ns = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+        if stamp_ns and stamp_ns < self._born_ns - self.causality_tolerance_ns:
+            # Published before this node existed (history replayed to a restarted compensator):
+            # the time of these samples has passed and the stage held its input through them.
+            # Commanding them now would replay the outage as a burst.
+            self.stale_desired += 1
+            self.get_logger().info(f"desired {msg.first_sample_index}.. was published before this node started: "
+                                   "not commanded", throttle_duration_sec=5.0)
+            return
+        if not self._started:
+            # Commands sent before the stage's reader has matched this publisher are not
+            # reliably delivered to it later (late-joiner history, eProsima/Fast-DDS#3822),
+            # and a stage that misses them holds its input through them. So the first
+            # command waits until every subscriber the graph knows has matched.
+            self._pending.append(msg)
+            self._pending_samples += len(msg.values)
+            while self._pending_samples > self._history.shape[0]:
+                self.dropped_desired += 1
+                self._pending_samples -= len(self._pending.popleft().values)
+            self._flush_pending()
+            return
+        self._answer(msg)
+
+    def _flush_pending(self) -> None:
+        if self._started or not self._pending:
+            return
+        matched = self.command_pub.get_subscription_count()
+        if matched == 0 or matched < self.count_subscribers(self.command_pub.topic_name):
+            return
+        self._started = True
+        while self._pending:
+            self._answer(self._pending.popleft())
+        self._pending_samples = 0
+
+    def _answer(self, msg: SampleChunk) -> None:
         first = int(msg.first_sample_index)
         if first < self.core.next_sample_index:
             self.repeated_chunks += 1   # history replayed to a late-matched reader: already done
             return
         if first != self.core.next_sample_index:
-            # A lost or repeated chunk: the inverse keeps its state and continues; count it.
+            # Lost desired chunks (or a start mid-stream without handover): the amplifier has
+            # held its input through them, and so does the inverse's state.
             self.desired_gaps += 1
-            self.get_logger().warning(f"desired chunk starts at {first}, expected {self.core.next_sample_index}",
-                                      throttle_duration_sec=5.0)
-            self.core.resync(first)
+            self.get_logger().warning(f"desired chunk starts at {first}, expected {self.core.next_sample_index}: "
+                                      "the stage held its input in between", throttle_duration_sec=5.0)
+            self.core.skip_to(first, self.max_hold)
         x = self.core.command(chunk_values(msg))
         now = self.get_clock().now()
         ring = self._ring(first, x.shape[0])
@@ -102,6 +182,10 @@ class CompensatorNode(Node):
         out.header.stamp = now.to_msg()
         out.header.frame_id = self.frame_id
         self.command_pub.publish(out)
+        if self.handover is not None:
+            core = self.core
+            self.handover.write(core.next_sample_index, core.last_command, core.operator_state,
+                                core.inverse.weights if core.compensating else None, core.weights_label)
 
     def _ring(self, first: int, count: int) -> np.ndarray:
         """Positions of samples first..first+count-1 in the command history (any uint64 index)."""
@@ -165,7 +249,7 @@ class CompensatorNode(Node):
         try:
             weights = weights_from_msg(msg)
             late_before = self.core.late_weights
-            reason = self.core.offer_weights(weights, apply_at)
+            reason = self.core.offer_weights(weights, apply_at, label=int(msg.database_index))
         except ModelError as exc:
             reason = str(exc)
         if reason is None:
@@ -181,6 +265,7 @@ class CompensatorNode(Node):
             self.get_logger().warning(f"weights of database {msg.database_index} rejected: {reason}")
 
     def publish_diagnostics(self) -> None:
+        self._flush_pending()           # the stage may have matched after the planner's last chunk
         problems = []
         if self.rejected_weights:
             problems.append(f"{self.rejected_weights} weight sets rejected")
@@ -188,6 +273,8 @@ class CompensatorNode(Node):
             problems.append(f"{self.core.held_samples} non-finite y_d held")
         if self.desired_gaps or self.unpaired_measurements:
             problems.append("sample gaps")
+        if self.dropped_desired:
+            problems.append(f"{self.dropped_desired} desired chunks dropped waiting for the stage")
         if self.sensor_silences:
             problems.append(f"{self.sensor_silences} sensor silences")
         message = "; ".join(problems) or ("compensating" if self.core.compensating else "nominal gain")
@@ -202,6 +289,10 @@ class CompensatorNode(Node):
             "sensor_silences": self.sensor_silences,
             "unaligned_samples": self.core.unaligned_samples,   # measured, but before a database boundary
             "foreign_measurements": self.foreign_measurements,
+            "resumed_at": self.resumed_at,     # sample the handover continued from; -1 = none
+            "waiting_for_stage": not self._started and bool(self._pending),
+            "dropped_desired": self.dropped_desired,
+            "stale_desired": self.stale_desired,       # published before this node started: skipped
         }
         publish_diagnostics(self, self.diagnostics_pub, [status(
             f"piezo_compensator: axis {self.axis}", self.frame_id, WARN if problems else OK, message, values)])

@@ -202,3 +202,67 @@ def test_a_measurement_stamped_before_the_command_sent_for_it_is_not_used(node):
     node.publish_diagnostics()
     values = {v.key: v.value for v in node.diagnostics_pub[-1].status[0].values}
     assert values["foreign_measurements"] == "1"
+
+
+def handover_node(path, **overrides):
+    params = [Parameter("database_size", value=100), Parameter("slew_rate", value=1e6),
+              Parameter("x_min", value=-2.0), Parameter("x_max", value=2.0),
+              Parameter("handover_file", value=str(path))]
+    params += [Parameter(k, value=v) for k, v in overrides.items()]
+    n = CompensatorNode(parameter_overrides=params)
+    n.command_pub, n.database_pub, n.diagnostics_pub = Capture(), Capture(), Capture()
+    return n
+
+
+def test_a_compensator_killed_mid_run_is_resumed_by_its_successor(tmp_path):
+    """The predecessor is never destroyed (SIGKILL): its successor continues its inverse."""
+    path = tmp_path / "x.handover"
+    y_d = 1.2 * np.sin(np.linspace(0.0, 9.0, 600))
+    weights = MPIWeights.nominal(default_structure(), 1.25)
+    killed, reference = handover_node(path), handover_node(tmp_path / "reference.handover")
+    for n in (killed, reference):
+        n.on_weights(weights_msg(weights, index=2))
+        n.on_desired(chunk(0, y_d[:400]))
+    successor = handover_node(path)
+    assert successor.resumed_at == 400 and successor.weights_database == 2
+    assert successor.core.compensating and successor.core.weights_label == 2
+    successor.on_weights(weights_msg(weights, index=2))        # the identifier's latched set: not newer
+    assert successor.stale_weights == 1
+    successor.on_desired(chunk(300, y_d[300:400]))             # replayed history: already commanded
+    # 400..449 never arrived: the stage held its input through them, in both timelines.
+    successor.on_desired(chunk(450, y_d[450:]))
+    reference.on_desired(chunk(450, y_d[450:]))
+    assert successor.repeated_chunks == 1 and successor.desired_gaps == 1
+    np.testing.assert_allclose(successor.command_pub[-1].values, reference.command_pub[-1].values, atol=1e-12)
+    successor.publish_diagnostics()
+    values = {v.key: v.value for v in successor.diagnostics_pub[-1].status[0].values}
+    assert values["resumed_at"] == "400"
+    for n in (killed, reference, successor):
+        n.destroy_node()
+    assert handover_node(path).resumed_at == -1                 # the successor ended cleanly
+
+
+def test_no_command_before_the_stage_listens(node):
+    node.command_pub.subscribers = 0
+    node.on_desired(chunk(0, [0.1, 0.2]))
+    node.on_desired(chunk(2, [0.3]))
+    assert not node.command_pub
+    node.publish_diagnostics()
+    values = {v.key: v.value for v in node.diagnostics_pub[-1].status[0].values}
+    assert values["waiting_for_stage"] == "True"
+    node.command_pub.subscribers = 1
+    node.publish_diagnostics()                                  # the timer flushes what waited
+    assert [m.first_sample_index for m in node.command_pub] == [0, 2]
+    node.on_desired(chunk(3, [0.4]))
+    assert [m.first_sample_index for m in node.command_pub] == [0, 2, 3]
+
+
+def test_desired_published_before_the_node_started_is_not_commanded(node):
+    """A restarted compensator gets the planner's history: those samples' time has passed."""
+    old = chunk(0, [0.1, 0.2])
+    old.header.stamp.sec = 1                                   # long before this node started
+    node.on_desired(old)
+    fresh = chunk(2, [0.3])
+    fresh.header.stamp = node.get_clock().now().to_msg()
+    node.on_desired(fresh)
+    assert node.stale_desired == 1 and [m.first_sample_index for m in node.command_pub] == [2]

@@ -5,10 +5,22 @@ import os
 
 
 class Capture(list):
-    """Stands in for a publisher: ``publish(msg)`` appends the message."""
+    """Stands in for a publisher: ``publish(msg)`` appends the message.
+
+    ``subscribers`` is what :meth:`get_subscription_count` reports (matched readers).
+    """
+
+    topic_name = "/capture"
+
+    def __init__(self, subscribers: int = 1):
+        super().__init__()
+        self.subscribers = subscribers
 
     def publish(self, msg) -> None:
         self.append(msg)
+
+    def get_subscription_count(self) -> int:
+        return self.subscribers
 
 
 def isolate_ros(domain_id: int) -> None:
