@@ -1,12 +1,17 @@
 """The compensator killed (SIGKILL) mid-run and started again: the loop goes on.
 
-While it is down the stage gets no commands and the planner goes on publishing. The new
-compensator gets the desired history (transient_local, 10 s) and the latched weights,
-commands the samples the stage has not had yet (when DDS hands it the history before live
-chunks), and numbers its databases as its predecessor did (database i starts at sample
-i N_k), so the identifier takes the new ones. Measurements that answer the predecessor's
-commands (the stage's replayed history) go into no database.
+While it is down the stage gets no commands and holds its input, and the planner goes on
+publishing. The new compensator resumes from its predecessor's handover record (operator
+state, held input, weights in effect; `handover_file`), does not command the desired
+samples whose time passed while it was down (the planner's history, published before it
+started), and continues at the live sample with the state advanced through the hold. This
+does not depend on DDS handing it the planner's history, which Fast DDS does in some runs
+and not in others. It numbers its databases as its predecessor did (database i starts at
+sample i N_k), and each carries the operator state before its first sample, so the
+identifier starts the first database after the gap from the stage's hysteresis state.
 """
+import re
+
 import numpy as np
 import pytest
 
@@ -19,6 +24,8 @@ DURATION = SETTINGS["duration"]
 N_K = SETTINGS["database_size"]
 KILL_AFTER = "weights of database 8 (window 7) accepted"
 DOWN_S = 3.0                          # wall seconds: about 6 s of samples at rate factor 2
+SLEW_STEP = 1.0                       # compensator.yaml: 1000 V/s at T_s = 1 ms
+SETTLE = 10                           # samples after the outage left out of the tracking figure
 
 
 @pytest.fixture(scope="module")
@@ -27,21 +34,31 @@ def restarted_run(tmp_path_factory):
                                  restart=Restart("compensator", KILL_AFTER, DOWN_S))
 
 
-def test_only_samples_of_the_outage_can_go_uncommanded(restarted_run):
+def resumed_at(logs) -> int:
+    """Sample index the new compensator took over at (from its log)."""
+    restarted_log = logs["compensator"].split("restarted by run_loop", 1)[1]
+    found = re.search(r"resuming from .* commanded samples up to (\d+)", restarted_log)
+    assert found, restarted_log[:2000]
+    return int(found.group(1)) + 1
+
+
+def test_the_stage_holds_its_input_through_the_outage_only(restarted_run):
     bag, logs = restarted_run
-    assert "restarted by run_loop" in logs["compensator"]
+    resumed = resumed_at(logs)
     assert bag.tracks["/x/desired"].missing.size == 0
-    # Usually the new compensator gets the desired history first and commands the samples of
-    # the outage late. DDS may hand it a live chunk before the history (seen in 1 of 4 runs):
-    # then the samples of the outage have no command, the stage holds its input through them
-    # and publishes no measurement for them. Either way that is one block, inside the outage.
     missing = bag.tracks["/x/command"].missing
-    print(f"samples without a command: {missing.size}" + (f" ({missing[0]}..{missing[-1]})" if missing.size else ""))
+    print(f"resumed at sample {resumed}; samples without a command: {missing.size}"
+          + (f" ({missing[0]}..{missing[-1]})" if missing.size else ""))
+    # One block from where the predecessor stopped to the live sample the successor started
+    # at; the stage held its input through it and measured nothing (no sample was replayed).
+    assert missing.size and np.all(np.diff(missing) == 1)
+    assert missing[0] == resumed >= 9 * N_K
+    assert missing.size <= DOWN_S * SETTINGS["rate_factor"] * 1000 * 2
     np.testing.assert_array_equal(bag.tracks["/x/measured"].missing, missing)
-    if missing.size:
-        assert np.all(np.diff(missing) == 1)
-        assert missing[0] >= 9 * N_K                      # after the database whose weights were in effect
-        assert missing.size <= DOWN_S * SETTINGS["rate_factor"] * 1000 * 2
+    # The first new command is within one slew step of the input the amplifier held.
+    x = bag.tracks["/x/command"].values
+    held, first_new = x[missing[0] - 1], x[missing[-1] + 1]
+    assert abs(first_new - held) <= SLEW_STEP + 1e-9, (held, first_new)
 
 
 def test_databases_keep_their_numbers_and_weights_resume(restarted_run):
@@ -49,10 +66,12 @@ def test_databases_keep_their_numbers_and_weights_resume(restarted_run):
     n_db = int(DURATION * 1000) // N_K
     assert all(first == index * N_K and n == N_K for index, first, n in bag.databases), bag.databases
     published = {index for index, _, _ in bag.databases}
-    # Every database after the one the kill interrupted (or after the uncommanded block).
+    # Every database after the uncommanded block.
     missing = bag.tracks["/x/command"].missing
-    after = int(missing[-1]) // N_K + 1 if missing.size else 10
+    after = int(missing[-1]) // N_K + 1
     assert after < n_db - 3 and set(range(after, n_db)) <= published, sorted(published)
+    # The identifier started the first one after the gap from the state the database carried.
+    assert "state from the database's" in logs["identifier"] and "relaxed at x[0]" not in logs["identifier"]
     weights = [w.database_index for w in bag.weights]
     assert max(weights) == n_db - 1, weights                               # the identifier took them
     restarted_log = logs["compensator"].split("restarted by run_loop", 1)[1]
@@ -62,20 +81,28 @@ def test_databases_keep_their_numbers_and_weights_resume(restarted_run):
 def test_tracking_stays_compensated_through_the_restart(restarted_run):
     bag, _ = restarted_run
     report = report_from_bag(bag, "x", N_K, seed=0)
-    # From database 3 on, over the samples that were measured (see the test above).
-    measured = np.isfinite(report.y) & (np.arange(report.y.size) >= 3 * N_K)
+    # From database 3 on, over the samples that were measured (see the first test), without
+    # the step from the held input to the live desired sample: y_d moved on during the
+    # outage, so the first new command jumps (slew-limited) and the stage's first
+    # measurement after it is off by up to a volt (measured 0.34-0.67 V, one sample); no
+    # compensator can avoid that.
+    resumed = int(bag.tracks["/x/command"].missing[-1]) + 1
+    index = np.arange(report.y.size)
+    step = (index >= resumed) & (index < resumed + SETTLE)
+    measured = np.isfinite(report.y) & (index >= 3 * N_K) & ~step
+    print(f"error over the {SETTLE} samples after the outage [mV]: "
+          f"{np.round(1e3 * (report.y - report.y_desired)[step], 1)}")
     compensated = nrmse(report.y_desired[measured], report.y[measured])
     uncompensated = nrmse(report.y_desired[measured], report.y_uncompensated[measured])
     error = (report.y - report.y_desired)[: report.y.size // N_K * N_K].reshape(-1, N_K)
-    rmse_mv = 1e3 * np.sqrt(np.nanmean(error ** 2, axis=1))
+    counts = np.isfinite(error).sum(axis=1)
+    sums = np.where(np.isfinite(error), error ** 2, 0.0).sum(axis=1)
+    rmse_mv = 1e3 * np.sqrt(np.divide(sums, counts, out=np.full(sums.shape, np.nan), where=counts > 0))
     print(f"NRMSE from database 3 with a compensator restart: {compensated:.5f} vs uncompensated "
           f"{uncompensated:.5f} (factor {uncompensated / compensated:.1f}); RMSE per database [mV] "
           f"{np.round(rmse_mv, 1)}")
-    if bag.tracks["/x/command"].missing.size == 0:
-        # The new inverse warmed up through the replayed desired history: the same bar as the
-        # uninterrupted loop (test_system_loop.py); measured 11.7-16.
-        assert uncompensated / compensated > 5.0
-    else:
-        # No history: the new inverse starts from a relaxed state at the live sample and the
-        # databases right after it track at 250-470 mV RMSE; measured 3.5 in one run.
-        assert uncompensated / compensated > 2.0
+    # Measured 109-119 in 3 runs (uninterrupted run: 107); 19-117 with the step included;
+    # with a relaxed restart instead of the handover it was 1.8-16.
+    assert uncompensated / compensated > 20.0
+    # And the step itself settles: the samples after the first two are tracked again.
+    assert np.nanmax(np.abs(report.y - report.y_desired)[resumed + 2:resumed + SETTLE]) < 0.05
