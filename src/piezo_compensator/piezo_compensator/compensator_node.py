@@ -118,7 +118,10 @@ class CompensatorNode(Node):
                 f"{found.next_sample_index - 1}; the amplifier holds {found.last_command:.4f} V; weights of "
                 + (f"database {found.weights_database}" if found.weights is not None else "none (nominal gain)")
                 + ("" if reason is None else f" refused: {reason}"))
-        self.handover = HandoverWriter(path, self.structure, self.axis)
+        try:
+            self.handover = HandoverWriter(path, self.structure, self.axis)
+        except OSError as exc:
+            raise ModelError(f"handover_file {path!r} cannot be written: {exc}") from exc
 
     def destroy_node(self):
         if self.handover is not None:

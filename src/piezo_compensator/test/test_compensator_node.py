@@ -266,3 +266,8 @@ def test_desired_published_before_the_node_started_is_not_commanded(node):
     fresh.header.stamp = node.get_clock().now().to_msg()
     node.on_desired(fresh)
     assert node.stale_desired == 1 and [m.first_sample_index for m in node.command_pub] == [2]
+
+
+def test_an_unwritable_handover_file_is_a_clear_parameter_error(tmp_path):
+    with pytest.raises(ModelError, match="handover_file .* cannot be written"):
+        handover_node(tmp_path)                                  # a directory, not a file
