@@ -17,6 +17,7 @@ import pathlib
 import platform
 import statistics
 import sys
+import tempfile
 import time
 
 import numpy as np
@@ -26,6 +27,7 @@ from piezo_analysis.experiment import CONFIGS, default_structure, run_paper, tra
 from piezo_hysteresis import RecursiveIdentifier
 from piezo_hysteresis.compensator import FeedforwardCompensator
 from piezo_hysteresis.constraints import kuhnen_constraints
+from piezo_hysteresis.handover import HandoverWriter
 from piezo_hysteresis.inverse import InverseModel
 from piezo_hysteresis.operators import creep_step, play_step, superposition_operators
 from piezo_hysteresis.qp import WarmStartedQP
@@ -78,26 +80,40 @@ class NaiveInverse:
 
 def bench_compensator(weights, repeats, n_samples):
     y_d = trajectory("B", 1, n_samples / 1000.0)
-    out = {"ours_us": [], "ours_p99_us": [], "baseline_us": [], "ratio": []}
-    for _ in range(repeats):
-        comp = FeedforwardCompensator(weights.structure, 4 / 3, (-7.5, 7.5), 1000)
-        comp.offer_weights(weights)
-        per_chunk = []
-        for k in range(0, n_samples, 10):            # the node's code path: chunks of 10 samples
-            t0 = time.perf_counter_ns()
-            comp.command(y_d[k:k + 10])
-            per_chunk.append((time.perf_counter_ns() - t0) / 10 / 1e3)
-        naive = NaiveInverse(weights)
-        t0 = time.perf_counter_ns()
-        for v in y_d[:n_samples].tolist():
-            naive.step(v)
-        base = (time.perf_counter_ns() - t0) / n_samples / 1e3
-        ours = float(np.mean(per_chunk))
-        out["ours_us"].append(ours)
-        out["ours_p99_us"].append(float(np.percentile(per_chunk, 99)))
-        out["baseline_us"].append(base)
-        out["ratio"].append(ours / base)
+    out = {"ours_us": [], "ours_p99_us": [], "baseline_us": [], "ratio": [], "handover_us_per_chunk": [],
+           "handover_vs_chunk": []}
+    with tempfile.TemporaryDirectory() as tmp:
+        writer = HandoverWriter(pathlib.Path(tmp) / "x.handover", weights.structure, "x")
+        for _ in range(repeats):
+            _bench_compensator_once(weights, y_d, n_samples, writer, out)
+        writer.close()
     return {k: spread(v) for k, v in out.items()} | {"target_us": 10.0}
+
+
+def _bench_compensator_once(weights, y_d, n_samples, writer, out):
+    comp = FeedforwardCompensator(weights.structure, 4 / 3, (-7.5, 7.5), 1000)
+    comp.offer_weights(weights)
+    per_chunk, handover = [], []
+    for k in range(0, n_samples, 10):            # the node's code path: chunks of 10 samples
+        t0 = time.perf_counter_ns()
+        comp.command(y_d[k:k + 10])
+        t1 = time.perf_counter_ns()
+        # What the node adds after publishing each chunk (the restart handover record).
+        writer.write(comp.next_sample_index, comp.last_command, comp.operator_state, comp.inverse.weights, 0)
+        handover.append((time.perf_counter_ns() - t1) / 1e3)
+        per_chunk.append((t1 - t0) / 10 / 1e3)
+    naive = NaiveInverse(weights)
+    t0 = time.perf_counter_ns()
+    for v in y_d[:n_samples].tolist():
+        naive.step(v)
+    base = (time.perf_counter_ns() - t0) / n_samples / 1e3
+    ours = float(np.mean(per_chunk))
+    out["ours_us"].append(ours)
+    out["ours_p99_us"].append(float(np.percentile(per_chunk, 99)))
+    out["baseline_us"].append(base)
+    out["ratio"].append(ours / base)
+    out["handover_us_per_chunk"].append(float(np.mean(handover)))
+    out["handover_vs_chunk"].append(float(np.mean(handover)) / (10 * ours))
 
 
 # ------------------------------------------------------------- 2. regressor and A_i
@@ -294,6 +310,11 @@ def write_markdown(results, path):
               f"| ours, p99 [µs] | {c['ours_p99_us']['min']:.2f} | {c['ours_p99_us']['median']:.2f} | {c['ours_p99_us']['max']:.2f} |",
               f"| straightforward numpy per sample [µs] | {c['baseline_us']['min']:.2f} | {c['baseline_us']['median']:.2f} | {c['baseline_us']['max']:.2f} |",
               f"| ratio ours / baseline | {c['ratio']['min']:.2f} | {c['ratio']['median']:.2f} | {c['ratio']['max']:.2f} |",
+              *([f"| handover record write per chunk of 10 [µs] | {c['handover_us_per_chunk']['min']:.2f} | "
+                 f"{c['handover_us_per_chunk']['median']:.2f} | {c['handover_us_per_chunk']['max']:.2f} |",
+                 f"| ratio handover write / the chunk's commands | {c['handover_vs_chunk']['min']:.2f} | "
+                 f"{c['handover_vs_chunk']['median']:.2f} | {c['handover_vs_chunk']['max']:.2f} |"]
+                if "handover_us_per_chunk" in c else []),
               "", f"Target: at most {c['target_us']:g} µs per sample.", ""]
     lines += ["## 2. Regressor Φ and A_i for one database", "",
               "| N_k | ours [ms] min / median / max | per-sample loop [ms] (median) | ratio (min / median / max) |",
