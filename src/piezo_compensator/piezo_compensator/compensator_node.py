@@ -187,7 +187,7 @@ class CompensatorNode(Node):
         self.command_pub.publish(out)
         if self.handover is not None:
             core = self.core
-            self.handover.write(core.next_sample_index, core.last_command, core.operator_state,
+            self.handover.write(core.next_sample_index, core.last_command, core.peek_state(),
                                 core.inverse.weights if core.compensating else None, core.weights_label)
 
     def _ring(self, first: int, count: int) -> np.ndarray:

@@ -200,6 +200,10 @@ class FeedforwardCompensator:
         """Forward operator state after the last command (weight-independent; see OperatorState)."""
         return self.inverse.state
 
+    def peek_state(self) -> OperatorState:
+        """:attr:`operator_state` without copies, for reading at once (see InverseModel.peek_state)."""
+        return self.inverse.peek_state()
+
     def resume(self, next_sample_index: int, state: OperatorState, last_command: float,
                weights: MPIWeights | None = None, weights_label: int = -1) -> str | None:
         """Take over from a predecessor that commanded samples up to ``next_sample_index - 1``.

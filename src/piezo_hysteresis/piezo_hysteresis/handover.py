@@ -72,6 +72,9 @@ class HandoverWriter:
     :func:`read_handover`).
     """
 
+    _ARRAYS = ("play_state", "creep_state", "play_weights", "superposition_weights", "creep_weights")
+    _SCALARS = ("next_sample_index", "last_command", "written_ns", "weights_database")
+
     def __init__(self, path: str | os.PathLike, structure: ModelStructure, axis: str):
         self.path = pathlib.Path(path)
         self.structure = structure
@@ -83,35 +86,43 @@ class HandoverWriter:
         h["n_creep"], h["n_eigenvalues"] = structure.n_creep, structure.n_eigenvalues
         h["sample_time"], h["thresholds_sum"] = structure.sample_time, _thresholds_sum(structure)
         h["active"], h["closed"] = 0, 1            # no complete record yet
-        self._slots = self._map["slots"][0]
-        self._header = self._map["header"]
+        self._active, self._closed = h["active"], h["closed"]      # views, shape (1,)
+        slots = self._map["slots"]
+        # Views of every field of each slot, made once: a write is then a few array copies.
+        self._views = [{**{name: slots[name][0, i] for name in self._ARRAYS},
+                        **{name: slots[name][0, i:i + 1] for name in self._SCALARS}} for i in (0, 1)]
+        self._slot_weights = [None, None]           # the weights each slot holds (written when they change)
+        self._target = 0                            # slot the next write goes to
         self._map.flush()
 
     def write(self, next_sample_index: int, last_command: float, state: OperatorState,
               weights: MPIWeights | None, weights_database: int) -> None:
-        target = 1 - int(self._header["active"][0]) if not self._header["closed"][0] else 0
-        slot = self._slots[target]
-        slot["next_sample_index"] = next_sample_index
-        slot["last_command"] = last_command
-        slot["written_ns"] = time.time_ns()
-        slot["play_state"] = state.play
-        slot["creep_state"] = state.creep
-        slot["weights_database"] = weights_database if weights is not None else -1
-        if weights is not None:
-            slot["play_weights"] = weights.play
-            slot["superposition_weights"] = weights.superposition
-            slot["creep_weights"] = weights.creep
+        target = self._target
+        v = self._views[target]
+        v["next_sample_index"][0] = next_sample_index
+        v["last_command"][0] = last_command
+        v["written_ns"][0] = time.time_ns()
+        v["play_state"][...] = state.play
+        v["creep_state"][...] = state.creep
+        label = weights_database if weights is not None else -1
+        if weights is not None and self._slot_weights[target] is not weights:
+            v["play_weights"][...] = weights.play
+            v["superposition_weights"][...] = weights.superposition
+            v["creep_weights"][...] = weights.creep
+            self._slot_weights[target] = weights
+        v["weights_database"][0] = label
         # The slot is complete before the header points at it (one process, program order).
-        self._header["active"] = target
-        self._header["closed"] = 0
+        self._active[0] = target
+        self._closed[0] = 0
+        self._target = 1 - target
 
     def close(self) -> None:
         """Mark the record as ended cleanly (nothing to resume) and unmap it."""
         if self._map is None:
             return
-        self._header["closed"] = 1
+        self._closed[0] = 1
         self._map.flush()
-        self._map = None
+        self._map = self._views = None
 
 
 def read_handover(path: str | os.PathLike, structure: ModelStructure, axis: str,

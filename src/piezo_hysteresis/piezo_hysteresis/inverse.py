@@ -71,6 +71,7 @@ class InverseModel:
         t_matrix = play_state_matrix(weights.play)
         # All per-weight constants are prepared here, so the swap is a few attribute writes.
         self._t_matrix = t_matrix
+        self._t_inverse = None            # T⁻¹, made when first asked for (peek_state)
         self._w_inv, self._r_inv = w_inv, r_inv
         self._w_sup = np.array(weights.superposition)
         self._w_creep = np.repeat(np.asarray(weights.creep) * self._creep_scale, self.structure.n_eigenvalues)
@@ -84,6 +85,17 @@ class InverseModel:
         s = self.structure
         return OperatorState(np.linalg.solve(self._t_matrix, self._q),
                              self._creep.reshape(s.n_creep, s.n_eigenvalues).copy())
+
+    def peek_state(self) -> OperatorState:
+        """The forward operator state for reading at once (the handover record, every chunk).
+
+        z_H through a stored T⁻¹ (a matrix-vector product instead of a solve; equal to
+        :attr:`state` to rounding), creep elements as a view of the live state, not a copy.
+        """
+        if self._t_inverse is None:
+            self._t_inverse = np.linalg.inv(self._t_matrix)
+        s = self.structure
+        return OperatorState(self._t_inverse @ self._q, self._creep.reshape(s.n_creep, s.n_eigenvalues))
 
     def set_weights(self, weights: MPIWeights) -> None:
         """Swap in new weights before the next sample; raises :class:`ModelError` if they do not fit."""

@@ -89,9 +89,9 @@ def test_a_kill_during_a_write_leaves_the_previous_record(rng, tmp_path, monkeyp
     writer = record_of(comp, tmp_path / "x.handover")
     comp.command(Y_D[200:300])
     # The next write dies after filling half its slot: the header still names the old one.
-    target = 1 - int(writer._header["active"][0])
-    writer._slots[target]["next_sample_index"] = 300
-    writer._slots[target]["play_state"] = np.nan
+    slot = writer._views[writer._target]
+    slot["next_sample_index"][0] = 300
+    slot["play_state"][...] = np.nan
     handover, why = read_handover(tmp_path / "x.handover", STRUCTURE, "x", 60.0)
     assert handover is not None and handover.next_sample_index == 200, why
     writer.write(comp.next_sample_index, comp.last_command, comp.operator_state, None, -1)
@@ -138,3 +138,19 @@ def test_resume_only_before_the_first_command_and_from_a_valid_state(rng):
         make().resume(10, bad, 0.0)
     with pytest.raises(ModelError, match="skip back"):
         comp.skip_to(1)
+
+
+def test_the_record_follows_weight_swaps_and_peek_state_is_the_state(rng, tmp_path):
+    comp = make()
+    comp.command(Y_D[:150])
+    np.testing.assert_allclose(comp.peek_state().play, comp.operator_state.play, rtol=0, atol=1e-12)
+    np.testing.assert_array_equal(comp.peek_state().creep, comp.operator_state.creep)
+    writer = HandoverWriter(tmp_path / "x.handover", STRUCTURE, "x")
+    first, second = random_weights(rng), random_weights(rng)
+    for weights, label in ((first, 3), (first, 3), (second, 4), (second, 4), (first, 5)):
+        writer.write(comp.next_sample_index, comp.last_command, comp.peek_state(), weights, label)
+        handover, _ = read_handover(tmp_path / "x.handover", STRUCTURE, "x", 60.0)
+        assert handover.weights_database == label
+        np.testing.assert_array_equal(handover.weights.vector, weights.vector)
+    writer.write(comp.next_sample_index, comp.last_command, comp.peek_state(), None, -1)
+    assert read_handover(tmp_path / "x.handover", STRUCTURE, "x", 60.0)[0].weights is None
