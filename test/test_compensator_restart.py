@@ -84,7 +84,7 @@ def test_tracking_stays_compensated_through_the_restart(restarted_run):
     # From database 3 on, over the samples that were measured (see the first test), without
     # the step from the held input to the live desired sample: y_d moved on during the
     # outage, so the first new command jumps (slew-limited) and the stage's first
-    # measurement after it is off by up to a volt (measured 0.34-0.67 V, one sample); no
+    # measurement after it is off by up to a volt (measured 0.34-0.86 V, one sample); no
     # compensator can avoid that.
     resumed = int(bag.tracks["/x/command"].missing[-1]) + 1
     index = np.arange(report.y.size)
@@ -101,7 +101,7 @@ def test_tracking_stays_compensated_through_the_restart(restarted_run):
     print(f"NRMSE from database 3 with a compensator restart: {compensated:.5f} vs uncompensated "
           f"{uncompensated:.5f} (factor {uncompensated / compensated:.1f}); RMSE per database [mV] "
           f"{np.round(rmse_mv, 1)}")
-    # Measured 109-119 in 3 runs (uninterrupted run: 107); 19-117 with the step included;
+    # Measured 52-119 in 9 runs, 7 of them 109-119 (uninterrupted run: 107); 19-117 with the step;
     # with a relaxed restart instead of the handover it was 1.8-16.
     assert uncompensated / compensated > 20.0
     # And the step itself settles: the samples after the first two are tracked again.
