@@ -146,7 +146,7 @@ class FeedforwardCompensator:
         finite = np.isfinite(y_desired)
         start = 0
         while start < x.shape[0]:
-            # S⁻¹[y_d] is stateless: evaluate it for the chunk up to the next weight swap at once.
+            # S⁻¹[y_d] is stateless: evaluate it at once up to the next weight swap or database start.
             k = self._next_command + start
             if k % self.database_size == 0:
                 # Database k / N_k starts here: keep the state the identifier will start it from.
