@@ -33,24 +33,22 @@ MAGIC = b"PIEZOCK1"
 
 
 HEADER = np.dtype([("magic", "S8"), ("axis", "S8"), ("n_play", "<u4"), ("n_superposition", "<u4"),
-                   ("n_creep", "<u4"), ("n_eigenvalues", "<u4"), ("sample_time", "<f8"),
-                   ("thresholds_sum", "<f8"), ("active", "<u4"), ("closed", "<u4")])
+                   ("n_creep", "<u4"), ("n_eigenvalues", "<u4"), ("active", "<u4"), ("closed", "<u4")])
 
 
 def _dtype(structure: ModelStructure) -> np.dtype:
     s = structure
+    # The structure itself, so a reader checks it with ModelStructure.mismatch like weights.
+    stored = np.dtype([("play_thresholds", "<f8", (s.n_play,)),
+                       ("superposition_thresholds", "<f8", (s.n_superposition,)),
+                       ("creep_thresholds", "<f8", (s.n_creep,)), ("creep_eigenvalues", "<f8", (s.n_eigenvalues,)),
+                       ("sample_time", "<f8")])
     slot = np.dtype([("next_sample_index", "<u8"), ("last_command", "<f8"), ("written_ns", "<i8"),
                      ("weights_database", "<i8"), ("play_state", "<f8", (s.n_play,)),
                      ("creep_state", "<f8", (s.n_creep, s.n_eigenvalues)),
                      ("play_weights", "<f8", (s.n_play,)), ("superposition_weights", "<f8", (s.n_superposition,)),
                      ("creep_weights", "<f8", (s.n_creep,))])
-    return np.dtype([("header", HEADER), ("slots", slot, (2,))])
-
-
-def _thresholds_sum(structure: ModelStructure) -> float:
-    """A fingerprint of the thresholds: a record of another structure must not be resumed."""
-    return float(np.sum(structure.play_thresholds) + np.sum(structure.superposition_thresholds)
-                 + np.sum(structure.creep_thresholds) + np.sum(structure.creep_gains))
+    return np.dtype([("header", HEADER), ("structure", stored), ("slots", slot, (2,))])
 
 
 @dataclass(frozen=True)
@@ -84,8 +82,11 @@ class HandoverWriter:
         h["magic"], h["axis"] = MAGIC, axis.encode()
         h["n_play"], h["n_superposition"] = structure.n_play, structure.n_superposition
         h["n_creep"], h["n_eigenvalues"] = structure.n_creep, structure.n_eigenvalues
-        h["sample_time"], h["thresholds_sum"] = structure.sample_time, _thresholds_sum(structure)
         h["active"], h["closed"] = 0, 1            # no complete record yet
+        stored = self._map["structure"]
+        for name in ("play_thresholds", "superposition_thresholds", "creep_thresholds", "creep_eigenvalues",
+                     "sample_time"):
+            stored[name] = getattr(structure, name)
         self._active, self._closed = h["active"], h["closed"]      # views, shape (1,)
         slots = self._map["slots"]
         # Views of every field of each slot, made once: a write is then a few array copies.
@@ -144,14 +145,22 @@ def read_handover(path: str | os.PathLike, structure: ModelStructure, axis: str,
         return None, f"{path} is not a handover record"
     if bytes(h["axis"]).decode(errors="replace") != axis:
         return None, f"{path} belongs to axis {bytes(h['axis']).decode(errors='replace')!r}, not {axis!r}"
-    if (h["n_play"], h["n_superposition"], h["n_creep"], h["n_eigenvalues"]) != (
-            structure.n_play, structure.n_superposition, structure.n_creep, structure.n_eigenvalues) \
-            or h["sample_time"] != structure.sample_time or h["thresholds_sum"] != _thresholds_sum(structure):
-        return None, f"{path} was written for another model structure"
+    sizes = (int(h["n_play"]), int(h["n_superposition"]), int(h["n_creep"]), int(h["n_eigenvalues"]))
+    if sizes != (structure.n_play, structure.n_superposition, structure.n_creep, structure.n_eigenvalues):
+        return None, f"{path} was written for another model structure (sizes {sizes})"
     dtype = _dtype(structure)
     if len(raw) != dtype.itemsize:
         return None, f"{path} is {len(raw)} bytes, a record of this model structure is {dtype.itemsize}"
     record = np.frombuffer(raw, dtype=dtype)[0]
+    stored = record["structure"]
+    try:
+        problem = ModelStructure(*(np.array(stored[name]) for name in (
+            "play_thresholds", "superposition_thresholds", "creep_thresholds", "creep_eigenvalues")),
+            float(stored["sample_time"])).mismatch(structure, rtol=0.0)
+    except ModelError as exc:
+        problem = str(exc)
+    if problem is not None:
+        return None, f"{path} was written for another model structure: {problem}"
     if h["closed"]:
         return None, f"{path}: the previous compensator ended cleanly"
     slot = record["slots"][int(h["active"]) & 1]

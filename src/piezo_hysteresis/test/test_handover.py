@@ -109,6 +109,10 @@ def test_records_that_must_not_be_resumed_are_refused_with_a_reason(rng, tmp_pat
         "another model structure": dict(structure=paper_structure(5.0, -4.0, 4.0, 1e-3, n_play=6, n_superposition=7,
                                                                    n_creep=4, n_eigenvalues=3)),
         "resume only within": dict(max_age_s=-1.0),
+        # Same sizes, output range moved symmetrically: the superposition thresholds differ.
+        "superposition_thresholds differ": dict(structure=paper_structure(5.0, -3.0, 3.0, 1e-3, n_play=6,
+                                                                          n_superposition=7, n_creep=4,
+                                                                          n_eigenvalues=4)),
     }
     for reason, kwargs in cases.items():
         args = dict(structure=STRUCTURE, axis="x", max_age_s=60.0) | kwargs
