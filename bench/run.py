@@ -99,7 +99,7 @@ def _bench_compensator_once(weights, y_d, n_samples, writer, out):
         comp.command(y_d[k:k + 10])
         t1 = time.perf_counter_ns()
         # What the node adds after publishing each chunk (the restart handover record).
-        writer.write(comp.next_sample_index, comp.last_command, comp.peek_state(), comp.inverse.weights, 0)
+        writer.write(comp.next_sample_index, comp.last_command, comp.peek_state(), comp.weights_in_effect, 0)
         handover.append((time.perf_counter_ns() - t1) / 1e3)
         per_chunk.append((t1 - t0) / 10 / 1e3)
     naive = NaiveInverse(weights)

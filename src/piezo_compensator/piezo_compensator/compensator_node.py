@@ -17,7 +17,7 @@ from rclpy.node import Node
 from piezo_hysteresis import ModelError, qos
 from piezo_hysteresis.handover import HandoverWriter, read_handover
 from piezo_hysteresis.compensator import FeedforwardCompensator
-from piezo_hysteresis.messages import chunk_to_msg, chunk_values, database_to_msg, weights_from_msg
+from piezo_hysteresis.messages import chunk_to_msg, chunk_values, database_to_msg, stamp_ns, weights_from_msg
 from piezo_hysteresis.node_support import OK, WARN, publish_diagnostics, run_node, status
 from piezo_hysteresis.parameters import AXIS, FRAME_ID, MODEL, SAMPLE_TIME, Spec, declare, structure_from
 from piezo_msgs.msg import Database, SampleChunk, Weights
@@ -130,8 +130,8 @@ class CompensatorNode(Node):
 
     # callbacks ----------------------------------------------------------------
     def on_desired(self, msg: SampleChunk) -> None:
-        stamp_ns = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
-        if stamp_ns and stamp_ns < self._born_ns - self.causality_tolerance_ns:
+        published_ns = stamp_ns(msg.header.stamp)
+        if published_ns and published_ns < self._born_ns - self.causality_tolerance_ns:
             # Published before this node existed (history replayed to a restarted compensator):
             # the time of these samples has passed and the stage held its input through them.
             # Commanding them now would replay the outage as a burst.
@@ -188,7 +188,7 @@ class CompensatorNode(Node):
         if self.handover is not None:
             core = self.core
             self.handover.write(core.next_sample_index, core.last_command, core.peek_state(),
-                                core.inverse.weights if core.compensating else None, core.weights_label)
+                                core.weights_in_effect, core.weights_label)
 
     def _ring(self, first: int, count: int) -> np.ndarray:
         """Positions of samples first..first+count-1 in the command history (any uint64 index)."""
@@ -212,7 +212,7 @@ class CompensatorNode(Node):
                                       throttle_duration_sec=5.0)
             return
         ring = self._ring(first, y.shape[0])
-        measured_ns = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+        measured_ns = stamp_ns(msg.header.stamp)
         if measured_ns and np.max(self._history_stamp_ns[ring]) - measured_ns > self.causality_tolerance_ns:
             # Measured before this node's command for these samples was sent: the response to a
             # predecessor's command (replayed history after a restart). A zero stamp is unset.

@@ -196,6 +196,11 @@ class FeedforwardCompensator:
         return self.inverse.last_command
 
     @property
+    def weights_in_effect(self) -> MPIWeights | None:
+        """The identified weights commanding now (None while the nominal gain does)."""
+        return self.inverse.weights if self.compensating else None
+
+    @property
     def operator_state(self) -> OperatorState:
         """Forward operator state after the last command (weight-independent; see OperatorState)."""
         return self.inverse.state

@@ -108,6 +108,11 @@ def database_from_msg(msg, structure: ModelStructure | None = None) -> Database:
     return Database(int(msg.database_index), int(msg.first_sample_index), x, y, state)
 
 
+def stamp_ns(stamp) -> int:
+    """A builtin_interfaces/Time as integer nanoseconds (0 for an unset stamp)."""
+    return stamp.sec * 1_000_000_000 + stamp.nanosec
+
+
 def chunk_to_msg(msg, axis: str, first_sample_index: int, values, sample_time: float, final: bool = False):
     """Fill a SampleChunk message."""
     msg.axis = axis

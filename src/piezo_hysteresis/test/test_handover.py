@@ -22,7 +22,7 @@ def make():
 def record_of(comp, path):
     writer = HandoverWriter(path, STRUCTURE, "x")
     writer.write(comp.next_sample_index, comp.last_command, comp.operator_state,
-                 comp.inverse.weights if comp.compensating else None, 7)
+                 comp.weights_in_effect, 7)
     return writer
 
 
