@@ -133,3 +133,16 @@ def test_databases_carry_the_operator_state_before_their_first_sample(rng):
         _, expected = regressor(STRUCTURE, x[:d.first_sample_index], np.zeros(d.first_sample_index))
         np.testing.assert_allclose(d.initial_state.play, expected.play, atol=1e-12)
         np.testing.assert_allclose(d.initial_state.creep, expected.creep, atol=1e-12)
+
+
+def test_skipped_samples_advance_the_state_as_the_held_input(rng):
+    """skip_to is the amplifier holding its last input: the creep goes on settling."""
+    held, skipped = make(), make()
+    for comp in (held, skipped):
+        comp.offer_weights(random_weights(rng=np.random.default_rng(3)))
+        comp.command(np.full(200, 3.0))
+    for _ in range(500):
+        held.inverse.hold()
+    assert skipped.skip_to(700) == 500 and skipped.next_sample_index == 700
+    np.testing.assert_allclose(skipped.operator_state.creep, held.operator_state.creep, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(skipped.command(np.array([2.0])), held.command(np.array([2.0])), atol=1e-12)
