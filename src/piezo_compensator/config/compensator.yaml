@@ -4,7 +4,7 @@ compensator:
     axis: "x"          # quoted: YAML reads a bare y as a boolean
     sample_time: 0.001          # [s]
     frame_id: stage
-    nominal_gain: 1.3333333333  # [V/V] before the first weights: 20 V sensor span / 15 V input span
+    nominal_gain: 1.3333333333333333  # [V/V] before the first weights: 20 V sensor span / 15 V input span
     x_min: -7.5                 # [V] amplifier input range (x20 -> +-150 V)
     x_max: 7.5
     slew_rate: 1000.0           # [V/s] largest command rate (1 V per sample); assumption, set your amplifier's
@@ -22,9 +22,12 @@ compensator:
     # Model structure: must equal the identifier's (weights carry it and are checked against it).
     model:
       n_play: 11
-      max_input: 3.0            # [V] play thresholds i/(n+1) * max_input
+      input_min: -3.0           # [V] operating range of the drive: play thresholds
+      input_max: 3.0            #     i/(n+1) * (input_max - input_min)/2 about its centre
       n_superposition: 11
-      output_min: -3.3          # [V] superposition thresholds in the output domain
+      output_min: -3.3          # [output_unit] output range the superposition thresholds cover
       output_max: 3.3
+      output_unit: V
+      offset: false             # identify an offset weight w_0 (the paper's model has none)
       n_creep: 11
       n_eigenvalues: 6

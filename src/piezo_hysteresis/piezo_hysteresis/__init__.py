@@ -20,11 +20,12 @@ from .inverse import InverseModel, invert  # noqa: E402
 from .metrics import nrmse  # noqa: E402
 from .state import OperatorState  # noqa: E402
 from .structure import ModelStructure  # noqa: E402
-from .thresholds import creep_eigenvalues, paper_structure, play_thresholds, superposition_thresholds  # noqa: E402
+from .thresholds import (creep_eigenvalues, paper_structure, play_thresholds, range_structure,  # noqa: E402
+                         superposition_thresholds)
 from .weights import MPIWeights  # noqa: E402
 
 __all__ = [
     "ForwardModel", "IdentificationResult", "InverseModel", "MPIWeights", "ModelError", "ModelStructure",
     "OperatorState", "RecursiveIdentifier", "creep_eigenvalues", "invert", "nrmse", "paper_structure",
-    "play_thresholds", "simulate", "superposition_thresholds",
+    "play_thresholds", "range_structure", "simulate", "superposition_thresholds",
 ]

@@ -27,7 +27,8 @@ class FeedforwardCompensator:
     """Owns the inverse model and the database being filled.
 
     Before the first accepted weights the command follows y_d through the nominal gain
-    (the linear model ``y = gain * x``); the paper compensates only after the first
+    (the linear model ``y - y_c = gain * (x - x_c)`` about the centres of the structure's
+    ranges; ``y = gain * x`` in the paper); the paper compensates only after the first
     database. Every command is clipped into ``x_limits``.
 
     Parameters
@@ -44,16 +45,21 @@ class FeedforwardCompensator:
         Lower bound on inverse-superposition partial sums required of incoming weights.
     slew_rate : float, optional
         Largest rate of change of the command [V/s]; None = unlimited.
+    rest_input : float
+        The amplifier input before the first command [V] (0: the amplifier is off), moved
+        into ``x_limits``; the operator state starts relaxed there and the first command is
+        slew-limited from it.
     """
 
     def __init__(self, structure: ModelStructure, nominal_gain: float, x_limits: tuple[float, float],
-                 database_size: int, slope_eps: float = 0.0, slew_rate: float | None = None):
+                 database_size: int, slope_eps: float = 0.0, slew_rate: float | None = None,
+                 rest_input: float = 0.0):
         if int(database_size) < structure.n_parameters:
             raise ModelError(f"database size N_k = {database_size} is below the {structure.n_parameters} unknowns")
         self.structure = structure
         self.nominal = MPIWeights.nominal(structure, finite_scalar(nominal_gain, "nominal gain"))
         max_step = None if slew_rate is None else finite_scalar(slew_rate, "slew rate") * structure.sample_time
-        self.inverse = InverseModel(self.nominal, x_limits=x_limits, max_step=max_step)
+        self.inverse = InverseModel(self.nominal, x_limits=x_limits, max_step=max_step, rest_input=rest_input)
         self.database_size = int(database_size)
         self.slope_eps = float(slope_eps)
         self.compensating = False

@@ -7,15 +7,19 @@ from .structure import ModelStructure
 
 
 def kuhnen_constraints(structure: ModelStructure, slope_eps: float) -> tuple[np.ndarray, np.ndarray]:
-    """Constraints ``C w >= lower`` on ``w = (w~_H, w'_S, w_K)``.
+    """Constraints ``C w >= lower`` on ``w = (w~_H, w'_S, w_K[, w_0])``.
 
     Rows, in order:
 
     - ``w_Hi >= 0`` for i = 1..n (w_H0 = 1 is fixed by the parameterisation);
-    - every partial sum of w'_S from the centre outwards ``>= slope_eps``: ``w'_S0``,
-      ``sum_{j=0..i} w'_Sj`` (i = 1..l) and ``sum_{j=i..0} w'_Sj`` (i = -l..-1), so the
-      inverse superposition is strictly increasing; single outer weights may be negative;
+    - every partial sum of w'_S from the centre outwards ``>= slope_eps * s`` with ``s`` the
+      structure's nominal slope (input over output half-span, so the bound is relative and
+      unit-free): ``w'_S0``, ``sum_{j=0..i} w'_Sj`` (i = 1..l) and ``sum_{j=i..0} w'_Sj``
+      (i = -l..-1), so the inverse superposition is strictly increasing; single outer
+      weights may be negative;
     - ``w_Ki >= 0``.
+
+    The offset weight w_0 is free.
 
     Returns
     -------
@@ -39,7 +43,7 @@ def kuhnen_constraints(structure: ModelStructure, slope_eps: float) -> tuple[np.
         lo, hi = (centre, k) if k >= centre else (k, centre)
         row[n + lo:n + hi + 1] = 1.0
         rows.append(row)
-        lower.append(slope_eps)
+        lower.append(slope_eps * structure.nominal_slope)
     for i in range(n_k):
         row = np.zeros(p)
         row[n + n_s + i] = 1.0

@@ -9,7 +9,7 @@ import numpy as np
 from ._checks import ModelError, finite_vector
 from .constraints import kuhnen_constraints
 from .qp import REJECTED, SKIPPED, SOLVED, WarmStartedQP
-from .regressor import DatabaseMatrices, regressor
+from .regressor import DatabaseMatrices, centred_input, regressor
 from .state import OperatorState
 from .structure import ModelStructure
 from .weights import DEFAULT_SLOPE_EPS, MPIWeights
@@ -47,7 +47,8 @@ class RecursiveIdentifier:
     window_size : int
         N_t >= 1; 1 is the classic one-database identification.
     slope_eps : float
-        Lower bound on the inverse-superposition partial sums.
+        Lower bound on the inverse-superposition partial sums, relative to the structure's
+        nominal slope (:attr:`ModelStructure.nominal_slope`).
     ridge : float
         Tikhonov term ``ridge * trace(A)/n * I`` added to the averaged A (0 = the paper's QP).
     forgetting_factor : float
@@ -166,8 +167,26 @@ class RecursiveIdentifier:
             return IdentificationResult(index, len(self._window), SKIPPED, None, float("nan"), 0.0, 0,
                                         "; ".join([*notes, f"drive spans {span:.3g} V < {needed:.3g} V: "
                                                    "too little excitation, database not used"]))
-        self._window.append(DatabaseMatrices.from_regressor(phi, x))
+        self._window.append(DatabaseMatrices.from_regressor(phi, centred_input(self.structure, x)))
         return self._solve(index, notes)
+
+    def add_matrices(self, matrices: DatabaseMatrices) -> IdentificationResult:
+        """Consume a database given as its matrices ``A_i, b_i, c_i`` and solve the QP over the window.
+
+        For data too long for one regressor (a recording of 10^6 samples: sum the matrices
+        of consecutive pieces, carrying the operator state, and add the sum once). The
+        operator state is not advanced, and no excitation check is made.
+        """
+        if matrices.A.shape != (self.structure.n_parameters,) * 2 or matrices.n_samples < self.min_samples:
+            raise ModelError(f"database matrices of shape {matrices.A.shape} over {matrices.n_samples} samples do "
+                             f"not fit {self.structure.n_parameters} unknowns")
+        if not (np.all(np.isfinite(matrices.A)) and np.all(np.isfinite(matrices.b)) and np.isfinite(matrices.c)):
+            raise ModelError("database matrices are not finite")
+        index = self.n_databases_
+        self.n_databases_ += 1
+        self._next_sample = None
+        self._window.append(matrices)
+        return self._solve(index, [])
 
     def _solve(self, index: int, notes: list[str]) -> IdentificationResult:
         total = self.window_matrices()
@@ -202,7 +221,7 @@ class RecursiveIdentifier:
         w = w.copy()
         n = self.structure.n_play - 1
         n_s = self.structure.n_superposition
-        for block in (slice(0, n), slice(n + n_s, None)):
+        for block in (slice(0, n), slice(n + n_s, n + n_s + self.structure.n_creep)):
             part = w[block]
             part[(part < 0) & (part > -1e-7)] = 0.0
             w[block] = part

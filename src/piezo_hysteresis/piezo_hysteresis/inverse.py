@@ -21,12 +21,19 @@ class InverseModel:
     weights changes nothing, and swapping in new weights moves x only by what the new model
     asks for, never by a state reset.
 
+    On an operating range (ModelStructure) the operators work on ``u = x - x_c`` and the
+    superposition on ``y_d - y_c``: ``x = x_c + H⁻¹[S⁻¹[y_d - y_c] - w_0 - K[u](k)]``.
+    Commands, limits and :attr:`last_command` are in x [V].
+
     Parameters
     ----------
     weights : MPIWeights
         Valid weights (Kuhnen's constraints hold).
     state : OperatorState, optional
-        Forward operator state before the first sample; relaxed at 0 if omitted.
+        Forward operator state before the first sample; relaxed at ``rest_input`` if omitted.
+    rest_input : float, optional
+        The drive the actuator rests at before the first command [V]: the first command is
+        slew-limited from it. Default: the range's centre x_c, moved into ``x_limits``.
     x_limits : (float, float), optional
         Inclusive command range [V]. The command is clipped into it and the state follows
         the clipped command, which is what the actuator receives.
@@ -36,9 +43,10 @@ class InverseModel:
     """
 
     def __init__(self, weights: MPIWeights, state: OperatorState | None = None,
-                 x_limits: tuple[float, float] | None = None, max_step: float | None = None):
+                 x_limits: tuple[float, float] | None = None, max_step: float | None = None,
+                 rest_input: float | None = None):
         self.structure = s = weights.structure
-        initial = (state or OperatorState.relaxed(s)).copy().check(s)
+        self._x_c = s.input_centre
         self.x_limits = None
         if x_limits is not None:
             lo, hi = finite_scalar(x_limits[0], "x_min"), finite_scalar(x_limits[1], "x_max")
@@ -51,8 +59,12 @@ class InverseModel:
             if self.max_step <= 0:
                 raise ModelError(f"max_step must be > 0, got {self.max_step!r}")
         self.clipped = False  # whether the last command was clipped (range or slew)
-        # The command of the last sample; initially the input the relaxed state rests at.
-        self.last_command = 0.0 if self.x_limits is None else min(max(0.0, self.x_limits[0]), self.x_limits[1])
+        rest = self._x_c if rest_input is None else finite_scalar(rest_input, "rest input")
+        if self.x_limits is not None:
+            rest = min(max(rest, self.x_limits[0]), self.x_limits[1])
+        initial = (state or OperatorState.relaxed(s, rest)).copy().check(s)
+        # The command of the last sample; initially the input the actuator rests at.
+        self.last_command = rest
         m = max(s.n_eigenvalues, 1)
         self._creep = initial.creep.reshape(-1).copy()                        # (n_K * m,)
         self._creep_r = np.repeat(s.creep_thresholds, s.n_eigenvalues)
@@ -74,6 +86,7 @@ class InverseModel:
         self._t_inverse = None            # T⁻¹, made when first asked for (peek_state)
         self._w_inv, self._r_inv = w_inv, r_inv
         self._w_sup = np.array(weights.superposition)
+        self._w_offset = weights.offset
         self._w_creep = np.repeat(np.asarray(weights.creep) * self._creep_scale, self.structure.n_eigenvalues)
         if play_state is not None:
             self._q = t_matrix @ play_state
@@ -138,8 +151,8 @@ class InverseModel:
             raise ModelError(f"cannot hold for {n} samples")
         if n == 0:
             return
-        x = self.last_command
-        self._q = self._follow(x, self._q)
+        x = self.last_command - self._x_c
+        self._q = self._follow(self.last_command, self._q)
         creep = self._creep
         offset = x - creep
         outside = np.abs(offset) > self._creep_r
@@ -149,21 +162,24 @@ class InverseModel:
 
     # per sample -------------------------------------------------------------------
     def superposed(self, y_desired) -> np.ndarray:
-        """S⁻¹[y_d] for one value or a whole chunk (stateless, so it can be done ahead).
+        """S⁻¹[y_d - y_c] - w_0 for one value or a whole chunk (stateless, so it can be done ahead).
 
         A row-wise numpy sum rather than a BLAS matrix-vector product: its rounding does not
         depend on how many samples are evaluated together, so chunks of 10 (ROS) and of
         1000 (offline) give the same commands to the bit.
         """
-        ops = superposition_operators(y_desired, self.structure.superposition_thresholds)
-        return (ops * self._w_sup).sum(axis=-1)
+        y_c = self.structure.output_centre
+        ops = superposition_operators(np.asarray(y_desired, dtype=np.float64) - y_c if y_c else y_desired,
+                                      self.structure.superposition_thresholds)
+        z = (ops * self._w_sup).sum(axis=-1)
+        return z - self._w_offset if self._w_offset else z
 
     def step_superposed(self, z: float) -> float:
         """Command for S⁻¹[y_d(k)] = z; advances the state."""
         v = z - float(self._w_creep @ self._creep)
         q_before = self._q
         q = clip_ufunc(q_before, v - self._r_inv, v + self._r_inv)   # max(v - r, min(v + r, q)), r >= 0
-        x = float(self._w_inv @ q)
+        x = float(self._w_inv @ q) + self._x_c
         if self.x_limits is not None or self.max_step is not None:
             clipped = self.limit(x)
             self.clipped = clipped != x
@@ -171,7 +187,7 @@ class InverseModel:
                 x = clipped
                 q = self._follow(x, q_before)
         self._q = q
-        self._advance_creep(x)
+        self._advance_creep(x - self._x_c)
         self.last_command = x
         return x
 
@@ -183,10 +199,11 @@ class InverseModel:
         """
         play = np.linalg.solve(self._t_matrix, q_before)
         r = self.structure.play_thresholds
-        return self._t_matrix @ np.maximum(x - r, np.minimum(x + r, play))
+        u = x - self._x_c
+        return self._t_matrix @ np.maximum(u - r, np.minimum(u + r, play))
 
     def _advance_creep(self, x: float) -> None:
-        """Creep elements one sample on with input x (ERRATA item 3; DZ_r(u) = u - clip(u, -r, r))."""
+        """Creep elements one sample on with input u = x - x_c (ERRATA item 3; DZ_r(u) = u - clip(u, -r, r))."""
         # In place, five ufunc calls (the same arithmetic as operators.creep_step, bit for bit).
         u, clipped, creep = self._creep_u, self._creep_clipped, self._creep
         np.subtract(x, creep, u)
@@ -211,7 +228,7 @@ class InverseModel:
         """Repeat the previous command for one sample (advancing the creep state), and return it."""
         x = self.last_command
         self._q = self._follow(x, self._q)
-        self._advance_creep(x)
+        self._advance_creep(x - self._x_c)
         return x
 
     def run(self, y_desired: np.ndarray) -> np.ndarray:
@@ -221,5 +238,5 @@ class InverseModel:
 
 
 def invert(weights: MPIWeights, y_desired: np.ndarray, state: OperatorState | None = None) -> np.ndarray:
-    """x = Γ⁻¹[y_d] for a whole signal from ``state`` (relaxed at 0 if omitted)."""
+    """x = Γ⁻¹[y_d] for a whole signal from ``state`` (relaxed at the range's centre if omitted)."""
     return InverseModel(weights, state).run(y_desired)

@@ -10,7 +10,7 @@ from dataclasses import dataclass
 
 from ._checks import ModelError
 from .structure import ModelStructure
-from .thresholds import paper_structure
+from .thresholds import range_structure
 
 
 @dataclass(frozen=True)
@@ -42,10 +42,15 @@ FRAME_ID = Spec("frame_id", "stage", "frame_id stamped on every message")
 #: The model structure shared by compensator and identifier (they must agree).
 MODEL = (
     Spec("model.n_play", 11, "Play operators n+1, including r_H0 = 0", 1, 100),
-    Spec("model.max_input", 3.0, "max|x| for the play thresholds r_Hi = i/(n+1) max|x| [V]", 1e-6, 1e3),
+    Spec("model.input_min", -3.0, "Operating range of the drive, lower end [V]; play thresholds "
+         "r_Hi = i/(n+1) * (input_max - input_min)/2 about its centre", -1e4, 1e4),
+    Spec("model.input_max", 3.0, "Operating range of the drive, upper end [V]", -1e4, 1e4),
     Spec("model.n_superposition", 11, "Inverse-superposition operators 2l+1 (odd)", 1, 101),
-    Spec("model.output_min", -3.3, "min(y) for the negative superposition thresholds [V]", -1e3, -1e-9),
-    Spec("model.output_max", 3.3, "max(y) for the positive superposition thresholds [V]", 1e-9, 1e3),
+    Spec("model.output_min", -3.3, "Output range the superposition thresholds cover, lower end [output unit]",
+         -1e12, 1e12),
+    Spec("model.output_max", 3.3, "Output range, upper end [output unit]", -1e12, 1e12),
+    Spec("model.output_unit", "V", "Unit of the measured output y (sensor volts V, um, nm, ...)"),
+    Spec("model.offset", False, "Identify an offset weight w_0 (an output whose offset is not known)"),
     Spec("model.n_creep", 11, "Creep operators on the first n_creep play thresholds", 0, 100),
     Spec("model.n_eigenvalues", 6, "Creep eigenvalues a_j = 1/(10^(j-1) T_s)", 1, 12),
 )
@@ -56,10 +61,16 @@ def structure_from(values: dict) -> ModelStructure:
     n_sup = int(values["model.n_superposition"])
     if n_sup % 2 != 1:
         raise ModelError(f"parameter model.n_superposition = {n_sup} must be odd")
-    return paper_structure(
-        float(values["model.max_input"]), float(values["model.output_min"]), float(values["model.output_max"]),
+    for name in ("input", "output"):
+        lo, hi = values[f"model.{name}_min"], values[f"model.{name}_max"]
+        if not lo < hi:
+            raise ModelError(f"parameters model.{name}_min = {lo} and model.{name}_max = {hi}: need min < max")
+    return range_structure(
+        (float(values["model.input_min"]), float(values["model.input_max"])),
+        (float(values["model.output_min"]), float(values["model.output_max"])),
         float(values["sample_time"]), n_play=int(values["model.n_play"]), n_superposition=n_sup,
-        n_creep=int(values["model.n_creep"]), n_eigenvalues=int(values["model.n_eigenvalues"]), output_unit="V")
+        n_creep=int(values["model.n_creep"]), n_eigenvalues=int(values["model.n_eigenvalues"]),
+        output_unit=str(values["model.output_unit"]), offset=bool(values["model.offset"]))
 
 
 def declare(node, specs) -> dict:

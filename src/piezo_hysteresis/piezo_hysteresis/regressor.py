@@ -13,10 +13,11 @@ from .structure import ModelStructure
 
 def regressor(structure: ModelStructure, x: np.ndarray, y: np.ndarray, state: OperatorState | None = None
               ) -> tuple[np.ndarray, OperatorState]:
-    """Φ[x(k), y(k)] = (H~_{r_H}[x], -S_{r'_S}[y], K_{r_K}[x]) of Eq. (8).
+    """Φ[x(k), y(k)] = (H~_{r_H}[u], -S_{r'_S}[v], K_{r_K}[u][, 1]) of Eq. (8).
 
-    With it the model error is ``E(k) = x(k) + w^T Φ(k)`` (ERRATA item 4), linear in
-    ``w = (w~_H, w'_S, w_K)``.
+    With ``u = x - x_c`` and ``v = y - y_c`` (the operating range's centres; 0 in the
+    paper) the model error is ``E(k) = u(k) + w^T Φ(k)`` (ERRATA item 4), linear in
+    ``w = (w~_H, w'_S, w_K[, w_0])``. The last column, ones, exists with an offset weight.
 
     Parameters
     ----------
@@ -34,14 +35,27 @@ def regressor(structure: ModelStructure, x: np.ndarray, y: np.ndarray, state: Op
     final_state : OperatorState
         State after the signal (continue with the next database).
     """
-    x = finite_vector(x, "x")
-    y = finite_vector(y, "y", length=x.shape[0])
+    u = centred_input(structure, finite_vector(x, "x"))
+    y = finite_vector(y, "y", length=u.shape[0])
     st = (state or OperatorState.relaxed(structure)).check(structure)
     plays, creeps, play_final, creep_final = play_and_creep_batch(
-        x, structure.play_thresholds, structure.creep_thresholds, structure.creep_gains, st.play, st.creep)
-    sup = superposition_operators(y, structure.superposition_thresholds)
-    phi = np.concatenate([plays[:, 1:], -sup, creeps], axis=1)
+        u, structure.play_thresholds, structure.creep_thresholds, structure.creep_gains, st.play, st.creep)
+    sup = superposition_operators(centred_output(structure, y), structure.superposition_thresholds)
+    blocks = [plays[:, 1:], -sup, creeps]
+    if structure.offset:
+        blocks.append(np.ones((u.shape[0], 1)))
+    phi = np.concatenate(blocks, axis=1)
     return phi, OperatorState(play_final, creep_final)
+
+
+def centred_input(structure: ModelStructure, x: np.ndarray) -> np.ndarray:
+    """``u = x - x_c``, what the play and creep operators see (``x`` itself when x_c = 0)."""
+    return np.asarray(x, dtype=np.float64) - structure.input_centre
+
+
+def centred_output(structure: ModelStructure, y: np.ndarray) -> np.ndarray:
+    """``v = y - y_c``, what the inverse superposition sees (``y`` itself when y_c = 0)."""
+    return np.asarray(y, dtype=np.float64) - structure.output_centre
 
 
 def _aligned_copy(a: np.ndarray, alignment: int = 64) -> np.ndarray:
@@ -55,7 +69,8 @@ def _aligned_copy(a: np.ndarray, alignment: int = 64) -> np.ndarray:
 
 @dataclass(frozen=True)
 class DatabaseMatrices:
-    """``A_i = sum Φ Φ^T``, ``b_i = sum x Φ``, ``c_i = sum x^2`` over one database (Eq. 9).
+    """``A_i = sum Φ Φ^T``, ``b_i = sum u Φ``, ``c_i = sum u^2`` over one database (Eq. 9;
+    u = x - x_c, the drive referred to the range's centre, x itself in the paper).
 
     Matrices of several databases add up (Eq. 9's recursion) with ``+``.
     """
@@ -66,12 +81,13 @@ class DatabaseMatrices:
     n_samples: int
 
     @classmethod
-    def from_regressor(cls, phi: np.ndarray, x: np.ndarray) -> "DatabaseMatrices":
+    def from_regressor(cls, phi: np.ndarray, u: np.ndarray) -> "DatabaseMatrices":
+        """From Φ (shape (N, p)) and the centred drive u (shape (N,))."""
         # OpenBLAS' Phi^T Phi rounds differently with the memory alignment of Phi (up to 1e-11
         # here), which the ill-conditioned one-database QP amplifies into different runs; a
         # copy at a fixed 64-byte alignment makes the result the same in every run.
         aligned = _aligned_copy(phi)
-        return cls(A=aligned.T @ aligned, b=phi.T @ x, c=float(x @ x), n_samples=int(x.shape[0]))
+        return cls(A=aligned.T @ aligned, b=phi.T @ u, c=float(u @ u), n_samples=int(u.shape[0]))
 
     @classmethod
     def zeros(cls, n_parameters: int) -> "DatabaseMatrices":

@@ -5,11 +5,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ._checks import ModelError, finite_vector
+from ._checks import ModelError, finite_scalar, finite_vector
 from .structure import ModelStructure
 from .transform import invert_play_parameters, invert_superposition_parameters
 
-#: Default lower bound on every inverse-superposition partial sum (a slope in V per output unit).
+#: Default lower bound on every inverse-superposition partial sum, relative to the nominal
+#: slope (input half-span over output half-span) of the structure.
 DEFAULT_SLOPE_EPS = 1e-3
 #: Tolerance on sign constraints, for solutions that sit on a bound up to solver accuracy.
 SIGN_TOLERANCE = 1e-9
@@ -41,6 +42,9 @@ class MPIWeights:
         w'_S of the inverse superposition on ``structure.superposition_thresholds``.
     creep : array_like, shape (n_K,)
         w_K.
+    offset : float
+        w_0 [V], the constant of the identified form ``S'[v] = H[u] + K[u] + w_0``; must be
+        0 for a structure without an offset weight.
 
     Construction checks shapes and finiteness only; :meth:`violations` and
     :meth:`validate` check Kuhnen's constraints.
@@ -50,6 +54,7 @@ class MPIWeights:
     play: np.ndarray
     superposition: np.ndarray
     creep: np.ndarray
+    offset: float = 0.0
     _cache: dict = field(default_factory=dict, init=False, repr=False)
 
     def __post_init__(self):
@@ -58,38 +63,55 @@ class MPIWeights:
             arr = finite_vector(getattr(self, name), f"{name} weights", length=n)
             arr.setflags(write=False)
             object.__setattr__(self, name, arr)
+        offset = finite_scalar(self.offset, "offset weight")
+        if offset != 0.0 and not s.offset:
+            raise ModelError(f"offset weight {offset!r} given, but the model structure has none")
+        object.__setattr__(self, "offset", offset)
 
     # constructors -------------------------------------------------------------
     @classmethod
     def nominal(cls, structure: ModelStructure, gain: float) -> "MPIWeights":
-        """The linear model ``y = gain * x``: no hysteresis, no creep (used before the first solve)."""
+        """The linear model ``y - y_c = gain * (x - x_c)``: no hysteresis, no creep (used before
+        the first solve; for the paper's symmetric structure ``y = gain * x``)."""
         if not np.isfinite(gain) or gain <= 0:
             raise ModelError(f"nominal gain must be finite and > 0, got {gain!r}")
         play = np.zeros(structure.n_play)
         play[0] = 1.0
         sup = np.zeros(structure.n_superposition)
-        sup[structure.superposition_centre] = 1.0 / gain
+        sup[structure.superposition_centre] = 1.0 / gain   # x - x_c = (y - y_c) / gain
         return cls(structure, play, sup, np.zeros(structure.n_creep))
 
     @classmethod
     def from_vector(cls, structure: ModelStructure, w: np.ndarray) -> "MPIWeights":
-        """From the QP variable ``w = (w~_H, w'_S, w_K)`` of Eq. (8), with w_H0 = 1."""
+        """From the QP variable ``w = (w~_H, w'_S, w_K[, w_0])`` of Eq. (8), with w_H0 = 1."""
         w = finite_vector(w, "weight vector", length=structure.n_parameters)
-        n, s = structure.n_play - 1, structure.n_superposition
-        return cls(structure, np.concatenate([[1.0], w[:n]]), w[n:n + s], w[n + s:])
+        n, s, k = structure.n_play - 1, structure.n_superposition, structure.n_creep
+        offset = float(w[n + s + k]) if structure.offset else 0.0
+        return cls(structure, np.concatenate([[1.0], w[:n]]), w[n:n + s], w[n + s:n + s + k], offset)
 
     # views --------------------------------------------------------------------
     @property
     def vector(self) -> np.ndarray:
-        """The QP variable ``w = (w~_H, w'_S, w_K)``, shape (n_parameters,)."""
-        return np.concatenate([self.play[1:], self.superposition, self.creep])
+        """The QP variable ``w = (w~_H, w'_S, w_K[, w_0])``, shape (n_parameters,)."""
+        parts = [self.play[1:], self.superposition, self.creep]
+        if self.structure.offset:
+            parts.append([self.offset])
+        return np.concatenate(parts)
+
+    @property
+    def output_offset(self) -> float:
+        """The output at x = x_c from the relaxed state, y_c + S[w_0] [output unit]."""
+        w_s, r_s = self.forward_superposition()
+        from .operators import superposition_operators
+        return self.structure.output_centre + float((superposition_operators(self.offset, r_s) * w_s).sum())
 
     def violations(self, slope_eps: float = 0.0, tol: float = SIGN_TOLERANCE) -> list[str]:
         """Kuhnen's conditions that fail (empty when the model is valid and invertible).
 
         w_H0 > 0, w_Hi >= 0, w_K >= 0, and every inverse-superposition partial sum from the
-        centre outwards > ``slope_eps`` (ERRATA "constraints"). These imply the inverse
-        parameters satisfy w'_H0 > 0, w'_Hi <= 0.
+        centre outwards > ``slope_eps`` times the structure's nominal slope (ERRATA
+        "constraints"; relative, so the bound means the same in any output unit). These imply
+        the inverse parameters satisfy w'_H0 > 0, w'_Hi <= 0.
         """
         out = []
         if self.play[0] <= 0:
@@ -101,7 +123,7 @@ class MPIWeights:
             i = int(np.argmin(self.creep))
             out.append(f"creep weight w_K{i} = {self.creep[i]:.6g} must be >= 0")
         sums = superposition_partial_sums(self.superposition)
-        limit = max(slope_eps - tol, 0.0)
+        limit = max(slope_eps - tol, 0.0) * self.structure.nominal_slope
         bad = np.flatnonzero(sums <= limit)
         if bad.size:
             i = int(bad[0]) - self.structure.superposition_centre

@@ -56,8 +56,8 @@ def test_bad_signals_and_thresholds(rng):
     w = random_weights(rng)
     with pytest.raises(ModelError, match="non-finite value at index 1"):
         simulate(w, np.array([0.0, np.nan, 1.0]))
-    with pytest.raises(ModelError, match="min\\(y\\) < 0 < max\\(y\\)"):
-        superposition_thresholds(3, 0.5, 2.0)
+    with pytest.raises(ModelError, match="y_min < y_max"):
+        superposition_thresholds(3, 2.0, 0.5)
     with pytest.raises(ModelError, match="eigenvalue"):
         creep_eigenvalues(0, 1e-3)
     with pytest.raises(ModelError, match="must be odd"):

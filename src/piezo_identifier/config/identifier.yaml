@@ -17,9 +17,12 @@ identifier:
     max_iter: 10000
     model:
       n_play: 11
-      max_input: 3.0
+      input_min: -3.0
+      input_max: 3.0
       n_superposition: 11
       output_min: -3.3
       output_max: 3.3
+      output_unit: V
+      offset: false
       n_creep: 11
       n_eigenvalues: 6
