@@ -29,7 +29,7 @@ from .state import OperatorState
 from .structure import ModelStructure
 from .weights import MPIWeights
 
-MAGIC = b"PIEZOCK1"
+MAGIC = b"PIEZOCK2"     # 2: the operating range and the offset weight joined the record
 
 
 HEADER = np.dtype([("magic", "S8"), ("axis", "S8"), ("n_play", "<u4"), ("n_superposition", "<u4"),
@@ -42,12 +42,13 @@ def _dtype(structure: ModelStructure) -> np.dtype:
     stored = np.dtype([("play_thresholds", "<f8", (s.n_play,)),
                        ("superposition_thresholds", "<f8", (s.n_superposition,)),
                        ("creep_thresholds", "<f8", (s.n_creep,)), ("creep_eigenvalues", "<f8", (s.n_eigenvalues,)),
-                       ("sample_time", "<f8")])
+                       ("sample_time", "<f8"), ("input_range", "<f8", (2,)), ("output_range", "<f8", (2,)),
+                       ("offset", "<u4"), ("output_unit", "S16")])
     slot = np.dtype([("next_sample_index", "<u8"), ("last_command", "<f8"), ("written_ns", "<i8"),
-                     ("weights_database", "<i8"), ("play_state", "<f8", (s.n_play,)),
+                     ("weights_database", "<i8"), ("has_weights", "<u4"), ("play_state", "<f8", (s.n_play,)),
                      ("creep_state", "<f8", (s.n_creep, s.n_eigenvalues)),
                      ("play_weights", "<f8", (s.n_play,)), ("superposition_weights", "<f8", (s.n_superposition,)),
-                     ("creep_weights", "<f8", (s.n_creep,))])
+                     ("creep_weights", "<f8", (s.n_creep,)), ("offset_weight", "<f8")])
     return np.dtype([("header", HEADER), ("structure", stored), ("slots", slot, (2,))])
 
 
@@ -59,7 +60,7 @@ class Handover:
     last_command: float
     state: OperatorState
     weights: MPIWeights | None      # the weights in effect (None: still the nominal gain)
-    weights_database: int           # their database index (-1 with None)
+    weights_database: int           # their label: database index, or negative (from a weights file; -1 with None)
     age_s: float                    # wall seconds since the record was written
 
 
@@ -71,7 +72,8 @@ class HandoverWriter:
     """
 
     _ARRAYS = ("play_state", "creep_state", "play_weights", "superposition_weights", "creep_weights")
-    _SCALARS = ("next_sample_index", "last_command", "written_ns", "weights_database")
+    _SCALARS = ("next_sample_index", "last_command", "written_ns", "weights_database", "has_weights",
+                "offset_weight")
 
     def __init__(self, path: str | os.PathLike, structure: ModelStructure, axis: str):
         self.path = pathlib.Path(path)
@@ -85,8 +87,9 @@ class HandoverWriter:
         h["active"], h["closed"] = 0, 1            # no complete record yet
         stored = self._map["structure"]
         for name in ("play_thresholds", "superposition_thresholds", "creep_thresholds", "creep_eigenvalues",
-                     "sample_time"):
+                     "sample_time", "input_range", "output_range", "offset"):
             stored[name] = getattr(structure, name)
+        stored["output_unit"] = structure.output_unit.encode()[:16]
         self._active, self._closed = h["active"], h["closed"]      # views, shape (1,)
         slots = self._map["slots"]
         # Views of every field of each slot, made once: a write is then a few array copies.
@@ -106,10 +109,12 @@ class HandoverWriter:
         v["play_state"][...] = state.play
         v["creep_state"][...] = state.creep
         label = weights_database if weights is not None else -1
+        v["has_weights"][0] = weights is not None
         if weights is not None and self._slot_weights[target] is not weights:
             v["play_weights"][...] = weights.play
             v["superposition_weights"][...] = weights.superposition
             v["creep_weights"][...] = weights.creep
+            v["offset_weight"][0] = weights.offset
             self._slot_weights[target] = weights
         v["weights_database"][0] = label
         # The slot is complete before the header points at it (one process, program order).
@@ -156,7 +161,9 @@ def read_handover(path: str | os.PathLike, structure: ModelStructure, axis: str,
     try:
         problem = ModelStructure(*(np.array(stored[name]) for name in (
             "play_thresholds", "superposition_thresholds", "creep_thresholds", "creep_eigenvalues")),
-            float(stored["sample_time"])).mismatch(structure, rtol=0.0)
+            float(stored["sample_time"]), bytes(stored["output_unit"]).decode(errors="replace"),
+            tuple(stored["input_range"]), tuple(stored["output_range"]),
+            bool(stored["offset"])).mismatch(structure, rtol=0.0)
     except ModelError as exc:
         problem = str(exc)
     if problem is not None:
@@ -170,9 +177,10 @@ def read_handover(path: str | os.PathLike, structure: ModelStructure, axis: str,
     try:
         state = OperatorState(np.array(slot["play_state"]), np.array(slot["creep_state"])).check(structure)
         weights = None
-        if int(slot["weights_database"]) >= 0:
+        if int(slot["has_weights"]):
             weights = MPIWeights(structure, np.array(slot["play_weights"]),
-                                 np.array(slot["superposition_weights"]), np.array(slot["creep_weights"]))
+                                 np.array(slot["superposition_weights"]), np.array(slot["creep_weights"]),
+                                 float(slot["offset_weight"]))
     except (ModelError, ValueError) as exc:
         return None, f"{path}: unusable record ({exc})"
     last = float(slot["last_command"])

@@ -27,6 +27,9 @@ def _floats(values) -> list[float]:
 def structure_to_msg(structure: ModelStructure, msg) -> None:
     msg.sample_time = float(structure.sample_time)
     msg.output_unit = structure.output_unit
+    msg.input_min, msg.input_max = (float(v) for v in structure.input_range)
+    msg.output_min, msg.output_max = (float(v) for v in structure.output_range)
+    msg.has_offset = bool(structure.offset)
     msg.play_thresholds = _floats(structure.play_thresholds)
     msg.superposition_thresholds = _floats(structure.superposition_thresholds)
     msg.creep_thresholds = _floats(structure.creep_thresholds)
@@ -41,6 +44,9 @@ def structure_from_msg(msg) -> ModelStructure:
         creep_eigenvalues=np.asarray(msg.creep_eigenvalues, dtype=np.float64),
         sample_time=float(msg.sample_time),
         output_unit=str(msg.output_unit),
+        input_range=(float(msg.input_min), float(msg.input_max)),
+        output_range=(float(msg.output_min), float(msg.output_max)),
+        offset=bool(msg.has_offset),
     )
 
 
@@ -54,6 +60,7 @@ def result_to_weights_msg(result: IdentificationResult, structure: ModelStructur
     msg.play_weights = _floats(w.play) if w is not None else []
     msg.superposition_weights = _floats(w.superposition) if w is not None else []
     msg.creep_weights = _floats(w.creep) if w is not None else []
+    msg.offset_weight = float(w.offset) if w is not None else 0.0
     msg.status = STATUS_CODES[result.status]
     msg.status_message = result.message
     msg.cost = float(result.cost) if np.isfinite(result.cost) else 0.0
@@ -72,7 +79,7 @@ def weights_from_msg(msg) -> MPIWeights:
     structure = structure_from_msg(msg)
     return MPIWeights(structure, np.asarray(msg.play_weights, dtype=np.float64),
                       np.asarray(msg.superposition_weights, dtype=np.float64),
-                      np.asarray(msg.creep_weights, dtype=np.float64))
+                      np.asarray(msg.creep_weights, dtype=np.float64), float(msg.offset_weight))
 
 
 def database_to_msg(database: Database, msg, axis: str, sample_time: float, output_unit: str):

@@ -12,5 +12,6 @@ float64[] y                      # measured output y(k) [output_unit]
 # Operator state before x[0], as the compensator tracked it from every command it sent
 # (holds through missing samples included); empty if unknown. Lets the identifier start a
 # database after a gap, or after its own restart, with the stage's hysteresis memory.
-float64[] initial_play_state     # play outputs H_{r_Hi}[x](first_sample_index - 1), n+1 values [V]
+# Both are referred to the model's input centre x_c (operators on u = x - x_c; see Weights).
+float64[] initial_play_state     # play outputs H_{r_Hi}[u](first_sample_index - 1), n+1 values [V]
 float64[] initial_creep_state    # creep elements y_K(first_sample_index), row-major (n_K, m) [V]

@@ -19,16 +19,24 @@ uint32 window_size               # number of databases N_t summed in this solve 
 string output_unit               # unit of y and of superposition_thresholds, e.g. "V" or "m"
 float64 sample_time              # T_s [s]
 
-# Model structure
-float64[] play_thresholds            # r_H, n+1 values, r_H0 = 0, increasing [V]
-float64[] superposition_thresholds   # r'_S, 2l+1 values ascending, centre 0, output domain [output_unit]
-float64[] creep_thresholds           # r_K, increasing, >= 0 [V]
+# Model structure. The play and creep operators act on u = x - x_c and the inverse
+# superposition on v = y - y_c, x_c and y_c the midpoints of the operating range
+# (0 for the paper's symmetric case): S'[v] = H[u] + K[u] + w_0.
+float64 input_min                    # operating range of the drive x: x_c = (input_min + input_max) / 2 [V]
+float64 input_max                    # [V]
+float64 output_min                   # range of y the superposition covers: y_c = (output_min + output_max) / 2 [output_unit]
+float64 output_max                   # [output_unit]
+bool has_offset                      # whether the model has the offset weight w_0 (offset_weight)
+float64[] play_thresholds            # r_H on u, n+1 values, r_H0 = 0, increasing [V]
+float64[] superposition_thresholds   # r'_S on v, 2l+1 values ascending, centre 0 [output_unit]
+float64[] creep_thresholds           # r_K on u, increasing, >= 0 [V]
 float64[] creep_eigenvalues          # a_K, m values, decreasing, > 0 [1/s]
 
 # Weights (dimensionless where y and x share a unit; otherwise [V/output_unit] for w'_S)
 float64[] play_weights               # w_H, n+1 values, w_H0 = 1 [1]
 float64[] superposition_weights      # w'_S of the inverse superposition, 2l+1 values [V/output_unit]
 float64[] creep_weights              # w_K, one per creep threshold [1]
+float64 offset_weight                # w_0, 0 when has_offset is false [V]
 
 # Solver report
 uint8 status                     # one of STATUS_*
