@@ -124,12 +124,12 @@ def test_sim_params_yaml_simulates_the_fitted_stage(drift_report):
     out, report, _ = drift_report
     params = yaml.safe_load((out / "sim_params.yaml").read_text())["stage"]["ros__parameters"]
     fields = params["x"]
-    assert fields["drift_v_per_s"] == pytest.approx(report["effects"][0]["params"]["drift_per_s"])
+    assert fields["drift_per_s"] == pytest.approx(report["effects"][0]["params"]["drift_per_s"])
     plant = AxisPlant(AxisParameters(**fields))
     _, y = plant.run(np.zeros(2000))
     # At rest the fitted stage's output moves at the fitted drift rate.
     slope = np.polyfit(np.arange(2000) * fields["sample_time_s"], y, 1)[0]
-    assert slope == pytest.approx(fields["drift_v_per_s"], rel=0.3, abs=3 * fields["sensor_noise_v"])
+    assert slope == pytest.approx(fields["drift_per_s"], rel=0.3, abs=3 * fields["sensor_noise"])
 
 
 # ----------------------------------------------------------------------- statistics

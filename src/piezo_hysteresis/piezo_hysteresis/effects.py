@@ -46,10 +46,10 @@ STAGE_FIELDS: dict[tuple[str, str], str] = {
     ("actuator_dynamics", "damping_ratio"): "damping_ratio",
     ("rate_dependent_hysteresis", "rate_gain_s_per_v"): "rate_gain_s_per_v",
     ("slew_rate_limit", "slew_v_per_s"): "slew_v_per_s",
-    ("output_drift", "drift_per_s"): "drift_v_per_s",
+    ("output_drift", "drift_per_s"): "drift_per_s",
     ("long_creep", "time_constant_s"): "long_creep_time_constant_s",
     ("long_creep", "gain"): "long_creep_gain",
-    ("saturation", "limit"): "saturation_limit_v",
+    ("saturation", "limit"): "saturation_limit",
     ("cross_coupling", "gain"): "coupling_gain",
 }
 

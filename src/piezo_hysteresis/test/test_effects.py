@@ -86,10 +86,10 @@ def test_rate_dependent_play_is_rate_independent_at_zero_gain_and_wider_when_fas
 
 @pytest.mark.parametrize("field,value", [("delay_s", 2e-3), ("amplifier_cutoff_hz", 60.0), ("slew_v_per_s", 400.0),
                                          ("rate_gain_s_per_v", 1e-3), ("resonance_hz", 120.0),
-                                         ("saturation_limit_v", 5.0), ("drift_v_per_s", 0.01)])
+                                         ("saturation_limit", 5.0), ("drift_per_s", 0.01)])
 def test_plant_streams_each_effect_as_the_batch_function_computes_it(field, value):
     """The node's chunked AxisPlant and the diagnosis' noise_free_output are the same physics."""
-    p = dataclasses.replace(DEFAULT_AXES["x"], sensor_noise_v=0.0, adc_bits=32, **{field: value})
+    p = dataclasses.replace(DEFAULT_AXES["x"], sensor_noise=0.0, adc_bits=32, **{field: value})
     x = drive(2500)
     plant = AxisPlant(p)
     streamed = np.concatenate([plant.sensor(plant.displacement_um(c)) for c in np.array_split(x, 250)])
@@ -106,11 +106,11 @@ def test_long_creep_and_coupling_in_the_plant():
     other = np.linspace(0, 50, x.size)
     with_c = noise_free_output(p, x, coupled_um=other)
     without = noise_free_output(dataclasses.replace(p, coupling_gain=0.0), x)
-    np.testing.assert_allclose(with_c - without, 0.01 * other * p.sensor_gain_v_per_um, atol=1e-9)
+    np.testing.assert_allclose(with_c - without, 0.01 * other * p.sensor_gain_per_um, atol=1e-9)
 
 
 @pytest.mark.parametrize("bad", [dict(delay_s=-1e-3), dict(resonance_hz=float("nan")), dict(long_creep_gain=0.1),
-                                 dict(coupling_gain=0.1, coupling_axis="w"), dict(saturation_limit_v=-1.0)])
+                                 dict(coupling_gain=0.1, coupling_axis="w"), dict(saturation_limit=-1.0)])
 def test_bad_effect_parameters_are_refused(bad):
     with pytest.raises(ModelError):
         dataclasses.replace(DEFAULT_AXES["x"], **bad)

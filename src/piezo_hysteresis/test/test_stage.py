@@ -57,7 +57,7 @@ def test_sensor_is_quantised_noisy_and_seeded():
     _, ya = a.run(x)
     _, yb = b.run(x)
     np.testing.assert_array_equal(ya, yb)
-    q = a.quantum_v
+    q = a.quantum
     np.testing.assert_allclose(ya / q, np.round(ya / q), atol=1e-9)
     assert 1.5e-4 < ya.std() < 3e-4            # 0.2 mV rms noise, 0.3 mV steps
 

@@ -18,13 +18,13 @@ from piezo_hysteresis import ModelError, qos
 from piezo_hysteresis.messages import chunk_to_msg, chunk_values
 from piezo_hysteresis.node_support import OK, WARN, publish_diagnostics, run_node, status
 from piezo_hysteresis.parameters import FRAME_ID, Spec, declare
-from piezo_hysteresis.stage import AXES, DEFAULT_AXES, AxisPlant
+from piezo_hysteresis.stage import AMPLIFIERS, AXES, AxisPlant, rest_input
 from piezo_msgs.msg import SampleChunk
 
 
-def axis_specs(axis: str):
-    """One parameter per physical quantity of the axis, defaults from stage.DEFAULT_AXES."""
-    defaults = DEFAULT_AXES[axis]
+def axis_specs(axis: str, amplifier: str = "bipolar"):
+    """One parameter per physical quantity of the axis, defaults from stage.AMPLIFIERS[amplifier]."""
+    defaults = AMPLIFIERS[amplifier][axis]
     for field in dataclasses.fields(defaults):
         value = getattr(defaults, field.name)
         yield Spec(f"{axis}.{field.name}", value, f"axis {axis}: {field.name.replace('_', ' ')}")
@@ -37,7 +37,7 @@ class AxisChannel:
         self.gaps = 0
         self.repeats = 0
         self.rejected = 0
-        self.last_command = 0.0
+        self.last_command = rest_input(plant.params)   # the amplifier input at rest
         self.samples = 0
         self.last_displacement = (0, np.zeros(0))   # (first sample index, displacement [um])
         self.publisher = node.create_publisher(SampleChunk, f"{axis}/measured", qos.stream())
@@ -94,6 +94,9 @@ class StageNode(Node):
     def __init__(self, **node_options):
         super().__init__("stage", **node_options)
         specs = [FRAME_ID, Spec("axes", list(AXES), "Axes to simulate (subsets of x, y, z)"),
+                 Spec("amplifier", "bipolar", "Stage variant the axis defaults come from: bipolar (+-7.5 V, sensor "
+                      "volts about 0) or unipolar (-1 ... 7.5 V, sensor in um with an offset)",
+                      choices=tuple(AMPLIFIERS)),
                  Spec("seed", 0, "Offset added to every axis' noise seed", 0, 2**31 - 1),
                  Spec("max_simulated_gap", 60_000, "Longest command gap simulated as a held input [samples]",
                       1, 10_000_000)]
@@ -106,14 +109,14 @@ class StageNode(Node):
         self.max_simulated_gap = p["max_simulated_gap"]
         self.channels = {}
         for axis in axes:
-            values = declare(self, list(axis_specs(axis)))
+            values = declare(self, list(axis_specs(axis, p["amplifier"])))
             fields = {k.split(".", 1)[1]: v for k, v in values.items()}
             fields["seed"] = int(fields["seed"]) + 1000 * p["seed"]
-            params = dataclasses.replace(DEFAULT_AXES[axis], **fields)
+            params = dataclasses.replace(AMPLIFIERS[p["amplifier"]][axis], **fields)
             self.channels[axis] = AxisChannel(self, axis, AxisPlant(params))
         self.diagnostics_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
         self.create_timer(1.0, self.publish_diagnostics)
-        self.get_logger().info(f"simulated XYZ200M axes {axes}: waiting for commands")
+        self.get_logger().info(f"simulated XYZ200M axes {axes}, {p['amplifier']} amplifier: waiting for commands")
 
     def publish_diagnostics(self) -> None:
         statuses = []

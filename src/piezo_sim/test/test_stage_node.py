@@ -37,7 +37,7 @@ def test_measurements_answer_commands_with_the_same_indices():
     assert [m.first_sample_index for m in out] == [0, 10] and len(out[1].values) == 10
     y = np.array(out[1].values)
     assert 1.5 < y.mean() < 3.5          # about 20 V sensor / 15 V input times 2 V, less hysteresis
-    q = node.channels["x"].plant.quantum_v
+    q = node.channels["x"].plant.quantum
     np.testing.assert_allclose(y / q, np.round(y / q), atol=1e-9)   # quantised
     assert not node.channels["z"].publisher
     node.destroy_node()
@@ -65,19 +65,19 @@ def test_non_finite_command_never_reaches_the_plant():
 def test_axis_parameters_are_validated():
     with pytest.raises(ModelError, match="axes"):
         make(axes=["w"])
-    with pytest.raises(ModelError, match="sensor_noise_v"):
-        make(axes=["x"], **{"x.sensor_noise_v": -1.0})
+    with pytest.raises(ModelError, match="sensor_noise"):
+        make(axes=["x"], **{"x.sensor_noise": -1.0})
 
 
 def test_effects_from_a_params_file_switch_on_the_optional_physics(tmp_path):
     """A sim_params.yaml as `diagnose` writes it (with --params-file) configures the plant."""
     path = tmp_path / "sim_params.yaml"
     path.write_text('stage:\n  ros__parameters:\n    axes: ["x", "y"]\n    x:\n      delay_s: 0.002\n'
-                    '      resonance_hz: 150.0\n      damping_ratio: 0.3\n      saturation_limit_v: 6.0\n'
+                    '      resonance_hz: 150.0\n      damping_ratio: 0.3\n      saturation_limit: 6.0\n'
                     '      coupling_gain: 0.01\n      coupling_axis: "y"\n      stroke_um: 190.0\n')
     node = StageNode(cli_args=["--ros-args", "--params-file", str(path)])
     p = node.channels["x"].plant.params
-    assert (p.delay_s, p.resonance_hz, p.damping_ratio, p.saturation_limit_v, p.coupling_axis, p.stroke_um) == \
+    assert (p.delay_s, p.resonance_hz, p.damping_ratio, p.saturation_limit, p.coupling_axis, p.stroke_um) == \
         (0.002, 150.0, 0.3, 6.0, "y", 190.0)
     for ch in node.channels.values():
         ch.publisher = Capture()
@@ -86,10 +86,29 @@ def test_effects_from_a_params_file_switch_on_the_optional_physics(tmp_path):
     node.channels["x"].on_command(cmd(0, np.zeros(10)))
     y_um = node.channels["y"].last_displacement[1]
     x_v = np.array(node.channels["x"].publisher[0].values)
-    np.testing.assert_allclose(x_v, 0.01 * y_um * p.sensor_gain_v_per_um, atol=3 * p.sensor_noise_v + 1e-3)
+    np.testing.assert_allclose(x_v, 0.01 * y_um * p.sensor_gain_per_um, atol=3 * p.sensor_noise + 1e-3)
     node.destroy_node()
 
 
 def test_an_invalid_effect_parameter_is_refused():
     with pytest.raises(ModelError):
         make(**{"x.delay_s": -0.001})
+
+
+def test_the_unipolar_variant_from_the_shipped_parameter_file():
+    """config/unipolar.yaml: -1 ... 7.5 V input, readings in um with an offset, 0 outside them."""
+    from piezo_analysis.params_files import share_file
+    node = StageNode(cli_args=["--ros-args", "--params-file", str(share_file("piezo_sim", "stage.yaml")),
+                               "--params-file", str(share_file("piezo_analysis", "unipolar.yaml"))])
+    for ch in node.channels.values():
+        ch.publisher = Capture()
+    ch = node.channels["x"]
+    p = ch.plant.params
+    assert (p.input_min_v, p.input_max_v, p.output_unit, p.sensor_noise) == (-1.0, 7.5, "um", 0.002)
+    assert ch.last_command == 0.0
+    ch.on_command(cmd(0, np.full(10, 3.25)))                   # the centre of the input range
+    y = np.array(ch.publisher[0].values)
+    assert 60.0 < y.min() and y.max() < 130.0                  # about the 120 um offset, below it by the memory of 0 V
+    ch.on_command(cmd(10, np.full(10, -5.0)))                  # clipped at -1 V: readings stay positive
+    assert min(ch.publisher[1].values) > 0.0
+    node.destroy_node()

@@ -56,12 +56,12 @@ def draw_effect(name: str, rng, max_rate: float, y_peak: float) -> dict:
     if name == "slew_rate_limit":
         return {"slew_v_per_s": rng.uniform(0.85, 0.99) * max_rate}
     if name == "output_drift":
-        return {"drift_v_per_s": sign * _loguniform(rng, 2e-4, 2e-3)}
+        return {"drift_per_s": sign * _loguniform(rng, 2e-4, 2e-3)}
     if name == "long_creep":
         return {"long_creep_time_constant_s": _loguniform(rng, 0.2, 3.0),
                 "long_creep_gain": _loguniform(rng, 1e-3, 1e-2)}
     if name == "saturation":
-        return {"saturation_limit_v": rng.uniform(0.985, 0.999) * y_peak}
+        return {"saturation_limit": rng.uniform(0.985, 0.999) * y_peak}
     if name == "cross_coupling":
         return {"coupling_gain": sign * _loguniform(rng, 3e-4, 3e-3), "coupling_axis": "y"}
     raise ValueError(name)
@@ -70,7 +70,7 @@ def draw_effect(name: str, rng, max_rate: float, y_peak: float) -> dict:
 #: Effects whose size is a limit just below the drive's fastest rate or the largest output:
 #: their contribution changes by decades within a few per cent of the limit, so the limit is
 #: solved for a drawn concealment ratio (bisection) instead of drawn and rejected.
-LIMITS = {"slew_rate_limit": "slew_v_per_s", "saturation": "saturation_limit_v"}
+LIMITS = {"slew_rate_limit": "slew_v_per_s", "saturation": "saturation_limit"}
 
 
 def _limit_for_ratio(name: str, contribution, target_rms: float, peak: float) -> dict:
@@ -114,10 +114,10 @@ def make_case(index: int, seed: int, duration: float = 30.0) -> dict:
     n = int(round(duration / SAMPLE_TIME))
     x, x_other = drive(rng, n, balanced=True), drive(rng, n)
     noise = _loguniform(rng, 2e-3, 8e-3)
-    base = dataclasses.replace(DEFAULT_AXES["x"], sensor_noise_v=noise)
-    other = dataclasses.replace(DEFAULT_AXES["y"], sensor_noise_v=noise)
+    base = dataclasses.replace(DEFAULT_AXES["x"], sensor_noise=noise)
+    other = dataclasses.replace(DEFAULT_AXES["y"], sensor_noise=noise)
     mismatch = {f: getattr(base, f) * (1 + rng.choice([-1, 1]) * rng.uniform(0.02, 0.05)) for f in NOMINAL_FIELDS}
-    true = dataclasses.replace(base, **mismatch, sensor_offset_v=rng.uniform(-5e-3, 5e-3))
+    true = dataclasses.replace(base, **mismatch, sensor_offset=rng.uniform(-5e-3, 5e-3))
     other_true = dataclasses.replace(other, **{f: getattr(other, f) * (1 + rng.uniform(-0.05, 0.05))
                                                for f in NOMINAL_FIELDS})
     other_plant = AxisPlant(dataclasses.replace(other_true, seed=int(rng.integers(2**31))))
@@ -133,7 +133,7 @@ def make_case(index: int, seed: int, duration: float = 30.0) -> dict:
     split = int(0.65 * n)
     rate = np.abs(np.diff(x, prepend=0.0)) / SAMPLE_TIME
     max_rate = float(min(rate[:split].max(), rate[split:].max()))
-    y_abs = np.abs(y_true0 - true.sensor_offset_v)
+    y_abs = np.abs(y_true0 - true.sensor_offset)
     y_peak = float(min(y_abs[:split].max(), y_abs[split:].max()))
     fields, contributions = {}, {}
     for attempt in range(60):

@@ -80,9 +80,9 @@ CANDIDATES: tuple[Candidate, ...] = (
         key="slew_v_per_s"),
     Candidate(
         "output_drift",
-        lambda c: [Free("drift_v_per_s", -c.y_span / c.duration, c.y_span / c.duration,
+        lambda c: [Free("drift_per_s", -c.y_span / c.duration, c.y_span / c.duration,
                         1e-4 * c.y_span / c.duration)],
-        lambda c: _grid(drift_v_per_s=[-1e-4 * c.y_span / c.duration, 1e-4 * c.y_span / c.duration]),
+        lambda c: _grid(drift_per_s=[-1e-4 * c.y_span / c.duration, 1e-4 * c.y_span / c.duration]),
         key="drift_per_s"),
     Candidate(
         "long_creep",
@@ -92,8 +92,8 @@ CANDIDATES: tuple[Candidate, ...] = (
         key="time_constant_s"),
     Candidate(
         "saturation",
-        lambda c: [Free("saturation_limit_v", 0.3 * c.y_peak, 1.2 * c.y_peak, 1e-4 * c.y_peak)],
-        lambda c: _grid(saturation_limit_v=np.array([0.95, 0.98, 0.995]) * c.y_peak),
+        lambda c: [Free("saturation_limit", 0.3 * c.y_peak, 1.2 * c.y_peak, 1e-4 * c.y_peak)],
+        lambda c: _grid(saturation_limit=np.array([0.95, 0.98, 0.995]) * c.y_peak),
         key="limit"),
     Candidate(
         "cross_coupling",

@@ -74,7 +74,7 @@ def base_parameters(axis: str, sig: Signals) -> AxisParameters:
         decay *= x_max / max(abs(lo), abs(hi))
         lo, hi = -x_max, x_max
     return dataclasses.replace(base, sample_time_s=sig.sample_time, input_min_v=lo, input_max_v=hi,
-                               hysteresis_decay_v=decay, sensor_noise_v=0.0, adc_bits=32)
+                               hysteresis_decay_v=decay, sensor_noise=0.0, adc_bits=32)
 
 
 _ACTIVE: "Diagnosis | None" = None      # the diagnosis a forked worker runs trials for
@@ -238,14 +238,14 @@ class Diagnosis:
         k = k if k > 0 else 1.0
         self.nominal_free_ = nominal_free(base, float(np.ptp(sig.y)))
         start = {f.field: getattr(base, f.field) for f in self.nominal_free_}
-        start.update(stroke_um=base.stroke_um * k, sensor_offset_v=c)
+        start.update(stroke_um=base.stroke_um * k, sensor_offset=c)
         self.progress("calibrating the nominal model (MPI + creep) on the training part")
         self.nominal_ = fit(self.model_, sig.y, self.train_, self.nominal_free_, start, max_nfev=100)
         residual = sig.y - self.nominal_.prediction_
         self.noise_rms_ = noise_floor(residual[self.train_])
         dx = np.abs(np.diff(sig.x, prepend=sig.x[:1])) / sig.sample_time
         self.phases_ = localise.drive_phases(sig.x, sig.sample_time)
-        offset = self.nominal_.values_["sensor_offset_v"]
+        offset = self.nominal_.values_["sensor_offset"]
         self.context_ = Context(
             sample_time=sig.sample_time, duration=float(n * sig.sample_time),
             max_rate=float(np.quantile(dx[self.phases_ != "step"], 0.999)) or 1.0,

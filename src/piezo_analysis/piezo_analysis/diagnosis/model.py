@@ -61,7 +61,7 @@ def nominal_free(base: AxisParameters, y_span: float) -> list[Free]:
         Free("asymmetry", -0.95, 0.95, 0.01),
         Free("stiffening", -0.2, 0.5, 0.002),
         Free("creep_weight", 0.0, 2.0, 0.005),
-        Free("sensor_offset_v", -10 * y_span, 10 * y_span, 1e-3 * y_span),
+        Free("sensor_offset", -10 * y_span, 10 * y_span, 1e-3 * y_span),
     ]
 
 

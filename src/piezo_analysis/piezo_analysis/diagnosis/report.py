@@ -16,7 +16,7 @@ from .core import Diagnosis
 
 #: AxisParameters fields written to sim_params.yaml (the re-calibrated ones and the effects).
 SIM_FIELDS = ("sample_time_s", "input_min_v", "input_max_v", "stroke_um", "hysteresis_weight", "hysteresis_decay_v",
-              "asymmetry", "stiffening", "creep_weight", "sensor_offset_v", "sensor_noise_v")
+              "asymmetry", "stiffening", "creep_weight", "sensor_offset", "sensor_noise")
 
 
 def _clean(obj):
@@ -43,7 +43,7 @@ def write_json(diag: Diagnosis, path: pathlib.Path, extra: dict | None = None) -
 
 def sim_params(diag: Diagnosis, axis: str) -> dict:
     """``piezo_sim stage`` parameters with the accepted effects switched on and fitted."""
-    p = dataclasses.replace(diag.sim_parameters(), sensor_noise_v=float(diag.noise_rms_))
+    p = dataclasses.replace(diag.sim_parameters(), sensor_noise=float(diag.noise_rms_))
     fields = {f: getattr(p, f) for f in SIM_FIELDS}
     for name in (e["name"] for e in diag.effects_):
         for key in EFFECT_KEYS[name]:

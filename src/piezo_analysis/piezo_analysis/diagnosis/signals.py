@@ -100,7 +100,7 @@ def prepare(real: Recording, sim: Recording | None = None, axis: str = "x") -> S
         if coupling_axis in AXES:
             y_o = real.extra[f"y_{coupling_axis}"]
             rest = y_o[:max(1, n // 100)].mean()
-            coupled = (y_o - rest) / DEFAULT_AXES[coupling_axis].sensor_gain_v_per_um
+            coupled = (y_o - rest) / DEFAULT_AXES[coupling_axis].sensor_gain_per_um
         else:
             coupling_axis = ""
     return Signals(real.t - real.t[0], real.x, real.y, ts, y_sim, coupled, coupling_axis, real.source)
