@@ -16,6 +16,7 @@ from rclpy.node import Node
 
 from piezo_hysteresis import ModelError, qos
 from piezo_hysteresis.handover import HandoverWriter, read_handover
+from piezo_hysteresis.weights_file import load_weights
 from piezo_hysteresis.compensator import FeedforwardCompensator
 from piezo_hysteresis.messages import chunk_to_msg, chunk_values, database_to_msg, stamp_ns, weights_from_msg
 from piezo_hysteresis.node_support import OK, WARN, publish_diagnostics, run_node, status
@@ -47,7 +48,13 @@ SPECS = (
          "restarted or moved since [s]", 0.0, 1e6),
     Spec("max_hold_simulated", 60_000, "Samples without a command are tracked as the amplifier holding its input, "
          "up to this many (creep has settled by then) [samples]", 1, 10_000_000),
+    Spec("initial_weights", "", "Weights file (experiment recording, the identifier's weights_file, diagnose) to "
+         "compensate with from the first sample; its model structure must equal this node's. Empty: nominal gain "
+         "until the first identified weights"),
 )
+
+#: weights_label of weights loaded from a file (identified weights carry their database index >= 0).
+FILE_WEIGHTS_LABEL = -2
 
 
 class CompensatorNode(Node):
@@ -96,11 +103,21 @@ class CompensatorNode(Node):
         self.handover = None
         if p["handover_file"]:
             self._take_over(p["handover_file"], p["handover_max_age"])
+        if p["initial_weights"] and not self.core.compensating:
+            self._load_initial_weights(p["initial_weights"])
         self.get_logger().info(
             f"axis {self.axis}: N_k = {self.core.database_size}, x in [{p['x_min']}, {p['x_max']}] V, "
             f"{self.structure.n_parameters} model parameters; "
-            + ("compensating with the handed-over weights" if self.core.compensating else
+            + ("compensating from the first sample" if self.core.compensating else
                f"uncompensated (nominal gain {p['nominal_gain']:.4g}) until the first weights"))
+
+    def _load_initial_weights(self, path: str) -> None:
+        """Compensate from the first sample with the weights of a file (a parameter error if unusable)."""
+        weights, meta = load_weights(path)
+        reason = self.core.offer_weights(weights, label=FILE_WEIGHTS_LABEL)
+        if reason is not None:
+            raise ModelError(f"initial_weights {path}: {reason}")
+        self.get_logger().info(f"initial weights from {path} ({meta.get('source', 'no source recorded')})")
 
     def _take_over(self, path: str, max_age: float) -> None:
         """Resume from a predecessor's handover record if it died recently; then keep our own."""

@@ -271,3 +271,34 @@ def test_desired_published_before_the_node_started_is_not_commanded(node):
 def test_an_unwritable_handover_file_is_a_clear_parameter_error(tmp_path):
     with pytest.raises(ModelError, match="handover_file .* cannot be written"):
         handover_node(tmp_path)                                  # a directory, not a file
+
+
+def file_node(path):
+    return CompensatorNode(parameter_overrides=[Parameter("database_size", value=100),
+                                                Parameter("initial_weights", value=str(path))])
+
+
+def test_initial_weights_compensate_from_the_first_sample(tmp_path):
+    from piezo_hysteresis.weights_file import save_weights
+    w = MPIWeights.nominal(default_structure(), 1.25)
+    n = file_node(save_weights(tmp_path / "w.yaml", w, {"source": "test"}))
+    n.command_pub = Capture()
+    try:
+        assert n.core.compensating and n.weights_database == -1      # identified weights (database >= 0) win
+        n.on_desired(chunk(0, [0.5, 1.0]))
+        np.testing.assert_allclose(n.command_pub[0].values, np.array([0.5, 1.0]) / 1.25)
+    finally:
+        n.destroy_node()
+
+
+def test_a_weights_file_of_another_structure_or_a_bad_file_is_a_parameter_error(tmp_path):
+    from piezo_hysteresis import range_structure
+    from piezo_hysteresis.weights_file import save_weights
+    other = MPIWeights.nominal(range_structure((0.0, 6.0), (0.0, 10.0), 1e-3, output_unit="um", offset=True), 2.0)
+    with pytest.raises(ModelError, match="initial_weights .*structure does not match"):
+        file_node(save_weights(tmp_path / "other.yaml", other))
+    with pytest.raises(ModelError, match="no such file"):
+        file_node(tmp_path / "absent.yaml")
+    (tmp_path / "v2.yaml").write_text("format: piezo_mpi_weights\nversion: 2\n")
+    with pytest.raises(ModelError, match="version 2 is not known"):
+        file_node(tmp_path / "v2.yaml")

@@ -7,6 +7,8 @@ and /diagnostics, and the next good database recovers.
 """
 from __future__ import annotations
 
+import os
+import pathlib
 import sys
 
 from diagnostic_msgs.msg import DiagnosticArray
@@ -16,6 +18,7 @@ from piezo_hysteresis import ModelError, RecursiveIdentifier, qos
 from piezo_hysteresis.messages import database_from_msg, result_to_weights_msg
 from piezo_hysteresis.node_support import OK, WARN, publish_diagnostics, run_node, status
 from piezo_hysteresis.parameters import AXIS, FRAME_ID, MODEL, SAMPLE_TIME, Spec, declare, structure_from
+from piezo_hysteresis.weights_file import save_weights
 from piezo_msgs.msg import Database, Weights
 
 SPECS = (
@@ -31,6 +34,9 @@ SPECS = (
          0.0, 1.0),
     Spec("eps_abs", 1e-10, "ProxQP absolute tolerance", 1e-14, 1e-2),
     Spec("max_iter", 10_000, "ProxQP iteration limit", 1, 10_000_000),
+    Spec("weights_file", "", "Write the latest weights here (YAML, structure included; the compensator's "
+         "initial_weights reads it) every save_every databases and on shutdown. Empty: none"),
+    Spec("save_every", 10, "Databases between two writes of weights_file (0: on shutdown only)", 0, 1_000_000),
 )
 
 
@@ -45,6 +51,16 @@ class IdentifierNode(Node):
                                         weight_change_penalty=p["weight_change_penalty"],
                                         min_excitation=p["min_excitation"], eps_abs=p["eps_abs"],
                                         max_iter=p["max_iter"])
+        self.weights_file, self.save_every = p["weights_file"], p["save_every"]
+        if self.weights_file:
+            folder = pathlib.Path(self.weights_file).resolve().parent
+            try:
+                folder.mkdir(parents=True, exist_ok=True)
+            except OSError as exc:
+                raise ModelError(f"weights_file {self.weights_file!r}: {exc}") from exc
+            if not os.access(folder, os.W_OK):
+                raise ModelError(f"weights_file {self.weights_file!r}: {folder} is not writable")
+        self._saved_database = None        # database index of the weights last written
         self.published = 0
         self.failures = 0
         self.rejected_databases = 0
@@ -86,10 +102,29 @@ class IdentifierNode(Node):
         out.header.frame_id = self.frame_id
         self.weights_pub.publish(out)
         self.published += 1
+        if self.weights_file and self.save_every and self.published % self.save_every == 0:
+            self.save_weights()
         self.get_logger().info(f"database {msg.database_index}: weights published (window {result.window_size}, "
                                f"cost {result.cost:.3g} V^2, {result.iterations} iterations, "
                                f"{result.solve_time * 1e3:.2f} ms)"
                                + (f"; {result.message}" if result.message else ""))
+
+    def save_weights(self) -> None:
+        """Write the newest weights to ``weights_file`` (atomically; a failure is logged, not raised)."""
+        w = self.core.weights_
+        if not self.weights_file or w is None or self._saved_database == self.last_database:
+            return
+        try:
+            save_weights(self.weights_file, w, {"source": f"identifier node, axis {self.axis}",
+                                                "database_index": self.last_database,
+                                                "window_size": self.last_result.window_size})
+            self._saved_database = self.last_database
+        except OSError as exc:
+            self.get_logger().error(f"weights_file {self.weights_file}: {exc}")
+
+    def destroy_node(self):
+        self.save_weights()
+        return super().destroy_node()
 
     def publish_diagnostics(self) -> None:
         r = self.last_result

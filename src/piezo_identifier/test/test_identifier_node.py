@@ -74,3 +74,21 @@ def test_bad_database_publishes_nothing_and_says_why(node, stage_data, corrupt, 
     # the next good database recovers
     node.on_database(db_msg(x[1000:2000], y[1000:2000], 1, 1000))
     assert len(node.weights_pub) == 1
+
+
+def test_latest_weights_are_written_every_m_databases_and_on_shutdown(stage_data, tmp_path):
+    from piezo_hysteresis.weights_file import load_weights
+    x, y = stage_data
+    path = tmp_path / "sub" / "weights.yaml"
+    n = IdentifierNode(parameter_overrides=[Parameter("window_size", value=3), Parameter("save_every", value=2),
+                                            Parameter("weights_file", value=str(path))])
+    n.weights_pub, n.diagnostics_pub = Capture(), Capture()
+    n.on_database(db_msg(x[:1000], y[:1000], 0, 0))
+    assert not path.exists()
+    n.on_database(db_msg(x[1000:2000], y[1000:2000], 1, 1000))
+    assert load_weights(path)[1]["database_index"] == 1
+    n.on_database(db_msg(x[2000:3000], y[2000:3000], 2, 2000))
+    n.destroy_node()
+    weights, meta = load_weights(path)
+    assert meta["database_index"] == 2
+    np.testing.assert_array_equal(weights.vector, weights_from_msg(n.weights_pub[-1]).vector)
