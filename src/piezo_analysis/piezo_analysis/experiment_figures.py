@@ -117,21 +117,25 @@ def paper_figures(records: dict[tuple[str, str], LoopRecord], out: pathlib.Path)
         _weights_figure(records, out / "fig_weights.png")
 
 
-def recording_figure(rec, mpi, plain, lead_in: int, train_end: int, path: pathlib.Path) -> None:
+def recording_figure(rec, mpi, plain, lead_in: int, train_end: int, path: pathlib.Path,
+                     max_points: int = 40_000) -> None:
+    """Recorded output, both fits and their residuals over time; long recordings are drawn
+    with every k-th sample (at most ``max_points`` per line)."""
     plt = _plt()
     fig, axes = plt.subplots(2, 1, figsize=(12, 6.5), sharex=True)
-    t = rec.t
-    axes[0].plot(t, rec.y, "k", lw=0.8, label="recorded y")
+    step = max(1, len(rec.t) // max_points)
+    t, y, mpi, plain = rec.t[::step], rec.y[::step], mpi[::step], plain[::step]
+    axes[0].plot(t, y, "k", lw=0.8, label="recorded y")
     axes[0].plot(t, mpi, color="tab:blue", lw=0.8, label="MPI model")
     axes[0].plot(t, plain, color="tab:orange", lw=0.8, ls="--", label="plain play LS")
-    axes[1].plot(t, rec.y - mpi, color="tab:blue", lw=0.7, label="MPI residual")
-    axes[1].plot(t, rec.y - plain, color="tab:orange", lw=0.7, label="plain play residual")
+    axes[1].plot(t, y - mpi, color="tab:blue", lw=0.7, label="MPI residual")
+    axes[1].plot(t, y - plain, color="tab:orange", lw=0.7, label="plain play residual")
     for ax in axes:
-        ax.axvspan(t[lead_in], t[train_end], color="0.92", zorder=0, label="training part")
+        ax.axvspan(rec.t[lead_in], rec.t[train_end], color="0.92", zorder=0, label="training part")
         ax.legend(loc="upper left", fontsize=8)
     axes[0].set_ylabel("y")
     axes[1].set_ylabel("residual")
-    axes[1].set_xlabel("time [s]")
+    axes[1].set_xlabel("time [s]" + (f" (every {step}th sample drawn)" if step > 1 else ""))
     axes[0].set_title(f"{pathlib.Path(rec.source).name}: identified on the shaded part, predicted after it")
     fig.tight_layout()
     fig.savefig(path, dpi=110)
