@@ -9,7 +9,7 @@ setup(
     data_files=[
         ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
         ("share/" + package_name, ["package.xml"]),
-        ("share/" + package_name + "/config", ["config/recorder.yaml"]),
+        ("share/" + package_name + "/config", ["config/recorder.yaml", "config/unipolar.yaml"]),
         ("share/" + package_name + "/launch", ["launch/loop.launch.py"]),
     ],
     install_requires=["setuptools", "numpy", "scipy", "tqdm", "rosbags", "matplotlib", "statsmodels", "pyyaml"],

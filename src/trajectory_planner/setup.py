@@ -9,7 +9,8 @@ setup(
     data_files=[
         ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
         ("share/" + package_name, ["package.xml"]),
-        ("share/" + package_name + "/config", ["config/planner.yaml", "config/set_a.yaml", "config/set_b.yaml"]),
+        ("share/" + package_name + "/config", ["config/planner.yaml", "config/set_a.yaml", "config/set_b.yaml",
+                                                 "config/set_a_unipolar.yaml", "config/set_b_unipolar.yaml"]),
     ],
     install_requires=["setuptools"],
     zip_safe=True,

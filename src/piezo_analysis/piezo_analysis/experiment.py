@@ -32,11 +32,8 @@ from piezo_hysteresis.trajectory import PickAndPlace
 from .closed_loop import LoopRecord, run_closed_loop
 from .recording import RecordingError, load_csv
 
-SETS = {"A": (-3.0, 0.0, 3.0), "B": (-3.0, -1.0, 0.0, 1.0, 3.0)}
+SETS = {"A": (-3.0, 0.0, 3.0), "B": (-3.0, -1.0, 0.0, 1.0, 3.0)}   # the paper's, in sensor volts
 SAMPLE_TIME = 1e-3
-NOMINAL_GAIN = 4.0 / 3.0
-X_LIMITS = (-7.5, 7.5)
-SLEW_RATE = 1000.0   # [V/s], the compensator node's default
 
 #: The paper's reported NRMSE (ERRATA.md), for the README table.
 PAPER = {"set_A": {"Nk4000_Nt1": 0.0340, "Nk4000_Nt7": 0.0336},
@@ -85,21 +82,69 @@ BEYOND_CONFIGS = {
 CONFIGS = {**PAPER_CONFIGS, **BEYOND_CONFIGS}
 
 
+@dataclass(frozen=True)
+class LoopSetup:
+    """The compensator's settings and the model structure of one stage variant, read from
+    the parameter files the nodes read (compensator.yaml, plus config/unipolar.yaml)."""
+
+    stage: str
+    structure: object
+    nominal_gain: float
+    x_limits: tuple
+    slew_rate: float
+    slope_eps: float
+
+    def compensator(self, database_size: int) -> FeedforwardCompensator:
+        return FeedforwardCompensator(self.structure, self.nominal_gain, self.x_limits, database_size,
+                                      self.slope_eps, self.slew_rate)
+
+
+def variant_files(stage: str) -> tuple:
+    """The extra parameter file of a stage variant (after each node's own)."""
+    if stage not in ("bipolar", "unipolar"):
+        raise ValueError(f"stage {stage!r}: choose bipolar or unipolar")
+    return (("piezo_analysis", "unipolar.yaml"),) if stage == "unipolar" else ()
+
+
+def loop_setup(stage: str = "bipolar") -> LoopSetup:
+    from .params_files import read_parameters, with_defaults
+    v = read_parameters("compensator", (("piezo_compensator", "compensator.yaml"), *variant_files(stage)))
+    model = with_defaults(MODEL, v)
+    structure = structure_from({**model, "sample_time": float(v.get("sample_time", SAMPLE_TIME))})
+    return LoopSetup(stage, structure, float(v["nominal_gain"]), (float(v["x_min"]), float(v["x_max"])),
+                     float(v["slew_rate"]), float(v["slope_eps"]))
+
+
 def default_structure():
-    return structure_from({**{s.name: s.default for s in MODEL}, "sample_time": SAMPLE_TIME})
+    return loop_setup("bipolar").structure
 
 
-def trajectory(set_name: str, seed: int, duration: float) -> np.ndarray:
-    return PickAndPlace(SETS[set_name], seed=seed, sample_time=SAMPLE_TIME).generate(int(round(duration / SAMPLE_TIME)))
+def trajectory(set_name: str, seed: int, duration: float, stage: str = "bipolar") -> np.ndarray:
+    """The planner's trajectory of set A or B for a stage variant (its set_<x>[_unipolar].yaml)."""
+    from .params_files import read_parameters
+    suffix = "_unipolar" if stage == "unipolar" else ""
+    v = read_parameters("planner", (("trajectory_planner", "planner.yaml"),
+                                    ("trajectory_planner", f"set_{set_name.lower()}{suffix}.yaml")))
+    states = tuple(float(s) for s in v["final_states"])
+    return PickAndPlace(states, seed=seed, sample_time=SAMPLE_TIME, start=float(v.get("start", 0.0))
+                        ).generate(int(round(duration / SAMPLE_TIME)))
 
 
-def run_config(config: Config, y_desired: np.ndarray, seed: int, progress=None) -> LoopRecord:
-    """One offline run: fresh stage (noise seeded by ``seed``), compensator and identifier."""
-    structure = default_structure()
-    compensator = FeedforwardCompensator(structure, NOMINAL_GAIN, X_LIMITS, config.database_size or 1000, 1e-3,
-                                         SLEW_RATE)
-    return run_closed_loop(y_desired, Stage(seed=seed)["x"], compensator, config.identifier(structure),
-                           progress=progress)
+def run_config(config: Config, y_desired: np.ndarray, seed: int, progress=None, stage: str = "bipolar",
+               initial_weights=None) -> LoopRecord:
+    """One offline run: fresh stage (noise seeded by ``seed``), compensator and identifier.
+
+    ``initial_weights`` (MPIWeights) are in effect from the first sample, as the
+    compensator node's ``initial_weights`` parameter does it.
+    """
+    setup = loop_setup(stage)
+    compensator = setup.compensator(config.database_size or 1000)
+    if initial_weights is not None and config.database_size is not None:
+        reason = compensator.offer_weights(initial_weights, label=-2)
+        if reason:
+            raise ValueError(f"initial weights refused: {reason}")
+    return run_closed_loop(y_desired, Stage(seed=seed, amplifier=stage)["x"], compensator,
+                           config.identifier(setup.structure), progress=progress)
 
 
 @dataclass
@@ -141,8 +186,9 @@ def run_paper(out: pathlib.Path, duration: float, seed: int, configs=None) -> di
     results["from_second_database"] = {f"set_{s}": {name: summaries[(s, name)].nrmse_from_second_database
                                                     for name in configs} for s in SETS}
     results["paper"] = PAPER
+    setup = loop_setup("bipolar")
     results["settings"] = {"duration_s": duration, "seed": seed, "axis": "x", "sample_time_s": SAMPLE_TIME,
-                           "nominal_gain": NOMINAL_GAIN, "x_limits_v": X_LIMITS,
+                           "nominal_gain": setup.nominal_gain, "x_limits_v": setup.x_limits,
                            "configs": {name: asdict(CONFIGS[name]) for name in configs}}
     results["details"] = {f"set_{s}": {name: asdict(summaries[(s, name)]) for name in configs} for s in SETS}
     out.mkdir(parents=True, exist_ok=True)
@@ -192,32 +238,69 @@ def via_ros(out: pathlib.Path, name: str, set_name: str, duration: float, seed: 
     return result
 
 
-def run_recording(csv: pathlib.Path, out: pathlib.Path, train_seconds: float | None) -> dict:
-    """Identify on the first part of a recording (from the drive's switch-on), predict the rest."""
+def drive_start(x: np.ndarray, fraction: float = 0.01) -> int:
+    """Index of the first sample where the drive has left its initial level by more than
+    ``fraction`` of its span (0 if it never rests): the end of an idle lead-in. A fraction
+    of the span rather than any change, so a measured drive column with noise works too."""
+    span = float(np.ptp(x))
+    moving = np.flatnonzero(np.abs(x - x[0]) > fraction * span) if span > 0 else np.empty(0, dtype=int)
+    return int(moving[0]) if moving.size else 0
+
+
+def run_recording(csv: pathlib.Path, out: pathlib.Path, train_seconds: float | None, output_unit: str = "",
+                  refine: bool = True) -> dict:
+    """Identify on the first part of a recording (from the drive's switch-on), predict the rest.
+
+    Any drive range (bipolar or unipolar), output unit and offset, sample rate and length.
+    Writes results.json, recording.png and weights.yaml (the identified model).
+    """
+    from piezo_hysteresis import nrmse
+    from piezo_hysteresis.weights_file import save_weights
     from .fit import fit_mpi, fit_plain_play
     rec = load_csv(csv, min_samples=100)
     x, y = rec.x, rec.y
-    moving = np.flatnonzero(x != x[0])
-    lead_in = int(moving[0]) if moving.size else 0
+    lead_in = drive_start(x)
     ts = rec.sample_time
-    if train_seconds is None:   # three periods of the drive's dominant frequency, else 45 % of the driven part
-        train_seconds = _three_periods(x[lead_in:], ts) or 0.45 * (len(x) - lead_in) * ts
+    if train_seconds is None:   # the first half of the driven part
+        train_seconds = 0.5 * (len(x) - lead_in) * ts
     train_end = lead_in + int(round(train_seconds / ts))
     if train_end >= len(x) - 10 or train_end - lead_in < 100:
         raise RecordingError(f"{csv}: cannot split {len(x)} samples into training ({train_seconds:g} s from "
                              f"t = {rec.t[lead_in]:g} s) and a held-out part")
-    held = slice(train_end, None)
-    mpi = fit_mpi(x, y, lead_in, train_end, sample_time=ts)
-    plain = fit_plain_play(x, y, lead_in, train_end)
-    result = {"recording": str(csv), "samples": len(x), "sample_time_s": ts,
+    if not np.ptp(y[lead_in:train_end]) > 0 or not np.ptp(x[lead_in:train_end]) > 0:
+        raise RecordingError(f"{csv}: drive or output is constant over the training part; nothing to identify")
+    held, train = slice(train_end, None), slice(lead_in, train_end)
+    with tqdm(total=6 * len(x), unit="sample", unit_scale=True, desc="recording", disable=None) as bar:
+        try:
+            mpi = fit_mpi(x, y, lead_in, train_end, sample_time=ts, output_unit=output_unit, refine=refine,
+                          progress=bar.update)
+        except RuntimeError as exc:
+            raise RecordingError(f"{csv}: {exc}") from None
+        plain = fit_plain_play(x, y, lead_in, train_end)
+        bar.update(max(0, 6 * len(x) - bar.n))
+    s = mpi.weights.structure
+    result = {"recording": str(csv), "samples": len(x), "sample_time_s": ts, "output_unit": output_unit,
               "train": {"t_start": float(rec.t[lead_in]), "t_end": float(rec.t[train_end])},
               "holdout": {"t_start": float(rec.t[train_end]), "t_end": float(rec.t[-1])},
-              "nrmse_holdout": {"mpi": mpi.nrmse(y, held), "plain_play": plain.nrmse(y, held)},
-              "nrmse_train": {"mpi": mpi.nrmse(y, slice(lead_in, train_end)),
-                              "plain_play": plain.nrmse(y, slice(lead_in, train_end))},
-              "mpi_output_offset": mpi.offset}
+              "metric": "NRMSE about the mean: ||y - y_hat|| / ||y - mean(y)|| over the part "
+                        "(invariant to the output's unit and offset); *_eq10: ||y - y_hat|| / ||y|| (Eq. 10)",
+              "nrmse_holdout": {"mpi": mpi.nrmse(y, held), "mpi_qp": mpi.nrmse(y, held, mpi.qp_prediction),
+                                "plain_play": plain.nrmse(y, held)},
+              "nrmse_train": {"mpi": mpi.nrmse(y, train), "mpi_qp": mpi.nrmse(y, train, mpi.qp_prediction),
+                              "plain_play": plain.nrmse(y, train)},
+              "nrmse_holdout_eq10": {"mpi": nrmse(y[held], mpi.prediction[held]),
+                                     "mpi_qp": nrmse(y[held], mpi.qp_prediction[held]),
+                                     "plain_play": nrmse(y[held], plain.prediction[held])},
+              "model": {"input_range": list(s.input_range), "output_range": list(s.output_range),
+                        "output_offset": mpi.offset, "offset_weight": mpi.weights.offset, "fit": mpi.notes,
+                        "creep_eigenvalues": mpi.weights.structure.n_eigenvalues,
+                        "creep_selection": {str(k): v for k, v in (mpi.creep_selection or {}).items()}},
+              "weights_file": "weights.yaml"}
     out.mkdir(parents=True, exist_ok=True)
     (out / "results.json").write_text(json.dumps(result, indent=1))
+    save_weights(out / "weights.yaml", mpi.weights, {"source": f"experiment recording --csv {csv}",
+                                                     "train_s": [result["train"]["t_start"], result["train"]["t_end"]],
+                                                     "nrmse_holdout": result["nrmse_holdout"]["mpi"]})
     from .experiment_figures import recording_figure
     recording_figure(rec, mpi.prediction, plain.prediction, lead_in, train_end, out / "recording.png")
     return result
@@ -256,13 +339,17 @@ def main(argv=None) -> int:
     r.add_argument("--csv", type=pathlib.Path, required=True)
     r.add_argument("--out", type=pathlib.Path, required=True)
     r.add_argument("--train-seconds", type=float, help="training length after the drive starts "
-                   "(default: three periods of the drive)")
+                   "(default: the first half of the driven part)")
+    r.add_argument("--unit", default="", help="unit of the output column y (um, nm, V, ...), for the weights file")
+    r.add_argument("--no-refine", action="store_true", help="keep the QP weights (no output-error refinement)")
     args = ap.parse_args(argv)
     try:
         if args.mode == "recording":
-            result = run_recording(args.csv, args.out, args.train_seconds)
-            print(f"held-out NRMSE ({result['holdout']['t_start']:.3f}-{result['holdout']['t_end']:.3f} s): "
-                  f"MPI {result['nrmse_holdout']['mpi']:.4f}, plain play {result['nrmse_holdout']['plain_play']:.4f}")
+            result = run_recording(args.csv, args.out, args.train_seconds, args.unit, not args.no_refine)
+            h = result["nrmse_holdout"]
+            print(f"held-out NRMSE ({result['holdout']['t_start']:.3f}-{result['holdout']['t_end']:.3f} s, about the "
+                  f"mean): MPI {h['mpi']:.4f} (QP alone {h['mpi_qp']:.4f}), plain play {h['plain_play']:.4f}; "
+                  f"weights in {args.out / 'weights.yaml'}")
         elif args.via_ros:
             result = via_ros(args.out, args.via_ros, args.set, args.duration, args.seed, args.rate_factor)
             print(f"{args.via_ros}, set {args.set}: NRMSE over ROS {result['nrmse_ros']:.5f}, offline "

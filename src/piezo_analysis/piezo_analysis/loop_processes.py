@@ -17,6 +17,8 @@ class LoopConfig:
     rate_factor: float = 1.0
     chunk_size: int = 10
     seed: int = 0
+    stage: str = "bipolar"           # or "unipolar": config/unipolar.yaml for every node, set_<x>_unipolar.yaml
+    initial_weights: str = ""        # a weights file the compensator starts compensated from
     # Further identifier parameters; the default keeps the paper's hard window of N_t databases.
     identifier_options: dict = field(default_factory=lambda: {"forgetting_factor": 1.0})
 
@@ -35,9 +37,20 @@ def handover_path(cfg: LoopConfig) -> str:
     return f"{cfg.bag}.{cfg.axis}.handover"
 
 
+STAGES = ("bipolar", "unipolar")
+
+
 def loop_processes(cfg: LoopConfig) -> list[Process]:
     """Stage, identifier, compensator, recorder and planner, in start order."""
+    if cfg.stage not in STAGES:
+        raise ValueError(f"stage {cfg.stage!r}: choose one of {', '.join(STAGES)}")
     a = cfg.axis
+    # The stage variant's file comes after each node's own YAML, so it overrides it.
+    variant = (("piezo_analysis", "unipolar.yaml"),) if cfg.stage == "unipolar" else ()
+    trajectory_file = f"set_{cfg.trajectory_set}{'_unipolar' if cfg.stage == 'unipolar' else ''}.yaml"
+    compensator = {"axis": a, "database_size": cfg.database_size, "handover_file": handover_path(cfg)}
+    if cfg.initial_weights:
+        compensator["initial_weights"] = cfg.initial_weights
     recorder_topics = [f"{a}/desired:piezo_msgs/msg/SampleChunk", f"{a}/command:piezo_msgs/msg/SampleChunk",
                        f"{a}/measured:piezo_msgs/msg/SampleChunk", f"{a}/database:piezo_msgs/msg/Database",
                        f"{a}/weights:piezo_msgs/msg/Weights", "/diagnostics:diagnostic_msgs/msg/DiagnosticArray"]
@@ -46,16 +59,17 @@ def loop_processes(cfg: LoopConfig) -> list[Process]:
     # late (discovery between compensator and identifier still going on) makes its weights late.
     start_when = [f"/{a}/desired:2", f"/{a}/command:2", f"/{a}/measured:2", f"/{a}/database:2", f"/{a}/weights:2"]
     return [
-        Process("stage", "piezo_sim", "stage", (("piezo_sim", "stage.yaml"),),
+        Process("stage", "piezo_sim", "stage", (("piezo_sim", "stage.yaml"), *variant),
                 {"axes": [a], "seed": cfg.seed}),
-        Process("identifier", "piezo_identifier", "identifier", (("piezo_identifier", "identifier.yaml"),),
+        Process("identifier", "piezo_identifier", "identifier",
+                (("piezo_identifier", "identifier.yaml"), *variant),
                 {"axis": a, "window_size": cfg.window_size, **cfg.identifier_options}),
-        Process("compensator", "piezo_compensator", "compensator", (("piezo_compensator", "compensator.yaml"),),
-                {"axis": a, "database_size": cfg.database_size, "handover_file": handover_path(cfg)}),
+        Process("compensator", "piezo_compensator", "compensator",
+                (("piezo_compensator", "compensator.yaml"), *variant), compensator),
         Process("recorder", "piezo_analysis", "recorder", (("piezo_analysis", "recorder.yaml"),),
                 {"output": cfg.bag, "topics": recorder_topics, "stop_on_final": f"/{a}/measured"}),
         Process("planner", "trajectory_planner", "planner",
-                (("trajectory_planner", "planner.yaml"), ("trajectory_planner", f"set_{cfg.trajectory_set}.yaml")),
+                (("trajectory_planner", "planner.yaml"), ("trajectory_planner", trajectory_file)),
                 {"axis": a, "duration": cfg.duration, "rate_factor": cfg.rate_factor, "chunk_size": cfg.chunk_size,
                  "seed": cfg.seed, "start_when": start_when, "start_delay": 2.0}),
     ]

@@ -124,13 +124,18 @@ def parser(description: str = __doc__.splitlines()[0], out_help: str | None = No
     ap.add_argument("--rate-factor", type=float, default=1.0, help="simulated s per wall s (default 1)")
     ap.add_argument("--chunk-size", type=int, default=10, help="samples per message (default 10)")
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--stage", default="bipolar", choices=("bipolar", "unipolar"),
+                    help="simulated stage: bipolar (+-7.5 V, sensor volts) or unipolar (-1 ... 7.5 V, sensor um "
+                    "with an offset; config/unipolar.yaml)")
+    ap.add_argument("--initial-weights", type=pathlib.Path, help="weights file the compensator starts from")
     return ap
 
 
 def config_from(args) -> LoopConfig:
     return LoopConfig(bag=str(args.out / "bag"), axis=args.axis, trajectory_set=args.trajectory_set,
                       duration=args.duration, database_size=args.database_size, window_size=args.window,
-                      rate_factor=args.rate_factor, chunk_size=args.chunk_size, seed=args.seed)
+                      rate_factor=args.rate_factor, chunk_size=args.chunk_size, seed=args.seed, stage=args.stage,
+                      initial_weights=str(args.initial_weights.resolve()) if args.initial_weights else "")
 
 
 def main(argv=None) -> int:

@@ -23,7 +23,10 @@ from piezo_msgs.msg import SampleChunk
 
 SPECS = (
     AXIS, SAMPLE_TIME, FRAME_ID,
-    Spec("final_states", [-3.0, -1.0, 0.0, 1.0, 3.0], "Final states y_{d,f} [V] (sensor volts)"),
+    Spec("final_states", [-3.0, -1.0, 0.0, 1.0, 3.0], "Final states y_{d,f} in the sensor's unit (any range "
+         "and offset; the paper's sets are in sensor volts about 0)"),
+    Spec("start", 0.0, "y_d before the first move, in the sensor's unit (for an output with an offset: the "
+         "reading at the centre of the range)", -1e12, 1e12),
     Spec("move_time_min", 0.4, "Shortest quintic move [s]", 1e-3, 100.0),
     Spec("move_time_max", 1.2, "Longest quintic move [s]", 1e-3, 100.0),
     Spec("dwell_time_min", 0.3, "Shortest dwell [s]", 0.0, 100.0),
@@ -50,7 +53,8 @@ class PlannerNode(Node):
         self.chunk_size, self.rate_factor = p["chunk_size"], p["rate_factor"]
         self.exit_when_done = p["exit_when_done"]
         trajectory = PickAndPlace(tuple(p["final_states"]), (p["move_time_min"], p["move_time_max"]),
-                                  (p["dwell_time_min"], p["dwell_time_max"]), p["order"], p["seed"], self.sample_time)
+                                  (p["dwell_time_min"], p["dwell_time_max"]), p["order"], p["seed"], self.sample_time,
+                                  p["start"])
         self.stream = TrajectoryStream(trajectory)
         self.total = math.inf if p["duration"] == 0 else int(round(p["duration"] / self.sample_time))
         self.start_when = [self._parse_wait(item) for item in p["start_when"]]
