@@ -17,6 +17,8 @@
     amplifier: unipolar         # stage: the axis defaults of stage.UNIPOLAR_AXES
     x_min: -1.0                 # compensator: amplifier input range [V]
     x_max: 7.5
+    rest_input: 3.25            # [V] the amplifier holds the working point before the run (as the stage's
+                                #     x.rest_input_v); set 0.0 for both to start from an amplifier at 0 V
     nominal_gain: 23.529411765  # [um/V] before the first weights: 200 um stroke over 8.5 V
     model:
       input_min: 1.55           # [V] 3.25 - 1.7

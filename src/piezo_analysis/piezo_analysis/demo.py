@@ -61,7 +61,7 @@ def main(argv=None) -> int:
     from .bagfile import read_loop_bag
     from .tracking_report import plot_tracking, report_from_bag
     bag = read_loop_bag(cfg.bag, cfg.axis)
-    report = report_from_bag(bag, cfg.axis, cfg.database_size, cfg.seed)
+    report = report_from_bag(bag, cfg.axis, cfg.database_size, cfg.seed, cfg.stage)
     lost = {topic: len(m) for topic, m in report.missing.items()}
     print(f"bag {cfg.bag}: {sum(bag.counts.values())} messages; samples missing per topic: {lost}; "
           f"{len(bag.databases)} databases, {len(bag.weights)} weight messages")

@@ -93,10 +93,11 @@ class LoopSetup:
     x_limits: tuple
     slew_rate: float
     slope_eps: float
+    rest_input: float
 
     def compensator(self, database_size: int) -> FeedforwardCompensator:
         return FeedforwardCompensator(self.structure, self.nominal_gain, self.x_limits, database_size,
-                                      self.slope_eps, self.slew_rate)
+                                      self.slope_eps, self.slew_rate, self.rest_input)
 
 
 def variant_files(stage: str) -> tuple:
@@ -112,7 +113,7 @@ def loop_setup(stage: str = "bipolar") -> LoopSetup:
     model = with_defaults(MODEL, v)
     structure = structure_from({**model, "sample_time": float(v.get("sample_time", SAMPLE_TIME))})
     return LoopSetup(stage, structure, float(v["nominal_gain"]), (float(v["x_min"]), float(v["x_max"])),
-                     float(v["slew_rate"]), float(v["slope_eps"]))
+                     float(v["slew_rate"]), float(v["slope_eps"]), float(v.get("rest_input", 0.0)))
 
 
 def default_structure():

@@ -9,7 +9,7 @@ import numpy as np
 
 from piezo_hysteresis import nrmse
 from piezo_hysteresis.metrics import nrmse_per_block
-from piezo_hysteresis.stage import DEFAULT_AXES, AxisPlant
+from piezo_hysteresis.stage import AMPLIFIERS, AxisPlant
 
 from .bagfile import LoopBag
 
@@ -35,22 +35,26 @@ class TrackingReport:
         return nrmse_per_block(self.y_desired, signal, self.database_size)
 
 
-def uncompensated_response(y_desired: np.ndarray, axis: str, seed: int, nominal_gain: float) -> np.ndarray:
-    """The same stage (same parameters and noise seed) driven by x = y_d / nominal gain."""
-    params = dataclasses.replace(DEFAULT_AXES[axis], seed=DEFAULT_AXES[axis].seed + 1000 * seed)
-    plant = AxisPlant(params)
-    _, y = plant.run(plant.clip_input(y_desired / nominal_gain))
+def uncompensated_response(y_desired: np.ndarray, axis: str, seed: int, stage: str = "bipolar") -> np.ndarray:
+    """The same stage (same parameters and noise seed) driven by the compensator before any
+    weights: x = x_c + (y_d - y_c) / nominal gain, within the amplifier range and slew limit
+    (the offline 'uncompensated' run; x = y_d / gain for the paper's bipolar stage)."""
+    from .experiment import loop_setup
+    params = AMPLIFIERS[stage][axis]
+    params = dataclasses.replace(params, seed=params.seed + 1000 * seed)
+    x = loop_setup(stage).compensator(1000).command(np.asarray(y_desired, dtype=np.float64))
+    _, y = AxisPlant(params).run(x)
     return y
 
 
-def report_from_bag(bag: LoopBag, axis: str, database_size: int, seed: int = 0,
-                    nominal_gain: float = 4.0 / 3.0) -> TrackingReport:
+def report_from_bag(bag: LoopBag, axis: str, database_size: int, seed: int = 0, stage: str = "bipolar"
+                    ) -> TrackingReport:
     desired = bag.tracks[f"/{axis}/desired"]
     measured = bag.tracks[f"/{axis}/measured"]
     n = min(desired.values.shape[0], measured.values.shape[0])
     missing = {topic: track.missing for topic, track in bag.tracks.items()}
     y_d, y = desired.values[:n], measured.values[:n]
-    return TrackingReport(y_d, y, uncompensated_response(y_d, axis, seed, nominal_gain), database_size,
+    return TrackingReport(y_d, y, uncompensated_response(y_d, axis, seed, stage), database_size,
                           1e-3, missing)
 
 

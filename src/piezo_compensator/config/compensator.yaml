@@ -7,6 +7,7 @@ compensator:
     nominal_gain: 1.3333333333333333  # [V/V] before the first weights: 20 V sensor span / 15 V input span
     x_min: -7.5                 # [V] amplifier input range (x20 -> +-150 V)
     x_max: 7.5
+    rest_input: 0.0             # [V] amplifier input before the first command (the model starts relaxed there)
     slew_rate: 1000.0           # [V/s] largest command rate (1 V per sample); assumption, set your amplifier's
     database_size: 1000         # N_k
     slope_eps: 0.001            # incoming weights must keep inverse-superposition slopes above this

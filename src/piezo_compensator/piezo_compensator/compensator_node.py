@@ -29,6 +29,9 @@ SPECS = (
          1e-6, 1e6),
     Spec("x_min", -7.5, "Lowest command: amplifier input range [V]", -1e3, 1e3),
     Spec("x_max", 7.5, "Highest command: amplifier input range [V]", -1e3, 1e3),
+    Spec("rest_input", 0.0, "The amplifier input before the first command [V] (0: off; a unipolar stage held at "
+         "its working point: the centre of its range), moved into [x_min, x_max]: the model starts relaxed there "
+         "and the first command is slew-limited from it", -1e3, 1e3),
     Spec("slew_rate", 1000.0, "Largest rate of change of the command [V/s] (1 V per sample at 1 kHz; "
          "an assumption: set your amplifier's)", 1e-3, 1e9),
     Spec("database_size", 1000, "Samples N_k per database", 10, 10_000_000),
@@ -66,7 +69,7 @@ class CompensatorNode(Node):
         self.axis, self.sample_time, self.frame_id = p["axis"], p["sample_time"], p["frame_id"]
         self.structure = structure_from(p)
         self.core = FeedforwardCompensator(self.structure, p["nominal_gain"], (p["x_min"], p["x_max"]),
-                                           p["database_size"], p["slope_eps"], p["slew_rate"])
+                                           p["database_size"], p["slope_eps"], p["slew_rate"], p["rest_input"])
         self.weights_delay = p["weights_delay"]
         self.measurement_timeout = p["measurement_timeout"]
         self.last_measurement = None      # monotonic time of the last measured chunk

@@ -51,6 +51,7 @@ class AxisParameters:
     amplifier_gain: float = 20.0
     input_min_v: float = -7.5
     input_max_v: float = 7.5
+    rest_input_v: float = 0.0          # the amplifier input before the run (moved into the range), creep settled
     stroke_um: float = 200.0           # peak-to-peak displacement at full drive, about
     # The sensor reports in output_unit (the XYZ200M's strain gauge: volts); every sensor
     # quantity below is in that unit.
@@ -101,7 +102,7 @@ class AxisParameters:
                      "long_creep_time_constant_s", "resonance_hz", "damping_ratio", "saturation_limit"):
             if finite_scalar(getattr(self, name), name) < 0:
                 raise ModelError(f"{name} must be >= 0 (0 switches the effect off), got {getattr(self, name)!r}")
-        for name in ("sensor_offset", "long_creep_gain", "coupling_gain", "drift_per_s"):
+        for name in ("rest_input_v", "sensor_offset", "long_creep_gain", "coupling_gain", "drift_per_s"):
             finite_scalar(getattr(self, name), name)
         if self.resonance_hz > 0 and self.damping_ratio <= 0:
             raise ModelError("damping_ratio must be > 0 with resonance_hz > 0")
@@ -118,8 +119,8 @@ DEFAULT_AXES = {
 }
 
 
-def unipolar(p: AxisParameters, input_range_v: tuple[float, float] = (-1.0, 7.5), sensor_offset_um: float = 120.0
-             ) -> AxisParameters:
+def unipolar(p: AxisParameters, input_range_v: tuple[float, float] = (-1.0, 7.5), sensor_offset_um: float = 120.0,
+             rest_input_v: float | None = None) -> AxisParameters:
     """The same actuator behind a unipolar amplifier, with a sensor reading micrometres.
 
     The amplifier input range becomes ``input_range_v`` (default -1 ... 7.5 V, i.e. -20 ...
@@ -128,11 +129,15 @@ def unipolar(p: AxisParameters, input_range_v: tuple[float, float] = (-1.0, 7.5)
     is an exact scaled copy of ``p`` about the centre of its range. The sensor reads the
     displacement in um with an offset (``sensor_offset_um`` at the range's centre, so 0 lies
     outside the readings), the same 2 nm rms noise and a 16-bit converter over the stroke
-    about the offset (the bipolar sensor's +-10 V: the same 3 nm step).
+    about the offset (the bipolar sensor's +-10 V: the same 3 nm step). Before the run the
+    amplifier holds ``rest_input_v`` (default: the centre of the range, the working point a
+    lab sets and lets creep settle at; 0 V is the other common start).
     """
     lo, hi = input_range_v
     scale = 0.5 * (hi - lo) / (0.5 * (p.input_max_v - p.input_min_v))
-    return replace(p, input_min_v=float(lo), input_max_v=float(hi), hysteresis_decay_v=p.hysteresis_decay_v * scale,
+    rest = 0.5 * (lo + hi) if rest_input_v is None else float(rest_input_v)
+    return replace(p, input_min_v=float(lo), input_max_v=float(hi), rest_input_v=rest,
+                   hysteresis_decay_v=p.hysteresis_decay_v * scale,
                    output_unit="um", sensor_gain_per_um=1.0, sensor_offset=float(sensor_offset_um),
                    sensor_noise=p.sensor_noise / p.sensor_gain_per_um,
                    adc_min=float(sensor_offset_um) + p.adc_min / p.sensor_gain_per_um,
@@ -145,8 +150,8 @@ AMPLIFIERS = {"bipolar": DEFAULT_AXES, "unipolar": UNIPOLAR_AXES}
 
 
 def rest_input(p: AxisParameters) -> float:
-    """The amplifier input before the first command, 0 V moved into the input range [V]."""
-    return min(max(0.0, p.input_min_v), p.input_max_v)
+    """The amplifier input before the first command, ``rest_input_v`` moved into the input range [V]."""
+    return min(max(float(p.rest_input_v), p.input_min_v), p.input_max_v)
 
 
 def plant_weights(p: AxisParameters) -> MPIWeights:
