@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from . import _kernels
 from ._checks import ModelError, finite_vector
 
 try:   # the clip ufunc itself: np.clip's Python wrapper costs more than the clipping here
@@ -239,26 +240,15 @@ def _creep_initial(r, g, initial, caller):
 def _lagged_dead_zone_pass(x, thresholds, gains, initial):
     """States of independent elements ``y(k+1) = y(k) + g DZ_r(x(k) - y(k))``; shape (N+1, n).
 
-    Row k is the state before x(k), row N the final one. The loop runs once per sample, so
-    its cost is numpy's per-call overhead, not the number of elements: five ufunc calls on
-    preallocated rows, the new state written in place into the history (profiled: this loop
-    in its allocating form was 88 % of the identifier's step). ``u - clip(u, -r, r)`` is
-    bit-identical to :func:`dead_zone`, so the creep elements match :func:`creep_step`.
+    Row k is the state before x(k), row N the final one. A compiled loop (_kernels.py; in
+    numpy the per-sample calls cost 88 % of the identifier's step): ``u - clip(u, -r, r)`` in
+    the same operation order as :func:`dead_zone` and :func:`creep_step`, so the creep
+    elements match them bit for bit (tested).
     """
-    history = np.empty((x.shape[0] + 1, thresholds.shape[0]))
-    history[0] = initial
-    upper, lower = thresholds, -thresholds
-    u = np.empty(thresholds.shape[0])
-    clipped = np.empty(thresholds.shape[0])
-    rows = list(history)
-    subtract, multiply, add, clip = np.subtract, np.multiply, np.add, clip_ufunc   # locals: ~1 µs per sample less
-    for before, after, xk in zip(rows, rows[1:], x.tolist()):
-        subtract(xk, before, u)
-        clip(u, lower, upper, clipped)
-        subtract(u, clipped, u)
-        multiply(u, gains, u)
-        add(before, u, after)
-    return history
+    return _kernels.lagged_dead_zone_pass(np.ascontiguousarray(x, dtype=np.float64),
+                                          np.ascontiguousarray(thresholds, dtype=np.float64),
+                                          np.ascontiguousarray(gains, dtype=np.float64),
+                                          np.ascontiguousarray(initial, dtype=np.float64))
 
 
 def _creep_means(elements, n_k, m):

@@ -1,0 +1,200 @@
+"""Compiled loops (numba) for the few places where numpy's per-call cost dominates.
+
+Every kernel is a plain loop in a fixed order, compiled without ``fastmath``, so LLVM may
+not reorder floating-point operations: the results are the same bits in every process,
+whatever the memory alignment (BLAS and LAPACK kernels do not promise that; OpenBLAS'
+Phi^T Phi did not). Nothing here calls BLAS (``np.dot`` in numba would). ``cache=True``
+keeps the machine code beside the source, so only the first process compiles.
+"""
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+_JIT = dict(cache=True, nogil=True)
+
+
+@njit(**_JIT)
+def matvec(a, x):
+    """``a @ x`` for a (m, n) matrix, each row summed left to right."""
+    m, n = a.shape
+    out = np.zeros(m)
+    for i in range(m):
+        s = 0.0
+        for j in range(n):
+            s += a[i, j] * x[j]
+        out[i] = s
+    return out
+
+
+@njit(**_JIT)
+def matmul(a, b):
+    """``a @ b`` for (m, k) and (k, n) matrices, each entry summed over k in order."""
+    m, k = a.shape
+    n = b.shape[1]
+    out = np.zeros((m, n))
+    for i in range(m):
+        for j in range(n):
+            s = 0.0
+            for p in range(k):
+                s += a[i, p] * b[p, j]
+            out[i, j] = s
+    return out
+
+
+@njit(**_JIT)
+def householder_qr(a):
+    """Full QR of a (m, k) matrix, m >= k: Q (m, m) orthogonal, R (m, k) upper triangular."""
+    r = a.copy()
+    m, k = r.shape
+    q = np.eye(m)
+    v = np.zeros(m)
+    for j in range(min(k, m - 1)):
+        norm = 0.0
+        for i in range(j, m):
+            norm += r[i, j] * r[i, j]
+        norm = np.sqrt(norm)
+        if norm == 0.0:
+            continue
+        for i in range(m):
+            v[i] = 0.0
+        for i in range(j, m):
+            v[i] = r[i, j]
+        v[j] += norm if r[j, j] >= 0 else -norm
+        vv = 0.0
+        for i in range(j, m):
+            vv += v[i] * v[i]
+        vv = np.sqrt(vv)
+        for i in range(j, m):
+            v[i] /= vv
+        for c in range(k):                       # R <- (I - 2 v v^T) R
+            s = 0.0
+            for i in range(j, m):
+                s += v[i] * r[i, c]
+            for i in range(j, m):
+                r[i, c] -= 2.0 * v[i] * s
+        for row in range(m):                     # Q <- Q (I - 2 v v^T)
+            s = 0.0
+            for i in range(j, m):
+                s += q[row, i] * v[i]
+            for i in range(j, m):
+                q[row, i] -= 2.0 * s * v[i]
+    return q, r
+
+
+@njit(**_JIT)
+def forward_substitution(low, b):
+    """Solve ``low @ x = b`` for a lower-triangular (n, n) matrix."""
+    n = b.shape[0]
+    x = np.zeros(n)
+    for i in range(n):
+        s = b[i]
+        for j in range(i):
+            s -= low[i, j] * x[j]
+        x[i] = s / low[i, i]
+    return x
+
+
+@njit(**_JIT)
+def back_substitution(up, b):
+    """Solve ``up @ x = b`` for an upper-triangular (n, n) matrix."""
+    n = b.shape[0]
+    x = np.zeros(n)
+    for i in range(n - 1, -1, -1):
+        s = b[i]
+        for j in range(i + 1, n):
+            s -= up[i, j] * x[j]
+        x[i] = s / up[i, i]
+    return x
+
+
+@njit(**_JIT)
+def pivoted_cholesky(m, tolerance):
+    """``G`` (n, r) with ``m = G G^T`` for a symmetric positive semi-definite ``m``; r its
+    numerical rank (pivots below ``tolerance`` times the largest diagonal entry stop it)."""
+    a = m.copy()
+    n = a.shape[0]
+    perm = np.arange(n)
+    low = np.zeros((n, n))                       # rows in pivoted order
+    top = 0.0
+    for i in range(n):
+        top = max(top, a[i, i])
+    rank = 0
+    for j in range(n):
+        p = j
+        for i in range(j + 1, n):
+            if a[i, i] > a[p, p]:
+                p = i
+        if not a[p, p] > tolerance * top:
+            break
+        if p != j:
+            for c in range(n):
+                a[j, c], a[p, c] = a[p, c], a[j, c]
+            for c in range(n):
+                a[c, j], a[c, p] = a[c, p], a[c, j]
+            for c in range(n):
+                low[j, c], low[p, c] = low[p, c], low[j, c]
+            perm[j], perm[p] = perm[p], perm[j]
+        d = np.sqrt(a[j, j])
+        for i in range(j, n):
+            low[i, j] = a[i, j] / d
+        for i in range(j, n):
+            for c in range(j, n):
+                a[i, c] -= low[i, j] * low[c, j]
+        rank = j + 1
+    g = np.zeros((n, rank))
+    for i in range(n):
+        for c in range(rank):
+            g[perm[i], c] = low[i, c]
+    return g
+
+
+@njit(**_JIT)
+def cholesky(m):
+    """Lower-triangular L with ``m = L L^T``; a zero-size result if ``m`` is not positive definite."""
+    a = m.copy()
+    n = a.shape[0]
+    low = np.zeros((n, n))
+    for j in range(n):
+        if not a[j, j] > 0:
+            return np.zeros((0, 0))
+        d = np.sqrt(a[j, j])
+        for i in range(j, n):
+            low[i, j] = a[i, j] / d
+        for i in range(j, n):
+            for c in range(j, n):
+                a[i, c] -= low[i, j] * low[c, j]
+    return low
+
+
+@njit(**_JIT)
+def lagged_dead_zone_pass(x, thresholds, gains, initial):
+    """States of independent elements ``y(k+1) = y(k) + g (u - clip(u, -r, r))``, ``u = x(k) - y(k)``;
+    shape (N+1, n): row k is the state before x(k). The arithmetic of operators.creep_step."""
+    n_samples, n = x.shape[0], thresholds.shape[0]
+    history = np.empty((n_samples + 1, n))
+    history[0] = initial
+    for k in range(n_samples):
+        xk = x[k]
+        for i in range(n):
+            before = history[k, i]
+            u = xk - before
+            r = thresholds[i]
+            clipped = min(max(u, -r), r)
+            history[k + 1, i] = before + (u - clipped) * gains[i]
+    return history
+
+
+def warm_up() -> None:
+    """Compile (or load from the cache) every kernel now, on tiny inputs: a node calls this
+    before it subscribes, so the first database does not wait for the compiler."""
+    a = np.eye(3) + 0.1
+    v = np.ones(3)
+    matvec(a, v)
+    matmul(a, a)
+    householder_qr(np.ones((3, 2)))
+    forward_substitution(a, v)
+    back_substitution(a, v)
+    pivoted_cholesky(a @ a.T, 1e-12)
+    cholesky(a @ a.T)
+    lagged_dead_zone_pass(v, v, v, v)
