@@ -14,6 +14,7 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 from ._checks import ModelError  # noqa: E402
+from ._kernels import warm_up  # noqa: E402
 from .forward import ForwardModel, simulate  # noqa: E402
 from .identifier import IdentificationResult, RecursiveIdentifier  # noqa: E402
 from .inverse import InverseModel, invert  # noqa: E402
@@ -27,5 +28,5 @@ from .weights import MPIWeights  # noqa: E402
 __all__ = [
     "ForwardModel", "IdentificationResult", "InverseModel", "MPIWeights", "ModelError", "ModelStructure",
     "OperatorState", "RecursiveIdentifier", "creep_eigenvalues", "invert", "nrmse", "paper_structure",
-    "play_thresholds", "range_structure", "simulate", "superposition_thresholds",
+    "play_thresholds", "range_structure", "simulate", "superposition_thresholds", "warm_up",
 ]

@@ -7,8 +7,11 @@ from dataclasses import dataclass
 import numpy as np
 from proxsuite import proxqp
 
+from .polish import matvec, polish
+
 SOLVED, MAX_ITER, INFEASIBLE, REJECTED, ERROR = "solved", "max_iter", "infeasible", "rejected", "error"
 SKIPPED = "skipped"   # the identifier chose not to solve (too little excitation)
+GATED = "gated"       # solved, but held back by the validation gate (worse than the weights in effect)
 
 _STATUS = {
     proxqp.QPSolverOutput.PROXQP_SOLVED: SOLVED,
@@ -24,15 +27,20 @@ class QPSolution:
     x: np.ndarray | None
     status: str
     iterations: int
-    solve_time: float  # [s], wall time around the solver call
+    solve_time: float  # [s], wall time around the solver call (polish included)
     message: str = ""
+    polished: bool = False         # x is the exact minimiser on the active set (polish.py)
+    active_constraints: int = -1   # how many constraints are active at x
 
 
 class WarmStartedQP:
     """``min 1/2 w^T H w + g^T w  s.t.  C w >= lower`` with a fixed constraint matrix.
 
     The first call builds a dense ProxQP problem; later calls update H and g and start
-    from the previous primal-dual solution (``WARM_START_WITH_PREVIOUS_RESULT``).
+    from the previous primal-dual solution (``WARM_START_WITH_PREVIOUS_RESULT``). Each
+    solution is then polished exactly on its active set (:mod:`piezo_hysteresis.polish`),
+    so equal H and g give bit-identical solutions in any process; if the polish fails, the
+    raw solution is returned and the message says why.
 
     Parameters
     ----------
@@ -41,14 +49,32 @@ class WarmStartedQP:
     eps_abs : float
         Absolute tolerance on primal and dual residuals.
     max_iter : int
+    polish : bool
+        Polish every solution (the default; off only to measure what the polish changes).
+    tie_break : float
+        Relative size of the proximal term ``1/2 sum_i d_i (w_i - w_ref,i)^2`` with
+        ``d_i = tie_break * H_ii`` (see :meth:`solve`; scaled with each weight's own
+        curvature, so a change of the output unit changes nothing): it makes every QP
+        strictly convex, so its solution is unique even when H is singular (a window whose
+        data leave some weights undetermined) and the polish finds the same one from any
+        iterate.
+    proximal_steps : int
+        Proximal-point steps after the first solve (each re-centres the term on the last
+        solution and polishes from there): the pull of the term on a weight the data
+        determine shrinks as (d / (lambda + d))^(steps + 1) (lambda the curvature the data
+        give it), while weights the data do not determine stay at the reference.
     """
 
-    def __init__(self, C: np.ndarray, lower: np.ndarray, eps_abs: float = 1e-10, max_iter: int = 10_000):
+    def __init__(self, C: np.ndarray, lower: np.ndarray, eps_abs: float = 1e-10, max_iter: int = 10_000,
+                 polish: bool = True, tie_break: float = 1e-6, proximal_steps: int = 3):
         self.C = np.ascontiguousarray(C, dtype=np.float64)
         self.lower = np.asarray(lower, dtype=np.float64)
         self.upper = np.full_like(self.lower, np.inf)
         self.eps_abs = eps_abs
         self.max_iter = max_iter
+        self.polish = bool(polish)
+        self.tie_break = float(tie_break)
+        self.proximal_steps = int(proximal_steps)
         self._qp = None
 
     def reset(self) -> None:
@@ -64,9 +90,31 @@ class WarmStartedQP:
         qp.init(H, g, None, None, self.C, self.lower, self.upper)
         return qp
 
-    def solve(self, H: np.ndarray, g: np.ndarray) -> QPSolution:
-        H = np.ascontiguousarray(H, dtype=np.float64)
-        g = np.asarray(g, dtype=np.float64)
+    def delta(self, H: np.ndarray) -> np.ndarray:
+        """The proximal weights ``d_i = tie_break * H_ii`` (a weight whose column is all zero,
+        which nothing determines, gets 1e-12 of the mean diagonal); shape (n,)."""
+        diag = np.array(np.diag(H), dtype=np.float64)
+        floor = 1e-12 * max(float(diag.mean()), 1e-300)
+        return self.tie_break * np.maximum(diag, floor) if self.tie_break else np.zeros_like(diag)
+
+    def objective(self, H: np.ndarray, g: np.ndarray, reference: np.ndarray | None = None
+                  ) -> tuple[np.ndarray, np.ndarray]:
+        """The (H, g) of the first solve: with the proximal term ``delta/2 ||w - reference||^2``."""
+        H = np.array(H, dtype=np.float64)
+        g = np.array(g, dtype=np.float64)
+        if self.tie_break:
+            delta = self.delta(H)
+            H[np.diag_indices(H.shape[0])] += delta
+            if reference is not None:
+                g -= delta * np.asarray(reference, dtype=np.float64)
+        return H, g
+
+    def solve(self, H: np.ndarray, g: np.ndarray, reference: np.ndarray | None = None) -> QPSolution:
+        """Solve with Hessian H and linear term g; ``reference`` (default 0) is the point the
+        proximal term starts from (the identifier passes the weights in effect)."""
+        g_data = np.array(g, dtype=np.float64)
+        delta = self.delta(np.asarray(H, dtype=np.float64))
+        H, g = self.objective(H, g, reference)
         start = time.perf_counter()
         try:
             if self._qp is None:
@@ -88,5 +136,28 @@ class WarmStartedQP:
         if status != SOLVED or not np.all(np.isfinite(x)):
             message = f"ProxQP status {info.status.name} after {info.iter} iterations"
             self._qp = None  # a failed solve is no starting point
+            if self.polish:
+                # The active-set method alone, from the reference: its KKT check certifies the result.
+                start_x = np.zeros(H.shape[0]) if reference is None else np.asarray(reference, dtype=np.float64)
+                done = polish(H, g, self.C, self.lower, start_x, max_steps=4 * self.C.shape[0])
+                if done.ok:
+                    return QPSolution(done.x, SOLVED, int(info.iter), time.perf_counter() - start,
+                                      f"{message}; solved by the active-set polish from the reference", True,
+                                      int(done.active.size))
             return QPSolution(None, status if status != SOLVED else ERROR, int(info.iter), elapsed, message)
-        return QPSolution(x, SOLVED, int(info.iter), elapsed)
+        if not self.polish:
+            active = int(np.sum(matvec(self.C, x) - self.lower <= 1e-7 * np.maximum(1.0, np.abs(self.lower))))
+            return QPSolution(x, SOLVED, int(info.iter), elapsed, "not polished", False, active)
+        faces: dict = {}          # factorisations per active set, shared by the proximal steps (same H)
+        done = polish(H, g, self.C, self.lower, x, cache=faces)
+        if not done.ok:
+            return QPSolution(x, SOLVED, int(info.iter), time.perf_counter() - start,
+                              f"polish failed ({done.message}): ProxQP's solution, accurate to its tolerance but not "
+                              "reproducible to the bit", False, int(done.active.size))
+        for _ in range(self.proximal_steps if self.tie_break else 0):
+            step = polish(H, g_data - delta * done.x, self.C, self.lower, done.x, cache=faces)
+            if not step.ok:
+                break        # keep the last polished (deterministic) point
+            done = step
+        return QPSolution(done.x, SOLVED, int(info.iter), time.perf_counter() - start, "", True,
+                          int(done.active.size))

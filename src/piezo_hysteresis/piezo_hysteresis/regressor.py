@@ -72,22 +72,29 @@ class DatabaseMatrices:
     """``A_i = sum Φ Φ^T``, ``b_i = sum u Φ``, ``c_i = sum u^2`` over one database (Eq. 9;
     u = x - x_c, the drive referred to the range's centre, x itself in the paper).
 
-    Matrices of several databases add up (Eq. 9's recursion) with ``+``.
+    Matrices of several databases add up (Eq. 9's recursion) with ``+``; ``x_min``/``x_max``
+    are the drive's range over them [V] (what the data excited).
     """
 
     A: np.ndarray
     b: np.ndarray
     c: float
     n_samples: int
+    x_min: float = float("inf")
+    x_max: float = float("-inf")
 
     @classmethod
-    def from_regressor(cls, phi: np.ndarray, u: np.ndarray) -> "DatabaseMatrices":
-        """From Φ (shape (N, p)) and the centred drive u (shape (N,))."""
+    def from_regressor(cls, phi: np.ndarray, u: np.ndarray, x_c: float = 0.0) -> "DatabaseMatrices":
+        """From Φ (shape (N, p)) and the centred drive u (shape (N,)); ``x_c`` the input centre."""
         # OpenBLAS' Phi^T Phi rounds differently with the memory alignment of Phi (up to 1e-11
         # here), which the ill-conditioned one-database QP amplifies into different runs; a
         # copy at a fixed 64-byte alignment makes the result the same in every run.
         aligned = _aligned_copy(phi)
-        return cls(A=aligned.T @ aligned, b=phi.T @ u, c=float(u @ u), n_samples=int(u.shape[0]))
+        u = np.asarray(u, dtype=np.float64)
+        # b and c as sums along a fixed axis (no BLAS), which round the same at any address.
+        return cls(A=aligned.T @ aligned, b=(phi * u[:, None]).sum(axis=0), c=float((u * u).sum()),
+                   n_samples=int(u.shape[0]), x_min=float(u.min()) + x_c if u.size else float("inf"),
+                   x_max=float(u.max()) + x_c if u.size else float("-inf"))
 
     @classmethod
     def zeros(cls, n_parameters: int) -> "DatabaseMatrices":
@@ -96,11 +103,15 @@ class DatabaseMatrices:
     def __add__(self, other: "DatabaseMatrices") -> "DatabaseMatrices":
         if self.A.shape != other.A.shape:
             raise ModelError(f"cannot add database matrices of sizes {self.A.shape} and {other.A.shape}")
-        return DatabaseMatrices(self.A + other.A, self.b + other.b, self.c + other.c, self.n_samples + other.n_samples)
+        return DatabaseMatrices(self.A + other.A, self.b + other.b, self.c + other.c, self.n_samples + other.n_samples,
+                                min(self.x_min, other.x_min), max(self.x_max, other.x_max))
 
     def scaled(self, factor: float) -> "DatabaseMatrices":
-        return DatabaseMatrices(self.A * factor, self.b * factor, self.c * factor, self.n_samples)
+        return DatabaseMatrices(self.A * factor, self.b * factor, self.c * factor, self.n_samples,
+                                self.x_min, self.x_max)
 
     def cost(self, w: np.ndarray) -> float:
-        """``1/2 w^T A w + b^T w + c/2`` = 1/2 sum E(k)^2 (Eq. 9)."""
-        return float(0.5 * w @ self.A @ w + self.b @ w + 0.5 * self.c)
+        """``1/2 w^T A w + b^T w + c/2`` = 1/2 sum E(k)^2 (Eq. 9), as row-wise sums (no BLAS:
+        the same bits at any address, since decisions are taken on it)."""
+        w = np.asarray(w, dtype=np.float64)
+        return float(0.5 * ((self.A * w).sum(axis=1) * w).sum() + (self.b * w).sum() + 0.5 * self.c)
