@@ -11,16 +11,16 @@ SETTINGS = dict(axis="x", trajectory_set="b", duration=24.0, database_size=1000,
                 rate_factor=2.0, seed=0)
 
 
-def run_loop_and_read_bag(out: pathlib.Path, domain_id: int, restart: Restart | None = None
+def run_loop_and_read_bag(out: pathlib.Path, domain_id: int, restart: Restart | None = None, **changes
                           ) -> tuple[LoopBag, dict[str, str]]:
     """Run the loop into ``out`` (loopback only) and return its bag and each process's log.
 
-    Fails with the tail of every log if the loop did not finish cleanly (or the restart
-    asked for did not happen).
+    ``changes`` override SETTINGS (e.g. stage="unipolar"). Fails with the tail of every log
+    if the loop did not finish cleanly (or the restart asked for did not happen).
     """
     os.environ["ROS_DOMAIN_ID"] = str(domain_id)
     os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
-    cfg = LoopConfig(bag=str(out / "bag"), **SETTINGS)
+    cfg = LoopConfig(bag=str(out / "bag"), **{**SETTINGS, **changes})
     rc = run(cfg, out / "logs", timeout=180.0, quiet=True, restart=restart)
     logs = {p.stem: p.read_text() for p in sorted((out / "logs").glob("*.log"))}
     restarted = restart is None or restart.state == "restarted"

@@ -38,7 +38,9 @@ def test_no_sample_index_is_missing_on_any_topic(loop_bag):
 def test_a_new_weights_message_after_every_database(loop_bag):
     bag, _ = loop_bag
     assert [w.database_index for w in bag.weights] == [d[0] for d in bag.databases]
-    assert all(w.status == w.STATUS_SOLVED for w in bag.weights)
+    # Solved (in effect from their sample on) or held back by the identifier's validation gate.
+    assert all(w.status in (w.STATUS_SOLVED, w.STATUS_GATED) for w in bag.weights)
+    assert bag.weights[0].status == bag.weights[0].STATUS_SOLVED and all(w.polished for w in bag.weights)
     # each one arrives after its database (bag receive times)
     assert len(bag.weights) == int(DURATION * 1000) // N_K
 

@@ -50,6 +50,9 @@ class Config:
     weight_change_penalty: float = 0.0
     min_excitation: float = 0.0
     ridge: float = 0.0
+    validation_gate: bool = False
+    gate_margin: float = 0.1
+    gate_history: int = 20
     note: str = ""
 
     def identifier(self, structure) -> RecursiveIdentifier | None:
@@ -57,7 +60,9 @@ class Config:
             return None
         return RecursiveIdentifier(structure, self.window_size, forgetting_factor=self.forgetting_factor,
                                    weight_change_penalty=self.weight_change_penalty,
-                                   min_excitation=self.min_excitation, ridge=self.ridge)
+                                   min_excitation=self.min_excitation, ridge=self.ridge,
+                                   validation_gate=self.validation_gate, gate_margin=self.gate_margin,
+                                   gate_history=self.gate_history)
 
 
 PAPER_CONFIGS = {
@@ -78,6 +83,10 @@ BEYOND_CONFIGS = {
                                   note="window of 7 + penalty on the weight change"),
     "Nk1000_Nt1_skip0.3": Config(1000, 1, min_excitation=0.3,
                                  note="one database, skipping databases spanning < 30 % of the range"),
+    "Nk1000_Nt7_gate": Config(1000, 7, validation_gate=True,
+                              note="window of 7 + validation gate (margin 10 %, 20 databases)"),
+    "Nk1000_Nt50_forget0.85_gate": Config(1000, 50, forgetting_factor=0.85, validation_gate=True,
+                                          note="the identifier node's shipped defaults"),
 }
 CONFIGS = {**PAPER_CONFIGS, **BEYOND_CONFIGS}
 
@@ -154,6 +163,7 @@ class RunSummary:
     nrmse_from_second_database: float   # from the first sample compensated by weights
     nrmse_per_database: list = field(default_factory=list)   # per 1000 samples
     failed_solves: int = 0
+    gated: int = 0                                           # candidates the validation gate held back
     skipped_databases: int = 0
     weights: list = field(default_factory=list)              # identified w per database (None if none)
 
@@ -165,7 +175,8 @@ def summarise(config: Config, record: LoopRecord) -> RunSummary:
         nrmse=record.nrmse(),
         nrmse_from_second_database=nrmse(record.y_desired[n_k:], record.y[n_k:]),
         nrmse_per_database=[None if not np.isfinite(v) else float(v) for v in per_1000],
-        failed_solves=sum(r.status not in ("solved", "skipped") for r in record.results),
+        failed_solves=sum(r.status not in ("solved", "skipped", "gated") for r in record.results),
+        gated=sum(r.status == "gated" for r in record.results),
         skipped_databases=sum(r.status == "skipped" for r in record.results),
         weights=[None if r.weights is None else [float(v) for v in r.weights.vector] for r in record.results],
     )
@@ -222,7 +233,9 @@ def via_ros(out: pathlib.Path, name: str, set_name: str, duration: float, seed: 
                      rate_factor=rate_factor, seed=seed,
                      identifier_options={"forgetting_factor": config.forgetting_factor,
                                          "weight_change_penalty": config.weight_change_penalty,
-                                         "min_excitation": config.min_excitation})
+                                         "min_excitation": config.min_excitation,
+                                         "validation_gate": config.validation_gate,
+                                         "gate_margin": config.gate_margin, "gate_history": config.gate_history})
     rc = run(cfg, out / "logs")
     if rc != 0:
         raise RuntimeError(f"the ROS loop failed (exit {rc}); logs in {out / 'logs'}")

@@ -14,7 +14,7 @@ import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.node import Node
 
-from piezo_hysteresis import ModelError, qos
+from piezo_hysteresis import ModelError, qos, warm_up
 from piezo_hysteresis.handover import HandoverWriter, read_handover
 from piezo_hysteresis.weights_file import load_weights
 from piezo_hysteresis.compensator import FeedforwardCompensator
@@ -63,6 +63,7 @@ FILE_WEIGHTS_LABEL = -2
 class CompensatorNode(Node):
     def __init__(self, **node_options):
         super().__init__("compensator", **node_options)
+        warm_up()                       # compile the kernels before subscribing: the first data must not wait
         p = declare(self, SPECS)
         if not p["x_min"] < p["x_max"]:
             raise ModelError(f"x_min = {p['x_min']} must be below x_max = {p['x_max']}")
@@ -85,6 +86,7 @@ class CompensatorNode(Node):
         self.databases_published = 0
         self.rejected_weights = 0
         self.stale_weights = 0
+        self.gated_weights = 0          # candidates the identifier's gate held back
         self.weights_database = -1     # database index of the newest weights accepted
         self.last_rejection = ""
         self.max_hold = p["max_hold_simulated"]
@@ -256,6 +258,12 @@ class CompensatorNode(Node):
             self.databases_published += 1
 
     def on_weights(self, msg: Weights) -> None:
+        if msg.status == Weights.STATUS_GATED:
+            # The identifier's validation gate held this candidate back: the weights in effect stay.
+            self.gated_weights += 1
+            self.get_logger().info(f"weights of database {msg.database_index} held back by the identifier's "
+                                   "validation gate", throttle_duration_sec=5.0)
+            return
         if msg.database_index <= self.weights_database:
             # A restarted identifier re-identifies from the replayed (transient_local) database
             # history and republishes weights of old databases: keep the newer ones in effect.
@@ -304,7 +312,7 @@ class CompensatorNode(Node):
         values = {
             "samples": self.core.next_sample_index, "compensating": self.core.compensating,
             "weight_swaps": self.core.weights_swaps, "rejected_weights": self.rejected_weights,
-            "stale_weights": self.stale_weights,
+            "stale_weights": self.stale_weights, "gated_weights": self.gated_weights,
             "late_weights": self.core.late_weights, "last_rejection": self.last_rejection,
             "clipped_samples": self.core.clipped_samples, "held_samples": self.core.held_samples,
             "desired_gaps": self.desired_gaps, "unpaired_measurements": self.unpaired_measurements,

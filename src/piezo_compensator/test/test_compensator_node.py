@@ -302,3 +302,11 @@ def test_a_weights_file_of_another_structure_or_a_bad_file_is_a_parameter_error(
     (tmp_path / "v2.yaml").write_text("format: piezo_mpi_weights\nversion: 2\n")
     with pytest.raises(ModelError, match="version 2 is not known"):
         file_node(tmp_path / "v2.yaml")
+
+
+def test_weights_held_back_by_the_gate_change_nothing(node):
+    w = MPIWeights.nominal(default_structure(), 1.25)
+    msg = weights_msg(w, index=3)
+    msg.status = msg.STATUS_GATED
+    node.on_weights(msg)
+    assert node.gated_weights == 1 and node.rejected_weights == 0 and not node.core.compensating

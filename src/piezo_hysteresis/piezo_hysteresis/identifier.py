@@ -8,7 +8,7 @@ import numpy as np
 
 from ._checks import ModelError, finite_vector
 from .constraints import kuhnen_constraints
-from .qp import REJECTED, SKIPPED, SOLVED, WarmStartedQP
+from .qp import GATED, REJECTED, SKIPPED, SOLVED, WarmStartedQP
 from .regressor import DatabaseMatrices, centred_input, regressor
 from .state import OperatorState
 from .structure import ModelStructure
@@ -16,8 +16,40 @@ from .weights import DEFAULT_SLOPE_EPS, MPIWeights
 
 
 @dataclass(frozen=True)
+class WindowReport:
+    """How well the window's data determine the weights (for the Weights solver report)."""
+
+    rank: int = 0                        # numerical rank of the window's A (of n_parameters)
+    condition: float = float("nan")      # largest over smallest eigenvalue of A (inf if singular)
+    input_min: float = float("nan")      # drive range over the window's databases [V]
+    input_max: float = float("nan")
+
+    @classmethod
+    def of(cls, total: DatabaseMatrices) -> "WindowReport":
+        eig = np.linalg.eigvalsh(0.5 * (total.A + total.A.T))
+        top = float(eig[-1]) if eig.size else 0.0
+        rank = int(np.sum(eig > 1e-10 * top)) if top > 0 else 0
+        condition = top / float(eig[0]) if eig.size and eig[0] > 1e-10 * top and top > 0 else float("inf")
+        return cls(rank, condition, float(total.x_min), float(total.x_max))
+
+
+@dataclass(frozen=True)
+class GateDecision:
+    """The validation gate's verdict on a candidate weight set (``verdict`` "off" when disabled)."""
+
+    verdict: str = "off"                 # off | first | accepted | rejected
+    candidate_cost: float = float("nan")  # mean squared equation error on the validation databases [V^2]
+    in_effect_cost: float = float("nan")  # the same for the weights in effect [V^2]
+    databases: int = 0                   # how many databases it validated on
+
+
+@dataclass(frozen=True)
 class IdentificationResult:
-    """Outcome of one database: new weights, or why there are none."""
+    """Outcome of one database: new weights, or why there are none.
+
+    ``weights`` are set for status solved (they take effect) and for status gated (the
+    candidate the validation gate held back, for inspection).
+    """
 
     database_index: int
     window_size: int
@@ -27,6 +59,10 @@ class IdentificationResult:
     solve_time: float    # [s]
     iterations: int
     message: str = ""
+    polished: bool = False
+    active_constraints: int = -1
+    window: WindowReport = WindowReport()
+    gate: GateDecision = GateDecision()
 
     @property
     def ok(self) -> bool:
@@ -62,6 +98,18 @@ class RecursiveIdentifier:
         A database whose drive spans less than ``min_excitation`` times the play-threshold
         range (2 max r_H) is skipped: it is not added to the window and no new weights
         are computed from it (0 = never skip). Status ``skipped``.
+    validation_gate : bool
+        Before new weights take effect, compare their mean squared equation error (Eq. 9's
+        cost) over the ``gate_history`` newest databases with that of the weights in effect;
+        a candidate worse by more than ``gate_margin`` (relative) is held back (status
+        ``gated``) and the weights in effect stay. The newest databases include ones older
+        than the window, so a candidate fitted to a window that no longer covers the whole
+        operating range -- which extrapolates where the stage will go again -- is caught.
+        Off = the paper's identification.
+    gate_margin : float
+        Relative worsening the gate tolerates (0.1: 10 %).
+    gate_history : int
+        Databases the gate validates on (the newest ones, the window's included).
     eps_abs, max_iter
         ProxQP settings.
 
@@ -75,7 +123,8 @@ class RecursiveIdentifier:
 
     def __init__(self, structure: ModelStructure, window_size: int = 7, *, slope_eps: float = DEFAULT_SLOPE_EPS,
                  ridge: float = 0.0, forgetting_factor: float = 1.0, weight_change_penalty: float = 0.0,
-                 min_excitation: float = 0.0, eps_abs: float = 1e-10, max_iter: int = 10_000):
+                 min_excitation: float = 0.0, validation_gate: bool = False, gate_margin: float = 0.1,
+                 gate_history: int = 20, eps_abs: float = 1e-10, max_iter: int = 10_000):
         if int(window_size) < 1:
             raise ModelError(f"window size N_t must be >= 1, got {window_size}")
         if not (np.isfinite(slope_eps) and slope_eps > 0):
@@ -88,6 +137,14 @@ class RecursiveIdentifier:
             raise ModelError(f"weight_change_penalty must be >= 0, got {weight_change_penalty!r}")
         if not (np.isfinite(min_excitation) and 0 <= min_excitation <= 1):
             raise ModelError(f"min_excitation must be in [0, 1], got {min_excitation!r}")
+        if not (np.isfinite(gate_margin) and gate_margin >= 0):
+            raise ModelError(f"gate_margin must be >= 0, got {gate_margin!r}")
+        if int(gate_history) < 1:
+            raise ModelError(f"gate_history must be >= 1, got {gate_history!r}")
+        self.validation_gate = bool(validation_gate)
+        self.gate_margin = float(gate_margin)
+        self.gate_history = int(gate_history)
+        self._history: deque[DatabaseMatrices] = deque(maxlen=self.gate_history)
         self.forgetting_factor = float(forgetting_factor)
         self.weight_change_penalty = float(weight_change_penalty)
         self.min_excitation = float(min_excitation)
@@ -167,7 +224,9 @@ class RecursiveIdentifier:
             return IdentificationResult(index, len(self._window), SKIPPED, None, float("nan"), 0.0, 0,
                                         "; ".join([*notes, f"drive spans {span:.3g} V < {needed:.3g} V: "
                                                    "too little excitation, database not used"]))
-        self._window.append(DatabaseMatrices.from_regressor(phi, centred_input(self.structure, x)))
+        matrices = DatabaseMatrices.from_regressor(phi, centred_input(self.structure, x), self.structure.input_centre)
+        self._window.append(matrices)
+        self._history.append(matrices)
         return self._solve(index, notes)
 
     def add_matrices(self, matrices: DatabaseMatrices) -> IdentificationResult:
@@ -186,6 +245,7 @@ class RecursiveIdentifier:
         self.n_databases_ += 1
         self._next_sample = None
         self._window.append(matrices)
+        self._history.append(matrices)
         return self._solve(index, [])
 
     def _solve(self, index: int, notes: list[str]) -> IdentificationResult:
@@ -200,21 +260,53 @@ class RecursiveIdentifier:
             mu = self.weight_change_penalty * level
             H = H + mu * np.eye(H.shape[0])
             g = g - mu * self.weights_.vector
-        solution = self._qp.solve(H, g)
+        # Among the minimisers of a singular window QP, the one nearest the weights in effect
+        # (the nominal model before the first solve): the choice ProxQP's warm start made
+        # approximately, now made exactly and so reproducibly.
+        reference = (self.weights_ or MPIWeights.nominal(self.structure, 1.0 / max(self.structure.nominal_slope,
+                                                                                    1e-300))).vector
+        solution = self._qp.solve(H, g, reference)
         window = len(self._window)
+        report = WindowReport.of(total)
+        if solution.message:
+            notes = [*notes, solution.message]
+        common = dict(polished=solution.polished, active_constraints=solution.active_constraints, window=report)
         if solution.x is None:
             return IdentificationResult(index, window, solution.status, None, float("nan"), solution.solve_time,
-                                        solution.iterations, "; ".join([*notes, solution.message]))
+                                        solution.iterations, "; ".join(notes), **common)
         w = self._project_sign_bounds(solution.x)
         weights = MPIWeights.from_vector(self.structure, w)
         problems = weights.violations(self.slope_eps, tol=1e-7)
         cost = total.cost(w) * scale
         if problems:
             return IdentificationResult(index, window, REJECTED, None, cost, solution.solve_time, solution.iterations,
-                                        "; ".join([*notes, "solution violates constraints: " + "; ".join(problems)]))
+                                        "; ".join([*notes, "solution violates constraints: " + "; ".join(problems)]),
+                                        **common)
+        gate = self._gate(weights)
+        if gate.verdict == "rejected":
+            notes.append(f"held back by the validation gate: equation error {gate.candidate_cost:.4g} V^2 over the "
+                         f"{gate.databases} newest databases against {gate.in_effect_cost:.4g} V^2 for the weights "
+                         f"in effect (margin {100 * self.gate_margin:g} %)")
+            return IdentificationResult(index, window, GATED, weights, cost, solution.solve_time,
+                                        solution.iterations, "; ".join(notes), gate=gate, **common)
         self.weights_ = weights
         return IdentificationResult(index, window, SOLVED, weights, cost, solution.solve_time, solution.iterations,
-                                    "; ".join(notes))
+                                    "; ".join(notes), gate=gate, **common)
+
+    def _gate(self, candidate: MPIWeights) -> GateDecision:
+        """Compare ``candidate`` with the weights in effect on the newest databases (Eq. 9's cost)."""
+        if not self.validation_gate:
+            return GateDecision()
+        if self.weights_ is None:
+            return GateDecision("first")
+        validation = DatabaseMatrices.zeros(self.structure.n_parameters)
+        for m in self._history:
+            validation = validation + m
+        per_sample = 2.0 / validation.n_samples         # cost() is 1/2 sum E^2
+        c_new = validation.cost(candidate.vector) * per_sample
+        c_old = validation.cost(self.weights_.vector) * per_sample
+        verdict = "accepted" if c_new <= (1.0 + self.gate_margin) * c_old else "rejected"
+        return GateDecision(verdict, c_new, c_old, len(self._history))
 
     def _project_sign_bounds(self, w: np.ndarray) -> np.ndarray:
         """Set sign-constrained weights that sit on their bound within solver accuracy to exactly 0."""

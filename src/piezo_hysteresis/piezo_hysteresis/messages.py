@@ -11,13 +11,13 @@ import numpy as np
 from ._checks import ModelError
 from .compensator import Database
 from .identifier import IdentificationResult
-from .qp import ERROR, INFEASIBLE, MAX_ITER, REJECTED, SKIPPED, SOLVED
+from .qp import ERROR, GATED, INFEASIBLE, MAX_ITER, REJECTED, SKIPPED, SOLVED
 from .state import OperatorState
 from .structure import ModelStructure
 from .weights import MPIWeights
 
 # piezo_msgs/Weights STATUS_* constants
-STATUS_CODES = {SOLVED: 0, MAX_ITER: 1, INFEASIBLE: 2, REJECTED: 3, ERROR: 4, SKIPPED: 5}
+STATUS_CODES = {SOLVED: 0, MAX_ITER: 1, INFEASIBLE: 2, REJECTED: 3, ERROR: 4, SKIPPED: 5, GATED: 6}
 
 
 def _floats(values) -> list[float]:
@@ -65,6 +65,16 @@ def result_to_weights_msg(result: IdentificationResult, structure: ModelStructur
     msg.status_message = result.message
     msg.cost = float(result.cost) if np.isfinite(result.cost) else 0.0
     msg.solve_time = float(result.solve_time)
+    msg.polished = bool(result.polished)
+    msg.active_constraints = max(0, int(result.active_constraints))
+    r = result.window
+    msg.window_rank = int(r.rank)
+    msg.window_condition = float(r.condition)
+    msg.excited_input_min, msg.excited_input_max = float(r.input_min), float(r.input_max)
+    g = result.gate
+    msg.gate = g.verdict
+    msg.gate_candidate_cost, msg.gate_in_effect_cost = float(g.candidate_cost), float(g.in_effect_cost)
+    msg.gate_databases = int(g.databases)
     return msg
 
 

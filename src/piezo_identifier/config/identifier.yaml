@@ -13,6 +13,12 @@ identifier:
     ridge: 0.0                  # 0 = the paper's QP
     weight_change_penalty: 0.0  # soft limit on the weight change between solves; 0 = the paper
     min_excitation: 0.0         # skip databases spanning less than this share of the play range
+    # Validation gate (README, "Identification you can trust"): new weights take effect only if
+    # their equation error on the gate_history newest databases is not worse than that of the
+    # weights in effect by more than gate_margin. false = the paper's identification.
+    validation_gate: true
+    gate_margin: 0.1
+    gate_history: 20
     eps_abs: 1.0e-10            # ProxQP absolute tolerance
     max_iter: 10000
     model:

@@ -14,8 +14,9 @@ import sys
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.node import Node
 
-from piezo_hysteresis import ModelError, RecursiveIdentifier, qos
+from piezo_hysteresis import ModelError, RecursiveIdentifier, qos, warm_up
 from piezo_hysteresis.messages import database_from_msg, result_to_weights_msg
+from piezo_hysteresis.qp import GATED
 from piezo_hysteresis.node_support import OK, WARN, publish_diagnostics, run_node, status
 from piezo_hysteresis.parameters import AXIS, FRAME_ID, MODEL, SAMPLE_TIME, Spec, declare, structure_from
 from piezo_hysteresis.weights_file import save_weights
@@ -32,6 +33,11 @@ SPECS = (
          0.0, 1e3),
     Spec("min_excitation", 0.0, "Skip databases whose drive spans less than this share of the play range",
          0.0, 1.0),
+    Spec("validation_gate", True, "Hold back new weights whose equation error on the gate_history newest "
+         "databases exceeds that of the weights in effect by more than gate_margin (false = the paper)"),
+    Spec("gate_margin", 0.1, "Relative worsening the validation gate tolerates", 0.0, 100.0),
+    Spec("gate_history", 20, "Databases the validation gate compares on (the newest, the window's included)",
+         1, 10_000),
     Spec("eps_abs", 1e-10, "ProxQP absolute tolerance", 1e-14, 1e-2),
     Spec("max_iter", 10_000, "ProxQP iteration limit", 1, 10_000_000),
     Spec("weights_file", "", "Write the latest weights here (YAML, structure included; the compensator's "
@@ -43,14 +49,16 @@ SPECS = (
 class IdentifierNode(Node):
     def __init__(self, **node_options):
         super().__init__("identifier", **node_options)
+        warm_up()                       # compile the kernels before subscribing: the first data must not wait
         p = declare(self, SPECS)
         self.axis, self.frame_id = p["axis"], p["frame_id"]
         self.structure = structure_from(p)
         self.core = RecursiveIdentifier(self.structure, p["window_size"], slope_eps=p["slope_eps"],
                                         ridge=p["ridge"], forgetting_factor=p["forgetting_factor"],
                                         weight_change_penalty=p["weight_change_penalty"],
-                                        min_excitation=p["min_excitation"], eps_abs=p["eps_abs"],
-                                        max_iter=p["max_iter"])
+                                        min_excitation=p["min_excitation"], validation_gate=p["validation_gate"],
+                                        gate_margin=p["gate_margin"], gate_history=p["gate_history"],
+                                        eps_abs=p["eps_abs"], max_iter=p["max_iter"])
         self.weights_file, self.save_every = p["weights_file"], p["save_every"]
         if self.weights_file:
             folder = pathlib.Path(self.weights_file).resolve().parent
@@ -62,6 +70,7 @@ class IdentifierNode(Node):
                 raise ModelError(f"weights_file {self.weights_file!r}: {folder} is not writable")
         self._saved_database = None        # database index of the weights last written
         self.published = 0
+        self.gated = 0
         self.failures = 0
         self.rejected_databases = 0
         self.last_result = None
@@ -91,7 +100,8 @@ class IdentifierNode(Node):
             self.get_logger().warning(self.last_problem)
             return
         self.last_result = result
-        if not result.ok:
+        gated = result.status == GATED
+        if not result.ok and not gated:
             self.failures += 1
             self.last_problem = f"database {msg.database_index}: {result.status}: {result.message}"
             self.get_logger().warning(f"no new weights: {self.last_problem}")
@@ -101,6 +111,10 @@ class IdentifierNode(Node):
         out.header.stamp = self.get_clock().now().to_msg()
         out.header.frame_id = self.frame_id
         self.weights_pub.publish(out)
+        if gated:      # published with status gated, so the decision is on the topic; weights in effect stay
+            self.gated += 1
+            self.get_logger().info(f"database {msg.database_index}: candidate {result.message}")
+            return
         self.published += 1
         if self.weights_file and self.save_every and self.published % self.save_every == 0:
             self.save_weights()
@@ -128,7 +142,7 @@ class IdentifierNode(Node):
 
     def publish_diagnostics(self) -> None:
         r = self.last_result
-        healthy = (r is None or r.ok) and not self.rejected_databases
+        healthy = (r is None or r.ok or r.status == GATED) and not self.rejected_databases
         message = ("waiting for the first database" if r is None else
                    f"last solve: {r.status}" + ("" if r.ok else f" ({r.message})"))
         values = {
@@ -138,6 +152,11 @@ class IdentifierNode(Node):
             "last_solve_time_ms": "" if r is None else f"{r.solve_time * 1e3:.3f}",
             "last_cost": "" if r is None else f"{r.cost:.6g}",
             "last_iterations": "" if r is None else r.iterations,
+            "gated": self.gated, "last_gate": "" if r is None else r.gate.verdict,
+            "last_gate_costs": "" if r is None else f"{r.gate.candidate_cost:.4g} / {r.gate.in_effect_cost:.4g}",
+            "last_polished": "" if r is None else r.polished,
+            "last_window_rank": "" if r is None else f"{r.window.rank}/{self.structure.n_parameters}",
+            "last_excited_input": "" if r is None else f"{r.window.input_min:.4g} .. {r.window.input_max:.4g} V",
         }
         publish_diagnostics(self, self.diagnostics_pub, [status(
             f"piezo_identifier: axis {self.axis}", self.frame_id, OK if healthy else WARN, message, values)])

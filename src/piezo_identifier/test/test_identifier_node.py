@@ -92,3 +92,22 @@ def test_latest_weights_are_written_every_m_databases_and_on_shutdown(stage_data
     weights, meta = load_weights(path)
     assert meta["database_index"] == 2
     np.testing.assert_array_equal(weights.vector, weights_from_msg(n.weights_pub[-1]).vector)
+
+
+def test_the_gates_decisions_are_on_the_weights_topic(stage_data):
+    """A candidate the gate holds back is published with status gated; diagnostics count it."""
+    x, y = stage_data
+    n = IdentifierNode(parameter_overrides=[Parameter("window_size", value=1), Parameter("gate_margin", value=0.0),
+                                            Parameter("gate_history", value=4)])
+    n.weights_pub, n.diagnostics_pub = Capture(), Capture()
+    for i in range(3):
+        n.on_database(db_msg(x[i * 1000:(i + 1) * 1000], y[i * 1000:(i + 1) * 1000], i, i * 1000))
+    n.on_database(db_msg(np.full(1000, x[2999]), np.full(1000, y[2999] + 0.05), 3, 3000))
+    last = n.weights_pub[-1]
+    assert [m.gate for m in n.weights_pub][0] == "first" and last.gate == "rejected"
+    assert last.status == last.STATUS_GATED and len(last.play_weights) and n.gated == 1
+    assert last.gate_candidate_cost > last.gate_in_effect_cost and last.polished and last.window_rank > 0
+    n.publish_diagnostics()
+    values = {kv.key: kv.value for kv in n.diagnostics_pub[-1].status[0].values}
+    assert values["gated"] == "1" and values["last_gate"] == "rejected"
+    n.destroy_node()

@@ -11,6 +11,8 @@ uint8 STATUS_INFEASIBLE = 2      # primal or dual infeasible; weights not valid
 uint8 STATUS_REJECTED = 3        # data or solution rejected before or after the solve
 uint8 STATUS_ERROR = 4           # solver raised; weights not valid
 uint8 STATUS_SKIPPED = 5         # database not used (too little excitation); no solve
+uint8 STATUS_GATED = 6           # solved, but held back by the validation gate: the weights below are the
+                                 # candidate, for inspection; the weights in effect stay
 
 std_msgs/Header header           # stamp: time the solve finished; frame_id: stage frame
 string axis                      # stage axis: "x", "y" or "z"
@@ -42,4 +44,16 @@ float64 offset_weight                # w_0, 0 when has_offset is false [V]
 uint8 status                     # one of STATUS_*
 string status_message            # human-readable reason, empty when solved
 float64 cost                     # QP objective 1/2 w'Aw + b'w + c/2 per sample [V^2]
-float64 solve_time               # wall time of the QP solve [s]
+float64 solve_time               # wall time of the QP solve and its polish [s]
+bool polished                    # the solution is the exact minimiser on its active set (bit-reproducible)
+uint32 active_constraints        # Kuhnen constraints active at the solution
+# What the window's data determine (why a weight set may be weak)
+uint32 window_rank               # numerical rank of the window's A, out of the number of weights
+float64 window_condition         # largest over smallest eigenvalue of A; inf when singular [1]
+float64 excited_input_min        # drive range over the window's databases [V]
+float64 excited_input_max        # [V]
+# Validation gate (identifier option validation_gate)
+string gate                      # off | first | accepted | rejected
+float64 gate_candidate_cost      # mean squared equation error of these weights on the newest databases [V^2]
+float64 gate_in_effect_cost      # the same for the weights in effect [V^2]
+uint32 gate_databases            # how many databases the gate validated on

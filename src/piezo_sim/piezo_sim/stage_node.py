@@ -14,7 +14,7 @@ import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.node import Node
 
-from piezo_hysteresis import ModelError, qos
+from piezo_hysteresis import ModelError, qos, warm_up
 from piezo_hysteresis.messages import chunk_to_msg, chunk_values
 from piezo_hysteresis.node_support import OK, WARN, publish_diagnostics, run_node, status
 from piezo_hysteresis.parameters import FRAME_ID, Spec, declare
@@ -93,6 +93,7 @@ class AxisChannel:
 class StageNode(Node):
     def __init__(self, **node_options):
         super().__init__("stage", **node_options)
+        warm_up()                       # compile the kernels before subscribing: the first data must not wait
         specs = [FRAME_ID, Spec("axes", list(AXES), "Axes to simulate (subsets of x, y, z)"),
                  Spec("amplifier", "bipolar", "Stage variant the axis defaults come from: bipolar (+-7.5 V, sensor "
                       "volts about 0) or unipolar (-1 ... 7.5 V, sensor in um with an offset)",
