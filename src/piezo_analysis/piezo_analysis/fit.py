@@ -10,7 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from piezo_hysteresis import MPIWeights, OperatorState, RecursiveIdentifier, range_structure, simulate
+from piezo_hysteresis import MPIWeights, ModelStructure, OperatorState, RecursiveIdentifier, range_structure, simulate
 from piezo_hysteresis.metrics import nrmse_centred
 from piezo_hysteresis.operators import play_batch
 from piezo_hysteresis.refine import refine_output_error
@@ -167,6 +167,12 @@ def fit_mpi(x: np.ndarray, y: np.ndarray, lead_in: int, train_end: int, *, sampl
     summed piece by piece; with ``refine`` the QP's weights are then refined on the
     output error (:mod:`piezo_hysteresis.refine`), under the same constraints.
 
+    The identification runs on the drive and the output normalised to the training
+    ranges (centre 0, half-span 1), and the weights are mapped back to the recording's
+    units exactly: so an offset, a unit or a shift of the drive changes the fit only by
+    rounding (the QP's tolerances and the polish's rank decisions would otherwise see the
+    unit).
+
     Parameters
     ----------
     x, y : ndarray, shape (N,)
@@ -179,13 +185,45 @@ def fit_mpi(x: np.ndarray, y: np.ndarray, lead_in: int, train_end: int, *, sampl
     RuntimeError
         If the QP fails (the message says why).
     """
+    physical = recording_structure(x, y, slice(lead_in, train_end), sample_time, output_unit=output_unit,
+                                   n_eigenvalues=1, **structure_options)
+    (x_lo, x_hi), (y_lo, y_hi) = physical.input_range, physical.output_range
+    x_c, h_x, y_c, h_y = 0.5 * (x_lo + x_hi), 0.5 * (x_hi - x_lo), 0.5 * (y_lo + y_hi), 0.5 * (y_hi - y_lo)
+    xn, yn = (x - x_c) / h_x, (y - y_c) / h_y
+    fit = _fit_mpi_normalised(xn, yn, lead_in, train_end, sample_time=sample_time, refine=refine, progress=progress,
+                              n_eigenvalues=n_eigenvalues, **structure_options)
+    weights = to_physical(fit.weights, x_c, h_x, y_c, h_y, output_unit)
+    return RecordingFit(y_c + h_y * fit.prediction, weights.output_offset, weights, y_c + h_y * fit.qp_prediction,
+                        fit.notes, fit.creep_selection)
+
+
+def to_physical(weights: MPIWeights, x_c: float, h_x: float, y_c: float, h_y: float, output_unit: str) -> MPIWeights:
+    """Weights identified on x' = (x - x_c) / h_x and y' = (y - y_c) / h_y, in x and y.
+
+    The operators scale with the signals (H_{h r}[h u] = h H_r[u]), so thresholds scale by
+    h_x (play, creep) and h_y (superposition), w'_S by h_x / h_y and w_0 by h_x; play and
+    creep weights and the eigenvalues are unchanged.
+    """
+    s = weights.structure
+    (a, b), (c, d) = s.input_range, s.output_range
+    structure = ModelStructure(s.play_thresholds * h_x, s.superposition_thresholds * h_y, s.creep_thresholds * h_x,
+                               s.creep_eigenvalues, s.sample_time, output_unit,
+                               (x_c + h_x * a, x_c + h_x * b), (y_c + h_y * c, y_c + h_y * d), s.offset)
+    return MPIWeights(structure, weights.play, weights.superposition * (h_x / h_y), weights.creep,
+                      weights.offset * h_x if s.offset else 0.0)
+
+
+def _fit_mpi_normalised(x: np.ndarray, y: np.ndarray, lead_in: int, train_end: int, *, sample_time: float,
+                        refine: bool = True, progress=None, n_eigenvalues: int | None = None,
+                        **structure_options) -> RecordingFit:
+    """:func:`fit_mpi` on signals already normalised to their training ranges."""
     tick = progress or (lambda n: None)
     selection = {}
     if n_eigenvalues is None:
         n_eigenvalues, selection = select_creep_eigenvalues(x, y, lead_in, train_end, sample_time=sample_time,
                                                             refine=refine, progress=tick, **structure_options)
-    structure = recording_structure(x, y, slice(lead_in, train_end), sample_time, output_unit=output_unit,
-                                    n_eigenvalues=n_eigenvalues, **structure_options)
+    structure = recording_structure(x, y, slice(lead_in, train_end), sample_time, n_eigenvalues=n_eigenvalues,
+                                    **structure_options)
     qp_weights, weights, start_state, notes = _identify(x, y, lead_in, train_end, structure, refine, tick)
     if selection:
         notes += (f"; {n_eigenvalues} creep eigenvalues, chosen by the error on the training part's last third ("

@@ -26,7 +26,10 @@ class WindowReport:
 
     @classmethod
     def of(cls, total: DatabaseMatrices) -> "WindowReport":
-        eig = np.linalg.eigvalsh(0.5 * (total.A + total.A.T))
+        try:
+            eig = np.linalg.eigvalsh(0.5 * (total.A + total.A.T))
+        except (np.linalg.LinAlgError, ValueError):      # data so extreme that A is not finite
+            return cls(0, float("nan"), float(total.x_min), float(total.x_max))
         top = float(eig[-1]) if eig.size else 0.0
         rank = int(np.sum(eig > 1e-10 * top)) if top > 0 else 0
         condition = top / float(eig[0]) if eig.size and eig[0] > 1e-10 * top and top > 0 else float("inf")
@@ -276,7 +279,7 @@ class RecursiveIdentifier:
                                         solution.iterations, "; ".join(notes), **common)
         w = self._project_sign_bounds(solution.x)
         weights = MPIWeights.from_vector(self.structure, w)
-        problems = weights.violations(self.slope_eps, tol=1e-7)
+        problems = weights.violations(self.slope_eps)   # the compensator checks the same, to the same tolerance
         cost = total.cost(w) * scale
         if problems:
             return IdentificationResult(index, window, REJECTED, None, cost, solution.solve_time, solution.iterations,

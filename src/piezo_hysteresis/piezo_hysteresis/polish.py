@@ -183,7 +183,7 @@ def solve_on_active_set(H: np.ndarray, g: np.ndarray, C: np.ndarray, lower: np.n
 
 def polish(H: np.ndarray, g: np.ndarray, C: np.ndarray, lower: np.ndarray, x: np.ndarray,
            active_tol: float = 1e-7, feasibility_tol: float = 1e-10, max_steps: int = 20,
-           cache: dict | None = None) -> Polish:
+           cache: dict | None = None, tolerance_scale: np.ndarray | None = None) -> Polish:
     """Polish ``x`` for ``min 1/2 w^T H w + g^T w  s.t.  C w >= lower``.
 
     Parameters
@@ -194,10 +194,13 @@ def polish(H: np.ndarray, g: np.ndarray, C: np.ndarray, lower: np.ndarray, x: np
     C : ndarray, shape (m, n)
     lower : ndarray, shape (m,)
     x : ndarray, shape (n,)
-        The solver's iterate; constraints with slack below ``active_tol`` (relative to
-        max(1, |lower|)) form the starting active set.
+        The solver's iterate; constraints with slack below ``active_tol`` times their
+        tolerance scale form the starting active set; a slack below ``-feasibility_tol``
+        times it is a violation.
     cache : dict, optional
         Factorisations by active set, reused by later calls with the same H and C.
+    tolerance_scale : ndarray, shape (m,), optional
+        The size a slack is measured against, per constraint (default max(1, |lower|)).
 
     Returns
     -------
@@ -205,7 +208,7 @@ def polish(H: np.ndarray, g: np.ndarray, C: np.ndarray, lower: np.ndarray, x: np
         ``x`` is None when no consistent active set was found (``message`` says why).
     """
     H, g, C, lower, x = (np.asarray(a, dtype=np.float64) for a in (H, g, C, lower, x))
-    scale = np.maximum(1.0, np.abs(lower))
+    scale = np.maximum(1.0, np.abs(lower)) if tolerance_scale is None else np.asarray(tolerance_scale, dtype=np.float64)
     active = np.flatnonzero(matvec(C, x) - lower <= active_tol * scale)
     grad_scale = max(1.0, float(np.max(np.abs(g))), float(np.max(np.abs(H))))
     seen = set()

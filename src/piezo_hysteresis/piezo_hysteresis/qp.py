@@ -81,13 +81,13 @@ class WarmStartedQP:
         """Forget the previous solution (the next solve starts cold)."""
         self._qp = None
 
-    def _new_problem(self, H, g):
-        qp = proxqp.dense.QP(H.shape[0], 0, self.C.shape[0])
+    def _new_problem(self, H, g, C, lower):
+        qp = proxqp.dense.QP(H.shape[0], 0, C.shape[0])
         qp.settings.eps_abs = self.eps_abs
         qp.settings.eps_rel = 0.0
         qp.settings.max_iter = self.max_iter
         qp.settings.verbose = False
-        qp.init(H, g, None, None, self.C, self.lower, self.upper)
+        qp.init(H, g, None, None, C, lower, self.upper)
         return qp
 
     def delta(self, H: np.ndarray) -> np.ndarray:
@@ -111,20 +111,36 @@ class WarmStartedQP:
 
     def solve(self, H: np.ndarray, g: np.ndarray, reference: np.ndarray | None = None) -> QPSolution:
         """Solve with Hessian H and linear term g; ``reference`` (default 0) is the point the
-        proximal term starts from (the identifier passes the weights in effect)."""
+        proximal term starts from (the identifier passes the weights in effect).
+
+        Slack tolerances are in each constraint's own terms: relative to a non-zero bound
+        (the inverse-superposition slopes, in V per output unit), absolute for a bound at 0
+        on a dimensionless weight; so a change of unit (y in um or nm) changes the solution
+        only by rounding.
+        """
+        if not (np.all(np.isfinite(H)) and np.all(np.isfinite(g))):
+            # Data so extreme that the window matrices overflowed: ProxQP does not return on those.
+            return QPSolution(None, ERROR, 0, 0.0, "the QP's matrices are not finite (data too large)")
+        size = float(np.max(np.abs(H), initial=0.0))
+        if not 1e-100 < size < 1e100:
+            # Subnormal or astronomically large entries: ProxQP's iterations slow down to minutes
+            # on subnormals. No physical recording comes near either end.
+            return QPSolution(None, ERROR, 0, 0.0, f"the QP's matrices are out of range (largest entry {size:.3g})")
         g_data = np.array(g, dtype=np.float64)
         delta = self.delta(np.asarray(H, dtype=np.float64))
         H, g = self.objective(H, g, reference)
+        Hs, gs, Cs, lower = H, g, self.C, self.lower
+        tol_scale = np.where(self.lower > 0, self.lower, 1.0)
         start = time.perf_counter()
         try:
             if self._qp is None:
-                self._qp = self._new_problem(H, g)
+                self._qp = self._new_problem(Hs, gs, Cs, lower)
                 self._qp.solve()
                 # Only now is there a previous result to start from (asking for one
                 # before the first solve crashes proxsuite 0.8).
                 self._qp.settings.initial_guess = proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
             else:
-                self._qp.update(H=H, g=g)
+                self._qp.update(H=Hs, g=gs)
                 self._qp.solve()
         except Exception as exc:  # proxsuite raises plain ValueError/RuntimeError on bad input
             self._qp = None
@@ -139,23 +155,24 @@ class WarmStartedQP:
             if self.polish:
                 # The active-set method alone, from the reference: its KKT check certifies the result.
                 start_x = np.zeros(H.shape[0]) if reference is None else np.asarray(reference, dtype=np.float64)
-                done = polish(H, g, self.C, self.lower, start_x, max_steps=4 * self.C.shape[0])
+                done = polish(Hs, gs, Cs, lower, start_x, max_steps=4 * self.C.shape[0], tolerance_scale=tol_scale)
                 if done.ok:
                     return QPSolution(done.x, SOLVED, int(info.iter), time.perf_counter() - start,
                                       f"{message}; solved by the active-set polish from the reference", True,
                                       int(done.active.size))
             return QPSolution(None, status if status != SOLVED else ERROR, int(info.iter), elapsed, message)
         if not self.polish:
-            active = int(np.sum(matvec(self.C, x) - self.lower <= 1e-7 * np.maximum(1.0, np.abs(self.lower))))
+            active = int(np.sum(matvec(Cs, x) - lower <= 1e-7 * np.maximum(1.0, np.abs(lower))))
             return QPSolution(x, SOLVED, int(info.iter), elapsed, "not polished", False, active)
         faces: dict = {}          # factorisations per active set, shared by the proximal steps (same H)
-        done = polish(H, g, self.C, self.lower, x, cache=faces)
+        done = polish(Hs, gs, Cs, lower, x, cache=faces, tolerance_scale=tol_scale)
         if not done.ok:
             return QPSolution(x, SOLVED, int(info.iter), time.perf_counter() - start,
                               f"polish failed ({done.message}): ProxQP's solution, accurate to its tolerance but not "
                               "reproducible to the bit", False, int(done.active.size))
         for _ in range(self.proximal_steps if self.tie_break else 0):
-            step = polish(H, g_data - delta * done.x, self.C, self.lower, done.x, cache=faces)
+            step = polish(Hs, g_data - delta * done.x, Cs, lower, done.x, cache=faces,
+                          tolerance_scale=tol_scale)
             if not step.ok:
                 break        # keep the last polished (deterministic) point
             done = step

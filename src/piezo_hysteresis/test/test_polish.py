@@ -143,3 +143,11 @@ def test_the_solver_report_says_what_the_window_determines():
     assert r.window.input_min == pytest.approx(x[:1000].min()) and r.window.input_max == pytest.approx(x[:1000].max())
     flat = ident.add_database(np.full(1000, 0.5), y[1000:2000], 1000)
     assert flat.window.rank < r.window.rank and flat.window.condition == float("inf")
+
+
+@pytest.mark.parametrize("scale, message", [(np.inf, "not finite"), (1e-320, "out of range"), (1e120, "out of range")])
+def test_a_qp_with_matrices_no_recording_gives_is_refused_at_once(scale, message):
+    C, lower = kuhnen_constraints(STRUCTURE, 1e-3)
+    n = STRUCTURE.n_parameters
+    solution = WarmStartedQP(C, lower).solve(np.eye(n) * scale, np.ones(n))
+    assert solution.x is None and solution.status == "error" and message in solution.message

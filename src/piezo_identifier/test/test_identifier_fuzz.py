@@ -44,5 +44,6 @@ def test_database_messages(node, n, extra, seed, spike, index, first, sample_tim
     node.weights_pub.clear()
     node.on_database(msg)
     for out in node.weights_pub:
-        assert out.status == out.STATUS_SOLVED
-        assert not weights_from_msg(out).violations(1e-3, tol=1e-7)
+        assert out.status in (out.STATUS_SOLVED, out.STATUS_GATED)     # gated: held back, published for inspection
+        if out.status == out.STATUS_SOLVED:
+            assert not weights_from_msg(out).violations(1e-3)

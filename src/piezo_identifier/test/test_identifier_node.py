@@ -22,7 +22,7 @@ ros = pytest.fixture(scope="module", autouse=True)(ros_context)
 
 @pytest.fixture
 def node():
-    n = IdentifierNode(parameter_overrides=[Parameter("window_size", value=3)])
+    n = IdentifierNode(parameter_overrides=[Parameter("window_size", value=3), Parameter("validation_gate", value=False)])
     n.weights_pub, n.diagnostics_pub = Capture(), Capture()
     yield n
     n.destroy_node()

@@ -105,10 +105,10 @@ def test_the_unipolar_variant_from_the_shipped_parameter_file():
     ch = node.channels["x"]
     p = ch.plant.params
     assert (p.input_min_v, p.input_max_v, p.output_unit, p.sensor_noise) == (-1.0, 7.5, "um", 0.002)
-    assert ch.last_command == 0.0
-    ch.on_command(cmd(0, np.full(10, 3.25)))                   # the centre of the input range
+    assert ch.last_command == 3.25                             # rests at the working point, the range's centre
+    ch.on_command(cmd(0, np.full(10, 3.25)))
     y = np.array(ch.publisher[0].values)
-    assert 60.0 < y.min() and y.max() < 130.0                  # about the 120 um offset, below it by the memory of 0 V
+    np.testing.assert_allclose(y, 120.0, atol=0.02)            # the sensor offset, read in um
     ch.on_command(cmd(10, np.full(10, -5.0)))                  # clipped at -1 V: readings stay positive
     assert min(ch.publisher[1].values) > 0.0
     node.destroy_node()
