@@ -11,7 +11,7 @@ BUILD_STAMP := build/.piezo-built
 SOURCES     := $(shell find src test -type f \( -name '*.py' -o -name '*.msg' -o -name 'package.xml' \
                  -o -name 'CMakeLists.txt' -o -name 'setup.cfg' -o -name '*.yaml' \) 2>/dev/null)
 
-.PHONY: all venv build test demo bench blind diagnose-real lock clean distclean
+.PHONY: all venv build test demo bench blind blind-other blind-real diagnose-real lock clean distclean
 all: build
 
 venv: $(VENV_STAMP)
@@ -46,13 +46,20 @@ $(BENCH_STAMP): $(VENV_STAMP) requirements-bench.lock
 bench: build $(BENCH_STAMP)
 	$(IN_ENV) python bench/run.py
 
-# Blind study of the mismatch diagnosis (about 20 min on 2 cores): out/blind/results.json.
+REAL_CSV ?= ../shared/data/smarthysteresis_150V_1Hz/piezo_150V_1Hz.csv
+
+# Blind studies of the mismatch diagnosis (docs/diagnosis.md): the project's own stage
+# family as the simulation, another simulator (Bouc-Wen fitted to the drive), and effects
+# concealed in the real recording (needs ../shared/data). About 5, 5 and 4 min on 2 cores.
 BLIND_CASES ?= 72
 blind: build
 	$(IN_ENV) ros2 run piezo_analysis blind --cases $(BLIND_CASES) --seed 0 --out out/blind
+blind-other: build
+	$(IN_ENV) ros2 run piezo_analysis blind --cases 36 --seed 0 --simulator other --out out/blind-other
+blind-real: build
+	$(IN_ENV) ros2 run piezo_analysis blind_real --recording $(REAL_CSV) --cases 21 --seed 0 --out out/blind-real
 
 # The diagnosis of the real recording (needs ../shared/data beside the clone): out/diagnose_real.
-REAL_CSV ?= ../shared/data/smarthysteresis_150V_1Hz/piezo_150V_1Hz.csv
 diagnose-real: build
 	$(IN_ENV) ros2 run piezo_analysis diagnose --real $(REAL_CSV) --out out/diagnose_real
 

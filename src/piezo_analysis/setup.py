@@ -26,5 +26,6 @@ setup(
         "experiment = piezo_analysis.experiment:main",
         "diagnose = piezo_analysis.diagnosis.cli:main",
         "blind = piezo_analysis.diagnosis.blind:main",
+        "blind_real = piezo_analysis.diagnosis.blind_real:main",
     ]},
 )

@@ -30,7 +30,7 @@ from piezo_hysteresis.stage import Stage
 from piezo_hysteresis.trajectory import PickAndPlace
 
 from .closed_loop import LoopRecord, run_closed_loop
-from .recording import RecordingError, load_csv
+from .recording import RecordingError, drive_start, load_csv
 
 SETS = {"A": (-3.0, 0.0, 3.0), "B": (-3.0, -1.0, 0.0, 1.0, 3.0)}   # the paper's, in sensor volts
 SAMPLE_TIME = 1e-3
@@ -250,15 +250,6 @@ def via_ros(out: pathlib.Path, name: str, set_name: str, duration: float, seed: 
     result["relative_difference"] = abs(result["nrmse_ros"] - result["nrmse_offline"]) / result["nrmse_offline"]
     (out / "via_ros.json").write_text(json.dumps(result, indent=1))
     return result
-
-
-def drive_start(x: np.ndarray, fraction: float = 0.01) -> int:
-    """Index of the first sample where the drive has left its initial level by more than
-    ``fraction`` of its span (0 if it never rests): the end of an idle lead-in. A fraction
-    of the span rather than any change, so a measured drive column with noise works too."""
-    span = float(np.ptp(x))
-    moving = np.flatnonzero(np.abs(x - x[0]) > fraction * span) if span > 0 else np.empty(0, dtype=int)
-    return int(moving[0]) if moving.size else 0
 
 
 def run_recording(csv: pathlib.Path, out: pathlib.Path, train_seconds: float | None, output_unit: str = "",

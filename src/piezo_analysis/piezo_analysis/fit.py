@@ -20,7 +20,7 @@ from piezo_hysteresis.thresholds import play_thresholds
 #: Samples per piece when a long recording is processed piecewise (memory ~ 30 MB per piece).
 PIECE = 50_000
 #: Most training samples the output-error refinement evaluates (every k-th beyond that).
-REFINE_SAMPLES = 30_000
+REFINE_SAMPLES = 8_000
 
 
 @dataclass(frozen=True)
@@ -58,7 +58,7 @@ def creep_eigenvalue_count(train_samples: int, most: int = 6) -> int:
 
 def recording_structure(x: np.ndarray, y: np.ndarray, train: slice, sample_time: float, *, n_play: int = 11,
                         n_superposition: int = 11, n_creep: int = 11, n_eigenvalues: int | None = None,
-                        output_unit: str = "", output_margin: float = 0.1):
+                        output_unit: str = "", output_margin: float = 0.1, creep_first_decade: int = 0):
     """The model structure for a recording: the training part's drive range and output range.
 
     The output range is widened by ``output_margin`` of its half-span on each side (the
@@ -74,7 +74,7 @@ def recording_structure(x: np.ndarray, y: np.ndarray, train: slice, sample_time:
     pad = output_margin * 0.5 * (y_hi - y_lo)
     return range_structure((x_lo, x_hi), (y_lo - pad, y_hi + pad), sample_time, n_play=n_play,
                            n_superposition=n_superposition, n_creep=n_creep, n_eigenvalues=n_eigenvalues,
-                           output_unit=output_unit, offset=True)
+                           output_unit=output_unit, offset=True, creep_first_decade=creep_first_decade)
 
 
 def simulate_piecewise(weights: MPIWeights, x: np.ndarray, state: OperatorState, progress=None) -> np.ndarray:
@@ -139,7 +139,7 @@ def select_creep_eigenvalues(x: np.ndarray, y: np.ndarray, lead_in: int, train_e
     tick = progress or (lambda n: None)
     val_start = lead_in + 2 * (train_end - lead_in) // 3
     # Time constants up to ten times the training length (a longer one is a ramp there).
-    most = creep_eigenvalue_count(30 * (train_end - lead_in))
+    most = max(1, creep_eigenvalue_count(30 * (train_end - lead_in)) - structure_options.get("creep_first_decade", 0))
     scores = {}
     for m in range(1, most + 1):
         structure = recording_structure(x, y, slice(lead_in, val_start), sample_time, n_eigenvalues=m,

@@ -14,7 +14,24 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import signal
 
+from numba import njit
+
 from piezo_hysteresis import ModelError
+
+
+@njit(cache=True)
+def _bouc_wen(u, alpha, beta, gamma, n, substeps):
+    """Bouc-Wen state h for the drive u (from rest), ``substeps`` explicit steps per sample."""
+    h = np.empty_like(u)
+    hk, last = 0.0, 0.0
+    for k in range(u.shape[0]):
+        step = (u[k] - last) / substeps
+        for _ in range(substeps):
+            a = abs(hk) ** n
+            hk += alpha * step - beta * abs(step) * abs(hk) ** (n - 1) * hk - gamma * step * a
+        h[k] = hk
+        last = u[k]
+    return h
 
 
 @dataclass(frozen=True)
@@ -45,17 +62,8 @@ class BoucWenActuator:
         x = np.asarray(x, dtype=np.float64)
         if x.ndim != 1 or not np.all(np.isfinite(x)):
             raise ModelError("drive must be a finite 1-D signal")
-        u = x - self.x_rest
-        h = np.empty_like(u)
-        hk, last = 0.0, 0.0
-        for k, uk in enumerate(u.tolist()):
-            step = (uk - last) / self.substeps
-            for _ in range(self.substeps):
-                a = abs(hk) ** self.n
-                hk += self.alpha * step - self.beta * abs(step) * abs(hk) ** (self.n - 1) * hk \
-                    - self.gamma * step * a
-            h[k] = hk
-            last = uk
+        u = np.ascontiguousarray(x - self.x_rest)
+        h = _bouc_wen(u, self.alpha, self.beta, self.gamma, self.n, self.substeps)
         y_um = self.d * u - h
         for gain, tau in self.creep:
             a = math.exp(-sample_time / tau)
@@ -105,3 +113,23 @@ def sine_with_holds(duration: float, sample_time: float, frequency: float, low: 
         phase += 1
     x = np.concatenate(pieces)[:n]
     return t, x
+
+
+def fit_bouc_wen(x: np.ndarray, y: np.ndarray, sample_time: float) -> "BoucWenActuator":
+    """The Bouc-Wen actuator (with its two creep terms) closest to ``y`` for the drive ``x``
+    in least squares: a simulator of another hysteresis family fitted to the same drive."""
+    from scipy.optimize import least_squares
+    x = np.asarray(x, dtype=np.float64)
+    k, c = np.linalg.lstsq(np.column_stack([x, np.ones_like(x)]), y, rcond=None)[0]
+
+    def model(p):
+        d, alpha, beta, gamma, g1, g2, offset = p
+        return BoucWenActuator(d=d, alpha=alpha, beta=beta, gamma=gamma, creep=((g1, 0.05), (g2, 1.0)),
+                               offset=offset)
+
+    p0 = np.array([k, 0.2 * k, 0.1, 0.02, 0.01, 0.01, c])
+    lo = np.array([-np.inf, 0.0, 0.0, -np.inf, 0.0, 0.0, -np.inf])
+    hi = np.array([np.inf, np.inf, np.inf, np.inf, 0.5, 0.5, np.inf])
+    sol = least_squares(lambda p: model(p).response(x, sample_time) - y, p0, bounds=(lo, hi), x_scale="jac",
+                        max_nfev=200)
+    return model(sol.x)

@@ -73,3 +73,12 @@ def load_csv(path, min_samples: int = 2) -> Recording:
     if np.any(np.diff(t) <= 0):
         raise RecordingError(f"{p}: time does not strictly increase at line {int(np.flatnonzero(np.diff(t) <= 0)[0]) + 3}")
     return Recording(t, x, y, str(p), {n: data[:, 3 + i].copy() for i, n in enumerate(extra_names)})
+
+
+def drive_start(x: np.ndarray, fraction: float = 0.01) -> int:
+    """Index of the first sample where the drive has left its initial level by more than
+    ``fraction`` of its span (0 if it never rests): the end of an idle lead-in. A fraction
+    of the span rather than any change, so a measured drive column with noise works too."""
+    span = float(np.ptp(x))
+    moving = np.flatnonzero(np.abs(x - x[0]) > fraction * span) if span > 0 else np.empty(0, dtype=int)
+    return int(moving[0]) if moving.size else 0

@@ -9,7 +9,7 @@ import yaml
 from piezo_analysis.diagnosis import localise, statistics
 from piezo_analysis.diagnosis.blind import make_case, write_case
 from piezo_analysis.diagnosis.cli import main
-from piezo_hysteresis.effects import EFFECT_KEYS
+from piezo_analysis.diagnosis.candidates import KEYS as EFFECT_KEYS
 from piezo_hysteresis.stage import AxisParameters, AxisPlant
 
 
@@ -95,8 +95,10 @@ def test_report_json_has_the_documented_fields(drift_report):
     for c in report["candidates"]:
         assert set(c) >= {"name", "score", "accepted", "reason"} and c["reason"]
     for e in report["effects"]:
-        assert set(e["params"]) == set(EFFECT_KEYS[e["name"]])
+        assert set(e["params"]) >= set(EFFECT_KEYS[e["name"]])
         assert e["nrmse_after"] < e["nrmse_before"] and 0 <= e["p_value"] < 1e-3
+    assert report["final"]["nrmse_holdout"] < report["baseline"]["plain_play_nrmse_holdout"]
+    assert report["nominal"]["name"] and set(report["nominal"]["options"]) == {"mpi", "stage", "sim"}
     for s in report["segments"]:
         assert s["phase"] in localise.PHASES and s["t_end"] >= s["t_start"]
     assert 0 < report["holdout"]["t_start"] < report["holdout"]["t_end"]
@@ -119,17 +121,21 @@ def test_report_md_and_figures(drift_report):
         assert png in md and (out / png).stat().st_size > 10_000
 
 
-def test_sim_params_yaml_simulates_the_fitted_stage(drift_report):
-    """The YAML is a piezo_sim parameter file whose axis fields build the fitted plant."""
+def test_sim_params_yaml_switches_the_found_effect_on_in_the_stage(drift_report):
+    """The YAML is a piezo_sim parameter file: on top of the stage's own parameters it switches
+    the accepted effect on with its fitted value."""
+    import dataclasses
+    from piezo_hysteresis.stage import DEFAULT_AXES
     out, report, _ = drift_report
     params = yaml.safe_load((out / "sim_params.yaml").read_text())["stage"]["ros__parameters"]
     fields = params["x"]
     assert fields["drift_per_s"] == pytest.approx(report["effects"][0]["params"]["drift_per_s"])
-    plant = AxisPlant(AxisParameters(**fields))
+    plant = AxisPlant(dataclasses.replace(DEFAULT_AXES["x"], **fields))
     _, y = plant.run(np.zeros(2000))
-    # At rest the fitted stage's output moves at the fitted drift rate.
-    slope = np.polyfit(np.arange(2000) * fields["sample_time_s"], y, 1)[0]
+    # At rest the stage's output moves at the fitted drift rate.
+    slope = np.polyfit(np.arange(2000) * 1e-3, y, 1)[0]
     assert slope == pytest.approx(fields["drift_per_s"], rel=0.3, abs=3 * fields["sensor_noise"])
+    assert (out / "weights.yaml").is_file()
 
 
 # ----------------------------------------------------------------------- statistics

@@ -198,3 +198,49 @@ def warm_up() -> None:
     pivoted_cholesky(a @ a.T, 1e-12)
     cholesky(a @ a.T)
     lagged_dead_zone_pass(v, v, v, v)
+    play_pass(v, v, v)
+    slew_limit(v, 1.0, 0.0)
+    rate_dependent_play(v, v, 1.0, v, 0.0)
+
+
+@njit(**_JIT)
+def slew_limit(u, step, last):
+    """``v(k) = v(k-1) + clip(u(k) - v(k-1), -step, step)`` from v(-1) = last; returns (v, v[-1])."""
+    out = np.empty(u.shape[0])
+    for k in range(u.shape[0]):
+        last += min(max(u[k] - last, -step), step)
+        out[k] = last
+    return out, last
+
+
+@njit(**_JIT)
+def rate_dependent_play(x, thresholds, rate_scale, state, last):
+    """Play operators whose thresholds widen with the rate: r_i (1 + c |x(k) - x(k-1)|);
+    returns (outputs (N, n), final state)."""
+    n_samples, n = x.shape[0], thresholds.shape[0]
+    out = np.empty((n_samples, n))
+    z = state.copy()
+    prev = last
+    for k in range(n_samples):
+        xk = x[k]
+        widen = 1.0 + abs(xk - prev) * rate_scale
+        for i in range(n):
+            width = thresholds[i] * widen
+            z[i] = max(xk - width, min(xk + width, z[i]))
+            out[k, i] = z[i]
+        prev = xk
+    return out, z
+
+
+@njit(**_JIT)
+def play_pass(x, thresholds, initial):
+    """Play operators over a signal, one sample after the other (Eq. 1): outputs (N, n)."""
+    n_samples, n = x.shape[0], thresholds.shape[0]
+    out = np.empty((n_samples, n))
+    z = initial.copy()
+    for k in range(n_samples):
+        xk = x[k]
+        for i in range(n):
+            z[i] = max(xk - thresholds[i], min(xk + thresholds[i], z[i]))
+            out[k, i] = z[i]
+    return out

@@ -22,6 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import signal
 
+from . import _kernels
 from ._checks import ModelError
 
 #: Effect names and their parameter keys, as the diagnosis reports them.
@@ -106,12 +107,7 @@ class SlewRateLimit:
         self.last = float(initial)
 
     def __call__(self, u: np.ndarray) -> np.ndarray:
-        out = np.empty(len(u))
-        last, step = self.last, self.step
-        for k, uk in enumerate(np.asarray(u, dtype=np.float64).tolist()):
-            last += min(max(uk - last, -step), step)
-            out[k] = last
-        self.last = last
+        out, self.last = _kernels.slew_limit(np.ascontiguousarray(u, dtype=np.float64), self.step, self.last)
         return out
 
 
@@ -133,15 +129,8 @@ class RateDependentPlay:
         self.last = float(last_input)
 
     def __call__(self, x: np.ndarray) -> np.ndarray:
-        x = np.asarray(x, dtype=np.float64)
-        out = np.empty((x.shape[0], self.r.shape[0]))
-        rate = np.abs(np.diff(x, prepend=self.last)) * self.c
-        state, r = self.state, self.r
-        for k, (xk, rk) in enumerate(zip(x.tolist(), rate.tolist())):
-            width = r * (1.0 + rk)
-            state = np.maximum(xk - width, np.minimum(xk + width, state))
-            out[k] = state
-        self.state = state
+        x = np.ascontiguousarray(x, dtype=np.float64)
+        out, self.state = _kernels.rate_dependent_play(x, self.r, self.c, self.state, self.last)
         if x.size:
             self.last = float(x[-1])
         return out

@@ -42,15 +42,12 @@ def play_step(x: float, state: np.ndarray, thresholds: np.ndarray) -> np.ndarray
 
 
 def play_batch(x: np.ndarray, thresholds: np.ndarray, initial: np.ndarray | None = None) -> np.ndarray:
-    """Play operators over a whole signal by a log-depth associative scan, Eq. (1).
+    """Play operators over a whole signal, Eq. (1).
 
-    Each sample applies the clamp ``c_k(y) = max(lo_k, min(hi_k, y))`` with
-    ``lo_k = x(k) - r`` and ``hi_k = x(k) + r``. Clamps compose into clamps:
-    ``c_2(c_1(y))`` is the clamp with bounds ``(clip(lo_1, lo_2, hi_2), clip(hi_1, lo_2, hi_2))``.
-    A Hillis-Steele inclusive scan therefore gives every prefix composition in
-    ``ceil(log2 N)`` vectorised passes, and the output is the prefix applied to the
-    initial state. Only selections of the values ``x(k) +- r`` occur, so the result is
-    bit-identical to :func:`play_step` applied sample by sample.
+    A compiled loop over the samples (_kernels.play_pass): the output is bit-identical to
+    :func:`play_step` applied sample by sample (only selections of ``x(k) +- r`` occur), and
+    its cost is linear in the length (the log-depth scan of clamp compositions this replaced
+    made ceil(log2 N) passes over an (N, n) array).
 
     Parameters
     ----------
@@ -66,23 +63,12 @@ def play_batch(x: np.ndarray, thresholds: np.ndarray, initial: np.ndarray | None
     ndarray, shape (N, n)
         Operator outputs y(k) for k = 0..N-1; the last row is the state after the signal.
     """
-    x = np.asarray(x, dtype=np.float64)
-    r = np.asarray(thresholds, dtype=np.float64)
-    y0 = np.zeros_like(r) if initial is None else np.asarray(initial, dtype=np.float64)
+    x = np.ascontiguousarray(x, dtype=np.float64)
+    r = np.ascontiguousarray(thresholds, dtype=np.float64)
+    y0 = np.zeros_like(r) if initial is None else np.ascontiguousarray(initial, dtype=np.float64)
     if x.ndim != 1 or r.ndim != 1 or y0.shape != r.shape:
         raise ModelError(f"play_batch: x must be (N,), thresholds (n,), initial (n,); got {x.shape}, {r.shape}, {y0.shape}")
-    n_samples = x.shape[0]
-    lo = x[:, None] - r[None, :]
-    hi = x[:, None] + r[None, :]
-    shift = 1
-    while shift < n_samples:
-        lo_cur, hi_cur = lo[shift:], hi[shift:]
-        new_lo = np.minimum(np.maximum(lo[:-shift], lo_cur), hi_cur)
-        new_hi = np.minimum(np.maximum(hi[:-shift], lo_cur), hi_cur)
-        lo[shift:] = new_lo
-        hi[shift:] = new_hi
-        shift *= 2
-    return np.maximum(lo, np.minimum(hi, y0[None, :]))
+    return _kernels.play_pass(x, r, y0)
 
 
 # ---------------------------------------------------------------- superposition (Eq. 3)

@@ -101,16 +101,58 @@ def refine_output_error(weights: MPIWeights, plays: np.ndarray, creeps: np.ndarr
     def residual(theta):
         return output_from_operators(_weights_from(s, theta), plays_fit, creeps_fit, fast=True) - y_fit
 
+    def jacobian(theta):
+        return output_jacobian(s, theta, plays_fit, creeps_fit)
+
     r0 = residual(theta0)
     sigma = float(1.4826 * np.median(np.abs(r0 - np.median(r0))))
     if not sigma > 0:
         return Refinement(weights, False, 1, sigma, "the starting residual is zero: nothing to refine")
-    sol = least_squares(residual, theta0, bounds=(lower, np.full_like(theta0, np.inf)), loss="huber",
-                        f_scale=HUBER_K * sigma, x_scale="jac", max_nfev=max_nfev)
+    sol = least_squares(residual, theta0, jac=jacobian, bounds=(lower, np.full_like(theta0, np.inf)),
+                        loss="huber", f_scale=HUBER_K * sigma, x_scale="jac", max_nfev=max_nfev)
     refined = _weights_from(s, sol.x)
     if refined.violations(slope_eps) or sol.cost >= _huber_cost(r0, HUBER_K * sigma):
         return Refinement(weights, False, int(sol.nfev), sigma, "refinement did not improve: kept the QP weights")
     return Refinement(refined, bool(sol.success), int(sol.nfev), sigma, str(sol.message))
+
+
+def output_jacobian(structure, theta: np.ndarray, plays: np.ndarray, creeps: np.ndarray) -> np.ndarray:
+    """d y / d theta of ``y = y_c + S[u]``, ``u = H w_H + K w_K + w_0``, analytically; shape (N, p).
+
+    theta = (w~_H, partial sums p of w'_S from the centre, w_K[, w_0]). With v = y - y_c the
+    forward superposition S inverts S'_p, which is piecewise linear in v with slope p_k on
+    segment k: dv/du = 1 / p_seg(v), and from S'_p(v) = u, dv/dp_k = -len_k(v) / p_seg(v),
+    len_k(v) the part of segment k between 0 and v (signed on the negative side).
+    """
+    s = structure
+    n, ns, nk, c = s.n_play - 1, s.n_superposition, s.n_creep, s.superposition_centre
+    w = _weights_from(s, theta)
+    v = output_from_operators(w, plays, creeps, fast=True) - s.output_centre
+    sums = theta[n:n + ns]
+    r = s.superposition_thresholds
+    pos = np.concatenate([r[c:], [np.inf]])                 # 0, r_1, ..., r_l, inf
+    neg = np.concatenate([-r[c::-1], [np.inf]])             # 0, |r_-1|, ..., |r_-l|, inf
+    a = np.abs(v)
+    positive = v >= 0
+    seg_pos = np.clip(np.searchsorted(pos, a, side="right") - 1, 0, c)
+    seg_neg = np.clip(np.searchsorted(neg, a, side="right") - 1, 0, c)
+    slope = np.where(positive, sums[c + seg_pos], sums[c - seg_neg])
+    du = 1.0 / slope
+    jac = np.empty((v.shape[0], theta.shape[0]))
+    jac[:, :n] = plays[:, 1:] * du[:, None]
+    jac[:, n + ns:n + ns + nk] = creeps * du[:, None]
+    if s.offset:
+        jac[:, -1] = du
+    for k in range(c + 1):                                  # segments from the centre outwards
+        length_pos = np.where(positive, np.clip(a - pos[k], 0.0, pos[k + 1] - pos[k]), 0.0)
+        length_neg = np.where(~positive, np.clip(a - neg[k], 0.0, neg[k + 1] - neg[k]), 0.0)
+        # v >= 0: S'(v) = sum p_{c+k} len_k(v); v < 0: S'(v) = -sum p_{c-k} len_k(-v)
+        if k == 0:
+            jac[:, n + c] = (-length_pos + length_neg) * du
+        else:
+            jac[:, n + c + k] = -length_pos * du
+            jac[:, n + c - k] = length_neg * du
+    return jac
 
 
 def _huber_cost(r: np.ndarray, scale: float) -> float:

@@ -44,16 +44,17 @@ def superposition_thresholds(l: int, y_min: float, y_max: float) -> np.ndarray:
     return np.concatenate([-k[::-1], [0.0], k])
 
 
-def creep_eigenvalues(m: int, sample_time: float) -> np.ndarray:
-    """``a_Kj = 1 / (10^(j-1) T_s)`` for j = 1..m, shape (m,), Sec. 2.3."""
+def creep_eigenvalues(m: int, sample_time: float, first_decade: int = 0) -> np.ndarray:
+    """``a_Kj = 1 / (10^(j-1) T_s)`` for j = 1..m, shape (m,), Sec. 2.3; ``first_decade`` > 0
+    starts at the time constant 10^first_decade T_s instead of T_s."""
     if m < 1:
         raise ModelError(f"need at least one creep eigenvalue, got {m}")
-    return 1.0 / (10.0 ** np.arange(m) * sample_time)
+    return 1.0 / (10.0 ** np.arange(first_decade, first_decade + m) * sample_time)
 
 
 def range_structure(input_range: tuple[float, float], output_range: tuple[float, float], sample_time: float, *,
                     n_play: int = 11, n_superposition: int = 11, n_creep: int = 11, n_eigenvalues: int = 6,
-                    output_unit: str = "V", offset: bool = False) -> ModelStructure:
+                    output_unit: str = "V", offset: bool = False, creep_first_decade: int = 0) -> ModelStructure:
     """The paper-sized structure on an operating range (11 play, 11 inverse-superposition,
     creep on the play thresholds).
 
@@ -69,6 +70,8 @@ def range_structure(input_range: tuple[float, float], output_range: tuple[float,
         Creep operators on the first ``n_creep`` play thresholds.
     offset : bool
         Identify an offset weight w_0 too (any recording whose output offset is unknown).
+    creep_first_decade : int
+        Creep time constants from 10^creep_first_decade T_s on (0: the paper's T_s).
     """
     from .structure import _range
     x_lo, x_hi = _range(input_range, "input range")
@@ -82,7 +85,8 @@ def range_structure(input_range: tuple[float, float], output_range: tuple[float,
         play_thresholds=r_h,
         superposition_thresholds=superposition_thresholds(n_superposition // 2, y_lo, y_hi),
         creep_thresholds=r_h[:n_creep],
-        creep_eigenvalues=creep_eigenvalues(n_eigenvalues, sample_time) if n_creep else np.empty(0),
+        creep_eigenvalues=(creep_eigenvalues(n_eigenvalues, sample_time, creep_first_decade) if n_creep
+                           else np.empty(0)),
         sample_time=sample_time,
         output_unit=output_unit,
         input_range=(x_lo, x_hi),

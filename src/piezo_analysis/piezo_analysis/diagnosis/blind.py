@@ -101,8 +101,14 @@ def drive(rng, n: int, balanced: bool = False) -> np.ndarray:
     return x
 
 
-def make_case(index: int, seed: int, duration: float = 30.0) -> dict:
-    """Draw case ``index`` of study ``seed``; returns the signals and the truth."""
+def make_case(index: int, seed: int, duration: float = 30.0, simulator: str = "own") -> dict:
+    """Draw case ``index`` of study ``seed``; returns the signals and the truth.
+
+    ``simulator``: "own" -- the simulation is the project's stage with its nominal parameters a
+    few per cent off; "other" -- a Bouc-Wen actuator (another hysteresis family,
+    generators.py) fitted by least squares to the true stage's response without the effect,
+    noise-free: it differs from the recording by far more than the effect.
+    """
     rng = np.random.default_rng([seed, index])
     category = CATEGORIES[index % len(CATEGORIES)]
     if category == "mixture":
@@ -162,13 +168,21 @@ def make_case(index: int, seed: int, duration: float = 30.0) -> dict:
     y_real = plant.sensor(plant.displacement_um(x, y_other_um))
     sim_plant = AxisPlant(dataclasses.replace(base, seed=int(rng.integers(2**31))))
     y_sim = sim_plant.sensor(sim_plant.displacement_um(x))
+    sim_error = None
+    if simulator == "other":
+        from ..generators import fit_bouc_wen
+        y_sim = fit_bouc_wen(x, y_true0, SAMPLE_TIME).response(x, SAMPLE_TIME)
+        sim_error = float(np.sqrt(np.mean((y_sim - y_true0) ** 2)))
+    elif simulator != "own":
+        raise ValueError(f"simulator {simulator!r}: choose own or other")
     order = sorted(names, key=lambda nm: -contributions[nm])
     truth = {
         "index": index, "seed": seed, "category": category, "effects": order,
         "params": {nm: {k: float(real_params.__dict__[STAGE_FIELDS[(nm, k)]]) for k in EFFECT_KEYS[nm]} for nm in order},
         "effect_rms": {nm: contributions[nm] for nm in order},
         "ratio_to_noise": {nm: contributions[nm] / noise for nm in order},
-        "noise_rms": noise, "nominal_error_rms": nominal_error,
+        "noise_rms": noise, "nominal_error_rms": nominal_error, "simulator": simulator,
+        "sim_error_rms": sim_error,
         "nominal_mismatch": {k: v / getattr(base, k) - 1 for k, v in mismatch.items()},
     }
     t = np.arange(n) * SAMPLE_TIME
@@ -227,11 +241,11 @@ def score(truth: dict, report: dict) -> dict:
 
 
 def run_case(args) -> dict:
-    index, seed, out, duration = args
+    index, seed, out, duration, simulator = args
     from .cli import diagnose
     directory = out / f"case_{index:03d}"
     try:
-        case = make_case(index, seed, duration)
+        case = make_case(index, seed, duration, simulator)
     except RuntimeError as exc:          # no concealed draw: counted, not hidden
         return {"index": index, "generator_failed": str(exc)}
     real, sim = write_case(case, directory / "input")
@@ -335,10 +349,11 @@ def summary_markdown(summary: dict, results: list[dict]) -> str:
     return "\n".join(lines) + "\n"
 
 
-def run_study(out: pathlib.Path, cases, seed: int = 0, duration: float = 30.0, jobs: int = 2, progress=True) -> dict:
+def run_study(out: pathlib.Path, cases, seed: int = 0, duration: float = 30.0, jobs: int = 2, progress=True,
+              simulator: str = "own") -> dict:
     from tqdm import tqdm
     out.mkdir(parents=True, exist_ok=True)
-    work = [(i, seed, out, duration) for i in cases]
+    work = [(i, seed, out, duration, simulator) for i in cases]
     results = []
     with ProcessPoolExecutor(max_workers=jobs) as pool:
         for r in tqdm(pool.map(run_case, work), total=len(work), desc="blind cases", disable=None if progress else True):
@@ -360,9 +375,12 @@ def main(argv=None) -> int:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--duration", type=float, default=30.0, help="seconds per recording (default 30)")
     ap.add_argument("--jobs", type=int, default=2)
+    ap.add_argument("--simulator", default="own", choices=("own", "other"),
+                    help="own: the stage a few per cent off; other: a Bouc-Wen actuator fitted to the same drive")
     ap.add_argument("--out", type=pathlib.Path, required=True)
     args = ap.parse_args(argv)
-    s = run_study(args.out, range(args.first, args.first + args.cases), args.seed, args.duration, args.jobs)
+    s = run_study(args.out, range(args.first, args.first + args.cases), args.seed, args.duration, args.jobs,
+                  simulator=args.simulator)
     print(json.dumps({k: v for k, v in s.items() if k != "confusion"}, indent=2))
     return 1 if s["failures"] else 0
 

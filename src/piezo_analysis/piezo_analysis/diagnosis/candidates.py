@@ -1,20 +1,79 @@
-"""The candidate effects the diagnosis tries: free parameters, bounds and start values.
+"""The candidate effects the diagnosis tries: what each does to the nominal prediction.
 
-Each candidate is one effect of :mod:`piezo_hysteresis.effects`, switched on in the stage
-model through its :class:`~piezo_hysteresis.stage.AxisParameters` fields. Bounds come
-from the recording (sample time, duration, fastest drive rate, output span), so the same
-definitions serve a 1 kHz simulation and a 5 kHz lab recording.
+Every candidate is one physical effect a simulation may leave out, with free parameters,
+bounds from the recording (sample time, duration, fastest drive rate, output span) and
+start values. Its *signature* is the change it makes to the nominal prediction:
+
+- drive-side effects (delay, amplifier bandwidth, slew limit) modify the drive and pass it
+  through the nominal's model of the stage (the MPI identified on the recording, or the
+  surrogate of the user's simulator): ``N(E_theta[x]) - N(x)``;
+- rate-dependent hysteresis widens the play thresholds with the drive rate inside that model;
+- output-side effects (actuator dynamics, long creep, saturation, drift, cross-coupling)
+  act on the nominal prediction itself: ``O_theta[y_N] - y_N``.
+
+The stage physics of :mod:`piezo_hysteresis.effects` is the same code the simulated stage
+runs, so a fitted effect written to ``sim_params.yaml`` simulates what was seen.
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Callable
 
 import numpy as np
 
-from piezo_hysteresis.effects import EFFECT_KEYS, STAGE_FIELDS
+from piezo_hysteresis import effects
 
-from .model import Free
+#: What each candidate's parameters are called in report.json (and the blind studies' truth).
+KEYS: dict[str, tuple[str, ...]] = {
+    "time_delay": ("delay_s",),
+    "amplifier_bandwidth": ("cutoff_hz",),
+    "slew_rate_limit": ("slew_v_per_s",),
+    "rate_dependent_hysteresis": ("rate_gain_s_per_v",),
+    "actuator_dynamics": ("resonance_hz", "damping_ratio"),
+    "long_creep": ("time_constant_s", "gain"),
+    "saturation": ("limit",),
+    "output_drift": ("drift_per_s",),
+    "cross_coupling": ("gain",),
+}
+
+#: The piezo_sim stage field behind each (effect, key), for sim_params.yaml.
+STAGE_FIELDS: dict[tuple[str, str], str] = {
+    ("time_delay", "delay_s"): "delay_s",
+    ("amplifier_bandwidth", "cutoff_hz"): "amplifier_cutoff_hz",
+    ("slew_rate_limit", "slew_v_per_s"): "slew_v_per_s",
+    ("rate_dependent_hysteresis", "rate_gain_s_per_v"): "rate_gain_s_per_v",
+    ("actuator_dynamics", "resonance_hz"): "resonance_hz",
+    ("actuator_dynamics", "damping_ratio"): "damping_ratio",
+    ("long_creep", "time_constant_s"): "long_creep_time_constant_s",
+    ("long_creep", "gain"): "long_creep_gain",
+    ("saturation", "limit"): "saturation_limit",
+    ("output_drift", "drift_per_s"): "drift_per_s",
+    ("cross_coupling", "gain"): "coupling_gain",
+}
+
+#: Pairs that look alike on some drives, and the drive that tells them apart (README).
+SEPARATING_DRIVES = {
+    frozenset({"time_delay", "amplifier_bandwidth"}):
+        "a drive with two frequencies (or a chirp) or a step: a delay shifts every frequency by the same time, "
+        "a low-pass lags the higher one more and rounds a step",
+    frozenset({"time_delay", "actuator_dynamics"}):
+        "a step: a resonance rings after it, a delay does not",
+    frozenset({"amplifier_bandwidth", "actuator_dynamics"}):
+        "a step: second-order dynamics overshoot or ring, a first-order low-pass rises monotonically",
+    frozenset({"amplifier_bandwidth", "slew_rate_limit"}):
+        "moves of one rate at two amplitudes: a slew limit bites only above its rate, a low-pass at any amplitude",
+    frozenset({"rate_dependent_hysteresis", "amplifier_bandwidth"}):
+        "the same amplitude at two frequencies: rate-dependent hysteresis widens the loop, a low-pass also "
+        "shifts its phase",
+    frozenset({"rate_dependent_hysteresis", "time_delay"}):
+        "the same amplitude at two frequencies: a delay's loop widening grows in proportion, rate-dependent "
+        "hysteresis' does not",
+    frozenset({"long_creep", "output_drift"}):
+        "a dwell after a large step and a dwell after none: creep follows the step, drift does not",
+    frozenset({"saturation", "long_creep"}):
+        "a hold at the largest output: saturation is flat there, creep keeps moving",
+}
 
 
 @dataclass(frozen=True)
@@ -25,23 +84,36 @@ class Context:
     duration: float
     max_rate: float          # max |dx/dt| of the drive [V/s]
     y_span: float            # peak-to-peak output
-    y_peak: float            # max |y - offset| of the nominal fit (output units)
-    coupling_axis: str = ""  # another axis with a recorded displacement, or ""
+    y_min: float             # smallest and largest nominal prediction (output unit)
+    y_max: float
+    coupling_axis: str = ""  # another axis with a recorded output, or ""
+
+
+@dataclass(frozen=True)
+class Param:
+    """A free parameter: bounds, and whether it is searched on a log scale."""
+
+    key: str
+    lower: float
+    upper: float
+    log: bool = False
+
+    def to_z(self, v: float) -> float:
+        return math.log(v) if self.log else v
+
+    def from_z(self, z: float) -> float:
+        return math.exp(z) if self.log else z
 
 
 @dataclass(frozen=True)
 class Candidate:
     name: str
-    free: Callable[[Context], list]
-    starts: Callable[[Context], list]
-    fixed: Callable[[Context], dict] = field(default=lambda c: {})
+    side: str                                          # "drive" or "output"
+    params: Callable[[Context], list]                  # -> [Param]
+    starts: Callable[[Context], list]                  # -> [dict key -> value]
+    signature: Callable                                # (nominal, values, context, n) -> (n,) change
     unavailable: Callable[[Context], str] = field(default=lambda c: "")
-    #: The parameter scored in the blind study (delays: within a sample; others: 20 %).
-    key: str = ""
-
-    def report_params(self, values: dict) -> dict:
-        """Stage-field values -> the effect's parameter keys (same units)."""
-        return {k: float(values[STAGE_FIELDS[(self.name, k)]]) for k in EFFECT_KEYS[self.name]}
+    key: str = ""                                      # the parameter the blind studies score
 
 
 def _grid(**axes):
@@ -50,59 +122,103 @@ def _grid(**axes):
     return [dict(zip(keys, map(float, vals))) for vals in zip(*(m.ravel() for m in mesh))]
 
 
+def _drive(nominal, n, transform):
+    """Signature of a drive-side effect over the first n samples."""
+    x = nominal.x[:n]
+    return nominal.surrogate_difference(transform(x), n)
+
+
+def _delay(nominal, v, c, n):
+    return _drive(nominal, n, lambda x: effects.TimeDelay(v["delay_s"], c.sample_time, initial=float(x[0]))(x))
+
+
+def _low_pass(nominal, v, c, n):
+    return _drive(nominal, n, lambda x: effects.FirstOrderLowPass(v["cutoff_hz"], c.sample_time,
+                                                                  initial=float(x[0]))(x))
+
+
+def _slew(nominal, v, c, n):
+    return _drive(nominal, n, lambda x: effects.SlewRateLimit(v["slew_v_per_s"], c.sample_time,
+                                                              initial=float(x[0]))(x))
+
+
+def _rate_play(nominal, v, c, n):
+    return nominal.rate_dependent_difference(v["rate_gain_s_per_v"], n)
+
+
+def _resonance(nominal, v, c, n):
+    y0 = nominal.prediction[:n]
+    dyn = effects.SecondOrderDynamics(v["resonance_hz"], v["damping_ratio"], c.sample_time)
+    return dyn(y0 - y0[0]) + y0[0] - y0
+
+
+def _long_creep(nominal, v, c, n):
+    y0 = nominal.prediction[:n]
+    a = math.exp(-c.sample_time / v["time_constant_s"])
+    from scipy import signal
+    lp = signal.lfilter([1.0 - a], [1.0, -a], y0 - y0[0])[0:n] + y0[0]
+    return v["gain"] * (lp - y0)
+
+
+def _saturation(nominal, v, c, n):
+    y0 = nominal.prediction[:n]
+    level = v["limit"]
+    return (np.minimum(y0, level) if level > 0.5 * (c.y_min + c.y_max) else np.maximum(y0, level)) - y0
+
+
+def _drift(nominal, v, c, n):
+    return v["drift_per_s"] * np.arange(n) * c.sample_time
+
+
+def _coupling(nominal, v, c, n):
+    other = nominal.coupled[:n]
+    return v["gain"] * (other - other.mean())
+
+
 CANDIDATES: tuple[Candidate, ...] = (
-    Candidate(
-        "time_delay",
-        lambda c: [Free("delay_s", 0.0, 20 * c.sample_time, 0.02 * c.sample_time)],
-        lambda c: _grid(delay_s=np.array([0.3, 1.0, 2.5, 6.0]) * c.sample_time),
-        key="delay_s"),
-    Candidate(
-        "amplifier_bandwidth",
-        lambda c: [Free("amplifier_cutoff_hz", 0.5, 0.5 / c.sample_time, 1.0, log=True)],
-        lambda c: _grid(amplifier_cutoff_hz=np.array([0.01, 0.03, 0.1, 0.3]) / c.sample_time),
-        key="cutoff_hz"),
-    Candidate(
-        "actuator_dynamics",
-        lambda c: [Free("resonance_hz", 2.0, 0.45 / c.sample_time, 1.0, log=True),
-                   Free("damping_ratio", 0.02, 3.0, 1.0, log=True)],
-        lambda c: _grid(resonance_hz=np.array([0.02, 0.06, 0.15, 0.35]) / c.sample_time,
-                        damping_ratio=[0.1, 0.4, 1.2]),
-        key="resonance_hz"),
-    Candidate(
-        "rate_dependent_hysteresis",
-        lambda c: [Free("rate_gain_s_per_v", 1e-4 / c.max_rate, 10.0 / c.max_rate, 1.0, log=True)],
-        lambda c: _grid(rate_gain_s_per_v=np.array([0.003, 0.03, 0.3]) / c.max_rate),
-        key="rate_gain_s_per_v"),
-    Candidate(
-        "slew_rate_limit",
-        lambda c: [Free("slew_v_per_s", 0.02 * c.max_rate, 1.5 * c.max_rate, 1.0, log=True)],
-        lambda c: _grid(slew_v_per_s=np.array([0.3, 0.6, 0.8, 0.95]) * c.max_rate),
-        key="slew_v_per_s"),
-    Candidate(
-        "output_drift",
-        lambda c: [Free("drift_per_s", -c.y_span / c.duration, c.y_span / c.duration,
-                        1e-4 * c.y_span / c.duration)],
-        lambda c: _grid(drift_per_s=[-1e-4 * c.y_span / c.duration, 1e-4 * c.y_span / c.duration]),
-        key="drift_per_s"),
-    Candidate(
-        "long_creep",
-        lambda c: [Free("long_creep_time_constant_s", 10 * c.sample_time, 3 * c.duration, 1.0, log=True),
-                   Free("long_creep_gain", -0.3, 0.3, 1e-4)],
-        lambda c: _grid(long_creep_time_constant_s=[30 * c.sample_time, 0.3, 3.0], long_creep_gain=[-0.003, 0.003]),
-        key="time_constant_s"),
-    Candidate(
-        "saturation",
-        lambda c: [Free("saturation_limit", 0.3 * c.y_peak, 1.2 * c.y_peak, 1e-4 * c.y_peak)],
-        lambda c: _grid(saturation_limit=np.array([0.95, 0.98, 0.995]) * c.y_peak),
-        key="limit"),
-    Candidate(
-        "cross_coupling",
-        lambda c: [Free("coupling_gain", -0.5, 0.5, 1e-4)],
-        lambda c: _grid(coupling_gain=[-1e-3, 1e-3]),
-        fixed=lambda c: {"coupling_axis": c.coupling_axis},
-        unavailable=lambda c: "" if c.coupling_axis else "needs the output of another axis (columns x_<axis>,y_<axis>)",
-        key="gain"),
+    Candidate("time_delay", "drive",
+              lambda c: [Param("delay_s", 0.05 * c.sample_time, 50 * c.sample_time, log=True)],
+              lambda c: _grid(delay_s=np.array([0.5, 2.0, 6.0, 20.0]) * c.sample_time),
+              _delay, key="delay_s"),
+    Candidate("amplifier_bandwidth", "drive",
+              lambda c: [Param("cutoff_hz", 0.2 / c.duration, 0.45 / c.sample_time, log=True)],
+              lambda c: _grid(cutoff_hz=np.array([0.002, 0.01, 0.05, 0.2]) / c.sample_time),
+              _low_pass, key="cutoff_hz"),
+    Candidate("slew_rate_limit", "drive",
+              lambda c: [Param("slew_v_per_s", 0.02 * c.max_rate, 1.2 * c.max_rate, log=True)],
+              lambda c: _grid(slew_v_per_s=np.array([0.3, 0.7, 0.95]) * c.max_rate),
+              _slew, key="slew_v_per_s"),
+    Candidate("rate_dependent_hysteresis", "drive",
+              lambda c: [Param("rate_gain_s_per_v", 1e-5 / c.max_rate, 10.0 / c.max_rate, log=True)],
+              lambda c: _grid(rate_gain_s_per_v=np.array([0.003, 0.03, 0.3]) / c.max_rate),
+              _rate_play, key="rate_gain_s_per_v"),
+    Candidate("actuator_dynamics", "output",
+              lambda c: [Param("resonance_hz", min(2.0, 0.01 / c.sample_time), 0.45 / c.sample_time, log=True),
+                         Param("damping_ratio", 0.02, 3.0, log=True)],
+              lambda c: _grid(resonance_hz=np.array([0.01, 0.04, 0.15]) / c.sample_time, damping_ratio=[0.1, 0.5]),
+              _resonance, key="resonance_hz"),
+    Candidate("long_creep", "output",
+              lambda c: [Param("time_constant_s", 10 * c.sample_time, 3 * c.duration, log=True),
+                         Param("gain", -0.3, 0.3)],
+              lambda c: _grid(time_constant_s=[0.01 * c.duration, 0.1 * c.duration, 0.5 * c.duration],
+                              gain=[-0.003, 0.003]),
+              _long_creep, key="time_constant_s"),
+    Candidate("saturation", "output",
+              lambda c: [Param("limit", c.y_min - 0.05 * (c.y_max - c.y_min), c.y_max + 0.05 * (c.y_max - c.y_min))],
+              lambda c: _grid(limit=[c.y_max - 0.01 * (c.y_max - c.y_min), c.y_min + 0.01 * (c.y_max - c.y_min)]),
+              _saturation, key="limit"),
+    Candidate("output_drift", "output",
+              lambda c: [Param("drift_per_s", -c.y_span / c.duration, c.y_span / c.duration)],
+              lambda c: [{"drift_per_s": 0.0}],
+              _drift, key="drift_per_s"),
+    Candidate("cross_coupling", "output",
+              lambda c: [Param("gain", -0.5, 0.5)],
+              lambda c: [{"gain": 0.0}],
+              _coupling,
+              unavailable=lambda c: "" if c.coupling_axis else
+              "needs the output of another axis (columns x_<axis>,y_<axis>)",
+              key="gain"),
 )
 
 BY_NAME = {c.name: c for c in CANDIDATES}
-assert set(BY_NAME) == set(EFFECT_KEYS)
+assert set(BY_NAME) == set(KEYS)

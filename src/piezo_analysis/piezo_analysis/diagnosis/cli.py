@@ -38,6 +38,7 @@ def diagnose(real, out, sim=None, axis: str = "x", figures: bool = True, quiet: 
     diag = Diagnosis(progress=say, jobs=jobs).fit(sig, axis)
     summary = report.write_json(diag, out / "report.json")
     report.write_sim_params(diag, axis, out / "sim_params.yaml")
+    report.write_weights(diag, out / "weights.yaml")
     if figures:
         figs = report.write_figures(diag, out)
         report.write_markdown(diag, summary, figs, out / "report.md",
@@ -49,8 +50,8 @@ def diagnose(real, out, sim=None, axis: str = "x", figures: bool = True, quiet: 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="diagnose", description=__doc__.splitlines()[0])
     ap.add_argument("--real", type=pathlib.Path, required=True, help="the real recording (CSV t,x,y or rosbag2)")
-    ap.add_argument("--sim", type=pathlib.Path, help="the simulation of the same drive (CSV or rosbag2); "
-                    "without it the nominal model calibrated on REAL stands in")
+    ap.add_argument("--sim", type=pathlib.Path, help="the simulation of the same drive (CSV or rosbag2): the nominal "
+                    "model; without it a free-weight MPI identified on REAL stands in")
     ap.add_argument("--axis", default="x", help="stage axis (picks the bag topics and the nominal model; default x)")
     ap.add_argument("--out", type=pathlib.Path, required=True, help="output directory")
     ap.add_argument("--no-figures", action="store_true", help="only report.json and sim_params.yaml")
@@ -66,8 +67,9 @@ def main(argv=None) -> int:
         print(f"diagnose: {exc.filename or ''}: {exc.strerror or exc}", file=sys.stderr)
         return 2
     names = ", ".join(f"{e['name']} {e['params']}" for e in summary["effects"]) or "none"
-    print(f"{summary['verdict']}; accepted effects: {names}; held-out NRMSE {summary['nominal']['nrmse_holdout']:.5f}"
-          f" -> {summary['final']['nrmse_holdout']:.5f}; report in {args.out}/report.md")
+    print(f"{summary['verdict']}; accepted effects: {names}; held-out NRMSE (about the mean) nominal "
+          f"{summary['nominal']['nrmse_holdout']:.5f} -> final {summary['final']['nrmse_holdout']:.5f}, plain play "
+          f"{summary['baseline']['plain_play_nrmse_holdout']:.5f}; report in {args.out}/report.md")
     return 0
 
 

@@ -1,14 +1,23 @@
 """Locate, name, fit, prove: the mismatch diagnosis as one estimator (``fit()`` returns self).
 
-1. Re-calibrate the nominal stage model (MPI + creep) on the training part, so that plain
-   parameter mismatch is not reported as missing physics.
-2. Localise its residual (phases of the drive, amplitude and rate bins, spectrum,
+1. Nominal: with a simulation, the simulation itself (gain and offset calibrated on the
+   training part; a surrogate MPI of the simulator carries drive-side effects). Without
+   one, the free-weight MPI identified on the training part. A plain play-operator fit is
+   the baseline every verdict must beat.
+2. The hysteresis model as named physics: a free-weight MPI fitted to the recording
+   against the simulation (or a richer MPI against the nominal one). If it predicts the
+   held-out part significantly better, the loop shape itself is the mismatch; it is
+   reported as such and becomes the nominal for what follows.
+3. Localise the residual (phases of the drive, amplitude and rate bins, spectrum,
    coherence with the drive, lag).
-3. Forward selection: fit every candidate effect on top of the accepted ones (nominal
-   parameters re-fitted alongside) and accept the best one only if, on the held-out
-   part no fit has seen, the error drops significantly (against the sensor noise) and
-   clearly, the training BIC agrees, and its parameters are not stuck at a bound. Repeat
-   on the new residual; stop when nothing passes.
+4. Forward selection: each candidate effect is fitted on the training part together with
+   the nominal's own directions (a weighted linear profile: its weights or its calibration
+   re-fitted alongside), and accepted only if, on the held-out part no fit has seen, the
+   error drops significantly (against the sensor noise) and clearly, the training BIC
+   agrees, and its parameters are not at a bound. Candidates the held-out data cannot tell
+   from the winner are reported as equivalent, with the drive that would separate them.
+   Repeat on the new residual; stop when nothing passes. Effects are reported only if the
+   final model also beats the plain play fit.
 """
 from __future__ import annotations
 
@@ -16,19 +25,24 @@ import dataclasses
 import math
 import multiprocessing
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
+from scipy.optimize import least_squares
 
-from piezo_hysteresis import nrmse
-from piezo_hysteresis.effects import STAGE_FIELDS
-from piezo_hysteresis.stage import DEFAULT_AXES, AxisParameters
+from piezo_hysteresis.metrics import nrmse_centred
 
 from . import localise
-from .candidates import BY_NAME, CANDIDATES, Candidate, Context
-from .model import INPUT_FIELDS, FitResult, StageModel, fit, nominal_free
+from .candidates import BY_NAME, CANDIDATES, KEYS, SEPARATING_DRIVES, Candidate, Context
+from ..recording import drive_start
+from .nominal import MPINominal, SimNominal, StageNominal, plain_play_baseline
 from .signals import Signals
-from .statistics import improvement_p_value, ljung_box_p, noise_floor
+from .statistics import improvement_p_value, improvement_p_value_blocks, ljung_box_p, noise_floor
+
+HUBER_K = 1.345
+#: Singular values of the nominal's (column-normalised) directions below this fraction of the
+#: largest are not re-fitted by the profile.
+PROFILE_RCOND = 1e-6
 
 
 @dataclass(frozen=True)
@@ -42,15 +56,20 @@ class DiagnosisConfig:
     max_effects: int = 3
     bound_tolerance: float = 1e-3       # fraction of a bound interval counted as "at the bound"
     structure_ratio: float = 1.5        # residual rms / noise floor above which structure is reported
+    equivalence_p: float = 0.05         # the winner is not significantly better than another: equivalent
+    block_alpha: float = 1.0            # consistency over ten held-out blocks (1: reported, not required)
 
 
 @dataclass
 class Trial:
     candidate: Candidate
-    fit: FitResult | None
+    values: dict = field(default_factory=dict)
+    prediction: np.ndarray | None = None      # whole recording
+    sse_train: float = float("nan")
     nrmse_before: float = float("nan")
     nrmse_after: float = float("nan")
     p_value: float = 1.0
+    block_p: float = 1.0
     delta_bic: float = float("nan")
     passed: bool = False
     reason: str = ""
@@ -63,35 +82,54 @@ class Trial:
         return 1.0 - self.nrmse_after / self.nrmse_before
 
 
-def base_parameters(axis: str, sig: Signals) -> AxisParameters:
-    """The project's stage model of that axis at the recording's sample time and drive range."""
-    base = DEFAULT_AXES.get(axis, DEFAULT_AXES["x"])
-    x_max = float(np.max(np.abs(sig.x)))
-    lo, hi = base.input_min_v, base.input_max_v
-    decay = base.hysteresis_decay_v
-    if x_max > max(abs(lo), abs(hi)):
-        # Another amplifier range (a lab recording at +-150 V): the play density scales with it.
-        decay *= x_max / max(abs(lo), abs(hi))
-        lo, hi = -x_max, x_max
-    return dataclasses.replace(base, sample_time_s=sig.sample_time, input_min_v=lo, input_max_v=hi,
-                               hysteresis_decay_v=decay, sensor_noise=0.0, adc_bits=32)
+class Profile:
+    """Weighted least squares of the training residual against the nominal's own directions.
+
+    A candidate's signature s is judged by ``min_d || W (r - s - J d) ||``: what it explains
+    beyond moving the nominal's parameters (its weights, or its gain and offset), with Huber
+    weights W from the nominal's residual so that a few samples the nominal cannot describe
+    (the ringing after a drive switched on abruptly) weigh like the rest.
+    """
+
+    def __init__(self, residual: np.ndarray, jacobian: np.ndarray, weights: np.ndarray, rows: slice = slice(None)):
+        self.rows = rows                       # the samples fitted (the driven part of the training part)
+        self.r = residual[rows]
+        self.sw = np.sqrt(weights[rows])
+        jacobian = jacobian[rows]
+        a = jacobian * self.sw[:, None]
+        # Directions the training data hardly determine (near-collinear columns) are dropped, so
+        # the re-fit cannot swing along them and extrapolate wildly into the held-out part.
+        a = a / np.maximum(np.linalg.norm(a, axis=0), 1e-300)
+        u, sv, vt = np.linalg.svd(a, full_matrices=False)
+        keep = sv > PROFILE_RCOND * max(float(sv[0]) if sv.size else 0.0, 1e-300)
+        self.q = u[:, keep]
+        self._pinv = (vt[keep].T / sv[keep]) @ u[:, keep].T
+        self._col_scale = np.maximum(np.linalg.norm(jacobian * self.sw[:, None], axis=0), 1e-300)
+
+    def residual(self, signature: np.ndarray) -> np.ndarray:
+        e = self.sw * (self.r - signature[self.rows])
+        return e - self.q @ (self.q.T @ e)
+
+    def coefficients(self, signature: np.ndarray) -> np.ndarray:
+        return (self._pinv @ (self.sw * (self.r - signature[self.rows]))) / self._col_scale
 
 
 _ACTIVE: "Diagnosis | None" = None      # the diagnosis a forked worker runs trials for
 
 
 def _trial_in_worker(job):
-    name, accepted_names, current = job
-    tr = _ACTIVE._trial(BY_NAME[name], [BY_NAME[a] for a in accepted_names], current)
+    name, fixed = job
+    tr = _ACTIVE._trial(BY_NAME[name], fixed)
     return name, dataclasses.replace(tr, candidate=None)
 
 
 class Diagnosis:
-    """Mismatch diagnosis of a recording against the simulated stage.
+    """Mismatch diagnosis of a recording against a simulation (or against the recording's own MPI).
 
-    Fitted attributes: ``nominal_`` (FitResult), ``final_`` (FitResult with the accepted
-    effects), ``effects_`` (list of dict), ``trials_`` (last Trial per candidate),
-    ``noise_rms_``, ``phases_``, ``localisation_``, ``holdout_`` (slice), ``verdict_``.
+    Fitted attributes (scikit-learn style): ``nominal_`` (the model the effects are judged
+    against), ``hysteresis_model_`` (dict or None), ``effects_`` (list of dict), ``trials_``
+    (last Trial per candidate), ``noise_rms_``, ``phases_``, ``localisation_``,
+    ``holdout_`` (slice), ``verdict_``, ``final_prediction_``, ``plain_prediction_``.
     """
 
     def __init__(self, config: DiagnosisConfig = DiagnosisConfig(), progress=None, jobs: int = 1):
@@ -99,119 +137,35 @@ class Diagnosis:
         self.progress = progress or (lambda msg: None)
         self.jobs = max(1, int(jobs))
 
-    def _trials(self, pool: list[Candidate], accepted: list[Candidate], current: FitResult) -> list[Trial]:
-        """Every candidate of the round; on ``jobs`` forked processes (each trial is independent)."""
-        global _ACTIVE
-        if self.jobs == 1 or len(pool) == 1 or "fork" not in multiprocessing.get_all_start_methods():
-            out = []
-            for cand in pool:
-                self.progress(f"trying {cand.name}")
-                out.append(self._trial(cand, accepted, current))
-            return out
-        _ACTIVE = self
-        try:
-            jobs = [(c.name, [a.name for a in accepted], current) for c in pool]
-            with multiprocessing.get_context("fork").Pool(self.jobs) as workers:
-                done = {}
-                for name, tr in workers.imap_unordered(_trial_in_worker, jobs):
-                    self.progress(f"tried {name}")
-                    done[name] = dataclasses.replace(tr, candidate=BY_NAME[name])
-        finally:
-            _ACTIVE = None
-        return [done[c.name] for c in pool]
-
     # ------------------------------------------------------------------ helpers
     def _holdout_nrmse(self, prediction: np.ndarray) -> float:
-        return nrmse(self.y_[self.holdout_], prediction[self.holdout_])
+        return nrmse_centred(self.y_[self.holdout_], prediction[self.holdout_])
 
-    def _at_bound(self, fitted: FitResult, free) -> str:
-        for f in free:
-            v = fitted.values_[f.field]
-            lo, hi = f.bounds_z()
-            z = f.to_z(v)
-            tol = self.config.bound_tolerance * (hi - lo)
-            if z <= lo + tol or z >= hi - tol:
-                return f"{f.field} = {v:.4g} is at its bound [{f.lower:.4g}, {f.upper:.4g}]"
-        return ""
+    def _compare(self, before: np.ndarray, after: np.ndarray, sse_before: float, sse_after: float,
+                 extra_params: int) -> tuple[float, float, float, float]:
+        """Held-out NRMSE before and after, the p-value of the improvement, the BIC change."""
+        ho = self.holdout_
+        n = self.n_train_
+        bic = lambda sse, k: n * math.log(max(sse, 1e-300) / n) + k * math.log(n)   # noqa: E731
+        # Two tests: against the sensor noise (powerful when the residual is noise; must reach
+        # alpha) and a t-test over ten blocks of the held-out part (honest when the residual is
+        # structured: a candidate that merely bends towards the nominal's own error improves
+        # some blocks and worsens others; must reach block_alpha). The reported p-value is the
+        # first; a failed block test is a reason of its own.
+        self._last_block_p = improvement_p_value_blocks(self.y_[ho], before[ho], after[ho])
+        p = improvement_p_value(self.y_[ho], before[ho], after[ho], self.noise_rms_)
+        return (self._holdout_nrmse(before), self._holdout_nrmse(after), p,
+                bic(sse_after, extra_params) - bic(sse_before, 0))
 
-    def _fit_with(self, candidates: list[Candidate], values: dict, starts: dict | None = None,
-                  held: dict | None = None, max_nfev: int = 60) -> tuple[FitResult, list]:
-        """Fit the nominal parameters and those of ``candidates``; ``held`` fields stay fixed."""
-        free = list(self.nominal_free_)
-        fixed = dict(held or {})
-        for c in candidates:
-            free += c.free(self.context_)
-            fixed.update(c.fixed(self.context_))
-        start = {**values, **(starts or {})}
-        return fit(self.model_, self.y_, self.train_, free, start, fixed=fixed, max_nfev=max_nfev), free
-
-    def _held(self, accepted: list[Candidate], fitted: FitResult) -> dict:
-        """The accepted effects' fields at their fitted values (held while a new candidate is screened)."""
-        held = {}
-        for c in accepted:
-            for f in c.free(self.context_):
-                held[f.field] = getattr(fitted.params_, f.field)
-            held.update(c.fixed(self.context_))
-        return held
-
-    def _ranked_starts(self, cand: Candidate, values: dict) -> list[dict]:
-        """Start values to fit from: every grid point for an output-side effect (its fits are
-        cheap), for an input-side one the points with the lowest training error (others
-        held), one more than the candidate has parameters."""
-        fixed = cand.fixed(self.context_)
-        starts = cand.starts(self.context_)
-        approx = any(f.field in INPUT_FIELDS for f in cand.free(self.context_))
-        scored = []
-        for s in starts:
-            try:
-                p = self.model_.params({**values, **fixed, **s})
-                r = (self.model_.output(p, self.train_.stop, approximate_creep=approx, fast=True)[self.train_]
-                     - self.y_[self.train_])
-            except ValueError:
-                continue
-            scored.append((float(r @ r), s))
-        scored.sort(key=lambda item: item[0])
-        if not approx:
-            return [s for _, s in scored] or starts[:1]
-        keep = 1 + len(cand.free(self.context_))
-        return [s for _, s in scored[:keep]] or starts[:1]
-
-    def _trial(self, cand: Candidate, accepted: list[Candidate], current: FitResult) -> Trial:
-        reason = cand.unavailable(self.context_)
-        if reason:
-            return Trial(cand, None, reason=f"not applicable: {reason}")
-        values = {f.field: getattr(current.params_, f.field) for f in self.nominal_free_}
-        held = self._held(accepted, current)
-        try:
-            fitted = None
-            for start in self._ranked_starts(cand, {**values, **held}):
-                trial_fit, free = self._fit_with([cand], values, start, held=held)
-                if fitted is None or trial_fit.sse_train_ < fitted.sse_train_:
-                    fitted = trial_fit
-            if accepted and fitted.bic_ - current.bic_ < -self.config.bic_margin:
-                # Promising on the training data: free the accepted effects too, since holding
-                # them at the values of their round (fitted without this candidate) biases both.
-                joint, _ = self._fit_with(accepted + [cand], {**values, **fitted.values_, **held},
-                                          held={k: v for k, v in held.items() if k == "coupling_axis"},
-                                          max_nfev=40)
-                if joint.sse_train_ < fitted.sse_train_:
-                    fitted = joint
-        except ValueError as exc:
-            return Trial(cand, None, reason=f"fit failed: {exc}")
-        tr = Trial(cand, fitted)
-        tr.nrmse_before = self._holdout_nrmse(current.prediction_)
-        tr.nrmse_after = self._holdout_nrmse(fitted.prediction_)
-        tr.p_value = improvement_p_value(self.y_[self.holdout_], current.prediction_[self.holdout_],
-                                         fitted.prediction_[self.holdout_], self.noise_rms_)
-        tr.delta_bic = fitted.bic_ - current.bic_
-        bound = self._at_bound(fitted, cand.free(self.context_))
+    def _decide(self, tr: Trial, at_bound: str = "") -> Trial:
         cfg = self.config
-        if not fitted.success_:
-            tr.reason = f"fit did not converge: {fitted.message_}"
-        elif bound:
-            tr.reason = f"not physical: {bound}"
+        if at_bound:
+            tr.reason = f"not physical: {at_bound}"
         elif tr.p_value >= cfg.alpha:
             tr.reason = f"held-out error does not fall significantly (p = {tr.p_value:.2g} >= {cfg.alpha:g})"
+        elif tr.block_p >= cfg.block_alpha:
+            tr.reason = (f"the held-out improvement is not consistent over the held-out part (block test p = "
+                         f"{tr.block_p:.2g} >= {cfg.block_alpha:g})")
         elif tr.score < cfg.min_improvement:
             tr.reason = f"held-out NRMSE falls by only {100 * tr.score:.2f} % (< {100 * cfg.min_improvement:g} %)"
         elif tr.delta_bic > -cfg.bic_margin:
@@ -219,6 +173,157 @@ class Diagnosis:
         else:
             tr.passed = True
         return tr
+
+    def _trials(self, pool: list[Candidate], fixed: list[Trial]) -> list[Trial]:
+        """Every candidate of the round; on ``jobs`` forked processes (each trial is independent)."""
+        global _ACTIVE
+        fixed_spec = [(t.candidate.name, t.values) for t in fixed]
+        if self.jobs == 1 or len(pool) == 1 or "fork" not in multiprocessing.get_all_start_methods():
+            out = []
+            for cand in pool:
+                self.progress(f"trying {cand.name}")
+                out.append(self._trial(cand, fixed_spec))
+            return out
+        _ACTIVE = self
+        try:
+            with multiprocessing.get_context("fork").Pool(self.jobs) as workers:
+                done = {}
+                for name, tr in workers.imap_unordered(_trial_in_worker, [(c.name, fixed_spec) for c in pool]):
+                    self.progress(f"tried {name}")
+                    done[name] = dataclasses.replace(tr, candidate=BY_NAME[name])
+        finally:
+            _ACTIVE = None
+        return [done[c.name] for c in pool]
+
+    def _signature(self, name: str, values: dict, n: int) -> np.ndarray:
+        return BY_NAME[name].signature(self.nominal_, values, self.context_, n)
+
+    def _fit_values(self, cands: list[Candidate], starts: list[dict], fixed_train: np.ndarray):
+        """Least squares of the profile residual over the candidates' parameters (jointly)."""
+        params = [(c, p) for c in cands for p in c.params(self.context_)]
+        lo = np.array([p.to_z(p.lower) for _, p in params])
+        hi = np.array([p.to_z(p.upper) for _, p in params])
+        n = self.n_train_
+
+        def values_of(z):
+            out = {c.name: {} for c in cands}
+            for (c, p), zi in zip(params, z):
+                out[c.name][p.key] = p.from_z(zi)
+            return out
+
+        def residual(z):
+            vals = values_of(z)
+            s = fixed_train.copy()
+            for c in cands:
+                s += c.signature(self.nominal_, vals[c.name], self.context_, n)
+            return self.profile_.residual(s)
+
+        best = None
+        for start in starts:
+            z0 = np.array([p.to_z(min(max(start[c.name][p.key], p.lower), p.upper)) for c, p in params])
+            z0 = np.clip(z0, lo + 1e-9 * (hi - lo), hi - 1e-9 * (hi - lo))
+            try:
+                sol = least_squares(residual, z0, bounds=(lo, hi), method="trf", diff_step=1e-3, max_nfev=60)
+            except (ValueError, FloatingPointError):
+                continue
+            if best is None or sol.cost < best.cost:
+                best = sol
+        if best is None:
+            return None, None, None
+        at_bound = ""
+        tol = self.config.bound_tolerance * (hi - lo)
+        for (c, p), zi, a, b, t in zip(params, best.x, lo, hi, tol):
+            if zi <= a + t or zi >= b - t:
+                at_bound = f"{c.name} {p.key} = {p.from_z(zi):.4g} is at its bound [{p.lower:.4g}, {p.upper:.4g}]"
+        return values_of(best.x), 2.0 * float(best.cost), at_bound
+
+    def _predict(self, effects: list[tuple[str, dict]]) -> tuple[np.ndarray, np.ndarray]:
+        """Whole-recording prediction of the nominal with ``effects`` and its re-fitted own
+        directions; and the training signature."""
+        n, total = self.y_.shape[0], self.n_train_
+        s_full = np.zeros(n)
+        for name, values in effects:
+            s_full += self._signature(name, values, n)
+        d = self.profile_.coefficients(s_full[:total])
+        return self.nominal_.prediction + s_full + self.jacobian_full_ @ d, s_full[:total]
+
+    def _trial(self, cand: Candidate, fixed_spec: list) -> Trial:
+        reason = cand.unavailable(self.context_)
+        if reason:
+            return Trial(cand, reason=f"not applicable: {reason}")
+        fixed_train = np.zeros(self.n_train_)
+        for name, values in fixed_spec:
+            fixed_train += self._signature(name, values, self.n_train_)
+        try:
+            values, sse, at_bound = self._fit_values([cand], [{cand.name: s} for s in cand.starts(self.context_)],
+                                                     fixed_train)
+        except ValueError as exc:
+            return Trial(cand, reason=f"fit failed: {exc}")
+        if values is None:
+            return Trial(cand, reason="fit failed from every start")
+        prediction, sig = self._predict([*fixed_spec, (cand.name, values[cand.name])])
+        tr = Trial(cand, values[cand.name], prediction, sse)
+        k = len(cand.params(self.context_))
+        tr.nrmse_before, tr.nrmse_after, tr.p_value, tr.delta_bic = self._compare(
+            self.current_prediction_, prediction, self.current_sse_, sse, k)
+        tr.block_p = self._last_block_p
+        return self._decide(tr, at_bound)
+
+    # ------------------------------------------------------------------ nominal
+    def _nominal(self, sig: Signals):
+        """The nominal model, chosen by held-out error among those that may stand for the
+        stage, and the hysteresis-model finding if a model fitted to the recording beats the
+        simulation (or the paper's 11/11 MPI) significantly."""
+        train = self.train_
+        self.progress("fitting the nominal candidates: free-weight MPI, the project's stage model"
+                      + (", the simulation" if sig.y_sim is not None else ", a richer MPI"))
+        options = {"mpi": MPINominal.fit(sig.x, sig.y, train, sig.sample_time)}
+        try:
+            options["stage"] = StageNominal.fit(sig.x, sig.y, train, sig.sample_time)
+        except (ValueError, RuntimeError) as exc:            # a recording the stage family cannot fit at all
+            self.progress(f"stage model not fitted: {exc}")
+        if sig.y_sim is not None:
+            options["sim"] = SimNominal.fit(sig.x, sig.y, sig.y_sim, train, sig.sample_time)
+            self.sim_as_given_ = self._holdout_nrmse(sig.y_sim)
+        else:
+            options["mpi21"] = MPINominal.fit(sig.x, sig.y, train, sig.sample_time, n_play=21, n_superposition=21,
+                                              n_eigenvalues=options["mpi"].weights.structure.n_eigenvalues)
+        self.nominal_options_ = {k: {"name": o.name, "nrmse_holdout": self._holdout_nrmse(o.prediction)}
+                                 for k, o in options.items()}
+        # The best free-weight MPI of the recording, for the weights file (the compensator's initial_weights).
+        mpis = [k for k in ("mpi21", "mpi") if k in options]
+        self.mpi_key_ = min(mpis, key=lambda k: self.nominal_options_[k]["nrmse_holdout"])
+        self.mpi_nominal_ = options[self.mpi_key_]
+        best = min(options, key=lambda k: self.nominal_options_[k]["nrmse_holdout"])
+        reference = "sim" if sig.y_sim is not None else "mpi"
+        base, challenger = options[reference], options[best]
+        r_base = sig.y[train] - base.prediction[train]
+        r_ch = sig.y[train] - challenger.prediction[train]
+        self.noise_rms_ = noise_floor(sig.y[train] - options["mpi"].prediction[train])
+        extra = max(1, challenger.jacobian(slice(0, 2)).shape[1] - base.jacobian(slice(0, 2)).shape[1])
+        before, after, p, dbic = self._compare(base.prediction, challenger.prediction, float(r_base @ r_base),
+                                               float(r_ch @ r_ch), extra)
+        tr = Trial(Candidate("hysteresis_model", "model", lambda c: [], lambda c: [], None), {}, challenger.prediction,
+                   nrmse_before=before, nrmse_after=after, p_value=p, block_p=self._last_block_p, delta_bic=dbic)
+        if best == reference:
+            tr.reason = f"the {base.name.split(' (')[0]} predicts the held-out part best"
+            self.hysteresis_trial_ = tr
+            return base, None
+        self._decide(tr)
+        self.hysteresis_trial_ = tr
+        if not tr.passed:
+            return base, None
+        if best == "stage":
+            # The same family with other parameters: re-calibration, not missing physics.
+            tr.reason = "accepted: the stage model re-calibrated on the recording (parameter mismatch, not physics)"
+            return challenger, None
+        label = ("the simulation's hysteresis (or creep) differs from the recording's: a free-weight MPI identified "
+                 "on the recording predicts it better" if reference == "sim" else
+                 "the loop shape needs more operators than the paper's 11/11: an MPI with 21 play and 21 "
+                 "superposition operators predicts it better")
+        finding = {"name": "hysteresis_model", "explanation": label, "nrmse_before": before, "nrmse_after": after,
+                   "p_value": p, "nominal_before": base.name, "nominal_after": challenger.name}
+        return challenger, finding
 
     # ------------------------------------------------------------------ fit
     def fit(self, sig: Signals, axis: str = "x") -> "Diagnosis":
@@ -229,95 +334,163 @@ class Diagnosis:
         self.sample_time_ = sig.sample_time
         n = sig.y.shape[0]
         n_train = int(round(cfg.train_fraction * n))
+        self.n_train_ = n_train
         self.train_, self.holdout_ = slice(0, n_train), slice(n_train, n)
-        base = base_parameters(axis, sig)
-        self.model_ = StageModel(base, sig.x, sig.coupled_um)
-        # Start: the axis' defaults with stroke and offset scaled to the recording.
-        y_def = self.model_.output(base, n_train)
-        k, c = np.linalg.lstsq(np.column_stack([y_def, np.ones(n_train)]), sig.y[:n_train], rcond=None)[0]
-        k = k if k > 0 else 1.0
-        self.nominal_free_ = nominal_free(base, float(np.ptp(sig.y)))
-        start = {f.field: getattr(base, f.field) for f in self.nominal_free_}
-        start.update(stroke_um=base.stroke_um * k, sensor_offset=c)
-        self.progress("calibrating the nominal model (MPI + creep) on the training part")
-        self.nominal_ = fit(self.model_, sig.y, self.train_, self.nominal_free_, start, max_nfev=100)
-        residual = sig.y - self.nominal_.prediction_
+        self.sim_as_given_ = None
+        self.progress("nominal model: " + ("the simulation, and a free-weight MPI of the recording" if sig.y_sim is not
+                                           None else "a free-weight MPI identified on the training part"))
+        self.nominal_, self.hysteresis_model_ = self._nominal(sig)
+        self.nominal_.coupled = sig.y_other
+        self.plain_prediction_ = plain_play_baseline(sig.x, sig.y, self.train_)
+        y0 = self.nominal_.prediction
+        residual = sig.y - y0
         self.noise_rms_ = noise_floor(residual[self.train_])
+        r_train = residual[self.train_]
+        lead = min(drive_start(sig.x), n_train - 1000)
+        fitted = r_train[lead:]
+        # The Huber weights of the nominal's own refinement, so that with no effect the profile
+        # re-fit moves the nominal by (almost) nothing.
+        sigma = 1.4826 * float(np.median(np.abs(fitted - np.median(fitted)))) or 1.0
+        huber = np.minimum(1.0, HUBER_K * sigma / np.maximum(np.abs(r_train), 1e-300))
+        self.jacobian_full_ = self.nominal_.jacobian()
+        self.profile_ = Profile(r_train, self.jacobian_full_[self.train_], huber, slice(lead, n_train))
+        d0 = self.profile_.coefficients(np.zeros(n_train))
+        self.nominal_refit_ = y0 + self.jacobian_full_ @ d0
+        e0 = self.profile_.residual(np.zeros(n_train))
+        self.current_prediction_, self.current_sse_ = self.nominal_refit_, float(e0 @ e0)
+
         dx = np.abs(np.diff(sig.x, prepend=sig.x[:1])) / sig.sample_time
         self.phases_ = localise.drive_phases(sig.x, sig.sample_time)
-        offset = self.nominal_.values_["sensor_offset"]
         self.context_ = Context(
             sample_time=sig.sample_time, duration=float(n * sig.sample_time),
             max_rate=float(np.quantile(dx[self.phases_ != "step"], 0.999)) or 1.0,
-            y_span=float(np.ptp(sig.y)), y_peak=float(np.max(np.abs(self.nominal_.prediction_ - offset))),
+            y_span=float(np.ptp(sig.y)), y_min=float(np.min(y0)), y_max=float(np.max(y0)),
             coupling_axis=sig.coupling_axis)
         self.localisation_ = self._localise(residual, dx)
 
-        accepted: list[Candidate] = []
-        current = self.nominal_
+        accepted: list[Trial] = []
         self.trials_: dict[str, Trial] = {}
         self.effects_: list[dict] = []
         pool = list(CANDIDATES)
         for round_no in range(cfg.max_effects):
             self.progress(f"round {round_no + 1}: {len(pool)} candidates")
-            trials = self._trials(pool, accepted, current)
+            trials = self._trials(pool, accepted)
             for tr in trials:
                 self.trials_[tr.candidate.name] = tr
             passing = [tr for tr in trials if tr.passed]
             if not passing:
                 break
             best = max(passing, key=lambda tr: tr.score)
+            equivalent = self._equivalents(best, passing)
             for tr in passing:
                 if tr is not best:
-                    tr.reason = f"passes, but explains less than {best.candidate.name}; tried again next round"
+                    tr.reason = ("as good as " + best.candidate.name + " on the held-out data (equivalent)"
+                                 if tr in equivalent else
+                                 f"passes, but explains less than {best.candidate.name}; tried again next round")
             best.reason = "accepted"
-            accepted.append(best.candidate)
-            self.effects_.append(self._effect_entry(best))
-            current = best.fit
+            accepted.append(best)
             if len(accepted) > 1:
-                current = self._refit_jointly(accepted, current)
-            # Candidates that did not come near significance are not refitted again.
-            pool = [tr.candidate for tr in trials if tr is not best and tr.fit is not None and tr.p_value < 0.05]
+                self._refit_jointly(accepted)
+            self.effects_.append(self._effect_entry(best, equivalent))
+            self.current_prediction_, self.current_sse_ = best.prediction, best.sse_train
+            pool = [tr.candidate for tr in trials if tr is not best and tr.prediction is not None and tr.p_value < 0.05
+                    and tr not in equivalent]
             if not pool:
                 break
-        self.final_ = current
         self.accepted_ = accepted
-        final_res = sig.y - current.prediction_
-        ho = self.holdout_
-        rms = float(np.sqrt(np.mean(final_res[ho] ** 2)))
-        self.residual_ratio_ = rms / self.noise_rms_ if self.noise_rms_ > 0 else math.inf
-        decim = max(1, int(round(0.01 / sig.sample_time)))
-        self.ljung_box_p_ = ljung_box_p(final_res[ho], decimate=decim)
-        structured = self.residual_ratio_ > cfg.structure_ratio
-        if self.effects_:
-            self.verdict_ = ("mismatch: " + ", ".join(e["name"] for e in self.effects_)
-                             + ("; structure remains that no candidate explains" if structured else ""))
-        else:
-            self.verdict_ = ("structured residual that no candidate explains" if structured
-                             else "no significant mismatch")
+        self.final_prediction_ = self.current_prediction_
+        self._conclude()
         self.elapsed_s_ = time.perf_counter() - t0
         return self
 
-    def _refit_jointly(self, accepted: list[Candidate], current: FitResult) -> FitResult:
-        """Screening held the earlier effects at the values of their round; refit all together
-        (training data only), so the next round starts from an unbiased residual."""
-        self.progress("refitting the accepted effects together")
-        values = {f.field: getattr(current.params_, f.field) for f in self.nominal_free_}
-        joint, _ = self._fit_with(accepted, {**values, **self._held(accepted, current)}, max_nfev=40)
-        best = joint if joint.sse_train_ < current.sse_train_ else current
-        # The reported parameters of every accepted effect are those of the fit carried on.
-        for entry, cand in zip(self.effects_, accepted):
-            entry["params"] = cand.report_params(best.params_.__dict__)
-            entry["params_std"] = {k: best.std_.get(STAGE_FIELDS[(cand.name, k)], float("nan"))
-                                   for k in entry["params"]}
-        return best
+    def _equivalents(self, best: Trial, passing: list[Trial]) -> list[Trial]:
+        """Passing candidates the winner does not beat significantly on the held-out part."""
+        ho = self.holdout_
+        out = []
+        for tr in passing:
+            if tr is best:
+                continue
+            p = improvement_p_value(self.y_[ho], tr.prediction[ho], best.prediction[ho], self.noise_rms_)
+            if p >= self.config.equivalence_p:
+                out.append(tr)
+        return out
 
-    def _effect_entry(self, tr: Trial) -> dict:
-        cand = tr.candidate
-        params = cand.report_params({**tr.fit.params_.__dict__})
-        std = {k: tr.fit.std_.get(STAGE_FIELDS[(cand.name, k)], float("nan")) for k in params}
-        return {"name": cand.name, "params": params, "params_std": std, "nrmse_before": tr.nrmse_before,
-                "nrmse_after": tr.nrmse_after, "p_value": tr.p_value}
+    def _refit_jointly(self, accepted: list[Trial]) -> None:
+        """Screening held the earlier effects at the values of their round: refit all together."""
+        self.progress("refitting the accepted effects together")
+        cands = [tr.candidate for tr in accepted]
+        start = {tr.candidate.name: tr.values for tr in accepted}
+        values, sse, _ = self._fit_values(cands, [start], np.zeros(self.n_train_))
+        if values is None or sse >= accepted[-1].sse_train:
+            return
+        prediction, _ = self._predict([(c.name, values[c.name]) for c in cands])
+        for tr in accepted:
+            tr.values = values[tr.candidate.name]
+        accepted[-1].prediction, accepted[-1].sse_train = prediction, sse
+        for entry, tr in zip(self.effects_, accepted):
+            entry["params"] = self._report_params(tr.candidate.name, tr.values)
+
+    def _output_centre(self) -> float:
+        """The nominal's output at the centre of the drive range from rest (the sensor offset)."""
+        n = self.nominal_
+        if isinstance(n, SimNominal):
+            inner = n.surrogate
+            centre = inner.output_offset if isinstance(inner, StageNominal) else inner.weights.output_offset
+            return n.gain * centre + n.offset
+        if isinstance(n, StageNominal):
+            return n.output_offset
+        return float(n.weights.output_offset)
+
+    def _report_params(self, name: str, values: dict) -> dict:
+        if name == "saturation":
+            # Clipping level, and its distance from the output at the drive's centre (the
+            # stage's symmetric saturation_limit).
+            level = float(values["limit"])
+            return {"limit": abs(level - self._output_centre()), "level": level,
+                    "side": "upper" if level > 0.5 * (self.context_.y_min + self.context_.y_max) else "lower"}
+        return {k: float(values[k]) for k in KEYS[name]}
+
+    def _effect_entry(self, tr: Trial, equivalent: list[Trial]) -> dict:
+        name = tr.candidate.name
+        return {"name": name, "side": tr.candidate.side, "params": self._report_params(name, tr.values),
+                "nrmse_before": tr.nrmse_before, "nrmse_after": tr.nrmse_after, "p_value": tr.p_value,
+                "equivalent": [{"name": e.candidate.name, "params": self._report_params(e.candidate.name, e.values),
+                                "nrmse_after": e.nrmse_after,
+                                "separating_drive": SEPARATING_DRIVES.get(frozenset({name, e.candidate.name}),
+                                                                          "a drive with other rates and amplitudes")}
+                               for e in equivalent]}
+
+    def _conclude(self) -> None:
+        cfg = self.config
+        ho = self.holdout_
+        self.plain_nrmse_ = self._holdout_nrmse(self.plain_prediction_)
+        final_nrmse = self._holdout_nrmse(self.final_prediction_)
+        self.withheld_ = []
+        if self.effects_ and not final_nrmse < self.plain_nrmse_:
+            # An effect is reported only when the final model beats the plain fit too.
+            self.withheld_ = self.effects_
+            self.effects_ = []
+            self.final_prediction_ = self.nominal_refit_
+            final_nrmse = self._holdout_nrmse(self.final_prediction_)
+        res = self.y_ - self.final_prediction_
+        rms = float(np.sqrt(np.mean(res[ho] ** 2)))
+        self.residual_ratio_ = rms / self.noise_rms_ if self.noise_rms_ > 0 else math.inf
+        self.ljung_box_p_ = ljung_box_p(res[ho], decimate=max(1, int(round(0.01 / self.sample_time_))))
+        structured = self.residual_ratio_ > cfg.structure_ratio
+        parts = []
+        if self.effects_:
+            parts.append("mismatch: " + ", ".join(e["name"] for e in self.effects_))
+        if self.hysteresis_model_:
+            parts.append("hysteresis model: " + self.hysteresis_model_["explanation"])
+        if self.withheld_:
+            parts.append("effects not reported (" + ", ".join(e["name"] for e in self.withheld_) + "): the final "
+                         f"model does not beat the plain play-operator fit (held-out {final_nrmse:.4g} vs "
+                         f"{self.plain_nrmse_:.4g})")
+        if not parts:
+            parts.append("structured residual that no candidate explains" if structured else "no significant mismatch")
+        elif structured:
+            parts.append("structure remains that no candidate explains")
+        self.verdict_ = "; ".join(parts)
 
     def _localise(self, residual: np.ndarray, rate: np.ndarray) -> dict:
         sig = self.signals_
@@ -326,11 +499,11 @@ class Diagnosis:
         flag = 3.0 * self.noise_rms_
         for s in segs:
             s["flagged"] = bool(s["residual_rms"] > flag)
-        ydot = np.gradient(self.nominal_.prediction_)
+        ydot = np.gradient(self.nominal_.prediction)
         return {
             "segments": segs,
             "by_phase": localise.by_phase(labels, residual),
-            "by_amplitude": localise.binned_rms(np.abs(sig.x), residual),
+            "by_amplitude": localise.binned_rms(np.abs(sig.x - np.median(sig.x)), residual),
             "by_rate": localise.binned_rms(rate, residual),
             "spectrum": localise.spectrum(sig.x, residual, sig.sample_time),
             "lag_drive": localise.lag(sig.x, residual, sig.sample_time),
@@ -338,35 +511,42 @@ class Diagnosis:
             "flag_threshold": flag,
         }
 
-    def sim_parameters(self) -> AxisParameters:
-        """Stage parameters: re-calibrated nominal values plus the accepted effects, fitted."""
-        return self.final_.params_
-
     def summary(self) -> dict:
-        """The report.json content (see the README for every field)."""
+        """The report.json content (see docs/diagnosis.md for every field)."""
         ho = self.holdout_
         t = self.signals_.t
         out = {
             "mismatch": bool(self.effects_),
             "verdict": self.verdict_,
             "effects": self.effects_,
+            "hysteresis_model": self.hysteresis_model_,
+            "withheld_effects": self.withheld_,
             "candidates": sorted(
                 ({"name": name, "score": tr.score, "accepted": tr.reason == "accepted", "reason": tr.reason,
-                  "p_value": tr.p_value, "nrmse_before": tr.nrmse_before, "nrmse_after": tr.nrmse_after,
-                  "delta_bic": tr.delta_bic,
-                  "params": tr.candidate.report_params({**tr.fit.params_.__dict__}) if tr.fit else {}}
+                  "p_value": tr.p_value, "block_p": tr.block_p, "nrmse_before": tr.nrmse_before,
+                  "nrmse_after": tr.nrmse_after, "delta_bic": tr.delta_bic,
+                  "params": self._report_params(name, tr.values) if tr.values else {}}
                  for name, tr in self.trials_.items()), key=lambda c: -c["score"]),
             "segments": [{k: s[k] for k in ("t_start", "t_end", "phase", "residual_rms", "flagged")}
                          for s in self.localisation_["segments"]],
             "holdout": {"t_start": float(t[ho.start]), "t_end": float(t[-1])},
+            "metric": "NRMSE about the mean on the held-out part: ||y - y_hat|| / ||y - mean(y)||",
             "noise_rms": self.noise_rms_,
-            "nominal": {"params": self.nominal_.values_, "params_std": self.nominal_.std_,
-                        "nrmse_holdout": self._holdout_nrmse(self.nominal_.prediction_)},
-            "final": {"nrmse_holdout": self._holdout_nrmse(self.final_.prediction_),
+            "nominal": {"name": self.nominal_.name, "nrmse_holdout": self._holdout_nrmse(self.nominal_refit_),
+                        "options": self.nominal_options_,
+                        "hysteresis_trial": {"nrmse_before": self.hysteresis_trial_.nrmse_before,
+                                             "nrmse_after": self.hysteresis_trial_.nrmse_after,
+                                             "p_value": self.hysteresis_trial_.p_value,
+                                             "decision": self.hysteresis_trial_.reason or "accepted"}},
+            "baseline": {"plain_play_nrmse_holdout": self.plain_nrmse_},
+            "final": {"nrmse_holdout": self._holdout_nrmse(self.final_prediction_),
                       "residual_rms_over_noise": self.residual_ratio_, "ljung_box_p": self.ljung_box_p_},
             "elapsed_s": self.elapsed_s_,
         }
-        if self.signals_.y_sim is not None:
-            out["sim_as_given"] = {"nrmse_holdout": nrmse(self.y_[ho], self.signals_.y_sim[ho]),
-                                   "nrmse_all": nrmse(self.y_, self.signals_.y_sim)}
+        if isinstance(self.nominal_, SimNominal):
+            out["nominal"]["surrogate_nrmse"] = self.nominal_.surrogate_error
+            out["nominal"]["surrogate"] = self.nominal_.surrogate.name
+            out["nominal"]["calibration"] = {"gain": self.nominal_.gain, "offset": self.nominal_.offset}
+        if self.sim_as_given_ is not None:
+            out["sim_as_given"] = {"nrmse_holdout": self.sim_as_given_}
         return out

@@ -26,6 +26,18 @@ from piezo_hysteresis.forward import output_from_operators
 from piezo_hysteresis.weights import superposition_partial_sums
 
 from ..fit import fit_mpi, fit_plain_play
+from ..recording import drive_start
+
+
+#: The shortest creep time constant of a diagnosis nominal [s]. Creep elements of a few
+#: samples act like an input lag, and would absorb the delays, low-passes and rate effects
+#: the diagnosis is to find (the paper's structure starts at T_s).
+MIN_CREEP_TIME_CONSTANT = 0.02
+
+
+def creep_first_decade(sample_time: float) -> int:
+    """Decades of T_s to skip so the shortest creep time constant is >= MIN_CREEP_TIME_CONSTANT."""
+    return max(0, int(np.ceil(np.log10(MIN_CREEP_TIME_CONSTANT / sample_time) - 1e-9)))
 
 
 def _theta(weights) -> np.ndarray:
@@ -45,12 +57,15 @@ class MPINominal:
     prediction: np.ndarray                    # (N,)
     name: str = "free-weight MPI identified on the recording"
     notes: str = ""
+    coupled: np.ndarray | None = None         # another axis' recorded output (cross-coupling), or None
     _theta0: np.ndarray = field(default=None, repr=False)
 
     @classmethod
     def fit(cls, x: np.ndarray, y: np.ndarray, train: slice, sample_time: float, progress=None,
             **structure_options) -> "MPINominal":
-        lead = int(train.start or 0)
+        # An idle lead-in before the drive starts only advances the operator state (experiment recording's rule).
+        lead = max(int(train.start or 0), min(drive_start(x), train.stop - 1000))
+        structure_options.setdefault("creep_first_decade", creep_first_decade(sample_time))
         f = fit_mpi(x, y, lead, train.stop, sample_time=sample_time, progress=progress, **structure_options)
         s = f.weights.structure
         return cls(f.weights, OperatorState.relaxed(s, float(x[0])), x, f.prediction,
@@ -89,9 +104,23 @@ class MPINominal:
         cols.append(np.ones(plays.shape[0]))        # an output offset (the sensor's)
         return np.column_stack(cols)
 
-    def surrogate_difference(self, drive: np.ndarray) -> np.ndarray:
-        """Change of the prediction when the drive is ``drive`` instead of the recorded one."""
-        return self.predict(drive) - self.prediction
+    def surrogate_difference(self, drive: np.ndarray, n: int | None = None) -> np.ndarray:
+        """Change of the prediction over the first n samples when the drive is ``drive``
+        (those n samples) instead of the recorded one; shape (n,)."""
+        n = self.x.shape[0] if n is None else n
+        return self.predict(drive[:n]) - self.prediction[:n]
+
+    def rate_dependent_difference(self, rate_gain: float, n: int | None = None) -> np.ndarray:
+        """Change of the prediction over the first n samples when the play thresholds widen
+        with the drive rate, r_i (1 + c |dx/dt|) (effects.RateDependentPlay)."""
+        from piezo_hysteresis.effects import RateDependentPlay
+        n = self.x.shape[0] if n is None else n
+        s = self.weights.structure
+        u = self.x[:n] - s.input_centre
+        plays = RateDependentPlay(s.play_thresholds, rate_gain, s.sample_time, self.start_state.play,
+                                  float(u[0]))(u)
+        _, creeps = self.operators(self.x[:n])
+        return output_from_operators(self.weights, plays, creeps) - self.prediction[:n]
 
 
 @dataclass
@@ -101,30 +130,130 @@ class SimNominal:
     y_sim: np.ndarray
     gain: float
     offset: float
-    surrogate: MPINominal
+    surrogate: object                        # MPINominal or StageNominal fitted to (x, y_sim)
     surrogate_error: float                   # NRMSE (about the mean) of the surrogate against y_sim
     prediction: np.ndarray
     name: str = "the simulation as given, calibrated (gain and offset on the training part)"
+    coupled: np.ndarray | None = None
 
     @classmethod
     def fit(cls, x: np.ndarray, y: np.ndarray, y_sim: np.ndarray, train: slice, sample_time: float,
             progress=None) -> "SimNominal":
         design = np.column_stack([y_sim[train], np.ones(train.stop - train.start)])
         gain, offset = np.linalg.lstsq(design, y[train], rcond=None)[0]
-        # The simulator is deterministic and known on the whole drive: its surrogate may use all of it.
-        surrogate = MPINominal.fit(x, y_sim, slice(0, x.shape[0]), sample_time, progress=progress)
-        err = nrmse_centred(y_sim, surrogate.prediction)
-        return cls(y_sim, float(gain), float(offset), surrogate, err, gain * y_sim + offset)
+        # The simulator is known on the whole drive: its surrogate may use all of it. The
+        # better of a free-weight MPI and the project's stage model (re-calibrated) carries the
+        # drive-side effects; its error against the simulation is reported.
+        whole = slice(0, x.shape[0])
+        options = [MPINominal.fit(x, y_sim, whole, sample_time, progress=progress)]
+        try:
+            options.append(StageNominal.fit(x, y_sim, whole, sample_time))
+        except (ValueError, RuntimeError):
+            pass
+        errors = [nrmse_centred(y_sim, o.prediction) for o in options]
+        best = int(np.argmin(errors))
+        return cls(y_sim, float(gain), float(offset), options[best], errors[best], gain * y_sim + offset)
 
     def jacobian(self, rows: slice | None = None) -> np.ndarray:
+        """Gain and offset, and the directions of the simulator's surrogate weights (scaled by
+        the gain): a simulation whose hysteresis parameters are a little off is re-calibrated,
+        not reported as missing physics."""
         ys = self.y_sim if rows is None else self.y_sim[rows]
-        return np.column_stack([ys, np.ones(ys.shape[0])])
+        return np.column_stack([ys, np.ones(ys.shape[0]), self.gain * self.surrogate.jacobian(rows)])
 
-    def surrogate_difference(self, drive: np.ndarray) -> np.ndarray:
+    @property
+    def x(self) -> np.ndarray:
+        return self.surrogate.x
+
+    def surrogate_difference(self, drive: np.ndarray, n: int | None = None) -> np.ndarray:
         """The simulator's change for a modified drive, through its surrogate (scaled by the gain)."""
-        return self.gain * self.surrogate.surrogate_difference(drive)
+        return self.gain * self.surrogate.surrogate_difference(drive, n)
+
+    def rate_dependent_difference(self, rate_gain: float, n: int | None = None) -> np.ndarray:
+        return self.gain * self.surrogate.rate_dependent_difference(rate_gain, n)
 
 
 def plain_play_baseline(x: np.ndarray, y: np.ndarray, train: slice) -> np.ndarray:
     """The unconstrained 11-weight play-operator least-squares fit, prediction of the whole recording."""
-    return fit_plain_play(x, y, int(train.start or 0), train.stop).prediction
+    lead = max(int(train.start or 0), min(drive_start(x), train.stop - 1000))
+    return fit_plain_play(x, y, lead, train.stop).prediction
+
+
+def stage_base_parameters(axis: str, x: np.ndarray, sample_time: float):
+    """The project's stage model of that axis at the recording's sample time and drive range.
+
+    The amplifier range stays the stage's unless the drive leaves it (a lab recording at
+    +-150 V): then it becomes +-max|x| with the play density's decay scaled alike. The
+    sensor noise and converter are switched off (a noise-free prediction)."""
+    import dataclasses
+    from piezo_hysteresis.stage import DEFAULT_AXES
+    base = DEFAULT_AXES.get(axis, DEFAULT_AXES["x"])
+    x_max = float(np.max(np.abs(x)))
+    lo, hi = base.input_min_v, base.input_max_v
+    decay = base.hysteresis_decay_v
+    if x_max > max(abs(lo), abs(hi)):
+        decay *= x_max / max(abs(lo), abs(hi))
+        lo, hi = -x_max, x_max
+    return dataclasses.replace(base, sample_time_s=sample_time, input_min_v=lo, input_max_v=hi,
+                               rest_input_v=float(np.clip(x[0], lo, hi)), hysteresis_decay_v=decay,
+                               sensor_noise=0.0, adc_bits=32)
+
+
+@dataclass
+class StageNominal:
+    """The project's stage physics with its MPI + creep parameters re-calibrated on the
+    training part (stroke, play weight and decay, asymmetry, stiffening, creep, offset)."""
+
+    model: object                             # model.StageModel
+    params: object                            # the fitted AxisParameters
+    free: list
+    prediction: np.ndarray
+    name: str = "the project's stage model re-calibrated on the recording"
+    coupled: np.ndarray | None = None
+
+    @classmethod
+    def fit(cls, x: np.ndarray, y: np.ndarray, train: slice, sample_time: float, axis: str = "x") -> "StageNominal":
+        from .model import StageModel, fit, nominal_free
+        base = stage_base_parameters(axis, x, sample_time)
+        model = StageModel(base, x)
+        n_train = train.stop
+        y_def = model.output(base, n_train)
+        k, c = np.linalg.lstsq(np.column_stack([y_def[train], np.ones(n_train - (train.start or 0))]), y[train],
+                               rcond=None)[0]
+        free = nominal_free(base, float(np.ptp(y)))
+        start = {f.field: getattr(base, f.field) for f in free}
+        start.update(stroke_um=base.stroke_um * (k if k > 0 else 1.0), sensor_offset=c)
+        fitted = fit(model, y, train, free, start, max_nfev=100)
+        return cls(model, fitted.params_, free, fitted.prediction_)
+
+    @property
+    def x(self) -> np.ndarray:
+        return self.model.x
+
+    def jacobian(self, rows: slice | None = None) -> np.ndarray:
+        import dataclasses
+        cols = []
+        for f in self.free:
+            v = getattr(self.params, f.field)
+            h = 1e-4 * f.scale
+            up = self.model.output(dataclasses.replace(self.params, **{f.field: v + h}), fast=False)
+            cols.append((up - self.prediction) / h)
+        cols.append(np.ones(self.prediction.shape[0]))
+        jac = np.column_stack(cols)
+        return jac if rows is None else jac[rows]
+
+    def surrogate_difference(self, drive: np.ndarray, n: int | None = None) -> np.ndarray:
+        from piezo_hysteresis.stage import noise_free_output
+        n = self.x.shape[0] if n is None else n
+        return noise_free_output(self.params, drive[:n]) - self.prediction[:n]
+
+    def rate_dependent_difference(self, rate_gain: float, n: int | None = None) -> np.ndarray:
+        import dataclasses
+        from piezo_hysteresis.stage import noise_free_output
+        n = self.x.shape[0] if n is None else n
+        return noise_free_output(dataclasses.replace(self.params, rate_gain_s_per_v=rate_gain),
+                                 self.x[:n]) - self.prediction[:n]
+
+    @property
+    def output_offset(self) -> float:
+        return float(self.params.sensor_offset)

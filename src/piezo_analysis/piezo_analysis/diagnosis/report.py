@@ -9,14 +9,8 @@ import pathlib
 import numpy as np
 import yaml
 
-from piezo_hysteresis.effects import EFFECT_KEYS, STAGE_FIELDS
-from piezo_hysteresis.stage import DEFAULT_AXES
-
+from .candidates import STAGE_FIELDS
 from .core import Diagnosis
-
-#: AxisParameters fields written to sim_params.yaml (the re-calibrated ones and the effects).
-SIM_FIELDS = ("sample_time_s", "input_min_v", "input_max_v", "stroke_um", "hysteresis_weight", "hysteresis_decay_v",
-              "asymmetry", "stiffening", "creep_weight", "sensor_offset", "sensor_noise")
 
 
 def _clean(obj):
@@ -42,19 +36,23 @@ def write_json(diag: Diagnosis, path: pathlib.Path, extra: dict | None = None) -
 
 
 def sim_params(diag: Diagnosis, axis: str) -> dict:
-    """``piezo_sim stage`` parameters with the accepted effects switched on and fitted."""
-    p = dataclasses.replace(diag.sim_parameters(), sensor_noise=float(diag.noise_rms_))
-    fields = {f: getattr(p, f) for f in SIM_FIELDS}
-    for name in (e["name"] for e in diag.effects_):
-        for key in EFFECT_KEYS[name]:
-            fields[STAGE_FIELDS[(name, key)]] = getattr(p, STAGE_FIELDS[(name, key)])
-        if name == "cross_coupling":
-            fields["coupling_axis"] = p.coupling_axis
-    defaults = DEFAULT_AXES[axis]
-    # ROS parameter types are strict: a float field must be written as a float.
-    typed = {k: (float(v) if isinstance(getattr(defaults, k), float) else v) for k, v in fields.items()}
-    axes = [axis] + ([p.coupling_axis] if "coupling_axis" in fields and p.coupling_axis != axis else [])
-    return {"stage": {"ros__parameters": {"axes": axes, axis: typed}}}
+    """``piezo_sim stage`` parameters: the accepted effects switched on with their fitted values.
+
+    The effects' parameters map onto the stage's fields one to one (delays and rates in
+    seconds and volts, outputs in the recording's unit); a saturation level becomes the
+    stage's symmetric limit about the output at the centre of the drive range.
+    """
+    fields = {"sensor_noise": float(diag.noise_rms_)}
+    for e in diag.effects_:
+        for key, value in e["params"].items():
+            field = STAGE_FIELDS.get((e["name"], key))
+            if field is None:
+                continue
+            fields[field] = float(value)
+        if e["name"] == "cross_coupling":
+            fields["coupling_axis"] = diag.signals_.coupling_axis
+    axes = [axis] + ([fields["coupling_axis"]] if fields.get("coupling_axis", axis) != axis else [])
+    return {"stage": {"ros__parameters": {"axes": axes, axis: fields}}}
 
 
 class _QuotedStrings(yaml.SafeDumper):
@@ -70,8 +68,8 @@ def dump_ros_yaml(data: dict) -> str:
 
 
 def write_sim_params(diag: Diagnosis, axis: str, path: pathlib.Path) -> None:
-    header = ("# piezo_sim stage parameters from `diagnose`: the nominal model re-calibrated on the recording\n"
-              "# and the accepted effects switched on. Use:\n"
+    header = ("# piezo_sim stage parameters from `diagnose`: the accepted effects switched on, with their fitted\n"
+              "# values, and the recording's noise floor. Use (on top of the stage's own parameters):\n"
               f"#   ros2 run piezo_sim stage --ros-args --params-file {path.name}\n")
     path.write_text(header + dump_ros_yaml(sim_params(diag, axis)))
 
@@ -80,36 +78,53 @@ def _fmt(v, digits=4):
     return "n/a" if v is None or (isinstance(v, float) and not math.isfinite(v)) else f"{v:.{digits}g}"
 
 
+def write_weights(diag: Diagnosis, path: pathlib.Path) -> pathlib.Path:
+    """The free-weight MPI identified on the recording, as a weights file (its structure
+    included) for the compensator's ``initial_weights``."""
+    from piezo_hysteresis.weights_file import save_weights
+    mpi = diag.mpi_nominal_
+    return save_weights(path, mpi.weights, {"source": f"diagnose: {mpi.name}",
+                                            "nrmse_holdout": float(diag.nominal_options_[diag.mpi_key_]["nrmse_holdout"])})
+
+
 def write_markdown(diag: Diagnosis, summary: dict, figures: dict, path: pathlib.Path, sources: dict) -> None:
     s = summary
     lines = [f"# Mismatch diagnosis: {s['verdict']}", ""]
     lines += [f"- real recording: `{sources['real']}`" + (f"; simulation: `{sources['sim']}`" if sources.get('sim')
-                                                       else "; no simulation given: the nominal model calibrated "
-                                                            "on the recording stands in for it"),
+                                                       else "; no simulation given"),
+              f"- nominal model: {s['nominal']['name']}"
+              + (f" (surrogate of the simulator: NRMSE {_fmt(s['nominal']['surrogate_nrmse'])} against it)"
+                 if 'surrogate_nrmse' in s['nominal'] else ""),
               f"- held-out part (no fit sees it): t = {s['holdout']['t_start']:.3f} .. {s['holdout']['t_end']:.3f} s; "
               f"noise floor {_fmt(s['noise_rms'])} (output units, rms)",
-              f"- held-out NRMSE: nominal model re-calibrated {_fmt(s['nominal']['nrmse_holdout'])}, "
-              f"with the accepted effects {_fmt(s['final']['nrmse_holdout'])}"
+              f"- held-out NRMSE (about the mean): nominal {_fmt(s['nominal']['nrmse_holdout'])}, plain play-operator "
+              f"fit {_fmt(s['baseline']['plain_play_nrmse_holdout'])}, final {_fmt(s['final']['nrmse_holdout'])}"
               + (f"; the simulation as given {_fmt(s['sim_as_given']['nrmse_holdout'])}" if 'sim_as_given' in s else ""),
               f"- remaining held-out residual: {_fmt(s['final']['residual_rms_over_noise'], 3)} x the noise floor "
               f"(Ljung-Box p = {_fmt(s['final']['ljung_box_p'], 2)})", ""]
+    if s.get("hysteresis_model"):
+        h = s["hysteresis_model"]
+        lines += ["## The hysteresis model", "", f"{h['explanation']}: held-out NRMSE {_fmt(h['nrmse_before'])} -> "
+                  f"{_fmt(h['nrmse_after'])} (p = {_fmt(h['p_value'], 2)}). The effects below are judged against "
+                  "that model. `weights.yaml` holds it.", ""]
     lines += ["## How to read this", "",
-              "The nominal stage model (MPI hysteresis + creep) is first re-calibrated on the training part, so "
-              "that parameters a few per cent off are not reported as missing physics. Each candidate effect is "
-              "then added to the stage simulation and fitted on the training part; it is accepted only if, on the "
-              "held-out part, the error falls significantly (p below the threshold, a test robust to "
-              "autocorrelation) and by at least 1 %, the training BIC agrees, and its parameters are not at a bound. "
-              "Accepted effects are listed strongest first.", ""]
+              "Each candidate effect is added to the nominal model and fitted on the training part, with the "
+              "nominal's own parameters re-fitted alongside; it is accepted only if, on the held-out part, the "
+              "error falls significantly against the sensor noise and by at least 1 %, the training BIC agrees, "
+              "and its parameters are not at a bound. Candidates the held-out data cannot tell from the winner are "
+              "listed as equivalent, with the drive that would separate them. Effects are reported only if the final "
+              "model also beats the plain play-operator fit.", ""]
     lines += ["## Accepted effects", ""]
     if s["effects"]:
-        lines += ["| effect | parameters (± 1 sd) | held-out NRMSE before | after | p-value |", "|---|---|---|---|---|"]
+        lines += ["| effect | parameters | held-out NRMSE before | after | p-value | equivalent |", "|---|---|---|---|---|---|"]
         for e in s["effects"]:
-            params = ", ".join(f"{k} = {_fmt(v)} ± {_fmt(e['params_std'].get(k), 2)}" for k, v in e["params"].items())
+            params = ", ".join(f"{k} = {_fmt(v) if not isinstance(v, str) else v}" for k, v in e["params"].items())
+            eq = "; ".join(f"{q['name']} ({', '.join(f'{k} = {_fmt(v)}' for k, v in q['params'].items() if not isinstance(v, str))}): "
+                           f"{q['separating_drive']}" for q in e["equivalent"]) or "-"
             lines.append(f"| {e['name']} | {params} | {_fmt(e['nrmse_before'])} | {_fmt(e['nrmse_after'])} | "
-                         f"{_fmt(e['p_value'], 2)} |")
+                         f"{_fmt(e['p_value'], 2)} | {eq} |")
     else:
-        lines.append("None: " + ("no significant mismatch." if s["verdict"] == "no significant mismatch"
-                                 else "the residual is structured, but no candidate explains it."))
+        lines.append("None.")
     lines += ["", "## Candidates", "", "| candidate | score (held-out NRMSE fall) | p-value | BIC change | decision |",
               "|---|---|---|---|---|"]
     for c in s["candidates"]:
@@ -119,16 +134,13 @@ def write_markdown(diag: Diagnosis, summary: dict, figures: dict, path: pathlib.
     for key, caption in figures.items():
         lines += [f"![{caption}]({key})", "", f"*{caption}*", ""]
     flagged = [g for g in s["segments"] if g["flagged"]]
-    lines += [f"{len(flagged)} of {len(s['segments'])} segments have a residual above 3 x the noise floor "
-              "(nominal model re-calibrated)."]
+    lines += [f"{len(flagged)} of {len(s['segments'])} segments have a residual above 3 x the noise floor."]
     by_phase = diag.localisation_["by_phase"]
     lines += ["", "| phase | residual rms | samples |", "|---|---|---|"]
     lines += [f"| {p} | {_fmt(v['residual_rms'])} | {v['samples']} |" for p, v in by_phase.items()]
-    lines += ["", "## Re-calibrated nominal parameters", "", "| parameter | value | ± 1 sd |", "|---|---|---|"]
-    lines += [f"| {k} | {_fmt(v, 6)} | {_fmt(s['nominal']['params_std'].get(k), 2)} |"
-              for k, v in s["nominal"]["params"].items()]
-    lines += ["", "`sim_params.yaml` holds these, with the accepted effects switched on, for "
-              "`ros2 run piezo_sim stage --ros-args --params-file sim_params.yaml`.", ""]
+    lines += ["", "`sim_params.yaml` switches the accepted effects on in the simulated stage "
+              "(`ros2 run piezo_sim stage --ros-args --params-file sim_params.yaml`); `weights.yaml` is the nominal "
+              "MPI for the compensator's `initial_weights`.", ""]
     path.write_text("\n".join(lines))
 
 
@@ -141,8 +153,8 @@ def write_figures(diag: Diagnosis, out: pathlib.Path) -> dict:
     sig = diag.signals_
     t, y = sig.t, sig.y
     ho = diag.holdout_
-    nominal = diag.nominal_.prediction_
-    final = diag.final_.prediction_
+    nominal = diag.nominal_refit_
+    final = diag.final_prediction_
     res0 = y - nominal
     figs = {}
 
@@ -153,10 +165,10 @@ def write_figures(diag: Diagnosis, out: pathlib.Path) -> dict:
     if sig.y_sim is not None:
         ax[1].plot(t, sig.y_sim, lw=0.7, label="simulation as given")
         ax[1].plot(t, y - sig.y_sim, lw=0.5, label="real - simulation")
-    ax[1].plot(t, nominal, lw=0.7, ls="--", label="nominal, re-calibrated")
+    ax[1].plot(t, nominal, lw=0.7, ls="--", label="nominal")
     ax[1].legend(loc="upper right", fontsize=8)
     ax[1].set_ylabel("output")
-    ax[2].plot(t, res0, lw=0.5, color="C3", label="real - nominal (re-calibrated)")
+    ax[2].plot(t, res0, lw=0.5, color="C3", label="real - nominal")
     thr = diag.localisation_["flag_threshold"]
     for g in diag.localisation_["segments"]:
         if g["flagged"]:
@@ -171,7 +183,7 @@ def write_figures(diag: Diagnosis, out: pathlib.Path) -> dict:
     fig.tight_layout()
     fig.savefig(out / "fig_strip.png", dpi=110)
     plt.close(fig)
-    figs["fig_strip.png"] = "Time strip: drive, outputs and the residual of the re-calibrated nominal model"
+    figs["fig_strip.png"] = "Time strip: drive, outputs and the residual of the nominal model"
 
     loc = diag.localisation_
     fig, ax = plt.subplots(2, 2, figsize=(11, 7))
@@ -180,7 +192,7 @@ def write_figures(diag: Diagnosis, out: pathlib.Path) -> dict:
     ax[0, 0].axhline(diag.noise_rms_, color="k", ls=":", label="noise floor")
     ax[0, 0].set_title("residual rms by phase")
     ax[0, 0].legend(fontsize=8)
-    for a, key, label in ((ax[0, 1], "by_amplitude", "|x| [V]"), (ax[1, 0], "by_rate", "|dx/dt| [V/s]")):
+    for a, key, label in ((ax[0, 1], "by_amplitude", "|x - median x| [V]"), (ax[1, 0], "by_rate", "|dx/dt| [V/s]")):
         edges = np.array(loc[key]["edges"])
         centres = 0.5 * (edges[:-1] + edges[1:]) if edges.size > 1 else edges
         a.plot(centres, loc[key]["residual_rms"], "o-")
@@ -199,7 +211,7 @@ def write_figures(diag: Diagnosis, out: pathlib.Path) -> dict:
     fig.tight_layout()
     fig.savefig(out / "fig_localise.png", dpi=110)
     plt.close(fig)
-    figs["fig_localise.png"] = "Residual of the re-calibrated nominal model by phase, amplitude, rate and frequency"
+    figs["fig_localise.png"] = "Residual of the nominal model by phase, amplitude, rate and frequency"
 
     names = sorted(diag.trials_, key=lambda n: -diag.trials_[n].score)
     fig, ax = plt.subplots(figsize=(9, 3.5))
@@ -213,12 +225,13 @@ def write_figures(diag: Diagnosis, out: pathlib.Path) -> dict:
     figs["fig_candidates.png"] = "Candidates: how much each lowers the held-out error when added"
 
     fig, ax = plt.subplots(2, 1, figsize=(11, 5.5), sharex=True)
-    ax[0].plot(t[ho], y[ho] - nominal[ho], lw=0.5, label="before (nominal, re-calibrated)")
+    ax[0].plot(t[ho], y[ho] - nominal[ho], lw=0.5, label="before (nominal)")
+    ax[0].plot(t[ho], y[ho] - diag.plain_prediction_[ho], lw=0.5, alpha=0.6, label="plain play-operator fit")
     ax[0].plot(t[ho], y[ho] - final[ho], lw=0.5, label="after (with accepted effects)")
     ax[0].set_ylabel("held-out residual")
     ax[0].legend(fontsize=8, loc="upper right")
     ax[1].plot(t[ho], y[ho], lw=0.7, color="k", label="real")
-    ax[1].plot(t[ho], final[ho], lw=0.7, ls="--", label="simulation with effects")
+    ax[1].plot(t[ho], final[ho], lw=0.7, ls="--", label="nominal with the accepted effects")
     ax[1].legend(fontsize=8, loc="upper right")
     ax[1].set_xlabel("t [s]")
     fig.tight_layout()

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from piezo_hysteresis.stage import AXES, DEFAULT_AXES
+from piezo_hysteresis.stage import AXES
 
 from ..recording import Recording, RecordingError, load_csv
 
@@ -26,7 +26,7 @@ class Signals:
     y: np.ndarray                       # (N,) measured output (recording's unit)
     sample_time: float                  # [s]
     y_sim: np.ndarray | None = None     # (N,) simulation of the same drive
-    coupled_um: np.ndarray | None = None  # (N,) displacement of coupling_axis [um]
+    y_other: np.ndarray | None = None   # (N,) another axis' recorded output (cross-coupling)
     coupling_axis: str = ""
     source: str = ""
 
@@ -96,11 +96,8 @@ def prepare(real: Recording, sim: Recording | None = None, axis: str = "x") -> S
     coupled, coupling_axis = None, ""
     others = sorted({k[2:] for k in real.extra if k.startswith("y_")} - {axis})
     if others:
+        # Another axis' recorded output: cross-coupling is fitted as a gain on it (output unit
+        # per output unit of that axis; for two sensors of the same gain, displacement per displacement).
         coupling_axis = others[0]
-        if coupling_axis in AXES:
-            y_o = real.extra[f"y_{coupling_axis}"]
-            rest = y_o[:max(1, n // 100)].mean()
-            coupled = (y_o - rest) / DEFAULT_AXES[coupling_axis].sensor_gain_per_um
-        else:
-            coupling_axis = ""
+        coupled = real.extra[f"y_{coupling_axis}"]
     return Signals(real.t - real.t[0], real.x, real.y, ts, y_sim, coupled, coupling_axis, real.source)

@@ -4,35 +4,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-import statsmodels.api as sm
 from scipy import stats
 from statsmodels.stats.diagnostic import acorr_ljungbox
-
-
-def hac_lags(n: int, sample_time: float, memory_s: float = 0.01) -> int:
-    """Newey-West lags: 10 ms, the memory of sensor noise and quantisation.
-
-    Under the null hypothesis (the candidate is not there) the nominal model's held-out
-    residual is sensor noise, and the loss differential is then correlated over the noise'
-    memory only. Structured residuals (the alternative) are what the test should reject;
-    lags spanning whole moves would make it blind to them.
-    """
-    return int(min(max(5, round(memory_s / sample_time)), max(5, n // 20)))
-
-
-def improvement_p_value_hac(y: np.ndarray, before: np.ndarray, after: np.ndarray, sample_time: float) -> float:
-    """One-sided p-value of "after is closer to y than before" (a Diebold-Mariano test).
-
-    The loss differential ``d = (y - before)^2 - (y - after)^2`` is regressed on a
-    constant with a Newey-West (HAC) standard error (statsmodels); p = P(t > t_observed)
-    under no improvement.
-    """
-    d = (y - before) ** 2 - (y - after) ** 2
-    if not np.any(d):
-        return 1.0
-    res = sm.OLS(d, np.ones_like(d)).fit(cov_type="HAC", cov_kwds={"maxlags": hac_lags(d.size, sample_time)})
-    t = float(res.tvalues[0])
-    return float(stats.norm.sf(t)) if math.isfinite(t) else 1.0
 
 
 def ljung_box_p(residual: np.ndarray, lags: int = 20, decimate: int = 1) -> float:
@@ -73,3 +46,20 @@ def improvement_p_value(y: np.ndarray, before: np.ndarray, after: np.ndarray, no
     gain = float(np.sum((y - before) ** 2 - (y - after) ** 2))
     z = (gain + ss) / (2.0 * noise_rms * math.sqrt(ss))
     return float(stats.norm.sf(z))
+
+
+def improvement_p_value_blocks(y: np.ndarray, before: np.ndarray, after: np.ndarray, blocks: int = 10) -> float:
+    """One-sided p-value of "after is closer to y than before", consistent over the held-out part.
+
+    The held-out loss differential ``(y - before)^2 - (y - after)^2`` is summed over
+    ``blocks`` contiguous blocks and a one-sided t-test asks whether its block mean is > 0.
+    Blocks of a second or more are close to independent even when the residual is structured
+    (an imperfect nominal model), so a candidate that only bends towards that structure --
+    better in some blocks, worse in others -- does not pass, while a real effect improves
+    nearly every block that excites it.
+    """
+    d = (y - before) ** 2 - (y - after) ** 2
+    parts = np.array([p.sum() for p in np.array_split(d, blocks)])
+    if not np.any(parts) or np.all(parts == parts[0]):
+        return 1.0 if parts[0] <= 0 else 0.0
+    return float(stats.ttest_1samp(parts, 0.0, alternative="greater").pvalue)

@@ -1,0 +1,213 @@
+"""Prove the diagnosis on a real recording: effects concealed in it, found blind.
+
+    blind-real --recording REAL.csv --out DIR [--cases 16] [--seed 0] [--jobs 2]
+
+The untouched recording is diagnosed first: what it reports (its own lag, say) is its
+baseline. Then each case conceals one effect in a copy of it, at 0.5-10 times the
+recording's noise floor, and the diagnosis sees only that copy (``--real`` alone):
+
+- ``time_delay``: the output delayed by k samples (y(t - k T_s));
+- ``amplifier_bandwidth``: a first-order low-pass between the recorded drive and the actuator,
+  written into the drive as its exact inverse (the recorded x becomes LP^-1[x], so LP[x]
+  is what the actuator saw: the recording's own drive);
+- ``output_drift``: y + d t;
+- ``saturation``: y clipped at a level below its largest value;
+- ``actuator_dynamics``: y through a second-order resonance (unity gain, rest at y(0)).
+
+Rate-dependent hysteresis is not concealed: it cannot be written into a recording without
+a model of the actuator, which would make the study a simulation again.
+
+Scoring: the injected effect must be named, with its key parameter within 20 % (a delay
+within one sample) of the injected value -- for an effect the untouched recording already
+shows (its own lag), of the injected value on top of it. An effect named on a copy that is
+not injected and not in the baseline is a false alarm.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import pathlib
+import sys
+from concurrent.futures import ProcessPoolExecutor
+
+import numpy as np
+from scipy import signal
+
+from piezo_hysteresis import effects
+
+from ..recording import load_csv
+from .statistics import noise_floor
+
+EFFECTS = ("time_delay", "amplifier_bandwidth", "output_drift", "saturation", "actuator_dynamics")
+RATIO_RANGE = (0.5, 10.0)
+KEY = {"time_delay": "delay_s", "amplifier_bandwidth": "cutoff_hz", "output_drift": "drift_per_s",
+       "saturation": "level", "actuator_dynamics": "resonance_hz"}
+
+
+def drive_frequency(x: np.ndarray, sample_time: float) -> float:
+    """The drive's dominant frequency (Welch peak) [Hz]."""
+    f, p = signal.welch(x - x.mean(), fs=1.0 / sample_time, nperseg=min(x.size, 2 ** 15))
+    return float(f[1 + int(np.argmax(p[1:]))])
+
+
+def conceal(name: str, t, x, y, strength: float, sample_time: float, f_drive: float):
+    """(x', y', parameters) with the effect of the given strength (its own scale, 0..1)."""
+    if name == "time_delay":
+        k = max(1, int(round(strength)))
+        return x, np.concatenate([np.full(k, y[0]), y[:-k]]), {"delay_s": k * sample_time}
+    if name == "amplifier_bandwidth":
+        fc = strength * f_drive
+        a = math.exp(-2 * math.pi * fc * sample_time)
+        # LP: v(k) = a v(k-1) + (1 - a) u(k)  ->  u(k) = (v(k) - a v(k-1)) / (1 - a), from rest at x(0)
+        v_prev = np.concatenate([[x[0]], x[:-1]])
+        return (x - a * v_prev) / (1 - a), y, {"cutoff_hz": fc}
+    if name == "output_drift":
+        return x, y + strength * t, {"drift_per_s": strength}
+    if name == "saturation":
+        level = float(np.max(y) - strength)
+        return x, np.minimum(y, level), {"level": level}
+    if name == "actuator_dynamics":
+        fr, zeta = strength, 0.3
+        dyn = effects.SecondOrderDynamics(fr, zeta, sample_time)
+        return x, dyn(y - y[0]) + y[0], {"resonance_hz": fr, "damping_ratio": zeta}
+    raise ValueError(name)
+
+
+def _strength_for_ratio(name, target_rms, t, x, y, ts, f_drive):
+    """The strength whose change of y (or, for the drive, its effect) has rms ``target_rms``."""
+    def size(s):
+        x2, y2, _ = conceal(name, t, x, y, s, ts, f_drive)
+        if name == "amplifier_bandwidth":
+            # The actuator's output is unchanged; the mismatch is what the recorded drive
+            # would have given without the low-pass: the effect's size is the drive change
+            # through the recording's own gain.
+            gain = float(np.ptp(y) / np.ptp(x))
+            return float(np.sqrt(np.mean((x2 - x) ** 2))) * gain
+        return float(np.sqrt(np.mean((y2 - y) ** 2)))
+    if name == "time_delay":
+        for k in range(1, 400):
+            if size(k) >= target_rms:
+                return float(k)
+        return 400.0
+    # Monotone in the strength: bisection on a log scale.
+    lo, hi = {"amplifier_bandwidth": (200.0, 1.5), "output_drift": (1e-9 * np.ptp(y), 0.5 * np.ptp(y) / t[-1]),
+              "saturation": (1e-9 * np.ptp(y), 0.3 * np.ptp(y)), "actuator_dynamics": (50 * f_drive, 1.5 * f_drive)}[name]
+    for _ in range(40):
+        mid = math.sqrt(lo * hi)
+        if size(mid) < target_rms:
+            lo = mid
+        else:
+            hi = mid
+    return math.sqrt(lo * hi)
+
+
+def make_cases(path: pathlib.Path, n_cases: int, seed: int) -> list[dict]:
+    rec = load_csv(path)
+    t, x, y, ts = rec.t - rec.t[0], rec.x, rec.y, rec.sample_time
+    noise = noise_floor(y)
+    f_drive = drive_frequency(x, ts)
+    rng = np.random.default_rng(seed)
+    cases = [{"index": 0, "effect": None, "x": x, "y": y, "t": t, "params": {}, "ratio": 0.0}]
+    for i in range(1, n_cases):
+        name = EFFECTS[(i - 1) % len(EFFECTS)]
+        ratio = float(math.exp(rng.uniform(math.log(RATIO_RANGE[0]), math.log(RATIO_RANGE[1]))))
+        strength = _strength_for_ratio(name, ratio * noise, t, x, y, ts, f_drive)
+        x2, y2, params = conceal(name, t, x, y, strength, ts, f_drive)
+        cases.append({"index": i, "effect": name, "x": x2, "y": y2, "t": t, "params": params, "ratio": ratio})
+    return cases
+
+
+def run_case(args) -> dict:
+    case, out = args
+    from .cli import diagnose
+    d = out / f"case_{case['index']:03d}"
+    d.mkdir(parents=True, exist_ok=True)
+    csv = d / "real.csv"
+    np.savetxt(csv, np.column_stack([case["t"], case["x"], case["y"]]), delimiter=",", header="t,x,y", comments="",
+               fmt="%.10g")
+    report = diagnose(csv, d / "report", figures=False, quiet=True, jobs=1)
+    return {"index": case["index"], "effect": case["effect"], "params": case["params"], "ratio": case["ratio"],
+            "sample_time": float(case["t"][1] - case["t"][0]), "y_max": float(np.max(case["y"])),
+            "named": [e["name"] for e in report["effects"]], "found": {e["name"]: e["params"] for e in report["effects"]},
+            "verdict": report["verdict"], "elapsed_s": report["elapsed_s"],
+            "nrmse_final": report["final"]["nrmse_holdout"], "nrmse_plain": report["baseline"]["plain_play_nrmse_holdout"]}
+
+
+def score(results: list[dict]) -> dict:
+    """Each concealed case against the untouched recording's baseline."""
+    base = next(r for r in results if r["effect"] is None)
+    own = base["found"]
+    rows = []
+    for r in results:
+        if r["effect"] is None:
+            continue
+        name, key = r["effect"], KEY[r["effect"]]
+        named = name in r["named"]
+        ok, err = False, None
+        if named:
+            found, truth = r["found"][name][key], r["params"][key]
+            if name == "time_delay":
+                found -= own.get(name, {}).get(key, 0.0)            # on top of the recording's own lag
+                err = abs(found - truth) / r["sample_time"]          # in samples
+                ok = err <= 1.0
+            elif name == "saturation":                               # the clipped depth below the maximum
+                err = abs((r["y_max"] - found) - (r["y_max"] - truth)) / (r["y_max"] - truth)
+                ok = err <= 0.2
+            else:
+                err = abs(found - truth) / abs(truth)
+                ok = err <= 0.2
+        extra = [n for n in r["named"] if n != name and n not in own]
+        rows.append({**r, "named_right": named, "false_alarm": bool(extra), "extra": extra,
+                     "param_error": err, "param_ok": ok})
+    judged = [c for c in rows if c["ratio"] >= 3.0]
+    return {"baseline": {"named": base["named"], "found": own, "verdict": base["verdict"]},
+            "names_right": sum(c["named_right"] for c in rows), "cases": len(rows),
+            "names_right_ge_3": sum(c["named_right"] for c in judged), "judged_ge_3": len(judged),
+            "params_right": sum(c["param_ok"] for c in rows if c["named_right"]),
+            "false_alarms": sum(c["false_alarm"] for c in rows),
+            "rows": rows}
+
+
+def markdown(summary: dict) -> str:
+    lines = [f"Untouched recording: {summary['baseline']['verdict']}", "",
+             "| case | concealed | size (x noise) | named | key parameter: injected -> found (error) | other effects |",
+             "|---|---|---|---|---|---|"]
+    for c in summary["rows"]:
+        key = KEY[c["effect"]]
+        if c["named_right"]:
+            found = c["found"][c["effect"]][key]
+            unit = " samples" if c["effect"] == "time_delay" else ""
+            err = f"{c['param_error']:.2f}{unit}" if c["effect"] == "time_delay" else f"{100 * c['param_error']:.1f} %"
+            param = f"{c['params'][key]:.4g} -> {found:.4g} ({err}{'' if c['param_ok'] else ' ✗'})"
+        else:
+            param = "-"
+        lines.append(f"| {c['index']} | {c['effect']} | {c['ratio']:.1f} | {', '.join(c['named']) or 'none'} | "
+                     f"{param} | {', '.join(c['extra']) or '-'} |")
+    lines += ["", f"Names right: {summary['names_right']}/{summary['cases']} (size >= 3 x noise: "
+              f"{summary['names_right_ge_3']}/{summary['judged_ge_3']}); key parameter within 20 % (delay: 1 sample) "
+              f"for {summary['params_right']} of those named; false alarms {summary['false_alarms']}/{summary['cases']}."]
+    return "\n".join(lines) + "\n"
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(prog="blind-real", description=__doc__.splitlines()[0])
+    ap.add_argument("--recording", type=pathlib.Path, required=True)
+    ap.add_argument("--cases", type=int, default=16, help="cases including the untouched recording")
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--jobs", type=int, default=2)
+    ap.add_argument("--out", type=pathlib.Path, required=True)
+    args = ap.parse_args(argv)
+    cases = make_cases(args.recording, args.cases, args.seed)
+    args.out.mkdir(parents=True, exist_ok=True)
+    with ProcessPoolExecutor(max_workers=args.jobs) as pool:
+        results = list(pool.map(run_case, [(c, args.out) for c in cases]))
+    summary = score(results)
+    (args.out / "results.json").write_text(json.dumps(summary, indent=2, default=float) + "\n")
+    (args.out / "summary.md").write_text(markdown(summary))
+    print(markdown(summary))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
