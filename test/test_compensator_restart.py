@@ -22,7 +22,8 @@ from piezo_hysteresis.metrics import nrmse
 
 DURATION = SETTINGS["duration"]
 N_K = SETTINGS["database_size"]
-KILL_AFTER = "weights of database 8 (window 7) accepted"
+# Database 8's weights arrived, whether taken or held back by the identifier's validation gate.
+KILL_AFTER = r"weights of database 8 (\(window|held back)"
 DOWN_S = 3.0                          # wall seconds: about 6 s of samples at rate factor 2
 SLEW_STEP = 1.0                       # compensator.yaml: 1000 V/s at T_s = 1 ms
 SETTLE = 10                           # samples after the outage left out of the tracking figure
@@ -75,7 +76,8 @@ def test_databases_keep_their_numbers_and_weights_resume(restarted_run):
     weights = [w.database_index for w in bag.weights]
     assert max(weights) == n_db - 1, weights                               # the identifier took them
     restarted_log = logs["compensator"].split("restarted by run_loop", 1)[1]
-    assert "accepted" in restarted_log and "rejected" not in restarted_log
+    # It took (or the gate held back) new weights, and rejected none.
+    assert re.search(r"accepted|held back", restarted_log) and "rejected" not in restarted_log
 
 
 def test_tracking_stays_compensated_through_the_restart(restarted_run):

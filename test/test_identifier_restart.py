@@ -14,7 +14,8 @@ from piezo_analysis.tracking_report import report_from_bag
 
 DURATION = SETTINGS["duration"]
 N_K = SETTINGS["database_size"]
-KILL_AFTER = "database 8: weights published"
+# Database 8 decided: weights published, or the candidate held back by the validation gate.
+KILL_AFTER = r"database 8: (weights published|candidate held back)"
 DOWN_S = 3.0                          # wall seconds: about 6 databases at rate factor 2
 
 

@@ -10,6 +10,7 @@ from __future__ import annotations
 import argparse
 import os
 import pathlib
+import re
 import signal
 import subprocess
 import sys
@@ -35,8 +36,9 @@ def command_line(process) -> list[str]:
 
 @dataclass
 class Restart:
-    """A fault to inject: kill process ``name`` with ``sig`` once its log contains ``kill_after``,
-    start it again ``down_s`` wall seconds later. For tests of a node restarted mid-run."""
+    """A fault to inject: kill process ``name`` with ``sig`` once its log matches the regular
+    expression ``kill_after``, start it again ``down_s`` wall seconds later. For tests of a
+    node restarted mid-run."""
 
     name: str
     kill_after: str
@@ -73,7 +75,7 @@ def run(cfg: LoopConfig, log_dir: pathlib.Path, timeout: float | None = None, qu
                 break
             if restart is not None:
                 elapsed = time.monotonic() - started
-                if restart.state == "waiting" and restart.kill_after in (log_dir / f"{restart.name}.log").read_text():
+                if restart.state == "waiting" and re.search(restart.kill_after, (log_dir / f"{restart.name}.log").read_text()):
                     procs[restart.name].send_signal(restart.sig)
                     procs[restart.name].wait()
                     restart.state, restart.killed_at = "down", elapsed
