@@ -1,4 +1,5 @@
 """The diagnose command: bad input, what it writes, and its statistics (ROS-free)."""
+import dataclasses
 import json
 import pathlib
 
@@ -183,3 +184,26 @@ def test_sim_params_quote_axis_names_for_ros():
     text = dump_ros_yaml({"stage": {"ros__parameters": {"axes": ["x", "y"], "x": {"coupling_axis": "y", "a": 1.0}}}})
     assert '"y"' in text and "- y\n" not in text
     assert yaml.safe_load(text)["stage"]["ros__parameters"]["axes"] == ["x", "y"]
+
+
+# ------------------------------------------------------------ a perfect simulation is silent
+@pytest.mark.parametrize("seed", [11])
+def test_a_perfect_simulation_is_told_nothing_is_missing(tmp_path, seed):
+    """sim = the very stage of the recording without its sensor noise: no effect is named and
+    the loop shape is not called a mismatch (issue 13: no false alarm on a perfect sim)."""
+    from piezo_analysis.diagnosis.blind import SAMPLE_TIME, drive
+    from piezo_analysis.diagnosis.cli import diagnose
+    from piezo_hysteresis.stage import DEFAULT_AXES, noise_free_output
+
+    rng = np.random.default_rng(seed)
+    n = 20_000
+    params = dataclasses.replace(DEFAULT_AXES["x"], sensor_noise=4e-3, seed=seed)
+    x = drive(rng, n)
+    t = np.arange(n) * SAMPLE_TIME
+    plant = AxisPlant(params)
+    real = write_csv(tmp_path / "real.csv", t, x, plant.sensor(plant.displacement_um(x)))
+    sim = write_csv(tmp_path / "sim.csv", t, x, noise_free_output(params, x))
+    report = diagnose(real, tmp_path / "report", sim=sim, figures=False, quiet=True, jobs=1)
+    print(report["verdict"], [(e["name"], e["nrmse_after"]) for e in report["effects"]])
+    assert report["effects"] == [] and report["hysteresis_model"] in (None, {}), report["verdict"]
+    assert report["verdict"] == "no significant mismatch"
