@@ -15,7 +15,27 @@ def test_demo_runs_and_compensation_wins(tmp_path):
 
 def test_ros2_run_reports_unknown_executables():
     out = subprocess.run(["ros2", "run", "piezo_analysis", "no_such_tool"], capture_output=True, text=True)
-    assert out.returncode != 0 and "No executable 'no_such_tool'" in out.stderr
+    assert out.returncode != 0 and "No executable found" in out.stderr
+
+
+def test_ros2_run_prints_the_exit_message_of_a_failing_node(tmp_path):
+    """As ros2run: the node runs as a child, its exit code comes back, with the message."""
+    (tmp_path / "bag").mkdir()
+    out = subprocess.run(["ros2", "run", "piezo_analysis", "run_loop", "--out", str(tmp_path)],
+                         capture_output=True, text=True, timeout=60)
+    assert out.returncode == 2 and "[ros2run]: Process exited with failure 2" in out.stdout, out
+
+
+def test_ros2_run_prefix_and_pkg_commands():
+    out = subprocess.run(["ros2", "run", "--prefix", "env PIEZO_PREFIX_CHECK=1", "piezo_analysis", "run_loop",
+                          "--help"], capture_output=True, text=True, timeout=60)
+    assert out.returncode == 0 and "--rate-factor" in out.stdout, out.stderr
+    prefix = subprocess.run(["ros2", "pkg", "prefix", "piezo_analysis"], capture_output=True, text=True).stdout.strip()
+    full = subprocess.run(["ros2", "pkg", "executables", "--full-path", "piezo_analysis"],
+                          capture_output=True, text=True).stdout.split()
+    assert f"{prefix}/lib/piezo_analysis/recorder" in full
+    short = subprocess.run(["ros2", "pkg", "executables", "piezo_sim"], capture_output=True, text=True).stdout
+    assert "piezo_sim stage" in short
 
 
 def test_loop_tools_refuse_an_existing_bag_with_exit_code_2(tmp_path):

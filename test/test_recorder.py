@@ -12,6 +12,7 @@ os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 import rclpy  # noqa: E402
 import rclpy.qos  # noqa: E402
 
+from piezo_analysis import node_process  # noqa: E402
 from piezo_analysis.bagfile import read_loop_bag  # noqa: E402
 from piezo_hysteresis import qos  # noqa: E402
 from piezo_hysteresis.messages import chunk_to_msg  # noqa: E402
@@ -31,9 +32,9 @@ def ros():
                                                 (signal.SIGTERM, ":volatile")])
 def test_every_message_published_before_the_signal_is_in_the_bag(tmp_path, signum, durability):
     bag = tmp_path / "bag"
-    recorder = subprocess.Popen(
-        ["ros2", "run", "piezo_analysis", "recorder", "--ros-args", "-p", f"output:={bag}",
-         "-p", f"topics:=['rec_test/desired:piezo_msgs/msg/SampleChunk{durability}']"],
+    recorder = node_process.start(
+        "piezo_analysis", "recorder", ["--ros-args", "-p", f"output:={bag}",
+                                       "-p", f"topics:=['rec_test/desired:piezo_msgs/msg/SampleChunk{durability}']"],
         stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     node = rclpy.create_node("recorder_test_publisher")
     # The loop's own QoS (transient_local), or a plain volatile publisher recorded as such.
@@ -43,17 +44,17 @@ def test_every_message_published_before_the_signal_is_in_the_bag(tmp_path, signu
         deadline = time.monotonic() + 30
         while pub.get_subscription_count() < 1:
             if time.monotonic() > deadline:
-                recorder.kill()
+                node_process.signal_group(recorder, signal.SIGKILL)
                 pytest.fail("recorder never subscribed:\n" + recorder.communicate()[0])
             time.sleep(0.05)
         for i in range(N_MESSAGES):
             pub.publish(chunk_to_msg(SampleChunk(), "x", 10 * i, [float(i)] * 10, 1e-3))
-        recorder.send_signal(signum)          # right after the last publish: nothing waited for
+        node_process.signal_group(recorder, signum)    # right after the last publish: nothing waited for
         out, _ = recorder.communicate(timeout=30)
     finally:
         node.destroy_node()
         if recorder.poll() is None:
-            recorder.kill()
+            node_process.signal_group(recorder, signal.SIGKILL)
     assert recorder.returncode == 0, out
     loop = read_loop_bag(bag, "x")
     assert loop.counts["/rec_test/desired"] == N_MESSAGES, out
@@ -73,9 +74,9 @@ def test_refuses_to_overwrite_and_needs_an_output(tmp_path):
 def test_after_sigkill_the_closed_parts_of_a_split_recording_are_readable(tmp_path):
     """SIGKILL cannot be caught: with split_seconds the parts closed before it are complete bags."""
     bag = tmp_path / "bag"
-    recorder = subprocess.Popen(
-        ["ros2", "run", "piezo_analysis", "recorder", "--ros-args", "-p", f"output:={bag}", "-p", "split_seconds:=1.0",
-         "-p", "topics:=['rec_kill/desired:piezo_msgs/msg/SampleChunk']"],
+    recorder = node_process.start(
+        "piezo_analysis", "recorder", ["--ros-args", "-p", f"output:={bag}", "-p", "split_seconds:=1.0",
+                                       "-p", "topics:=['rec_kill/desired:piezo_msgs/msg/SampleChunk']"],
         stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     node = rclpy.create_node("recorder_kill_publisher")
     pub = node.create_publisher(SampleChunk, "rec_kill/desired", qos.stream())
@@ -92,12 +93,12 @@ def test_after_sigkill_the_closed_parts_of_a_split_recording_are_readable(tmp_pa
             published.append(i)
             i += 1
             time.sleep(0.01)
-        recorder.kill()
+        node_process.signal_group(recorder, signal.SIGKILL)
         recorder.communicate(timeout=30)
     finally:
         node.destroy_node()
         if recorder.poll() is None:
-            recorder.kill()
+            node_process.signal_group(recorder, signal.SIGKILL)
     parts = sorted(bag.glob("part_*"))
     closed = [p for p in parts if (p / "metadata.yaml").is_file()]
     assert len(closed) >= 2 and len(parts) == len(closed) + 1, parts    # the open part is the loss

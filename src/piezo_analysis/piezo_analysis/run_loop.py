@@ -1,8 +1,9 @@
 """`ros2 run piezo_analysis run_loop`: the whole tracking loop as separate processes, recorded to a bag.
 
-Starts the stage, identifier, compensator, recorder and planner (`ros2 run` each, with its
-shipped YAML), waits until the planner's last sample has come back from the stage and the
-recorder has closed the bag, then stops the other nodes with SIGINT. The same processes
+Starts the stage, identifier, compensator, recorder and planner (each by its executable, as
+launch does, in its own process group, with its shipped YAML), waits until the planner's
+last sample has come back from the stage and the recorder has closed the bag, then stops
+the other nodes with SIGINT to their process groups. The same processes
 and parameters as `launch/loop.launch.py` for users with a full ROS 2 install.
 """
 from __future__ import annotations
@@ -17,6 +18,7 @@ import sys
 import time
 from dataclasses import dataclass
 
+from . import node_process
 from .loop_processes import LoopConfig, handover_path, loop_processes, ros_value
 
 
@@ -25,8 +27,9 @@ def _share(package: str) -> pathlib.Path:
     return pathlib.Path(get_package_share_directory(package))
 
 
-def command_line(process) -> list[str]:
-    cmd = ["ros2", "run", process.package, process.executable, "--ros-args"]
+def node_arguments(process) -> list[str]:
+    """The node's ``--ros-args``: its shipped YAML files, then the run's parameters."""
+    cmd = ["--ros-args"]
     for package, name in process.params_files:
         cmd += ["--params-file", str(_share(package) / "config" / name)]
     for key, value in process.parameters.items():
@@ -61,11 +64,17 @@ def run(cfg: LoopConfig, log_dir: pathlib.Path, timeout: float | None = None, qu
     procs = {}
     logs = {}
     budget = timeout if timeout is not None else cfg.duration / cfg.rate_factor * 1.5 + 60.0
-    commands = {process.name: command_line(process) for process in loop_processes(cfg)}
+    processes = {process.name: process for process in loop_processes(cfg)}
+
+    def start(name):
+        process = processes[name]
+        return node_process.start(process.package, process.executable, node_arguments(process),
+                                  stdout=logs[name], stderr=subprocess.STDOUT, env=env)
+
     try:
-        for name, cmd in commands.items():
+        for name in processes:
             logs[name] = open(log_dir / f"{name}.log", "w")
-            procs[name] = subprocess.Popen(cmd, stdout=logs[name], stderr=subprocess.STDOUT, env=env)
+            procs[name] = start(name)
         if not quiet:
             print(f"started {', '.join(procs)}; logs in {log_dir}", flush=True)
         started = time.monotonic()
@@ -76,14 +85,13 @@ def run(cfg: LoopConfig, log_dir: pathlib.Path, timeout: float | None = None, qu
             if restart is not None:
                 elapsed = time.monotonic() - started
                 if restart.state == "waiting" and re.search(restart.kill_after, (log_dir / f"{restart.name}.log").read_text()):
-                    procs[restart.name].send_signal(restart.sig)
+                    node_process.signal_group(procs[restart.name], restart.sig)
                     procs[restart.name].wait()
                     restart.state, restart.killed_at = "down", elapsed
                 elif restart.state == "down" and elapsed >= restart.killed_at + restart.down_s:
                     logs[restart.name].write(f"\n--- restarted by run_loop at {elapsed:.1f} s ---\n")
                     logs[restart.name].flush()
-                    procs[restart.name] = subprocess.Popen(commands[restart.name], stdout=logs[restart.name],
-                                                           stderr=subprocess.STDOUT, env=env)
+                    procs[restart.name] = start(restart.name)
                     restart.state = "restarted"
             # Only the planner may finish on its own (after its last sample), and a process
             # the injected fault has taken down.
@@ -99,15 +107,13 @@ def run(cfg: LoopConfig, log_dir: pathlib.Path, timeout: float | None = None, qu
             return 1
         return procs["recorder"].returncode
     finally:
-        for name, p in procs.items():
+        # SIGINT to every group at once (they shut down in parallel), SIGKILL after 10 s;
+        # SIGKILL to a group whose leader has exited takes down whatever it left behind.
+        for p in procs.values():
             if p.poll() is None:
-                p.send_signal(signal.SIGINT)
-        for name, p in procs.items():
-            try:
-                p.wait(timeout=10)
-            except subprocess.TimeoutExpired:
-                p.kill()
-                p.wait()
+                node_process.signal_group(p, signal.SIGINT)
+        for p in procs.values():
+            node_process.stop(p, timeout=10.0)
         for fh in logs.values():
             fh.close()
 
