@@ -1,9 +1,12 @@
-"""Full-ROS users: `ros2 launch piezo_analysis loop.launch.py bag:=/tmp/run1/bag [set:=b axis:=x ...]`.
+"""Full-ROS users: `ros2 launch piezo_analysis loop.launch.py [bag:=/tmp/run1/bag] [set:=b axis:=x ...]`.
 
 Starts the same processes with the same parameter files and overrides as
-`ros2 run piezo_analysis run_loop` (both read piezo_analysis.loop_processes).
+`ros2 run piezo_analysis run_loop` (both read piezo_analysis.loop_processes). Without
+``bag:=`` the run gets its own folder in the working directory, as ``ros2 bag record``
+does: ``piezo_run_<date>-<time>/bag`` (the compensator's handover record lands beside it).
 """
 import os
+import time
 from typing import List
 
 from ament_index_python.packages import get_package_share_directory
@@ -32,6 +35,8 @@ def _typed(value):
 
 def _nodes(context):
     value = {k: LaunchConfiguration(k).perform(context) for k in ARGUMENTS}
+    if not value["bag"]:
+        value["bag"] = os.path.abspath(os.path.join(f"piezo_run_{time.strftime('%Y%m%d-%H%M%S')}", "bag"))
     cfg = LoopConfig(bag=value["bag"], axis=value["axis"], trajectory_set=value["set"].lower(),
                      duration=float(value["duration"]), database_size=int(value["database_size"]),
                      window_size=int(value["window_size"]), rate_factor=float(value["rate_factor"]),

@@ -44,6 +44,9 @@ def loop_processes(cfg: LoopConfig) -> list[Process]:
     """Stage, identifier, compensator, recorder and planner, in start order."""
     if cfg.stage not in STAGES:
         raise ValueError(f"stage {cfg.stage!r}: choose one of {', '.join(STAGES)}")
+    if not cfg.bag:
+        # The handover record goes beside the bag: without one it would land in the working directory.
+        raise ValueError("no bag path: the recorder needs one, and the handover record goes beside it")
     a = cfg.axis
     # The stage variant's file comes after each node's own YAML, so it overrides it.
     variant = (("piezo_analysis", "unipolar.yaml"),) if cfg.stage == "unipolar" else ()
@@ -67,7 +70,10 @@ def loop_processes(cfg: LoopConfig) -> list[Process]:
         Process("compensator", "piezo_compensator", "compensator",
                 (("piezo_compensator", "compensator.yaml"), *variant), compensator),
         Process("recorder", "piezo_analysis", "recorder", (("piezo_analysis", "recorder.yaml"),),
-                {"output": cfg.bag, "topics": recorder_topics, "stop_on_final": f"/{a}/measured"}),
+                # After the final measured chunk the last database and its weights are still on
+                # their way (the identifier's solve): 2 s of quiet on the loop's topics ends it.
+                {"output": cfg.bag, "topics": recorder_topics, "stop_on_final": f"/{a}/measured",
+                 "drain_time": 2.0}),
         Process("planner", "trajectory_planner", "planner",
                 (("trajectory_planner", "planner.yaml"), ("trajectory_planner", trajectory_file)),
                 {"axis": a, "duration": cfg.duration, "rate_factor": cfg.rate_factor, "chunk_size": cfg.chunk_size,
