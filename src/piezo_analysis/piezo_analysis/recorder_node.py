@@ -3,7 +3,8 @@
 rosbag2 is not installable from PyPI, so this node subscribes with ``raw=True`` and writes
 the CDR bytes it receives unchanged. The bag is readable by ``ros2 bag info`` and
 PlotJuggler. SIGINT and SIGTERM close it cleanly: the node first drains what is still
-arriving (until ``drain_time`` passes with no message), then writes the metadata.
+arriving (until ``drain_time`` passes with no message other than /diagnostics), then writes
+the metadata.
 
 A SIGKILL gives no chance to close: rosbags' writers keep the mcap summary and the sqlite
 transaction open until close, so an unclosed bag is not readable. With ``split_seconds``
@@ -50,7 +51,8 @@ SPECS = (
     Spec("topics", DEFAULT_TOPICS, "Topics to record as 'topic:package/msg/Type[:volatile|:transient_local]'"),
     Spec("storage", "mcap", "Storage plugin", choices=("mcap", "sqlite3")),
     Spec("stop_on_final", "", "Stop after a SampleChunk with final=true arrives on this topic ('' = never)"),
-    Spec("drain_time", 0.5, "Quiet time that ends the drain after a stop request [s]", 0.0, 60.0),
+    Spec("drain_time", 0.5, "Quiet time (no message but /diagnostics) that ends the drain after a stop request [s]",
+         0.0, 60.0),
     Spec("split_seconds", 0.0, "Close the bag and start the next part after this long (0 = one bag); "
          "closed parts survive a SIGKILL [s]", 0.0, 86400.0),
 )
@@ -96,7 +98,11 @@ class RecorderNode(Node):
                 history=HistoryPolicy.KEEP_LAST, depth=depth, reliability=ReliabilityPolicy.RELIABLE)
             msg_class = _message_class(msgtype)
             watch_final = msg_class if topic == stop_topic else None
-            self.create_subscription(msg_class, topic, self._make_callback(topic, watch_final), profile, raw=True)
+            # /diagnostics comes at 1 Hz from every node whatever the loop does: it does not
+            # keep the drain open (it would rarely leave drain_time of quiet).
+            periodic = msgtype == "diagnostic_msgs/msg/DiagnosticArray"
+            self.create_subscription(msg_class, topic, self._make_callback(topic, watch_final, periodic), profile,
+                                     raw=True)
         self.diagnostics_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
         self._last_counts = Counter()
         self.create_timer(1.0, self.publish_diagnostics)
@@ -146,12 +152,13 @@ class RecorderNode(Node):
         durable = msgtype in DURABLE_TYPES if not durability else durability == "transient_local"
         return self.resolve_topic_name(topic), msgtype, durable
 
-    def _make_callback(self, topic, watch_final):
+    def _make_callback(self, topic, watch_final, periodic=False):
         def callback(raw: bytes) -> None:
             now = self.get_clock().now().nanoseconds
             self.writer.write(self.connections[topic], now, raw)
             self.counts[topic] += 1
-            self.last_message = time.monotonic()
+            if not periodic:
+                self.last_message = time.monotonic()
             if watch_final is not None and deserialize_message(raw, watch_final).final:
                 self.get_logger().info(f"final chunk on {topic}: stopping after the drain")
                 self.stop_requested = True
