@@ -65,6 +65,9 @@ def main(argv=None) -> int:
     lost = {topic: len(m) for topic, m in report.missing.items()}
     print(f"bag {cfg.bag}: {sum(bag.counts.values())} messages; samples missing per topic: {lost}; "
           f"{len(bag.databases)} databases, {len(bag.weights)} weight messages")
+    if report.unmeasured:
+        print(f"note: {report.unmeasured} of {report.y.shape[0]} samples were not measured (lost or held); every "
+              "NRMSE below is over the measured samples only, '  nan' where a database has none")
     print_table(report.per_database(report.y_uncompensated), report.per_database(report.y))
     print(f"NRMSE over the whole run:      uncompensated {report.nrmse_uncompensated():.4f}   "
           f"compensated {report.nrmse():.4f}")

@@ -8,14 +8,25 @@ from dataclasses import dataclass
 import numpy as np
 
 from piezo_hysteresis import nrmse
-from piezo_hysteresis.metrics import nrmse_per_block
 from piezo_hysteresis.stage import AMPLIFIERS, AxisPlant
 
 from .bagfile import LoopBag
 
 
+def nrmse_measured(desired: np.ndarray, actual: np.ndarray) -> float:
+    """Eq. (10) over the samples that were measured (finite in both); NaN if none was, or if
+    y_d is all zero there. A recorded run may have lost samples (NaN in the bag's track)."""
+    measured = np.isfinite(desired) & np.isfinite(actual)
+    if not measured.any() or not np.any(desired[measured]):
+        return float("nan")
+    return nrmse(desired[measured], actual[measured])
+
+
 @dataclass
 class TrackingReport:
+    """A recorded run's tracking; samples lost on the way are NaN in ``y`` and left out of
+    every figure (``missing`` says which, per topic)."""
+
     y_desired: np.ndarray
     y: np.ndarray
     y_uncompensated: np.ndarray
@@ -25,14 +36,25 @@ class TrackingReport:
 
     def nrmse(self, start_database: int = 0) -> float:
         k0 = start_database * self.database_size
-        return nrmse(self.y_desired[k0:], self.y[k0:])
+        return nrmse_measured(self.y_desired[k0:], self.y[k0:])
 
     def nrmse_uncompensated(self, start_database: int = 0) -> float:
         k0 = start_database * self.database_size
-        return nrmse(self.y_desired[k0:], self.y_uncompensated[k0:])
+        measured = np.isfinite(self.y[k0:])       # the same samples as the compensated figure
+        return nrmse_measured(self.y_desired[k0:][measured], self.y_uncompensated[k0:][measured])
 
     def per_database(self, signal: np.ndarray) -> np.ndarray:
-        return nrmse_per_block(self.y_desired, signal, self.database_size)
+        """Eq. (10) per database over its measured samples, shape (N // N_k,); NaN where none was."""
+        n_k = self.database_size
+        measured = np.isfinite(self.y)
+        return np.array([nrmse_measured(self.y_desired[i:i + n_k], np.where(measured[i:i + n_k], signal[i:i + n_k],
+                                                                            np.nan))
+                         for i in range(0, self.y_desired.shape[0] // n_k * n_k, n_k)])
+
+    @property
+    def unmeasured(self) -> int:
+        """Samples of y_d with no measurement in the bag."""
+        return int(np.count_nonzero(~np.isfinite(self.y)))
 
 
 def uncompensated_response(y_desired: np.ndarray, axis: str, seed: int, stage: str = "bipolar") -> np.ndarray:
