@@ -39,9 +39,9 @@ def node_arguments(process) -> list[str]:
 
 @dataclass
 class Restart:
-    """A fault to inject: kill process ``name`` with ``sig`` once its log matches the regular
-    expression ``kill_after``, start it again ``down_s`` wall seconds later. For tests of a
-    node restarted mid-run."""
+    """A fault to inject: kill process ``name`` (its process group) with ``sig`` once the log of
+    ``watch`` (default: ``name``) matches the regular expression ``kill_after``, start it again
+    ``down_s`` wall seconds later. For tests of a node restarted mid-run."""
 
     name: str
     kill_after: str
@@ -49,6 +49,7 @@ class Restart:
     sig: int = signal.SIGKILL
     state: str = "waiting"       # waiting -> down -> restarted
     killed_at: float = 0.0
+    watch: str = ""
 
 
 def run(cfg: LoopConfig, log_dir: pathlib.Path, timeout: float | None = None, quiet: bool = False,
@@ -84,7 +85,8 @@ def run(cfg: LoopConfig, log_dir: pathlib.Path, timeout: float | None = None, qu
                 break
             if restart is not None:
                 elapsed = time.monotonic() - started
-                if restart.state == "waiting" and re.search(restart.kill_after, (log_dir / f"{restart.name}.log").read_text()):
+                watched = (log_dir / f"{restart.watch or restart.name}.log").read_text()
+                if restart.state == "waiting" and re.search(restart.kill_after, watched):
                     node_process.signal_group(procs[restart.name], restart.sig)
                     procs[restart.name].wait()
                     restart.state, restart.killed_at = "down", elapsed

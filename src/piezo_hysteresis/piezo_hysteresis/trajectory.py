@@ -107,6 +107,14 @@ class TrajectoryStream:
         self._pending = np.empty(0)
         self.next_index = 0
 
+    def skip_to(self, index: int) -> None:
+        """Advance to sample ``index`` without serving the samples before it (a restarted
+        planner resuming a run); ``index`` may not lie behind the stream."""
+        if index < self.next_index:
+            raise ModelError(f"cannot skip back from sample {self.next_index} to {index}")
+        while self.next_index < index:
+            self.chunk(self.next_index, min(100_000, index - self.next_index))
+
     def chunk(self, first_index: int, count: int) -> np.ndarray:
         """y_d(first_index .. first_index + count - 1), shape (count,).
 

@@ -17,6 +17,14 @@ def test_chunks_of_any_size_join_into_the_generated_trajectory(sizes):
     np.testing.assert_array_equal(joined, SET_B.generate(sum(sizes)))
 
 
+def test_a_resumed_stream_serves_the_samples_of_an_uninterrupted_one():
+    stream = TrajectoryStream(SET_B)
+    stream.skip_to(123_457)
+    np.testing.assert_array_equal(stream.chunk(123_457, 500), SET_B.generate(123_957)[123_457:])
+    with pytest.raises(ModelError, match="skip back"):
+        stream.skip_to(10)
+
+
 def test_quintic_moves_end_at_final_states_and_stay_within_them():
     y = PickAndPlace((-3.0, 0.0, 3.0), order="cyclic").generate(20_000)
     assert y.min() >= -3.0 and y.max() <= 3.0

@@ -11,3 +11,4 @@ stage:
     amplifier: bipolar          # bipolar (+-7.5 V, sensor V about 0) or unipolar (-1 ... 7.5 V, sensor um)
     seed: 0
     max_simulated_gap: 60000    # [samples] a longer command gap is simulated as one minute of held input
+    stale_tolerance: 0.5        # [s] commands stamped this long before the node started are replayed history: not simulated

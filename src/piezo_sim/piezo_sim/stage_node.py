@@ -4,6 +4,12 @@ Each axis answers every command chunk with a measured chunk of the same sample i
 (strain-gauge volts), so the loop can run faster than real time. A gap in the command
 indices is simulated as the amplifier holding its last input for the missing samples
 (time passes on a real stage too) and is counted on /diagnostics.
+
+A stage started again mid-run (after a crash) does not answer the command history the
+compensator's topic replays to it (transient_local): those commands' time has passed and
+the amplifier held its input through them. It starts at the first command sent after it
+started. The simulation's physical state died with its process -- the restarted plant is
+relaxed at the held input -- where a real stage would have kept its own.
 """
 from __future__ import annotations
 
@@ -15,7 +21,7 @@ from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.node import Node
 
 from piezo_hysteresis import ModelError, qos, warm_up
-from piezo_hysteresis.messages import chunk_to_msg, chunk_values
+from piezo_hysteresis.messages import chunk_to_msg, chunk_values, stamp_ns
 from piezo_hysteresis.node_support import OK, WARN, publish_diagnostics, run_node, status
 from piezo_hysteresis.parameters import FRAME_ID, Spec, declare
 from piezo_hysteresis.stage import AMPLIFIERS, AXES, AxisPlant, rest_input
@@ -37,6 +43,7 @@ class AxisChannel:
         self.gaps = 0
         self.repeats = 0
         self.rejected = 0
+        self.stale = 0                  # replayed history chunks not simulated (a restarted stage)
         self.last_command = rest_input(plant.params)   # the amplifier input at rest
         self.samples = 0
         self.last_displacement = (0, np.zeros(0))   # (first sample index, displacement [um])
@@ -45,6 +52,12 @@ class AxisChannel:
 
     def on_command(self, msg: SampleChunk) -> None:
         first = int(msg.first_sample_index)
+        published_ns = stamp_ns(msg.header.stamp)
+        if self.next_index == 0 and published_ns and published_ns < self.node.born_ns - self.node.stale_tolerance_ns:
+            self.stale += 1
+            self.node.get_logger().info(f"axis {self.axis}: command {first}.. was sent before this node started: "
+                                        "not simulated (the amplifier held its input)", throttle_duration_sec=5.0)
+            return
         x = chunk_values(msg)
         if not np.all(np.isfinite(x)):
             self.rejected += 1
@@ -94,13 +107,17 @@ class StageNode(Node):
     def __init__(self, **node_options):
         super().__init__("stage", **node_options)
         warm_up()                       # compile the kernels before subscribing: the first data must not wait
+        # Commands stamped before this node could subscribe are replayed history (a restart).
+        self.born_ns = self.get_clock().now().nanoseconds
         specs = [FRAME_ID, Spec("axes", list(AXES), "Axes to simulate (subsets of x, y, z)"),
                  Spec("amplifier", "bipolar", "Stage variant the axis defaults come from: bipolar (+-7.5 V, sensor "
                       "volts about 0) or unipolar (-1 ... 7.5 V, sensor in um with an offset)",
                       choices=tuple(AMPLIFIERS)),
                  Spec("seed", 0, "Offset added to every axis' noise seed", 0, 2**31 - 1),
                  Spec("max_simulated_gap", 60_000, "Longest command gap simulated as a held input [samples]",
-                      1, 10_000_000)]
+                      1, 10_000_000),
+                 Spec("stale_tolerance", 0.5, "A command stamped more than this before the node started is history "
+                      "replayed to a restarted stage, not simulated [s]", 0.0, 60.0)]
         p = declare(self, specs)
         axes = list(p["axes"])
         unknown = [a for a in axes if a not in AXES]
@@ -108,6 +125,7 @@ class StageNode(Node):
             raise ModelError(f"parameter axes = {axes}: choose among {list(AXES)}")
         self.frame_id = p["frame_id"]
         self.max_simulated_gap = p["max_simulated_gap"]
+        self.stale_tolerance_ns = int(p["stale_tolerance"] * 1e9)
         self.channels = {}
         for axis in axes:
             values = declare(self, list(axis_specs(axis, p["amplifier"])))
@@ -126,7 +144,7 @@ class StageNode(Node):
             statuses.append(status(f"piezo_sim: axis {axis}", self.frame_id, WARN if bad else OK,
                                    "command gaps or rejected commands" if bad else "ok",
                                    {"samples": ch.samples, "gaps": ch.gaps, "repeats": ch.repeats,
-                                    "non_finite_commands": ch.rejected}))
+                                    "stale_commands": ch.stale, "non_finite_commands": ch.rejected}))
         publish_diagnostics(self, self.diagnostics_pub, statuses)
 
 

@@ -16,4 +16,5 @@ planner:
     start_when: ["desired:1"]   # topic:subscribers that must be matched before sample 0
     start_delay: 0.0            # [s] further wait after start_when (run_loop uses 2 s)
     exit_when_done: true
+    resume: true                # started mid-run (a restart): continue after the compensator's last command
     final_states: [-3.0, -1.0, 0.0, 1.0, 3.0]

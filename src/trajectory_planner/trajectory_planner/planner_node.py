@@ -4,6 +4,12 @@ Timers on these machines drop missed periods (gaps of 10-28 ms were seen), so th
 never assumes one chunk per tick: on every tick it publishes every chunk that is due by
 the wall clock (times the rate factor) and not yet sent. Sample indices are therefore
 consecutive whatever the timer does, and a rate factor > 1 runs faster than real time.
+
+A planner started again mid-run (after a crash) resumes instead of starting over: the
+compensator's ``<axis>/command`` history (transient_local) says which samples it has
+commanded, and the planner continues with the next one, its clock re-anchored there. The
+trajectory goes on where it stopped, delayed by the outage; the data-driven compensator
+and stage waited for it with the amplifier holding its input.
 """
 from __future__ import annotations
 
@@ -15,7 +21,7 @@ import rclpy
 from rclpy.node import Node
 
 from piezo_hysteresis import ModelError, qos
-from piezo_hysteresis.messages import chunk_to_msg
+from piezo_hysteresis.messages import chunk_to_msg, chunk_values
 from piezo_hysteresis.node_support import run_node
 from piezo_hysteresis.parameters import AXIS, FRAME_ID, SAMPLE_TIME, Spec, declare
 from piezo_hysteresis.trajectory import PickAndPlace, TrajectoryStream
@@ -40,6 +46,8 @@ SPECS = (
     Spec("start_delay", 0.0, "Further wall time after start_when is met, so that the other nodes' endpoints "
          "(which the planner cannot see) have matched too [s]", 0.0, 60.0),
     Spec("exit_when_done", True, "Exit after the last sample of a finite run"),
+    Spec("resume", True, "Started while the compensator is commanding (a restart mid-run): continue after the last "
+         "commanded sample instead of starting at 0"),
 )
 
 
@@ -63,6 +71,11 @@ class PlannerNode(Node):
         self.topic = f"{self.axis}/desired"
         self.publisher = self.create_publisher(SampleChunk, self.topic, qos.stream())
         self.next_index = 0
+        self.commanded_up_to = -1          # the last sample the compensator commanded (its topic's history)
+        self._own_subscription = None
+        if p["resume"]:
+            sub = self.create_subscription(SampleChunk, f"{self.axis}/command", self._on_command, qos.stream())
+            self._own_subscription = sub.topic_name
         self.t_start = None
         self.done = False
         period = self.chunk_size * self.sample_time / self.rate_factor
@@ -80,8 +93,14 @@ class PlannerNode(Node):
             topic = self.resolve_topic_name(topic)
         return topic, int(count)
 
+    def _on_command(self, msg: SampleChunk) -> None:
+        if self.t_start is None:
+            self.commanded_up_to = max(self.commanded_up_to, int(msg.first_sample_index) + len(chunk_values(msg)) - 1)
+
     def _ready(self) -> bool:
-        return all(self.count_subscribers(topic) >= n for topic, n in self.start_when)
+        # This node's own subscription to the command topic does not count as a consumer.
+        return all(self.count_subscribers(topic) - (topic == self._own_subscription) >= n
+                   for topic, n in self.start_when)
 
     def _tick(self):
         if self.done:
@@ -93,8 +112,17 @@ class PlannerNode(Node):
                 self.ready_at = time.monotonic()
             if time.monotonic() < self.ready_at + self.start_delay:
                 return
-            self.t_start = time.monotonic()
-            self.get_logger().info("subscribers ready: starting at sample 0")
+            first = self.commanded_up_to + 1
+            if first > 0:
+                first = int(min(first, self.total))
+                self.stream.skip_to(first)
+                self.next_index = first
+                self.get_logger().warning(f"the compensator has commanded samples up to {first - 1} (a planner "
+                                          f"restarted mid-run): resuming at sample {first}")
+            else:
+                self.get_logger().info("subscribers ready: starting at sample 0")
+            # The clock is anchored so that the first sample due now is next_index.
+            self.t_start = time.monotonic() - self.next_index * self.sample_time / self.rate_factor
         due = int((time.monotonic() - self.t_start) * self.rate_factor / self.sample_time) + 1
         due = min(due, self.total)
         while self.next_index < due:

@@ -1,0 +1,83 @@
+"""The stage and the planner SIGKILLed mid-run (their process groups) and started again.
+
+Stage: the compensator goes on commanding; the new stage does not answer the command history
+its topic replays (those samples' time has passed, the amplifier held its input) and starts
+at the first live command, relaxed (a simulation's state dies with its process). So one
+block of samples is not measured, none is measured twice, and tracking recovers.
+
+Planner: the new planner reads from the compensator's command history which samples were
+commanded and continues with the next one; the trajectory goes on where it stopped, no
+sample is lost or repeated on any stream, the one database the pause cut is discarded,
+and the loop stays compensated.
+"""
+import numpy as np
+import pytest
+
+from loop_fixture import SETTINGS, run_loop_and_read_bag
+from piezo_analysis.run_loop import Restart
+from piezo_analysis.tracking_report import report_from_bag
+
+N_K = SETTINGS["database_size"]
+N_SAMPLES = int(SETTINGS["duration"] * 1000)
+# In the compensator's log: database 5's weights arrived (taken or held back by the gate).
+KILL_AFTER = r"weights of database 5 (\(window|held back)"
+DOWN_S = 1.0              # wall seconds, plus the new node's start-up (imports, compiled kernels)
+
+
+@pytest.fixture(scope="module")
+def stage_restarted(tmp_path_factory):
+    return run_loop_and_read_bag(tmp_path_factory.mktemp("stage-restart"), domain_id=82,
+                                 restart=Restart("stage", KILL_AFTER, DOWN_S, watch="compensator"))
+
+
+@pytest.fixture(scope="module")
+def planner_restarted(tmp_path_factory):
+    return run_loop_and_read_bag(tmp_path_factory.mktemp("planner-restart"), domain_id=83,
+                                 restart=Restart("planner", KILL_AFTER, DOWN_S, watch="compensator"))
+
+
+def test_stage_restart_loses_one_block_of_measurements_and_replays_none(stage_restarted):
+    bag, logs = stage_restarted
+    assert bag.tracks["/x/desired"].missing.size == 0 and bag.tracks["/x/command"].missing.size == 0
+    missing = bag.tracks["/x/measured"].missing
+    print(f"measured missing: {missing.size} ({missing[:1]}..{missing[-1:]}); duplicates {bag.duplicates}")
+    assert missing.size and np.all(np.diff(missing) == 1) and missing[0] >= 6 * N_K
+    assert bag.duplicates.get("/x/measured", 0) == 0
+    assert "not simulated" in logs["stage"].split("restarted by run_loop", 1)[1]
+
+
+def test_stage_restart_tracking_recovers(stage_restarted):
+    bag, _ = stage_restarted
+    report = report_from_bag(bag, "x", N_K, seed=0)
+    per_db = report.per_database(report.y)
+    resumed_db = int(bag.tracks["/x/measured"].missing[-1]) // N_K + 1
+    print(f"per database after the restart (from {resumed_db}): {np.round(per_db[resumed_db:], 4)}")
+    # From two databases after the restart on, compensated again: the relaxed plant and the
+    # compensator's operator state agree again after the first moves over the range.
+    k0 = (resumed_db + 2) * N_K
+    measured = np.isfinite(report.y[k0:])
+    rms = lambda y: np.sqrt(np.mean((y[k0:][measured] - report.y_desired[k0:][measured]) ** 2))   # noqa: E731
+    assert rms(report.y) < 0.2 * rms(report.y_uncompensated), (rms(report.y), rms(report.y_uncompensated))
+
+
+def test_planner_restart_resumes_after_the_last_commanded_sample(planner_restarted):
+    bag, logs = planner_restarted
+    for topic in ("/x/desired", "/x/command", "/x/measured"):
+        assert bag.tracks[topic].missing.size == 0, topic
+    assert bag.duplicates.get("/x/command", 0) == 0 and bag.duplicates.get("/x/measured", 0) == 0
+    restarted = logs["planner"].split("restarted by run_loop", 1)[1]
+    assert "resuming at sample" in restarted, restarted[:2000]
+    # The database being filled when the planner died is discarded (no database mixes data
+    # from before and after a silence of the sensor: on a real stage creep goes on while
+    # the input is held); every other one is there, numbered by its first sample.
+    resumed = int(restarted.split("resuming at sample ", 1)[1].split()[0])
+    expected = [k for k in range(0, N_SAMPLES, N_K) if k != resumed // N_K * N_K]
+    assert [first for _, first, _ in bag.databases] == expected, (resumed, bag.databases)
+
+
+def test_planner_restart_stays_compensated(planner_restarted):
+    bag, _ = planner_restarted
+    report = report_from_bag(bag, "x", N_K, seed=0)
+    factor = report.nrmse_uncompensated(3) / report.nrmse(3)
+    print(f"NRMSE from database 3 with a planner restart: {report.nrmse(3):.5f} (factor {factor:.1f})")
+    assert factor > 5.0                     # the bar of the uninterrupted loop (test_system_loop.py)
