@@ -6,31 +6,20 @@ Starts the same processes with the same parameter files and overrides as
 does: ``piezo_run_<date>-<time>/bag`` (the compensator's handover record lands beside it).
 """
 import os
+import pathlib
 import time
-from typing import List
 
 from ament_index_python.packages import get_package_share_directory
 from launch import LaunchDescription
 from launch.actions import DeclareLaunchArgument, OpaqueFunction
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
-from launch_ros.parameter_descriptions import ParameterValue
 
-from piezo_analysis.loop_processes import LoopConfig, loop_processes
+from piezo_analysis.loop_processes import LoopConfig, loop_processes, overrides_file
 
 ARGUMENTS = {"bag": "", "axis": "x", "set": "b", "duration": "60.0", "database_size": "1000",
              "window_size": "7", "rate_factor": "1.0", "chunk_size": "10", "seed": "0", "stage": "bipolar",
              "initial_weights": ""}
-
-
-def _typed(value):
-    """Strings (and lists of them) as typed parameter values: launch_ros writes parameters
-    into a YAML file, where a bare ``y`` (the axis) would be read as a boolean."""
-    if isinstance(value, str):
-        return ParameterValue(value, value_type=str)
-    if isinstance(value, (list, tuple)) and value and all(isinstance(v, str) for v in value):
-        return ParameterValue(list(value), value_type=List[str])
-    return value
 
 
 def _nodes(context):
@@ -46,7 +35,9 @@ def _nodes(context):
     for p in loop_processes(cfg):
         files = [os.path.join(get_package_share_directory(pkg), "config", name) for pkg, name in p.params_files]
         nodes.append(Node(package=p.package, executable=p.executable, name=p.name, output="screen",
-                          parameters=[*files, {k: _typed(v) for k, v in p.parameters.items()}]))
+                          # Our own file, not a dict: launch_ros writes a dict with yaml.dump, which
+                          # leaves axis y unquoted, and rcl reads it as a boolean.
+                          parameters=[*files, pathlib.Path(overrides_file(p.parameters))]))
     return nodes
 
 

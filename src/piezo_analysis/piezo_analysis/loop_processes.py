@@ -3,6 +3,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+import yaml
+
 
 @dataclass(frozen=True)
 class LoopConfig:
@@ -90,3 +92,29 @@ def ros_value(value) -> str:
     if isinstance(value, (list, tuple)):
         return "[" + ", ".join(f"'{v}'" if isinstance(v, str) else repr(v) for v in value) + "]"
     return repr(value)
+
+
+class _QuotedStrings(yaml.SafeDumper):
+    """Every string single-quoted: rcl reads a bare ``y`` (the axis) as a boolean."""
+
+
+def _mapping(dumper, data):
+    """Keys plain (as rcl's own files write them), values through the quoting representer."""
+    items = [(dumper.represent_scalar("tag:yaml.org,2002:str", k), dumper.represent_data(v)) for k, v in data.items()]
+    return yaml.MappingNode("tag:yaml.org,2002:map", items, flow_style=False)
+
+
+_QuotedStrings.add_representer(
+    str, lambda dumper, value: dumper.represent_scalar("tag:yaml.org,2002:str", value, style="'"))
+_QuotedStrings.add_representer(dict, _mapping)
+
+
+def overrides_file(values: dict, directory: str | None = None) -> str:
+    """A node's parameter overrides as a ROS parameter file (``/**``), every string quoted;
+    returns its path. For launch: launch_ros writes a parameter dict with ``yaml.dump``,
+    which leaves ``y`` unquoted even as ``ParameterValue(..., value_type=str)``, and the node
+    then dies with InvalidParameterTypeException (BOOL, expecting STRING)."""
+    import tempfile
+    with tempfile.NamedTemporaryFile("w", prefix="piezo_params_", suffix=".yaml", delete=False, dir=directory) as f:
+        yaml.dump({"/**": {"ros__parameters": values}}, f, Dumper=_QuotedStrings, default_flow_style=False)
+    return f.name
