@@ -52,3 +52,22 @@ def test_experiment_refuses_a_missing_csv_with_exit_code_2(tmp_path):
                           str(tmp_path / "absent.csv"), "--out", str(tmp_path / "o")],
                          capture_output=True, text=True, timeout=60)
     assert out.returncode == 2 and "no such file" in out.stderr and "Traceback" not in out.stderr
+
+
+def test_a_second_sigint_during_shutdown_is_not_a_traceback():
+    """`ros2 launch` + Ctrl-C: every node gets SIGINT from the terminal and again from launch."""
+    import signal
+    import time
+
+    from piezo_analysis import node_process
+    p = node_process.start("piezo_identifier", "identifier", ["--ros-args", "-p", "axis:=x"],
+                           stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    try:
+        time.sleep(4.0)                                   # up and spinning
+        node_process.signal_group(p, signal.SIGINT)
+        time.sleep(0.02)
+        node_process.signal_group(p, signal.SIGINT)
+        out, _ = p.communicate(timeout=30)
+    finally:
+        node_process.stop(p)
+    assert p.returncode == 0 and "Traceback" not in out, out

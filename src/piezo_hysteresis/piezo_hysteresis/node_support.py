@@ -5,6 +5,7 @@ rclpy and diagnostic_msgs are imported inside the functions, so the core stays i
 """
 from __future__ import annotations
 
+import signal
 import sys
 
 from ._checks import ModelError
@@ -47,6 +48,9 @@ def run_node(factory, name: str, args=None, spin=None) -> int:
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
+        # Ctrl-C on `ros2 launch` reaches every node twice, from the terminal and from launch
+        # shutting its children down: a second SIGINT during the clean-up must not interrupt it.
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()
