@@ -11,7 +11,7 @@ BUILD_STAMP := build/.piezo-built
 SOURCES     := $(shell find src test -type f \( -name '*.py' -o -name '*.msg' -o -name 'package.xml' \
                  -o -name 'CMakeLists.txt' -o -name 'setup.cfg' -o -name '*.yaml' \) 2>/dev/null)
 
-.PHONY: all venv build test demo bench blind blind-other blind-real diagnose-real lock clean distclean
+.PHONY: all venv build test demo bench load blind blind-other blind-real diagnose-real verify-ros2 lock clean distclean
 all: build
 
 venv: $(VENV_STAMP)
@@ -45,6 +45,16 @@ $(BENCH_STAMP): $(VENV_STAMP) requirements-bench.lock
 	@touch $@
 bench: build $(BENCH_STAMP)
 	$(IN_ENV) python bench/run.py
+	$(IN_ENV) python bench/load.py
+
+# The loop in real time beside 0, 2, 4 and 5 busy processes (part of make bench; about 5 min).
+load: build
+	$(IN_ENV) python bench/load.py
+
+# The project with the real ros2cli and launch (docs/ros.md); says so and does nothing where
+# only the minimal stand-in is installed.
+verify-ros2: build
+	$(IN_ENV) python tools/verify_ros2.py
 
 REAL_CSV ?= ../shared/data/smarthysteresis_150V_1Hz/piezo_150V_1Hz.csv
 
