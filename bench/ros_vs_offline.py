@@ -1,8 +1,8 @@
 #!/usr/bin/env python3
 """The loop over ROS 2 against the same configuration offline, for several seeds.
 
-For each seed: 24 s of set B (N_k = 1000, N_t = 7) through the five processes at rate
-factor 2, and offline through the same core objects; prints both tracking NRMSE from the
+For each seed: 24 s of set B (N_k = 1000, N_t = 7, validation gate) through the five
+processes at rate factor 2, and offline through the same core objects; prints both tracking NRMSE from the
 third database on, the uncompensated NRMSE, the factor, and the largest difference of any
 measured sample. Usage (inside `source env.sh`): python bench/ros_vs_offline.py [SEEDS...]
 """
@@ -33,7 +33,8 @@ def main():
         report = report_from_bag(read_loop_bag(out / "bag"), "x", 1000, seed)
         y_d = trajectory("B", seed, 24.0)
         assert np.array_equal(y_d, report.y_desired)
-        offline = run_config(CONFIGS["Nk1000_Nt7"], y_d, seed)
+        # run_loop runs the shipped identifier.yaml: N_t = 7 with the validation gate.
+        offline = run_config(CONFIGS["Nk1000_Nt7_gate"], y_d, seed)
         print(f"{seed:4d}  {report.nrmse(3):9.5f}  {offline.nrmse(3):13.5f}  {report.nrmse_uncompensated(3):13.5f}"
               f"  {report.nrmse_uncompensated(3) / report.nrmse(3):6.1f}  {np.max(np.abs(report.y - offline.y)):.2g}")
 
