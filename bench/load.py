@@ -56,14 +56,15 @@ def main() -> int:
     args = ap.parse_args()
     os.environ.setdefault("ROS_DOMAIN_ID", "79")
     base = args.out or pathlib.Path(tempfile.mkdtemp(prefix="piezo-load-"))
-    print(f"| busy processes | desired / command / measured missing | databases | NRMSE from db 3 | wall |")
+    print("| busy processes | desired / command / measured missing | databases | NRMSE from db 3 | wall |")
     print("|---|---|---|---|---|")
     rows = []
     for busy in (int(b) for b in args.busy.split(",")):
         row = one_run(busy, args.duration, base / f"busy{busy}")
         rows.append(row)
         if row["rc"] != 0:
-            print(f"| {busy} | run failed (rc {row['rc']}, logs in {base / f'busy{busy}'}) | | | {row['wall_s']:.0f} s |")
+            logs = base / f"busy{busy}"
+            print(f"| {busy} | run failed (rc {row['rc']}, logs in {logs}) | | | {row['wall_s']:.0f} s |")
             continue
         m = row["missing"]
         print(f"| {busy} | {m['desired']} / {m['command']} / {m['measured']} | {row['databases']} | "
