@@ -35,7 +35,7 @@ from .recording import RecordingError, drive_start, load_csv
 SETS = {"A": (-3.0, 0.0, 3.0), "B": (-3.0, -1.0, 0.0, 1.0, 3.0)}   # the paper's, in sensor volts
 SAMPLE_TIME = 1e-3
 
-#: The paper's reported NRMSE (ERRATA.md), for the README table.
+#: The paper's reported NRMSE (ERRATA.md), for the results table (docs/results.md).
 PAPER = {"set_A": {"Nk4000_Nt1": 0.0340, "Nk4000_Nt7": 0.0336},
          "set_B": {"Nk1000_Nt1": 0.0736, "Nk4000_Nt1": 0.0675, "Nk1000_Nt7": 0.0397}}
 

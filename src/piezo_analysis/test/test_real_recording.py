@@ -77,14 +77,14 @@ def test_experiment_recording_mode(recording, tmp_path):
 
 
 def test_diagnosis_of_the_real_recording_runs_and_says_what_it_found(recording, tmp_path):
-    """README: on this recording the paper's 11/11 MPI is too coarse (the hysteresis model is
-    the finding), no effect is named, and the final model beats the plain play fit."""
+    """docs/diagnosis.md: on this recording the paper's 11/11 MPI is too coarse (the hysteresis
+    model is the finding), no effect is named, and the final model beats the plain play fit."""
     import json
 
     from piezo_analysis.diagnosis.cli import main
     assert main(["--real", str(RECORDING.resolve()), "--out", str(tmp_path), "--quiet", "--no-figures"]) == 0
     report = json.loads((tmp_path / "report.json").read_text())
-    # What the README reports for this recording; a change of method must update both.
+    # What docs/diagnosis.md reports for this recording; a change of method must update both.
     assert not report["mismatch"] and report["effects"] == []
     assert report["hysteresis_model"] and report["hysteresis_model"]["name"] == "hysteresis_model"
     assert report["final"]["nrmse_holdout"] < 0.5 * report["baseline"]["plain_play_nrmse_holdout"]

@@ -6,7 +6,7 @@ use this module. The plant is deliberately *richer* than the model the identifie
 decades of time constants, against 11/11/11x6 in the paper-sized model), so that a good
 fit is earned, not built in.
 
-Where the default numbers come from (see also the README):
+Where the default numbers come from (see also docs/stage.md):
 
 - amplifier gain 20 and 1 kHz sampling: the paper, Sec. 5.1;
 - amplifier input range +-7.5 V, i.e. +-150 V across each antagonistic pair (X, Y) -- an

@@ -26,7 +26,7 @@ class ModelStructure:
 
     The operators are referred to the centre of the operating range: the play and creep
     operators act on ``u = x - x_c`` and the inverse superposition on ``v = y - y_c``, with
-    ``x_c``, ``y_c`` the midpoints of ``input_range`` and ``output_range`` (README, "The
+    ``x_c``, ``y_c`` the midpoints of ``input_range`` and ``output_range`` (docs/model.md, "The
     model on any operating range"). For the paper's symmetric case both centres are 0 and
     this is Eq. (5) and (8) as printed.
 

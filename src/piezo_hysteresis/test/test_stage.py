@@ -1,4 +1,4 @@
-"""The simulated XYZ200M looks like a real stage: the numbers the README quotes are measured here."""
+"""The simulated XYZ200M looks like a real stage: the numbers docs/stage.md quotes are measured here."""
 import numpy as np
 import pytest
 

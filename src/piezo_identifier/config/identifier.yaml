@@ -5,7 +5,7 @@ identifier:
     sample_time: 0.001          # [s]
     frame_id: stage
     # Default: exponential forgetting (lambda = 0.85 over up to 50 databases), which beat the
-    # paper's hard window of N_t = 7 on both trajectory sets (README, "Beyond the paper").
+    # paper's hard window of N_t = 7 on both trajectory sets (docs/results.md, "Beyond the paper").
     # The paper's variants: window_size 1 or 7 with forgetting_factor 1.0.
     window_size: 50             # N_t
     forgetting_factor: 0.85     # lambda^age weights older databases; 1 = hard window
@@ -13,7 +13,7 @@ identifier:
     ridge: 0.0                  # 0 = the paper's QP
     weight_change_penalty: 0.0  # soft limit on the weight change between solves; 0 = the paper
     min_excitation: 0.0         # skip databases spanning less than this share of the play range
-    # Validation gate (README, "Identification you can trust"): new weights take effect only if
+    # Validation gate (docs/model.md, "The validation gate"): new weights take effect only if
     # their equation error on the gate_history newest databases is not worse than that of the
     # weights in effect by more than gate_margin. false = the paper's identification.
     validation_gate: true

@@ -1,5 +1,5 @@
 # piezo_sim stage: simulated Cedrat XYZ200M. The physical parameters of each axis default to
-# piezo_hysteresis/stage.py (documented in the README) for the chosen amplifier; any of them
+# piezo_hysteresis/stage.py (documented in docs/stage.md) for the chosen amplifier; any of them
 # can be set as <axis>.<name>, e.g.
 #     x:
 #       sensor_noise: 0.0002    # [output unit] rms (bipolar: sensor volts, 2 nm at 0.1 V/um)

@@ -12,7 +12,7 @@ planner:
     seed: 0
     duration: 60.0              # [s] 0 = endless
     rate_factor: 1.0            # 1 = real time; > 1 faster for tests
-    chunk_size: 10              # samples per message (see README: chosen by measurement)
+    chunk_size: 10              # samples per message (docs/ros.md: chosen by measurement)
     start_when: ["desired:1"]   # topic:subscribers that must be matched before sample 0
     start_delay: 0.0            # [s] further wait after start_when (run_loop uses 2 s)
     exit_when_done: true

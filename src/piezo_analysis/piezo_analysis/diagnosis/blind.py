@@ -306,7 +306,7 @@ def acceptance(summary: dict) -> list[str]:
 
 
 def summary_markdown(summary: dict, results: list[dict]) -> str:
-    """The README tables: acceptance, confusion matrix, parameter errors, held-out NRMSE."""
+    """The study tables (docs/diagnosis.md): acceptance, confusion matrix, parameter errors, held-out NRMSE."""
     s = summary
     pct = lambda a, b: f"{a}/{b} ({100 * a / b:.0f} %)" if b else "0/0"     # noqa: E731
     lines = ["| criterion | result |", "|---|---|",

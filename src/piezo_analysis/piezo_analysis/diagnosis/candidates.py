@@ -52,7 +52,7 @@ STAGE_FIELDS: dict[tuple[str, str], str] = {
     ("cross_coupling", "gain"): "coupling_gain",
 }
 
-#: Pairs that look alike on some drives, and the drive that tells them apart (README).
+#: Pairs that look alike on some drives, and the drive that tells them apart (docs/diagnosis.md).
 SEPARATING_DRIVES = {
     frozenset({"time_delay", "amplifier_bandwidth"}):
         "a drive with two frequencies (or a chirp) or a step: a delay shifts every frequency by the same time, "
