@@ -20,6 +20,7 @@
   <exec_depend>python3-rosbags-pip</exec_depend>
   <exec_depend>python3-statsmodels</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
+  <exec_depend>diagnostic_msgs</exec_depend>
   <test_depend>python3-pytest</test_depend>
 
   <export>

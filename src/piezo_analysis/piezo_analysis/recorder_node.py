@@ -32,8 +32,8 @@ from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, Qo
 from rosbags.rosbag2 import StoragePlugin, Writer
 
 from piezo_hysteresis import ModelError, qos
-from piezo_hysteresis.node_support import OK, publish_diagnostics, status
-from piezo_hysteresis.parameters import Spec, declare
+from piezo_hysteresis.node_support import OK, ReadyAnnouncer, publish_diagnostics, status
+from piezo_hysteresis.parameters import READY_WHEN, Spec, declare
 
 from .bagfile import typestore
 
@@ -47,6 +47,7 @@ LATCHED_TYPES = {"piezo_msgs/msg/Weights"}
 DURABLE_TYPES = {"piezo_msgs/msg/SampleChunk", "piezo_msgs/msg/Database", *LATCHED_TYPES}
 
 SPECS = (
+    READY_WHEN,
     Spec("output", "", "Bag directory to create (must not exist)"),
     Spec("topics", DEFAULT_TOPICS, "Topics to record as 'topic:package/msg/Type[:volatile|:transient_local]'"),
     Spec("storage", "mcap", "Storage plugin", choices=("mcap", "sqlite3")),
@@ -110,6 +111,7 @@ class RecorderNode(Node):
             self.create_timer(self.split_seconds, self._split)
         self.get_logger().info(f"recording {len(self.topics)} topics to {self.path} ({p['storage']}"
                                + (f", a new part every {self.split_seconds:g} s)" if self.split_seconds > 0 else ")"))
+        self.readiness = ReadyAnnouncer(self, p["ready_when"])
 
     def _open_part(self) -> None:
         """Open the bag (or, when splitting, the next part) and register every topic in it."""

@@ -55,3 +55,71 @@ def run_node(factory, name: str, args=None, spin=None) -> int:
             node.destroy_node()
         rclpy.try_shutdown()
     return 0
+
+
+#: Latched topic on which each loop node announces, once, that its endpoints are matched.
+READY_TOPIC = "/loop_ready"
+
+
+def parse_waits(items, what: str) -> list[tuple[str, int]]:
+    """``['topic:n', ...]`` as ``[(topic, n), ...]``; a clear error for anything else."""
+    waits = []
+    for item in items:
+        topic, _, count = str(item).rpartition(":")
+        if not topic or not count.isdigit():
+            raise ModelError(f"{what} entry {item!r} must be 'topic:count'")
+        waits.append((topic, int(count)))
+    return waits
+
+
+def matched_peers(node, topic: str) -> int | None:
+    """Peers matched to this node's own publishers and subscriptions on ``topic`` (the DDS
+    matches, not the graph's view); None if the node has no endpoint there."""
+    name = topic if topic.startswith("/") else node.resolve_topic_name(topic)
+    counts = [p.get_subscription_count() for p in node.publishers if p.topic_name == name]
+    counts += [s.get_publisher_count() for s in node.subscriptions if s.topic_name == name]
+    return sum(counts) if counts else None
+
+
+class ReadyAnnouncer:
+    """The loop's readiness handshake, one node's half: once every ``topic:n`` of
+    ``ready_when`` has at least n peers matched to this node's own endpoint on it, the
+    node's name is published on the latched :data:`READY_TOPIC`. The planner starts only
+    after it has heard every node it is told to wait for, so no sample is sent before
+    every reader is matched to its writer in both directions -- by the matches
+    themselves, not by a fixed delay. An empty ``ready_when`` announces at once.
+
+    The announcement is repeated every ``repeat`` seconds: a reader that matched the
+    writer after the first one is not reliably handed the latched history by Fast DDS
+    (eProsima/Fast-DDS#3822), and one loop run here waited forever for it.
+    """
+
+    def __init__(self, node, ready_when, period: float = 0.05, repeat: float = 1.0):
+        from std_msgs.msg import String
+
+        from . import qos
+        self.node = node
+        self.waits = parse_waits(ready_when, "ready_when")
+        missing = [t for t, _ in self.waits if matched_peers(node, t) is None]
+        if missing:
+            raise ModelError(f"ready_when names topics this node has no endpoint on: {missing}")
+        self._message = String(data=node.get_name())
+        self.publisher = node.create_publisher(String, READY_TOPIC, qos.latched())
+        self.ready = False
+        self._repeat = repeat
+        self._timer = node.create_timer(period, self.check)
+        self.check()
+
+    def pending(self) -> list[str]:
+        """The ``topic:n`` entries not met yet, with what is matched now."""
+        return [f"{t}:{n} (matched {matched_peers(self.node, t)})" for t, n in self.waits
+                if matched_peers(self.node, t) < n]
+
+    def check(self) -> bool:
+        if not self.ready and not self.pending():
+            self.ready = True
+            self._timer.cancel()
+            self.publisher.publish(self._message)
+            self._timer = self.node.create_timer(self._repeat, lambda: self.publisher.publish(self._message))
+            self.node.get_logger().info(f"ready: {', '.join(f'{t}>={n}' for t, n in self.waits) or 'no waits'}")
+        return self.ready

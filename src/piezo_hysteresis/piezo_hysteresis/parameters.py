@@ -38,6 +38,9 @@ class Spec:
 AXIS = Spec("axis", "x", "Stage axis this node works on", choices=("x", "y", "z"))
 SAMPLE_TIME = Spec("sample_time", 1e-3, "Sample time T_s [s]", 1e-5, 1.0)
 FRAME_ID = Spec("frame_id", "stage", "frame_id stamped on every message")
+#: The readiness handshake (node_support.ReadyAnnouncer): every loop node declares it.
+READY_WHEN = Spec("ready_when", [], "Announce readiness on /loop_ready once each 'topic:n' has n peers matched to "
+                  "this node's own endpoint on it ([] = at once)")
 
 #: The model structure shared by compensator and identifier (they must agree).
 MODEL = (
@@ -92,7 +95,13 @@ def declare(node, specs) -> dict:
                                                                       to_value=float(spec.max))]
         elif isinstance(spec.default, int) and not isinstance(spec.default, bool) and spec.min is not None:
             descriptor.integer_range = [IntegerRange(from_value=int(spec.min), to_value=int(spec.max), step=1)]
-        value = node.declare_parameter(spec.name, spec.default, descriptor).value
+        if isinstance(spec.default, (list, tuple)) and not spec.default:
+            # An empty list has no ROS type: declared as a string array, unset means empty.
+            from rclpy.parameter import Parameter
+            value = node.declare_parameter(spec.name, Parameter.Type.STRING_ARRAY, descriptor).value
+            value = [] if value is None else list(value)
+        else:
+            value = node.declare_parameter(spec.name, spec.default, descriptor).value
         if isinstance(spec.default, float) and isinstance(value, int) and not isinstance(value, bool):
             value = float(value)
         values[spec.name] = spec.check(value)

@@ -17,13 +17,13 @@ from rclpy.node import Node
 from piezo_hysteresis import ModelError, RecursiveIdentifier, qos, warm_up
 from piezo_hysteresis.messages import database_from_msg, result_to_weights_msg
 from piezo_hysteresis.qp import GATED
-from piezo_hysteresis.node_support import OK, WARN, publish_diagnostics, run_node, status
-from piezo_hysteresis.parameters import AXIS, FRAME_ID, MODEL, SAMPLE_TIME, Spec, declare, structure_from
+from piezo_hysteresis.node_support import OK, WARN, ReadyAnnouncer, publish_diagnostics, run_node, status
+from piezo_hysteresis.parameters import AXIS, FRAME_ID, MODEL, READY_WHEN, SAMPLE_TIME, Spec, declare, structure_from
 from piezo_hysteresis.weights_file import save_weights
 from piezo_msgs.msg import Database, Weights
 
 SPECS = (
-    AXIS, SAMPLE_TIME, FRAME_ID, *MODEL,
+    AXIS, SAMPLE_TIME, FRAME_ID, READY_WHEN, *MODEL,
     Spec("window_size", 50, "Databases N_t summed per solve (Eq. 9); the paper uses 1 and 7", 1, 10_000),
     Spec("slope_eps", 1e-3, "Lower bound of the inverse-superposition partial sums", 1e-12, 1e3),
     Spec("ridge", 0.0, "Tikhonov term relative to trace(A)/n (0 = the paper's QP)", 0.0, 1.0),
@@ -82,6 +82,7 @@ class IdentifierNode(Node):
         self.create_timer(1.0, self.publish_diagnostics)
         self.get_logger().info(f"axis {self.axis}: N_t = {self.core.window_size}, "
                                f"{self.structure.n_parameters} parameters, ProxQP warm-started")
+        self.readiness = ReadyAnnouncer(self, p["ready_when"])
 
     def on_database(self, msg: Database) -> None:
         if self.last_database is not None and msg.database_index <= self.last_database:

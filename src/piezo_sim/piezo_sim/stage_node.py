@@ -22,8 +22,8 @@ from rclpy.node import Node
 
 from piezo_hysteresis import ModelError, qos, warm_up
 from piezo_hysteresis.messages import chunk_to_msg, chunk_values, stamp_ns
-from piezo_hysteresis.node_support import OK, WARN, publish_diagnostics, run_node, status
-from piezo_hysteresis.parameters import FRAME_ID, Spec, declare
+from piezo_hysteresis.node_support import OK, WARN, ReadyAnnouncer, publish_diagnostics, run_node, status
+from piezo_hysteresis.parameters import FRAME_ID, READY_WHEN, Spec, declare
 from piezo_hysteresis.stage import AMPLIFIERS, AXES, AxisPlant, rest_input
 from piezo_msgs.msg import SampleChunk
 
@@ -109,7 +109,7 @@ class StageNode(Node):
         warm_up()                       # compile the kernels before subscribing: the first data must not wait
         # Commands stamped before this node could subscribe are replayed history (a restart).
         self.born_ns = self.get_clock().now().nanoseconds
-        specs = [FRAME_ID, Spec("axes", list(AXES), "Axes to simulate (subsets of x, y, z)"),
+        specs = [FRAME_ID, READY_WHEN, Spec("axes", list(AXES), "Axes to simulate (subsets of x, y, z)"),
                  Spec("amplifier", "bipolar", "Stage variant the axis defaults come from: bipolar (+-7.5 V, sensor "
                       "volts about 0) or unipolar (-1 ... 7.5 V, sensor in um with an offset)",
                       choices=tuple(AMPLIFIERS)),
@@ -136,6 +136,7 @@ class StageNode(Node):
         self.diagnostics_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
         self.create_timer(1.0, self.publish_diagnostics)
         self.get_logger().info(f"simulated XYZ200M axes {axes}, {p['amplifier']} amplifier: waiting for commands")
+        self.readiness = ReadyAnnouncer(self, p["ready_when"])
 
     def publish_diagnostics(self) -> None:
         statuses = []

@@ -13,8 +13,9 @@ planner:
     duration: 60.0              # [s] 0 = endless
     rate_factor: 1.0            # 1 = real time; > 1 faster for tests
     chunk_size: 10              # samples per message (docs/ros.md: chosen by measurement)
-    start_when: ["desired:1"]   # topic:subscribers that must be matched before sample 0
-    start_delay: 0.0            # [s] further wait after start_when (run_loop uses 2 s)
+    start_when: ["desired:1"]   # topic:n matched subscribers, or ready:NODE (the handshake), before sample 0
+    start_delay: 0.0            # [s] further wait after start_when (not needed with the handshake)
     exit_when_done: true
     resume: true                # started mid-run (a restart): continue after the compensator's last command
+    resume_wait: 0.3            # [s] for the command history to arrive after the match (with resume)
     final_states: [-3.0, -1.0, 0.0, 1.0, 3.0]

@@ -31,7 +31,7 @@ def clock(monkeypatch):
 
 
 def make(**overrides):
-    defaults = {"duration": 1.0, "chunk_size": 10, "start_when": ["desired:0"]}
+    defaults = {"duration": 1.0, "chunk_size": 10, "start_when": ["desired:0"], "resume": False}
     defaults.update(overrides)
     node = planner_node.PlannerNode(parameter_overrides=[Parameter(k, value=v) for k, v in defaults.items()])
     node.publisher = Capture()

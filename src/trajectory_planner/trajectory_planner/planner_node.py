@@ -22,7 +22,7 @@ from rclpy.node import Node
 
 from piezo_hysteresis import ModelError, qos
 from piezo_hysteresis.messages import chunk_to_msg, chunk_values
-from piezo_hysteresis.node_support import run_node
+from piezo_hysteresis.node_support import READY_TOPIC, matched_peers, parse_waits, run_node
 from piezo_hysteresis.parameters import AXIS, FRAME_ID, SAMPLE_TIME, Spec, declare
 from piezo_hysteresis.trajectory import PickAndPlace, TrajectoryStream
 from piezo_msgs.msg import SampleChunk
@@ -42,12 +42,16 @@ SPECS = (
     Spec("duration", 60.0, "Length of the run [s]; 0 = endless", 0.0, 1e6),
     Spec("rate_factor", 1.0, "Simulated seconds per wall second (1 = real time)", 0.01, 100.0),
     Spec("chunk_size", 10, "Samples per message", 1, 10000),
-    Spec("start_when", ["desired:1"], "Wait until each 'topic:n' has n subscribers before sample 0"),
-    Spec("start_delay", 0.0, "Further wall time after start_when is met, so that the other nodes' endpoints "
-         "(which the planner cannot see) have matched too [s]", 0.0, 60.0),
+    Spec("start_when", ["desired:1"], "Before sample 0, wait until each 'topic:n' has n subscribers matched to this "
+         "node's endpoint on it (the graph's count for other topics), and each 'ready:NODE' has announced on "
+         "/loop_ready that its own endpoints are matched (the readiness handshake)"),
+    Spec("start_delay", 0.0, "Further wall time after start_when is met [s] (not needed with the handshake)",
+         0.0, 60.0),
     Spec("exit_when_done", True, "Exit after the last sample of a finite run"),
     Spec("resume", True, "Started while the compensator is commanding (a restart mid-run): continue after the last "
          "commanded sample instead of starting at 0"),
+    Spec("resume_wait", 0.3, "With resume: after start_when is met, time for the compensator's command history "
+         "(transient_local, delivered after the match) to arrive [s]", 0.0, 10.0),
 )
 
 
@@ -65,11 +69,19 @@ class PlannerNode(Node):
                                   p["start"])
         self.stream = TrajectoryStream(trajectory)
         self.total = math.inf if p["duration"] == 0 else int(round(p["duration"] / self.sample_time))
-        self.start_when = [self._parse_wait(item) for item in p["start_when"]]
-        self.start_delay = p["start_delay"]
+        self.wait_ready = {item.split(":", 1)[1] for item in p["start_when"] if item.startswith("ready:")}
+        self.start_when = [(t if t.startswith("/") else self.resolve_topic_name(t), n)
+                           for t, n in parse_waits([i for i in p["start_when"] if not i.startswith("ready:")],
+                                                   "start_when")]
+        self.heard_ready = set()
+        self.start_delay = p["start_delay"] + (p["resume_wait"] if p["resume"] else 0.0)
         self.ready_at = None
         self.topic = f"{self.axis}/desired"
         self.publisher = self.create_publisher(SampleChunk, self.topic, qos.stream())
+        self._desired_name = self.publisher.topic_name
+        if self.wait_ready:
+            from std_msgs.msg import String
+            self.create_subscription(String, READY_TOPIC, lambda msg: self.heard_ready.add(msg.data), qos.latched())
         self.next_index = 0
         self.commanded_up_to = -1          # the last sample the compensator commanded (its topic's history)
         self._own_subscription = None
@@ -83,24 +95,29 @@ class PlannerNode(Node):
         self.get_logger().info(
             f"axis {self.axis}: {len(trajectory.final_states)} final states {trajectory.final_states}, "
             f"{'endless' if self.total == math.inf else f'{self.total} samples'}, chunk {self.chunk_size}, "
-            f"rate factor {self.rate_factor:g}; waiting for {', '.join(f'{t}>={n}' for t, n in self.start_when)}")
-
-    def _parse_wait(self, item: str):
-        topic, _, count = item.rpartition(":")
-        if not topic or not count.isdigit():
-            raise ModelError(f"start_when entry {item!r} must be 'topic:count'")
-        if not topic.startswith("/"):
-            topic = self.resolve_topic_name(topic)
-        return topic, int(count)
+            f"rate factor {self.rate_factor:g}; waiting for "
+            + ", ".join([f"{t}>={n}" for t, n in self.start_when] + [f"{n} ready" for n in sorted(self.wait_ready)]))
 
     def _on_command(self, msg: SampleChunk) -> None:
         if self.t_start is None:
             self.commanded_up_to = max(self.commanded_up_to, int(msg.first_sample_index) + len(chunk_values(msg)) - 1)
 
+    def _matched(self, topic: str) -> int:
+        if topic == self._desired_name:
+            return matched_peers(self, topic)          # DDS matches of the desired publisher itself
+        # Another node's topic: the graph's count (this node's own command subscription excluded).
+        return self.count_subscribers(topic) - (topic == self._own_subscription)
+
+    def _pending(self) -> list[str]:
+        """What sample 0 still waits for."""
+        return ([f"{t} has {self._matched(t)} of {n} subscribers" for t, n in self.start_when if self._matched(t) < n]
+                + [f"{name} not ready" for name in sorted(self.wait_ready - self.heard_ready)])
+
     def _ready(self) -> bool:
-        # This node's own subscription to the command topic does not count as a consumer.
-        return all(self.count_subscribers(topic) - (topic == self._own_subscription) >= n
-                   for topic, n in self.start_when)
+        pending = self._pending()
+        if pending:
+            self.get_logger().info("waiting: " + "; ".join(pending), throttle_duration_sec=5.0)
+        return not pending
 
     def _tick(self):
         if self.done:
