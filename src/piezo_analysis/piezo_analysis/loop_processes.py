@@ -54,32 +54,48 @@ def loop_processes(cfg: LoopConfig) -> list[Process]:
     variant = (("piezo_analysis", "unipolar.yaml"),) if cfg.stage == "unipolar" else ()
     trajectory_file = f"set_{cfg.trajectory_set}{'_unipolar' if cfg.stage == 'unipolar' else ''}.yaml"
     compensator = {"axis": a, "database_size": cfg.database_size, "handover_file": handover_path(cfg)}
+    if cfg.rate_factor > 1:
+        # Faster than real time is a simulation: the compensator holds the sample at which a
+        # database's weights are due until they are in, so the run is the offline computation
+        # however slow the machine (at rate 2 here the weights came 100-500 samples late).
+        compensator["weights_wait"] = 2.0
     if cfg.initial_weights:
         compensator["initial_weights"] = cfg.initial_weights
     recorder_topics = [f"{a}/desired:piezo_msgs/msg/SampleChunk", f"{a}/command:piezo_msgs/msg/SampleChunk",
                        f"{a}/measured:piezo_msgs/msg/SampleChunk", f"{a}/database:piezo_msgs/msg/Database",
                        f"{a}/weights:piezo_msgs/msg/Weights", "/diagnostics:diagnostic_msgs/msg/DiagnosticArray"]
-    # The planner holds sample 0 until every consumer is matched, so nothing is published into the void,
-    # and 2 s longer: it sees only its own matches, and a database that reaches the identifier
-    # late (discovery between compensator and identifier still going on) makes its weights late.
-    start_when = [f"/{a}/desired:2", f"/{a}/command:2", f"/{a}/measured:2", f"/{a}/database:2", f"/{a}/weights:2"]
+    # The readiness handshake (node_support.ReadyAnnouncer): each node announces on /loop_ready
+    # once the peers of its own endpoints are matched (by DDS, seen from its side), and the
+    # planner holds sample 0 until it has heard all four and its own publisher is matched.
+    # This replaces a fixed start delay: in one CI run the identifier got database 0 2.3 s
+    # late because compensator-identifier discovery was still going on.
+    ready_when = {
+        "stage": [f"/{a}/command:1", f"/{a}/measured:2"],
+        "identifier": [f"/{a}/database:1", f"/{a}/weights:2"],
+        "compensator": [f"/{a}/desired:1", f"/{a}/measured:1", f"/{a}/command:2", f"/{a}/database:2",
+                        f"/{a}/weights:1"],
+        "recorder": [f"/{a}/{t}:1" for t in ("desired", "command", "measured", "database", "weights")],
+    }
+    start_when = [f"/{a}/desired:2", *(f"ready:{name}" for name in ready_when)]
     return [
         Process("stage", "piezo_sim", "stage", (("piezo_sim", "stage.yaml"), *variant),
-                {"axes": [a], "seed": cfg.seed}),
+                {"axes": [a], "seed": cfg.seed, "ready_when": ready_when["stage"]}),
         Process("identifier", "piezo_identifier", "identifier",
                 (("piezo_identifier", "identifier.yaml"), *variant),
-                {"axis": a, "window_size": cfg.window_size, **cfg.identifier_options}),
+                {"axis": a, "window_size": cfg.window_size, **cfg.identifier_options,
+                 "ready_when": ready_when["identifier"]}),
         Process("compensator", "piezo_compensator", "compensator",
-                (("piezo_compensator", "compensator.yaml"), *variant), compensator),
+                (("piezo_compensator", "compensator.yaml"), *variant),
+                {**compensator, "ready_when": ready_when["compensator"]}),
         Process("recorder", "piezo_analysis", "recorder", (("piezo_analysis", "recorder.yaml"),),
                 # After the final measured chunk the last database and its weights are still on
                 # their way (the identifier's solve): 2 s of quiet on the loop's topics ends it.
                 {"output": cfg.bag, "topics": recorder_topics, "stop_on_final": f"/{a}/measured",
-                 "drain_time": 2.0}),
+                 "drain_time": 2.0, "ready_when": ready_when["recorder"]}),
         Process("planner", "trajectory_planner", "planner",
                 (("trajectory_planner", "planner.yaml"), ("trajectory_planner", trajectory_file)),
                 {"axis": a, "duration": cfg.duration, "rate_factor": cfg.rate_factor, "chunk_size": cfg.chunk_size,
-                 "seed": cfg.seed, "start_when": start_when, "start_delay": 2.0}),
+                 "seed": cfg.seed, "start_when": start_when, "start_delay": 0.0}),
     ]
 
 

@@ -12,6 +12,7 @@ compensator:
     database_size: 1000         # N_k
     slope_eps: 0.001            # incoming weights must keep inverse-superposition slopes above this
     weights_delay: 100          # [samples] after the end of their database new weights take effect
+    weights_wait: 0.0           # [s] hold the sample where weights are due until they arrive (0 = real time: never)
     measurement_timeout: 0.5    # [s] a longer sensor silence ends the database being filled
     history_samples: 65536      # commands kept for pairing with late measurements
     causality_tolerance: 0.5    # [s] a measurement stamped this much before our command for it is a predecessor's (restart);

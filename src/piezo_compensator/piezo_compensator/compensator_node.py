@@ -19,12 +19,12 @@ from piezo_hysteresis.handover import HandoverWriter, read_handover
 from piezo_hysteresis.weights_file import load_weights
 from piezo_hysteresis.compensator import FeedforwardCompensator
 from piezo_hysteresis.messages import chunk_to_msg, chunk_values, database_to_msg, stamp_ns, weights_from_msg
-from piezo_hysteresis.node_support import OK, WARN, publish_diagnostics, run_node, status
-from piezo_hysteresis.parameters import AXIS, FRAME_ID, MODEL, SAMPLE_TIME, Spec, declare, structure_from
+from piezo_hysteresis.node_support import OK, WARN, ReadyAnnouncer, publish_diagnostics, run_node, status
+from piezo_hysteresis.parameters import AXIS, FRAME_ID, MODEL, READY_WHEN, SAMPLE_TIME, Spec, declare, structure_from
 from piezo_msgs.msg import Database, SampleChunk, Weights
 
 SPECS = (
-    AXIS, SAMPLE_TIME, FRAME_ID, *MODEL,
+    AXIS, SAMPLE_TIME, FRAME_ID, READY_WHEN, *MODEL,
     Spec("nominal_gain", 4.0 / 3.0, "y per x before the first weights [V/V] (XYZ200M: 20 V sensor / 15 V input)",
          1e-6, 1e6),
     Spec("x_min", -7.5, "Lowest command: amplifier input range [V]", -1e3, 1e3),
@@ -38,6 +38,9 @@ SPECS = (
     Spec("slope_eps", 1e-3, "Required lower bound of incoming inverse-superposition slopes", 0.0, 1e3),
     Spec("weights_delay", 100, "New weights take effect this many samples after the end of their database "
          "(a fixed point of the sample stream, so runs are reproducible); -1 = on arrival", -1, 1_000_000),
+    Spec("weights_wait", 0.0, "Hold the desired sample at which a database's weights are due until they have "
+         "arrived, at most this long [s, wall time]; 0 = never hold (real time). With it a ROS run is the "
+         "offline computation whatever the machine's speed (run_loop sets it for rate factors > 1)", 0.0, 60.0),
     Spec("measurement_timeout", 0.5, "Measurements missing longer than this [s, wall time] end the "
          "database being filled: no database mixes data from before and after a sensor silence", 1e-3, 1e6),
     Spec("history_samples", 65536, "Commands kept for pairing with late measurements", 1024, 10_000_000),
@@ -72,6 +75,15 @@ class CompensatorNode(Node):
         self.core = FeedforwardCompensator(self.structure, p["nominal_gain"], (p["x_min"], p["x_max"]),
                                            p["database_size"], p["slope_eps"], p["slew_rate"], p["rest_input"])
         self.weights_delay = p["weights_delay"]
+        self.weights_wait = p["weights_wait"]
+        self._held = collections.deque()          # desired chunks waiting for due weights (weights_wait)
+        self._held_since = 0.0
+        self._answered = -1                       # newest database whose weights message arrived
+        self._first_commanded = None              # first sample this node commanded
+        self._released_at = 0.0                   # monotonic time a hold for weights ended
+        self._measured_end = None                 # sample after the last measurement recorded
+        self.weights_waits = 0                    # chunks held for weights
+        self.weights_wait_timeouts = 0
         self.measurement_timeout = p["measurement_timeout"]
         self.last_measurement = None      # monotonic time of the last measured chunk
         self.sensor_silences = 0
@@ -105,6 +117,8 @@ class CompensatorNode(Node):
         self.create_subscription(SampleChunk, f"{self.axis}/measured", self.on_measured, qos.stream())
         self.create_subscription(Weights, f"{self.axis}/weights", self.on_weights, qos.latched())
         self.create_timer(1.0, self.publish_diagnostics)
+        if self.weights_wait > 0:
+            self.create_timer(0.02, self._release_held)
         self.handover = None
         if p["handover_file"]:
             self._take_over(p["handover_file"], p["handover_max_age"])
@@ -115,6 +129,7 @@ class CompensatorNode(Node):
             f"{self.structure.n_parameters} model parameters; "
             + ("compensating from the first sample" if self.core.compensating else
                f"uncompensated (nominal gain {p['nominal_gain']:.4g}) until the first weights"))
+        self.readiness = ReadyAnnouncer(self, p["ready_when"])
 
     def _load_initial_weights(self, path: str) -> None:
         """Compensate from the first sample with the weights of a file (a parameter error if unusable)."""
@@ -173,7 +188,43 @@ class CompensatorNode(Node):
                 self._pending_samples -= len(self._pending.popleft().values)
             self._flush_pending()
             return
+        self._submit(msg)
+
+    def _due_database(self, msg: SampleChunk) -> int | None:
+        """The database whose weights are due within this chunk and have not arrived (weights_wait)."""
+        if self.weights_wait <= 0 or self.weights_delay < 0 or self._first_commanded is None:
+            return None
+        first, last = int(msg.first_sample_index), int(msg.first_sample_index) + len(msg.values) - 1
+        n_k = self.core.database_size
+        # Database i's weights are due at (i + 1) N_k + weights_delay; only databases this
+        # node has commanded from their first sample on are its own.
+        i = (last - self.weights_delay) // n_k - 1
+        if i < 0 or i <= self._answered or i * n_k < self._first_commanded:
+            return None
+        return i if first <= (i + 1) * n_k + self.weights_delay <= last else None
+
+    def _submit(self, msg: SampleChunk) -> None:
+        if self._held or self._due_database(msg) is not None:
+            if not self._held:
+                self._held_since = time.monotonic()
+                self.weights_waits += 1
+            self._held.append(msg)
+            return
         self._answer(msg)
+
+    def _release_held(self) -> None:
+        """Command the held chunks once the weights they wait for are in (or the wait timed out)."""
+        while self._held:
+            due = self._due_database(self._held[0])
+            if due is not None:
+                if time.monotonic() - self._held_since < self.weights_wait:
+                    return
+                self.weights_wait_timeouts += 1
+                self._answered = max(self._answered, due)
+                self.get_logger().warning(f"weights of database {due} not in after {self.weights_wait:g} s: "
+                                          "commanding on with the weights in effect", throttle_duration_sec=5.0)
+            self._answer(self._held.popleft())
+            self._held_since = self._released_at = time.monotonic()
 
     def _flush_pending(self) -> None:
         if self._started or not self._pending:
@@ -188,6 +239,8 @@ class CompensatorNode(Node):
 
     def _answer(self, msg: SampleChunk) -> None:
         first = int(msg.first_sample_index)
+        if self._first_commanded is None:
+            self._first_commanded = first
         if first < self.core.next_sample_index:
             self.repeated_chunks += 1   # history replayed to a late-matched reader: already done
             return
@@ -219,8 +272,13 @@ class CompensatorNode(Node):
 
     def on_measured(self, msg: SampleChunk) -> None:
         now = time.monotonic()
-        if self.last_measurement is not None and now - self.last_measurement > self.measurement_timeout:
+        # A pause this node made itself (holding commands for due weights) is not a sensor silence.
+        quiet_since = None if self.last_measurement is None else max(self.last_measurement, self._released_at)
+        if quiet_since is not None and now - quiet_since > self.measurement_timeout:
             dropped = self.core.discard_partial_database()
+            if dropped and self._measured_end is not None:
+                # Its weights will never come: nothing waits for them.
+                self._answered = max(self._answered, (self._measured_end - 1) // self.core.database_size)
             self.sensor_silences += 1
             self.get_logger().warning(f"no measurement for {now - self.last_measurement:.2f} s: the partial "
                                       f"database ({dropped} samples) is discarded", throttle_duration_sec=5.0)
@@ -246,6 +304,7 @@ class CompensatorNode(Node):
         x = self._history[ring]
         try:
             databases = self.core.record(first, x, y)
+            self._measured_end = first + y.shape[0]
         except ModelError as exc:
             self.rejected_measurements += 1
             self.get_logger().warning(f"measurement rejected: {exc}", throttle_duration_sec=5.0)
@@ -258,6 +317,14 @@ class CompensatorNode(Node):
             self.databases_published += 1
 
     def on_weights(self, msg: Weights) -> None:
+        try:
+            self._on_weights(msg)
+        finally:
+            # Any answer for a database (taken, held back by the gate, rejected) releases what waits for it.
+            self._answered = max(self._answered, int(msg.database_index))
+            self._release_held()
+
+    def _on_weights(self, msg: Weights) -> None:
         if msg.status == Weights.STATUS_GATED:
             # The identifier's validation gate held this candidate back: the weights in effect stay.
             self.gated_weights += 1
@@ -324,6 +391,7 @@ class CompensatorNode(Node):
             "waiting_for_stage": not self._started and bool(self._pending),
             "dropped_desired": self.dropped_desired,
             "stale_desired": self.stale_desired,       # published before this node started: skipped
+            "weights_waits": self.weights_waits, "weights_wait_timeouts": self.weights_wait_timeouts,
         }
         publish_diagnostics(self, self.diagnostics_pub, [status(
             f"piezo_compensator: axis {self.axis}", self.frame_id, WARN if problems else OK, message, values)])

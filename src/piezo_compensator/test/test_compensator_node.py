@@ -310,3 +310,39 @@ def test_weights_held_back_by_the_gate_change_nothing(node):
     msg.status = msg.STATUS_GATED
     node.on_weights(msg)
     assert node.gated_weights == 1 and node.rejected_weights == 0 and not node.core.compensating
+
+
+def test_weights_wait_holds_the_sample_where_weights_are_due_until_they_arrive():
+    """weights_wait > 0 (run_loop faster than real time): the ROS run is the offline computation."""
+    n = CompensatorNode(parameter_overrides=[Parameter("database_size", value=100), Parameter("slew_rate", value=1e6),
+                                             Parameter("weights_wait", value=30.0)])
+    n.command_pub, n.database_pub, n.diagnostics_pub = Capture(), Capture(), Capture()
+    try:
+        for first in range(0, 260, 10):
+            n.on_desired(chunk(first, np.full(10, 0.5)))
+        # Database 0 (samples 0..99) has its weights due at 100 + weights_delay 100 = 200.
+        assert n.command_pub[-1].first_sample_index == 190 and len(n._held) == 6
+        n.on_weights(weights_msg(MPIWeights.nominal(default_structure(), 1.0), index=0))
+        assert [m.first_sample_index for m in n.command_pub][-6:] == list(range(200, 260, 10))
+        assert not n._held and n.weights_waits == 1 and n.weights_wait_timeouts == 0
+        assert n.core.weights_swaps == 1
+    finally:
+        n.destroy_node()
+
+
+def test_weights_wait_gives_up_after_its_timeout(monkeypatch):
+    import piezo_compensator.compensator_node as module
+    clock = [100.0]
+    monkeypatch.setattr(module.time, "monotonic", lambda: clock[0])
+    n = CompensatorNode(parameter_overrides=[Parameter("database_size", value=100),
+                                             Parameter("weights_wait", value=1.0)])
+    n.command_pub, n.database_pub, n.diagnostics_pub = Capture(), Capture(), Capture()
+    try:
+        for first in range(0, 220, 10):
+            n.on_desired(chunk(first, np.full(10, 0.5)))
+        assert len(n._held) == 2
+        clock[0] += 1.5                             # no weights came (the identifier is down)
+        n._release_held()
+        assert not n._held and n.weights_wait_timeouts == 1 and n.command_pub[-1].first_sample_index == 210
+    finally:
+        n.destroy_node()
