@@ -23,8 +23,9 @@ from piezo_hysteresis.metrics import nrmse
 DURATION = SETTINGS["duration"]
 N_K = SETTINGS["database_size"]
 # Database 8's weights arrived, whether taken or held back by the identifier's validation gate.
-KILL_AFTER = r"weights of database 8 (\(window|held back)"
-DOWN_S = 3.0                          # wall seconds: about 6 s of samples at rate factor 2
+KILL_AFTER = r"weights of database 6 (\(window|held back)"
+DOWN_S = 1.0                          # wall seconds, plus the new process' start-up
+START_UP_S = 10.0                     # allowance for that start-up on a slow, loaded machine
 SLEW_STEP = 1.0                       # compensator.yaml: 1000 V/s at T_s = 1 ms
 SETTLE = 10                           # samples after the outage left out of the tracking figure
 
@@ -53,8 +54,8 @@ def test_the_stage_holds_its_input_through_the_outage_only(restarted_run):
     # One block from where the predecessor stopped to the live sample the successor started
     # at; the stage held its input through it and measured nothing (no sample was replayed).
     assert missing.size and np.all(np.diff(missing) == 1)
-    assert missing[0] == resumed >= 9 * N_K
-    assert missing.size <= DOWN_S * SETTINGS["rate_factor"] * 1000 * 2
+    assert missing[0] == resumed >= 7 * N_K
+    assert missing.size <= (DOWN_S + START_UP_S) * SETTINGS["rate_factor"] * 1000
     np.testing.assert_array_equal(bag.tracks["/x/measured"].missing, missing)
     # The first new command is within one slew step of the input the amplifier held.
     x = bag.tracks["/x/command"].values
@@ -106,5 +107,11 @@ def test_tracking_stays_compensated_through_the_restart(restarted_run):
     # Measured 52-119 in 9 runs, 7 of them 109-119 (uninterrupted run: 107); 19-117 with the step;
     # with a relaxed restart instead of the handover it was 1.8-16.
     assert uncompensated / compensated > 20.0
-    # And the step itself settles: the samples after the first two are tracked again.
-    assert np.nanmax(np.abs(report.y - report.y_desired)[resumed + 2:resumed + SETTLE]) < 0.05
+    # And the step itself settles: once the slew-limited ramp from the held input has reached
+    # the live desired value (one SLEW_STEP per sample; a 5.2 V step took 6 samples in one
+    # run), the samples are tracked again.
+    x = bag.tracks["/x/command"].values
+    held = x[bag.tracks["/x/command"].missing[0] - 1]                 # the input the amplifier held
+    ramp = int(np.ceil(abs(x[resumed + SETTLE] - held) / SLEW_STEP)) + 2
+    settled = slice(resumed + ramp, resumed + ramp + SETTLE)
+    assert np.nanmax(np.abs(report.y - report.y_desired)[settled]) < 0.05, ramp

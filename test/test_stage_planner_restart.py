@@ -26,7 +26,10 @@ DOWN_S = 1.0              # wall seconds, plus the new node's start-up (imports,
 
 @pytest.fixture(scope="module")
 def stage_restarted(tmp_path_factory):
-    return run_loop_and_read_bag(tmp_path_factory.mktemp("stage-restart"), domain_id=82,
+    # In real time: the compensator (feedforward) goes on commanding while the stage is down,
+    # and on a slow machine the new stage's start-up alone took 10 s, longer than the rest of
+    # a run at rate factor 2.
+    return run_loop_and_read_bag(tmp_path_factory.mktemp("stage-restart"), domain_id=82, rate_factor=1.0,
                                  restart=Restart("stage", KILL_AFTER, DOWN_S, watch="compensator"))
 
 

@@ -12,7 +12,7 @@ DURATION = SETTINGS["duration"]
 N_K = SETTINGS["database_size"]
 #: Required improvement of the tracking NRMSE from database 3 on over the same trajectory
 #: uncompensated. Measured (24 s, set B, N_k = 1000, N_t = 7 with the gate, docs/results.md):
-#: 58.1, 10.1, 52.7 and 68.4 for seeds 0-3 (2026-12-16); this test runs seed 0. The low seed
+#: 69.5, 10.2, 52.7 and 69.1 for seeds 0-3 (2026-12-16); this test runs seed 0. The low seed
 #: shows the paper's failure mode: the full range returns after the window forgot it.
 MIN_FACTOR = 5.0
 
