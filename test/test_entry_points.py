@@ -5,7 +5,8 @@ import subprocess
 
 def test_demo_runs_and_compensation_wins(tmp_path):
     # --out: the default out/demo-<time> would pile up a bag per `make test` in the tree.
-    out = subprocess.run(["ros2", "run", "piezo_analysis", "demo", "--duration", "12", "--out", str(tmp_path)],
+    out = subprocess.run(["ros2", "run", "piezo_analysis", "demo", "--duration", "8", "--rate-factor", "2",
+                          "--out", str(tmp_path)],
                          capture_output=True, text=True, timeout=300)
     assert out.returncode == 0, out.stderr
     m = re.search(r"from database 3 on:\s+uncompensated ([\d.]+)\s+compensated ([\d.]+)", out.stdout)

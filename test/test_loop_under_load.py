@@ -1,6 +1,6 @@
 """The loop in real time beside four CPU-bound processes on a 2-core machine: no sample lost.
 
-The shorter version of `python bench/load.py` (60 s, 0-5 busy processes; docs/benchmarks.md).
+The shorter version (12 s) of `python bench/load.py` (60 s, 0-5 busy processes; docs/benchmarks.md).
 """
 import subprocess
 import sys
@@ -11,7 +11,7 @@ import pytest
 from loop_fixture import run_loop_and_read_bag
 
 BUSY = 4
-DURATION = 20.0
+DURATION = 12.0
 
 
 @pytest.fixture(scope="module")

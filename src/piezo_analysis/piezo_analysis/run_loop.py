@@ -124,7 +124,7 @@ def parser(description: str = __doc__.splitlines()[0], out_help: str | None = No
     """The loop's command-line options; ``--out`` is required unless ``out_help`` describes a default."""
     ap = argparse.ArgumentParser(description=description)
     ap.add_argument("--out", required=out_help is None, type=pathlib.Path,
-                    help=out_help or "output directory (bag, logs, plot)")
+                    help=out_help or "output directory (bag, logs)")
     ap.add_argument("--axis", default="x", choices=("x", "y", "z"))
     ap.add_argument("--set", dest="trajectory_set", default="b", type=str.lower, choices=("a", "b"),
                     help="trajectory set A {-3,0,3} or B {-3,-1,0,1,3} (default B)")

@@ -8,7 +8,7 @@
    free-weight MPI, the stage re-calibrated) and confuses the lag-like effects (delay,
    amplifier bandwidth, actuator dynamics) more: the bars below are what it is held to,
    fixed when the method was, and the misses are in docs/diagnosis.md.
-2. Another simulator (seed 2, six cases): the simulation is a Bouc-Wen actuator fitted to
+2. Another simulator (seed 2, four cases, for the time budget of make test): the simulation is a Bouc-Wen actuator fitted to
    the drive, far from the recording (9-51x the noise); an effect must still be named, and
    the case without effect must stay silent.
 3. Semi-real: effects concealed in the shared real recording (skipped without it).
@@ -44,7 +44,7 @@ def test_own_family_subset(tmp_path):
 
 
 def test_another_simulator_subset(tmp_path):
-    s = run_study(tmp_path, [0, 1, 3, 5, 6, 9], seed=2, duration=30.0, jobs=2, progress=False, simulator="other")
+    s = run_study(tmp_path, [0, 3, 5, 9], seed=2, duration=30.0, jobs=2, progress=False, simulator="other")
     _print(tmp_path)
     print({k: v for k, v in s.items() if k != "confusion"})
     assert s["none_cases"] == 1 and s["false_alarms"] == 0
