@@ -6,8 +6,9 @@ the venv), runs what a user with them would: ``ros2 pkg executables``; every nod
 ``ros2 run`` stopped by Ctrl-C (SIGINT to the terminal's process group) and by SIGKILL to
 the group; ``run_loop``; the restart tests (compensator, identifier, stage, planner);
 ``ros2 launch piezo_analysis loop.launch.py`` on axes x, y and z. After each: no node of
-the project is left running. Prints one line per check and exits 1 if any failed. Where the real tools are not installed it says so
-and exits 0 (the minimal stand-in of tools/pip-ros2 is covered by ``make test``).
+the project is left running. Prints one line per check and exits 1 if any failed. Where
+the real tools are not installed it says so and exits 0 (the minimal stand-in of
+tools/pip-ros2 is covered by ``make test``).
 """
 from __future__ import annotations
 
@@ -129,11 +130,13 @@ def check_launch(axis: str, work: pathlib.Path) -> tuple[bool, str]:
     return closed and not left and not errors, detail + (_bag_line(bag, axis) if closed else "")
 
 
-def check_restart_tests() -> tuple[bool, str]:
+def check_restart_tests(work: pathlib.Path) -> tuple[bool, str]:
     tests = ["test_compensator_restart.py", "test_identifier_restart.py", "test_stage_planner_restart.py"]
-    run = subprocess.run([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", *tests], cwd=ROOT / "test",
-                         capture_output=True, text=True)
-    last = (run.stdout.strip().splitlines() or ["no output"])[-1]
+    run = subprocess.run([sys.executable, "-m", "pytest", "-q", "-rf", "-p", "no:cacheprovider", *tests],
+                         cwd=ROOT / "test", capture_output=True, text=True)
+    (work / "restart_tests.log").write_text(run.stdout + run.stderr)
+    failed = [line.split()[1] for line in run.stdout.splitlines() if line.startswith(("FAILED", "ERROR"))]
+    last = (run.stdout.strip().splitlines() or ["no output"])[-1] + (f" ({', '.join(failed)})" if failed else "")
     return run.returncode == 0 and not wait_gone(), last
 
 
@@ -156,7 +159,8 @@ def main() -> int:
             checks.append((f"ros2 run {package} {executable}, {signal.Signals(sig).name} to the group",
                            lambda p=package, e=executable, s=sig: check_ros2_run(p, e, s, work)))
     checks.append(("ros2 run piezo_analysis run_loop (8 s at rate 2)", lambda: check_run_loop(work)))
-    checks.append(("restart tests (compensator, identifier, stage, planner SIGKILLed mid-run)", check_restart_tests))
+    checks.append(("restart tests (compensator, identifier, stage, planner SIGKILLed mid-run)",
+                   lambda: check_restart_tests(work)))
     for axis in ("x", "y", "z"):
         checks.append((f"ros2 launch piezo_analysis loop.launch.py axis:={axis}", lambda a=axis: check_launch(a, work)))
     failed = 0
