@@ -30,6 +30,8 @@ from piezo_hysteresis.effects import EFFECT_KEYS, STAGE_FIELDS
 from piezo_hysteresis.stage import DEFAULT_AXES, AxisPlant, noise_free_output
 from piezo_hysteresis.trajectory import PickAndPlace
 
+from .candidates import CANDIDATES
+
 SAMPLE_TIME = 1e-3
 NOMINAL_FIELDS = ("stroke_um", "hysteresis_weight", "hysteresis_decay_v", "asymmetry", "stiffening", "creep_weight")
 EFFECTS = tuple(EFFECT_KEYS)
@@ -204,10 +206,8 @@ def write_case(case: dict, directory: pathlib.Path) -> tuple[pathlib.Path, pathl
 
 
 # ------------------------------------------------------------------------------- scoring
-KEY_PARAM = {"time_delay": "delay_s", "amplifier_bandwidth": "cutoff_hz", "actuator_dynamics": "resonance_hz",
-             "rate_dependent_hysteresis": "rate_gain_s_per_v", "slew_rate_limit": "slew_v_per_s",
-             "output_drift": "drift_per_s", "long_creep": "time_constant_s", "saturation": "limit",
-             "cross_coupling": "gain"}
+#: The parameter scored per effect: each candidate's own key.
+KEY_PARAM = {c.name: c.key for c in CANDIDATES}
 
 
 def parameter_ok(name: str, truth: float, found: float) -> tuple[bool, float]:

@@ -24,33 +24,11 @@ import numpy as np
 
 from piezo_hysteresis import effects
 
-#: What each candidate's parameters are called in report.json (and the blind studies' truth).
-KEYS: dict[str, tuple[str, ...]] = {
-    "time_delay": ("delay_s",),
-    "amplifier_bandwidth": ("cutoff_hz",),
-    "slew_rate_limit": ("slew_v_per_s",),
-    "rate_dependent_hysteresis": ("rate_gain_s_per_v",),
-    "actuator_dynamics": ("resonance_hz", "damping_ratio"),
-    "long_creep": ("time_constant_s", "gain"),
-    "saturation": ("limit",),
-    "output_drift": ("drift_per_s",),
-    "cross_coupling": ("gain",),
-}
-
-#: The piezo_sim stage field behind each (effect, key), for sim_params.yaml.
-STAGE_FIELDS: dict[tuple[str, str], str] = {
-    ("time_delay", "delay_s"): "delay_s",
-    ("amplifier_bandwidth", "cutoff_hz"): "amplifier_cutoff_hz",
-    ("slew_rate_limit", "slew_v_per_s"): "slew_v_per_s",
-    ("rate_dependent_hysteresis", "rate_gain_s_per_v"): "rate_gain_s_per_v",
-    ("actuator_dynamics", "resonance_hz"): "resonance_hz",
-    ("actuator_dynamics", "damping_ratio"): "damping_ratio",
-    ("long_creep", "time_constant_s"): "long_creep_time_constant_s",
-    ("long_creep", "gain"): "long_creep_gain",
-    ("saturation", "limit"): "saturation_limit",
-    ("output_drift", "drift_per_s"): "drift_per_s",
-    ("cross_coupling", "gain"): "coupling_gain",
-}
+#: What each candidate's parameters are called in report.json (and the blind studies' truth),
+#: and the piezo_sim stage field behind each (effect, key), for sim_params.yaml: the stage's
+#: own tables, so the diagnosis and the simulator cannot name an effect differently.
+KEYS: dict[str, tuple[str, ...]] = effects.EFFECT_KEYS
+STAGE_FIELDS: dict[tuple[str, str], str] = effects.STAGE_FIELDS
 
 #: Pairs that look alike on some drives, and the drive that tells them apart (docs/diagnosis.md).
 SEPARATING_DRIVES = {
