@@ -112,8 +112,8 @@ class ReadyAnnouncer:
 
     def pending(self) -> list[str]:
         """The ``topic:n`` entries not met yet, with what is matched now."""
-        return [f"{t}:{n} (matched {matched_peers(self.node, t)})" for t, n in self.waits
-                if matched_peers(self.node, t) < n]
+        matched = {t: matched_peers(self.node, t) for t, _ in self.waits}
+        return [f"{t}:{n} (matched {matched[t]})" for t, n in self.waits if matched[t] < n]
 
     def check(self) -> bool:
         if not self.ready and not self.pending():

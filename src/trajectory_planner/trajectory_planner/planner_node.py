@@ -110,7 +110,8 @@ class PlannerNode(Node):
 
     def _pending(self) -> list[str]:
         """What sample 0 still waits for."""
-        return ([f"{t} has {self._matched(t)} of {n} subscribers" for t, n in self.start_when if self._matched(t) < n]
+        matched = {t: self._matched(t) for t, _ in self.start_when}
+        return ([f"{t} has {matched[t]} of {n} subscribers" for t, n in self.start_when if matched[t] < n]
                 + [f"{name} not ready" for name in sorted(self.wait_ready - self.heard_ready)])
 
     def _ready(self) -> bool:
