@@ -7,6 +7,7 @@ chunks are paired with the commands sent for the same indices and cut into datab
 from __future__ import annotations
 
 import collections
+import dataclasses
 import sys
 import time
 
@@ -15,7 +16,7 @@ from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.node import Node
 
 from piezo_hysteresis import ModelError, qos, warm_up
-from piezo_hysteresis.handover import HandoverWriter, read_handover
+from piezo_hysteresis.handover import Handover, HandoverWriter, read_handover
 from piezo_hysteresis.weights_file import load_weights
 from piezo_hysteresis.compensator import FeedforwardCompensator
 from piezo_hysteresis.messages import chunk_to_msg, chunk_values, database_to_msg, stamp_ns, weights_from_msg
@@ -50,6 +51,9 @@ SPECS = (
     Spec("handover_file", "", "Restart handover record, rewritten after every command chunk (a memory-mapped "
          "file on local disk or tmpfs); a compensator started after its predecessor died resumes from it with "
          "the stage's hysteresis state. Empty: no handover"),
+    Spec("handover_wait", 3.0, "After a restart, how long the first command waits for the stage's report of "
+         "the input it holds (<axis>/held_input), which says whether the predecessor's last chunk reached it; "
+         "after that the record is trusted as written [s, wall time]", 0.0, 60.0),
     Spec("handover_max_age", 10.0, "A record older than this is not resumed: the stage may have been "
          "restarted or moved since [s]", 0.0, 1e6),
     Spec("max_hold_simulated", 60_000, "Samples without a command are tracked as the amplifier holding its input, "
@@ -120,9 +124,11 @@ class CompensatorNode(Node):
         if self.weights_wait > 0:
             self.create_timer(0.02, self._release_held)
         self.handover = None
+        self._found: Handover | None = None       # a predecessor's record, until the stage says where it stopped
+        self._found_deadline = 0.0
         if p["handover_file"]:
-            self._take_over(p["handover_file"], p["handover_max_age"])
-        if p["initial_weights"] and not self.core.compensating:
+            self._take_over(p["handover_file"], p["handover_max_age"], p["handover_wait"])
+        if p["initial_weights"] and (self._found is None or self._found.weights is None):
             self._load_initial_weights(p["initial_weights"])
         self.get_logger().info(
             f"axis {self.axis}: N_k = {self.core.database_size}, x in [{p['x_min']}, {p['x_max']}] V, "
@@ -139,26 +145,61 @@ class CompensatorNode(Node):
             raise ModelError(f"initial_weights {path}: {reason}")
         self.get_logger().info(f"initial weights from {path} ({meta.get('source', 'no source recorded')})")
 
-    def _take_over(self, path: str, max_age: float) -> None:
-        """Resume from a predecessor's handover record if it died recently; then keep our own."""
+    def _take_over(self, path: str, max_age: float, wait: float) -> None:
+        """Find a predecessor's handover record (if it died recently); resume once the stage says where it stopped.
+
+        The record is rewritten after every chunk is *published*; a SIGKILL before the
+        middleware sent that chunk leaves a record one chunk ahead of the stage. The stage
+        reports the input it holds when commands stop (``<axis>/held_input``), and the
+        record keeps the write before the last: the first command waits (at most ``wait``
+        seconds) for that report and resumes from the record that matches it.
+        """
+        self._handover_path = path
         found, why = read_handover(path, self.structure, self.axis, max_age)
         if found is None:
             self.get_logger().info(f"no handover: {why}")
         else:
-            reason = self.core.resume(found.next_sample_index, found.state, found.last_command, found.weights,
-                                      found.weights_database)
-            if reason is None and found.weights is not None:
-                self.weights_database = found.weights_database
-            self.resumed_at = found.next_sample_index
-            self.get_logger().warning(
-                f"resuming from {path} ({found.age_s:.1f} s old): the predecessor commanded samples up to "
-                f"{found.next_sample_index - 1}; the amplifier holds {found.last_command:.4f} V; weights of "
-                + (f"database {found.weights_database}" if found.weights is not None else "none (nominal gain)")
-                + ("" if reason is None else f" refused: {reason}"))
+            self._found = found
+            self._found_deadline = time.monotonic() + wait
+            self.create_subscription(SampleChunk, f"{self.axis}/held_input", self.on_held_input, qos.latched())
         try:
             self.handover = HandoverWriter(path, self.structure, self.axis)
         except OSError as exc:
             raise ModelError(f"handover_file {path!r} cannot be written: {exc}") from exc
+
+    def on_held_input(self, msg: SampleChunk) -> None:
+        if self._found is None or len(msg.values) != 1:
+            return
+        stage_next = int(msg.first_sample_index) + 1
+        records = [r for r in (self._found, self._found.previous) if r is not None]
+        match = [r for r in records if r.next_sample_index == stage_next]
+        if match:
+            self._resume(match[0], "" if match[0] is self._found else
+                         f"; its last chunk ({stage_next}..{self._found.next_sample_index - 1}) never reached "
+                         "the stage")
+        elif stage_next < records[-1].next_sample_index:
+            return      # a report of an earlier stop (latched): wait for this one's
+        else:
+            self._resume(dataclasses.replace(self._found, last_command=float(msg.values[0])),
+                         f"; the stage reports it was commanded up to {stage_next - 1}, which no record "
+                         "matches: resuming from the newest record with the input the stage holds")
+        self._flush_pending()
+
+    def _resume(self, found: Handover, note: str) -> None:
+        """Continue from ``found``: the stage holds its last command and has its operator state."""
+        self._found = None
+        # Weights that arrived meanwhile (latched) are at least as new as the record's.
+        weights = found.weights if found.weights_database > self.weights_database else None
+        reason = self.core.resume(found.next_sample_index, found.state, found.last_command, weights,
+                                  found.weights_database)
+        if reason is None and weights is not None:
+            self.weights_database = found.weights_database
+        self.resumed_at = found.next_sample_index
+        self.get_logger().warning(
+            f"resuming from {self._handover_path} ({found.age_s:.1f} s old): the predecessor commanded samples up "
+            f"to {found.next_sample_index - 1}; the amplifier holds {found.last_command:.4f} V; weights of "
+            + (f"database {found.weights_database}" if found.weights is not None else "none (nominal gain)")
+            + ("" if reason is None else f" refused: {reason}") + note)
 
     def destroy_node(self):
         if self.handover is not None:
@@ -229,6 +270,11 @@ class CompensatorNode(Node):
     def _flush_pending(self) -> None:
         if self._started or not self._pending:
             return
+        if self._found is not None:
+            if time.monotonic() < self._found_deadline:
+                return                  # the stage's report of its held input decides where to resume
+            self._resume(self._found, f"; the stage did not report the input it holds within "
+                                      f"{self.get_parameter('handover_wait').value:g} s: trusting the record")
         matched = self.command_pub.get_subscription_count()
         if matched == 0 or matched < self.count_subscribers(self.command_pub.topic_name):
             return

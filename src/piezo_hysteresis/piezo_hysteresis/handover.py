@@ -17,6 +17,7 @@ history, which Fast DDS does not always do for late-joining readers
 """
 from __future__ import annotations
 
+import dataclasses
 import os
 import pathlib
 import time
@@ -62,6 +63,10 @@ class Handover:
     weights: MPIWeights | None      # the weights in effect (None: still the nominal gain)
     weights_database: int           # their label: database index, or negative (from a weights file; -1 with None)
     age_s: float                    # wall seconds since the record was written
+    #: The record written one chunk earlier (None: none). The last chunk may never have left
+    #: the predecessor (killed between ``publish`` and the middleware's send); the stage's
+    #: report of the input it holds tells which of the two records is the stage's.
+    previous: "Handover | None" = None
 
 
 class HandoverWriter:
@@ -170,10 +175,25 @@ def read_handover(path: str | os.PathLike, structure: ModelStructure, axis: str,
         return None, f"{path} was written for another model structure: {problem}"
     if h["closed"]:
         return None, f"{path}: the previous compensator ended cleanly"
-    slot = record["slots"][int(h["active"]) & 1]
-    age = (time.time_ns() - int(slot["written_ns"])) * 1e-9
+    active = int(h["active"]) & 1
+    latest, why = _slot(record["slots"][active], structure, path)
+    if latest is None:
+        return None, why
+    age = latest.age_s
     if not 0.0 <= age <= max_age_s:
         return None, f"{path} was written {age:.1f} s ago (resume only within {max_age_s} s)"
+    # Slots alternate, so the other one holds the write before (if there was one).
+    previous, _ = _slot(record["slots"][1 - active], structure, path)
+    if previous is not None and previous.next_sample_index >= latest.next_sample_index:
+        previous = None
+    return dataclasses.replace(latest, previous=previous), "resumed"
+
+
+def _slot(slot, structure: ModelStructure, path: pathlib.Path) -> tuple[Handover | None, str]:
+    """One slot as a :class:`Handover` (None and why if it was never written or is unusable)."""
+    if int(slot["written_ns"]) == 0:
+        return None, f"{path}: no record written"
+    age = (time.time_ns() - int(slot["written_ns"])) * 1e-9
     try:
         state = OperatorState(np.array(slot["play_state"]), np.array(slot["creep_state"])).check(structure)
         weights = None

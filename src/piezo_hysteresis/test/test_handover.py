@@ -158,3 +158,19 @@ def test_the_record_follows_weight_swaps_and_peek_state_is_the_state(rng, tmp_pa
         np.testing.assert_array_equal(handover.weights.vector, weights.vector)
     writer.write(comp.next_sample_index, comp.last_command, comp.peek_state(), None, -1)
     assert read_handover(tmp_path / "x.handover", STRUCTURE, "x", 60.0)[0].weights is None
+
+
+def test_the_record_keeps_the_write_before_the_last(rng, tmp_path):
+    comp = make()
+    path = tmp_path / "x.handover"
+    writer = HandoverWriter(path, STRUCTURE, "x")
+    comp.command(Y_D[:200])
+    writer.write(comp.next_sample_index, comp.last_command, comp.operator_state, None, -1)
+    assert read_handover(path, STRUCTURE, "x", 60.0)[0].previous is None     # one write only
+    before = (comp.last_command, comp.operator_state.play.copy())
+    comp.command(Y_D[200:210])
+    writer.write(comp.next_sample_index, comp.last_command, comp.operator_state, None, -1)
+    handover, _ = read_handover(path, STRUCTURE, "x", 60.0)
+    assert handover.next_sample_index == 210 and handover.previous.next_sample_index == 200
+    assert handover.previous.last_command == before[0]
+    np.testing.assert_array_equal(handover.previous.state.play, before[1])

@@ -10,6 +10,12 @@ compensator's topic replays to it (transient_local): those commands' time has pa
 the amplifier held its input through them. It starts at the first command sent after it
 started. The simulation's physical state died with its process -- the restarted plant is
 relaxed at the held input -- where a real stage would have kept its own.
+
+When commands stop mid-run (the compensator died), each axis reports the input its
+amplifier holds on ``<axis>/held_input`` (latched; a one-sample chunk of the command
+signal: the last sample it was commanded and its value). A restarted compensator reads it
+to know which of its predecessor's commands reached the stage: a chunk published just
+before a SIGKILL may never have left the process.
 """
 from __future__ import annotations
 
@@ -48,6 +54,10 @@ class AxisChannel:
         self.samples = 0
         self.last_displacement = (0, np.zeros(0))   # (first sample index, displacement [um])
         self.publisher = node.create_publisher(SampleChunk, f"{axis}/measured", qos.stream())
+        self.held_publisher = node.create_publisher(SampleChunk, f"{axis}/held_input", qos.latched())
+        self._index_at_last_check = 0   # next_index at the previous report_hold
+        self._hold_reported = False     # whether the current stop was reported
+        self._final = False
         node.create_subscription(SampleChunk, f"{axis}/command", self.on_command, qos.stream())
 
     def on_command(self, msg: SampleChunk) -> None:
@@ -78,6 +88,7 @@ class AxisChannel:
         y = self.plant.sensor(y_um)
         self.last_displacement = (first, y_um)
         self.next_index = first + x.shape[0]
+        self._final = bool(msg.final)
         self.samples += x.shape[0]
         if x.size:
             self.last_command = float(self.plant.clip_input(x[-1:])[0])
@@ -86,6 +97,19 @@ class AxisChannel:
         out.header.frame_id = self.node.frame_id
         self.publisher.publish(out)
 
+    def report_hold(self) -> None:
+        """Called periodically: report the held input once when the commands have stopped mid-run."""
+        stopped = self.next_index == self._index_at_last_check
+        self._index_at_last_check = self.next_index
+        if not stopped:
+            self._hold_reported = False
+        elif self.next_index and not self._final and not self._hold_reported:
+            out = chunk_to_msg(SampleChunk(), self.axis, self.next_index - 1, np.array([self.last_command]),
+                               self.plant.params.sample_time_s, False)
+            out.header.stamp = self.node.get_clock().now().to_msg()
+            out.header.frame_id = self.node.frame_id
+            self.held_publisher.publish(out)
+            self._hold_reported = True
 
     def coupled_displacement(self, first: int, count: int) -> np.ndarray | None:
         """The coupling axis' displacement over samples first..first+count-1 (cross_coupling).
@@ -135,8 +159,14 @@ class StageNode(Node):
             self.channels[axis] = AxisChannel(self, axis, AxisPlant(params))
         self.diagnostics_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
         self.create_timer(1.0, self.publish_diagnostics)
+        # Commands arrive every chunk (10 ms at 1 kHz) or faster: 0.2 s without one is a stop.
+        self.create_timer(0.2, self.report_holds)
         self.get_logger().info(f"simulated XYZ200M axes {axes}, {p['amplifier']} amplifier: waiting for commands")
         self.readiness = ReadyAnnouncer(self, p["ready_when"])
+
+    def report_holds(self) -> None:
+        for channel in self.channels.values():
+            channel.report_hold()
 
     def publish_diagnostics(self) -> None:
         statuses = []

@@ -54,6 +54,28 @@ def test_gap_is_simulated_as_held_input_and_counted():
     node.destroy_node()
 
 
+def test_the_input_held_after_the_commands_stop_is_reported_once():
+    node = make(axes=["x"])
+    ch = node.channels["x"]
+    ch.held_publisher = Capture()
+    ch.report_hold()                                       # not started: nothing held
+    ch.on_command(cmd(0, np.full(10, 1.0)))
+    ch.report_hold()                                       # commands flowing
+    assert not ch.held_publisher
+    ch.report_hold()
+    ch.report_hold()                                       # stopped: reported once
+    assert [(m.first_sample_index, list(m.values)) for m in ch.held_publisher] == [(9, [1.0])]
+    ch.on_command(cmd(10, np.full(10, -0.5)))
+    ch.report_hold()
+    ch.report_hold()
+    assert [(m.first_sample_index, list(m.values)) for m in ch.held_publisher][-1] == (19, [-0.5])
+    ch.on_command(chunk_to_msg(SampleChunk(), "x", 20, np.full(10, 0.2), 1e-3, True))
+    ch.report_hold()
+    ch.report_hold()                                       # the run ended: no stop to report
+    assert len(ch.held_publisher) == 2
+    node.destroy_node()
+
+
 def test_non_finite_command_never_reaches_the_plant():
     node = make(axes=["x"])
     ch = node.channels["x"]
