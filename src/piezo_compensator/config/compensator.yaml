@@ -20,6 +20,7 @@ compensator:
     handover_file: ""           # restart handover record (memory-mapped, local disk or /dev/shm), e.g.
                                 #     /dev/shm/piezo_compensator_x.handover; one per axis and run. Empty: none
     handover_max_age: 10.0      # [s] an older record is not resumed
+    handover_wait: 3.0          # [s] first command after a restart waits this long for the stage's held_input report
     max_hold_simulated: 60000   # [samples] a gap in the commands is tracked as the amplifier holding, up to this
     # Model structure: must equal the identifier's (weights carry it and are checked against it).
     model:
