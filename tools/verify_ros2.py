@@ -4,7 +4,7 @@
 Where ros2cli and launch_ros are installed (a full ROS 2 Jazzy, or built from source into
 the venv), runs what a user with them would: ``ros2 pkg executables``; every node under
 ``ros2 run`` stopped by Ctrl-C (SIGINT to the terminal's process group) and by SIGKILL to
-the group; ``run_loop``; the restart tests (compensator, identifier, stage, planner);
+the group; ``run_loop``; the restart tests (compensator, identifier, stage, planner) and `ros2 param set` in a running loop;
 ``ros2 launch piezo_analysis loop.launch.py`` on axes x, y and z. After each: no node of
 the project is left running. Prints one line per check and exits 1 if any failed. Where
 the real tools are not installed it says so and exits 0 (the minimal stand-in of
@@ -131,7 +131,8 @@ def check_launch(axis: str, work: pathlib.Path) -> tuple[bool, str]:
 
 
 def check_restart_tests(work: pathlib.Path) -> tuple[bool, str]:
-    tests = ["test_compensator_restart.py", "test_identifier_restart.py", "test_stage_planner_restart.py"]
+    tests = ["test_compensator_restart.py", "test_identifier_restart.py", "test_stage_planner_restart.py",
+             "test_live_parameters.py"]
     run = subprocess.run([sys.executable, "-m", "pytest", "-q", "-rf", "-p", "no:cacheprovider", *tests],
                          cwd=ROOT / "test", capture_output=True, text=True)
     (work / "restart_tests.log").write_text(run.stdout + run.stderr)
@@ -159,7 +160,7 @@ def main() -> int:
             checks.append((f"ros2 run {package} {executable}, {signal.Signals(sig).name} to the group",
                            lambda p=package, e=executable, s=sig: check_ros2_run(p, e, s, work)))
     checks.append(("ros2 run piezo_analysis run_loop (8 s at rate 2)", lambda: check_run_loop(work)))
-    checks.append(("restart tests (compensator, identifier, stage, planner SIGKILLed mid-run)",
+    checks.append(("restart tests (compensator, identifier, stage, planner SIGKILLed mid-run) and ros2 param set",
                    lambda: check_restart_tests(work)))
     for axis in ("x", "y", "z"):
         checks.append((f"ros2 launch piezo_analysis loop.launch.py axis:={axis}", lambda a=axis: check_launch(a, work)))

@@ -20,7 +20,8 @@ from piezo_hysteresis.handover import Handover, HandoverWriter, read_handover
 from piezo_hysteresis.weights_file import load_weights
 from piezo_hysteresis.compensator import FeedforwardCompensator
 from piezo_hysteresis.messages import chunk_to_msg, chunk_values, database_to_msg, stamp_ns, weights_from_msg
-from piezo_hysteresis.node_support import OK, WARN, ReadyAnnouncer, publish_diagnostics, run_node, status
+from piezo_hysteresis.node_support import (OK, WARN, ReadyAnnouncer, accept_live_parameters, publish_diagnostics,
+                                          run_node, status)
 from piezo_hysteresis.parameters import AXIS, FRAME_ID, MODEL, READY_WHEN, SAMPLE_TIME, Spec, declare, structure_from
 from piezo_msgs.msg import Database, SampleChunk, Weights
 
@@ -34,7 +35,7 @@ SPECS = (
          "its working point: the centre of its range), moved into [x_min, x_max]: the model starts relaxed there "
          "and the first command is slew-limited from it", -1e3, 1e3),
     Spec("slew_rate", 1000.0, "Largest rate of change of the command [V/s] (1 V per sample at 1 kHz; "
-         "an assumption: set your amplifier's)", 1e-3, 1e9),
+         "an assumption: set your amplifier's)", 1e-3, 1e9, live=True),
     Spec("database_size", 1000, "Samples N_k per database", 10, 10_000_000),
     Spec("slope_eps", 1e-3, "Required lower bound of incoming inverse-superposition slopes", 0.0, 1e3),
     Spec("weights_delay", 100, "New weights take effect this many samples after the end of their database "
@@ -78,6 +79,7 @@ class CompensatorNode(Node):
         self.structure = structure_from(p)
         self.core = FeedforwardCompensator(self.structure, p["nominal_gain"], (p["x_min"], p["x_max"]),
                                            p["database_size"], p["slope_eps"], p["slew_rate"], p["rest_input"])
+        accept_live_parameters(self, SPECS, self._retune)
         self.weights_delay = p["weights_delay"]
         self.weights_wait = p["weights_wait"]
         self._held = collections.deque()          # desired chunks waiting for due weights (weights_wait)
@@ -136,6 +138,15 @@ class CompensatorNode(Node):
             + ("compensating from the first sample" if self.core.compensating else
                f"uncompensated (nominal gain {p['nominal_gain']:.4g}) until the first weights"))
         self.readiness = ReadyAnnouncer(self, p["ready_when"])
+
+    def _retune(self, changes: dict) -> str | None:
+        """ros2 param set slew_rate: the limit applies from the next command on."""
+        try:
+            self.core.set_slew_rate(changes["slew_rate"])
+        except ModelError as exc:
+            return str(exc)
+        self.get_logger().info(f"slew_rate {changes['slew_rate']:g} V/s from sample {self.core.next_sample_index} on")
+        return None
 
     def _load_initial_weights(self, path: str) -> None:
         """Compensate from the first sample with the weights of a file (a parameter error if unusable)."""

@@ -117,6 +117,18 @@ def test_replayed_chunks_are_ignored(node):
     assert len(node.command_pub) == 2 and node.repeated_chunks == 1 and node.desired_gaps == 0
 
 
+def test_slew_rate_is_retunable_while_running(node):
+    node.on_desired(chunk(0, [0.0, 0.0]))
+    result, = node.set_parameters([Parameter("slew_rate", value=100.0)])     # 0.1 V per sample at 1 kHz
+    assert result.successful
+    node.on_desired(chunk(2, [1.0, 1.0, 1.0]))
+    np.testing.assert_allclose(node.command_pub[-1].values, [0.1, 0.2, 0.3])
+    refused, = node.set_parameters([Parameter("slew_rate", value=-1.0)])
+    assert not refused.successful and "slew_rate" in refused.reason
+    fixed, = node.set_parameters([Parameter("x_max", value=9.0)])
+    assert not fixed.successful and node.core.inverse.x_limits[1] == 2.0
+
+
 def test_slew_rate_limits_every_step():
     n = CompensatorNode(parameter_overrides=[Parameter("slew_rate", value=500.0)])   # 0.5 V per sample
     n.command_pub, n.database_pub, n.diagnostics_pub = Capture(), Capture(), Capture()

@@ -92,6 +92,16 @@ class FeedforwardCompensator:
         return self.inverse.x_limits
 
     # weights ------------------------------------------------------------------
+    def set_slew_rate(self, slew_rate: float | None) -> None:
+        """Change the slew limit [V/s] from the next command on (None: unlimited)."""
+        if slew_rate is None:
+            self.inverse.max_step = None
+            return
+        rate = finite_scalar(slew_rate, "slew rate")
+        if rate <= 0:
+            raise ModelError(f"slew rate must be > 0, got {rate!r}")
+        self.inverse.max_step = rate * self.structure.sample_time
+
     def offer_weights(self, weights: MPIWeights, apply_at: int | None = None, label: int = -1) -> str | None:
         """Queue ``weights`` for the sample ``apply_at`` (or the next sample); returns the reason if refused.
 

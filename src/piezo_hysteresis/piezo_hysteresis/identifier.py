@@ -72,6 +72,25 @@ class IdentificationResult:
         return self.status == SOLVED and self.weights is not None
 
 
+def _check_options(window_size=1, ridge=0.0, forgetting_factor=1.0, weight_change_penalty=0.0,
+                   min_excitation=0.0, gate_margin=0.0, gate_history=1, validation_gate=False) -> None:
+    """Raise :class:`ModelError` naming the first invalid identifier option."""
+    if int(window_size) < 1:
+        raise ModelError(f"window size N_t must be >= 1, got {window_size}")
+    if not (np.isfinite(ridge) and ridge >= 0):
+        raise ModelError(f"ridge must be >= 0, got {ridge!r}")
+    if not (np.isfinite(forgetting_factor) and 0 < forgetting_factor <= 1):
+        raise ModelError(f"forgetting_factor must be in (0, 1], got {forgetting_factor!r}")
+    if not (np.isfinite(weight_change_penalty) and weight_change_penalty >= 0):
+        raise ModelError(f"weight_change_penalty must be >= 0, got {weight_change_penalty!r}")
+    if not (np.isfinite(min_excitation) and 0 <= min_excitation <= 1):
+        raise ModelError(f"min_excitation must be in [0, 1], got {min_excitation!r}")
+    if not (np.isfinite(gate_margin) and gate_margin >= 0):
+        raise ModelError(f"gate_margin must be >= 0, got {gate_margin!r}")
+    if int(gate_history) < 1:
+        raise ModelError(f"gate_history must be >= 1, got {gate_history!r}")
+
+
 class RecursiveIdentifier:
     """Turns each database into ``A_i, b_i, c_i``, sums the ``N_t`` newest and solves the QP.
 
@@ -128,22 +147,11 @@ class RecursiveIdentifier:
                  ridge: float = 0.0, forgetting_factor: float = 1.0, weight_change_penalty: float = 0.0,
                  min_excitation: float = 0.0, validation_gate: bool = False, gate_margin: float = 0.1,
                  gate_history: int = 20, eps_abs: float = 1e-10, max_iter: int = 10_000):
-        if int(window_size) < 1:
-            raise ModelError(f"window size N_t must be >= 1, got {window_size}")
+        _check_options(window_size=window_size, ridge=ridge, forgetting_factor=forgetting_factor,
+                       weight_change_penalty=weight_change_penalty, min_excitation=min_excitation,
+                       gate_margin=gate_margin, gate_history=gate_history)
         if not (np.isfinite(slope_eps) and slope_eps > 0):
             raise ModelError(f"slope_eps must be > 0, got {slope_eps!r}")
-        if not (np.isfinite(ridge) and ridge >= 0):
-            raise ModelError(f"ridge must be >= 0, got {ridge!r}")
-        if not (np.isfinite(forgetting_factor) and 0 < forgetting_factor <= 1):
-            raise ModelError(f"forgetting_factor must be in (0, 1], got {forgetting_factor!r}")
-        if not (np.isfinite(weight_change_penalty) and weight_change_penalty >= 0):
-            raise ModelError(f"weight_change_penalty must be >= 0, got {weight_change_penalty!r}")
-        if not (np.isfinite(min_excitation) and 0 <= min_excitation <= 1):
-            raise ModelError(f"min_excitation must be in [0, 1], got {min_excitation!r}")
-        if not (np.isfinite(gate_margin) and gate_margin >= 0):
-            raise ModelError(f"gate_margin must be >= 0, got {gate_margin!r}")
-        if int(gate_history) < 1:
-            raise ModelError(f"gate_history must be >= 1, got {gate_history!r}")
         self.validation_gate = bool(validation_gate)
         self.gate_margin = float(gate_margin)
         self.gate_history = int(gate_history)
@@ -162,6 +170,32 @@ class RecursiveIdentifier:
         self._next_sample: int | None = None
         self.weights_: MPIWeights | None = None
         self.n_databases_ = 0
+
+    #: Options :meth:`retune` changes between databases.
+    RETUNABLE = ("window_size", "ridge", "forgetting_factor", "weight_change_penalty", "min_excitation",
+                 "validation_gate", "gate_margin", "gate_history")
+
+    def retune(self, **options) -> None:
+        """Change options between two databases (all or none; :class:`ModelError` if one is invalid).
+
+        A smaller ``window_size`` (N_t) or ``gate_history`` keeps the newest databases; a
+        larger one fills up with the databases to come.
+        """
+        unknown = sorted(set(options) - set(self.RETUNABLE))
+        if unknown:
+            raise ModelError(f"not retunable: {', '.join(unknown)} (retunable: {', '.join(self.RETUNABLE)})")
+        _check_options(**options)
+        for name, value in options.items():
+            if name == "window_size":
+                self.window_size = int(value)
+                self._window = deque(self._window, maxlen=self.window_size)
+            elif name == "gate_history":
+                self.gate_history = int(value)
+                self._history = deque(self._history, maxlen=self.gate_history)
+            elif name == "validation_gate":
+                self.validation_gate = bool(value)
+            else:
+                setattr(self, name, float(value))
 
     @property
     def min_samples(self) -> int:

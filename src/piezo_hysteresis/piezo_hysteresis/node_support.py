@@ -123,3 +123,28 @@ class ReadyAnnouncer:
             self._timer = self.node.create_timer(self._repeat, lambda: self.publisher.publish(self._message))
             self.node.get_logger().info(f"ready: {', '.join(f'{t}>={n}' for t, n in self.waits) or 'no waits'}")
         return self.ready
+
+
+def accept_live_parameters(node, specs, apply) -> None:
+    """Let ``ros2 param set`` retune the ``live`` specs of ``node`` (as control_toolbox's PidROS does).
+
+    A request is checked against the specs (range, type, retunable at all), then passed as
+    ``{name: value}`` to ``apply``, which changes the node's core object and returns None, or
+    the reason it refuses (the parameter keeps its value and the caller sees the reason).
+    Call after declaring the parameters.
+    """
+    from rcl_interfaces.msg import SetParametersResult
+
+    from .parameters import checked_changes
+
+    def on_set(parameters):
+        changes, reason = checked_changes(specs, {prm.name: prm.value for prm in parameters})
+        if reason is None:
+            reason = apply(changes)
+        if reason is None:
+            node.get_logger().info("retuned: " + ", ".join(f"{k} = {v!r}" for k, v in changes.items()))
+        else:
+            node.get_logger().warning(f"parameter change refused: {reason}")
+        return SetParametersResult(successful=reason is None, reason=reason or "")
+
+    node.add_on_set_parameters_callback(on_set)

@@ -21,6 +21,8 @@ class Spec:
     min: float | None = None
     max: float | None = None
     choices: tuple = ()
+    #: Retunable while the node runs (``ros2 param set``); the others are read-only.
+    live: bool = False
 
     def check(self, value):
         if isinstance(self.default, bool) != isinstance(value, bool):
@@ -85,7 +87,8 @@ def declare(node, specs) -> dict:
 
     values = {}
     for spec in specs:
-        descriptor = ParameterDescriptor(description=spec.description, read_only=True)
+        descriptor = ParameterDescriptor(description=spec.description + (" (retunable while running)" if spec.live
+                                                                          else ""), read_only=not spec.live)
         if spec.choices:
             descriptor.additional_constraints = "one of: " + ", ".join(map(str, spec.choices))
         if isinstance(spec.default, float):
@@ -106,3 +109,26 @@ def declare(node, specs) -> dict:
             value = float(value)
         values[spec.name] = spec.check(value)
     return values
+
+
+def checked_changes(specs, changes: dict) -> tuple[dict, str | None]:
+    """``{name: value}`` of a parameter change request, checked against ``specs``.
+
+    Returns the checked values, or the reason the request is refused (a parameter that is
+    not retunable, a wrong type, a value out of range): the whole request is then refused.
+    """
+    by_name = {spec.name: spec for spec in specs}
+    out = {}
+    for name, value in changes.items():
+        spec = by_name.get(name)
+        if spec is None:
+            return {}, f"{name} is not a parameter of this node"
+        if not spec.live:
+            return {}, f"{name} is fixed while the node runs (retunable: {', '.join(s.name for s in specs if s.live)})"
+        if isinstance(spec.default, float) and isinstance(value, int) and not isinstance(value, bool):
+            value = float(value)
+        try:
+            out[name] = spec.check(value)
+        except ModelError as exc:
+            return {}, str(exc)
+    return out, None

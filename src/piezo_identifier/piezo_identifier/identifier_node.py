@@ -17,27 +17,28 @@ from rclpy.node import Node
 from piezo_hysteresis import ModelError, RecursiveIdentifier, qos, warm_up
 from piezo_hysteresis.messages import database_from_msg, result_to_weights_msg
 from piezo_hysteresis.qp import GATED
-from piezo_hysteresis.node_support import OK, WARN, ReadyAnnouncer, publish_diagnostics, run_node, status
+from piezo_hysteresis.node_support import (OK, WARN, ReadyAnnouncer, accept_live_parameters, publish_diagnostics,
+                                          run_node, status)
 from piezo_hysteresis.parameters import AXIS, FRAME_ID, MODEL, READY_WHEN, SAMPLE_TIME, Spec, declare, structure_from
 from piezo_hysteresis.weights_file import save_weights
 from piezo_msgs.msg import Database, Weights
 
 SPECS = (
     AXIS, SAMPLE_TIME, FRAME_ID, READY_WHEN, *MODEL,
-    Spec("window_size", 50, "Databases N_t summed per solve (Eq. 9); the paper uses 1 and 7", 1, 10_000),
+    Spec("window_size", 50, "Databases N_t summed per solve (Eq. 9); the paper uses 1 and 7", 1, 10_000, live=True),
     Spec("slope_eps", 1e-3, "Lower bound of the inverse-superposition partial sums", 1e-12, 1e3),
-    Spec("ridge", 0.0, "Tikhonov term relative to trace(A)/n (0 = the paper's QP)", 0.0, 1.0),
+    Spec("ridge", 0.0, "Tikhonov term relative to trace(A)/n (0 = the paper's QP)", 0.0, 1.0, live=True),
     Spec("forgetting_factor", 0.85, "Weight lambda^age of older databases in the window (1 = hard window)",
-         1e-6, 1.0),
+         1e-6, 1.0, live=True),
     Spec("weight_change_penalty", 0.0, "Penalty on ||w - w_prev||^2 relative to trace(A)/n (0 = the paper)",
-         0.0, 1e3),
+         0.0, 1e3, live=True),
     Spec("min_excitation", 0.0, "Skip databases whose drive spans less than this share of the play range",
-         0.0, 1.0),
+         0.0, 1.0, live=True),
     Spec("validation_gate", True, "Hold back new weights whose equation error on the gate_history newest "
-         "databases exceeds that of the weights in effect by more than gate_margin (false = the paper)"),
-    Spec("gate_margin", 0.1, "Relative worsening the validation gate tolerates", 0.0, 100.0),
+         "databases exceeds that of the weights in effect by more than gate_margin (false = the paper)", live=True),
+    Spec("gate_margin", 0.1, "Relative worsening the validation gate tolerates", 0.0, 100.0, live=True),
     Spec("gate_history", 20, "Databases the validation gate compares on (the newest, the window's included)",
-         1, 10_000),
+         1, 10_000, live=True),
     Spec("eps_abs", 1e-10, "ProxQP absolute tolerance", 1e-14, 1e-2),
     Spec("max_iter", 10_000, "ProxQP iteration limit", 1, 10_000_000),
     Spec("weights_file", "", "Write the latest weights here (YAML, structure included; the compensator's "
@@ -59,6 +60,7 @@ class IdentifierNode(Node):
                                         min_excitation=p["min_excitation"], validation_gate=p["validation_gate"],
                                         gate_margin=p["gate_margin"], gate_history=p["gate_history"],
                                         eps_abs=p["eps_abs"], max_iter=p["max_iter"])
+        accept_live_parameters(self, SPECS, self._retune)
         self.weights_file, self.save_every = p["weights_file"], p["save_every"]
         if self.weights_file:
             folder = pathlib.Path(self.weights_file).resolve().parent
@@ -83,6 +85,14 @@ class IdentifierNode(Node):
         self.get_logger().info(f"axis {self.axis}: N_t = {self.core.window_size}, "
                                f"{self.structure.n_parameters} parameters, ProxQP warm-started")
         self.readiness = ReadyAnnouncer(self, p["ready_when"])
+
+    def _retune(self, changes: dict) -> str | None:
+        """ros2 param set: new identifier options from the next database on."""
+        try:
+            self.core.retune(**changes)
+        except ModelError as exc:
+            return str(exc)
+        return None
 
     def on_database(self, msg: Database) -> None:
         if self.last_database is not None and msg.database_index <= self.last_database:

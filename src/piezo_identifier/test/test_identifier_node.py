@@ -111,3 +111,17 @@ def test_the_gates_decisions_are_on_the_weights_topic(stage_data):
     values = {kv.key: kv.value for kv in n.diagnostics_pub[-1].status[0].values}
     assert values["gated"] == "1" and values["last_gate"] == "rejected"
     n.destroy_node()
+
+
+def test_retunable_options_change_the_core_and_bad_or_fixed_ones_are_refused_with_a_reason(node):
+    ok, = node.set_parameters([Parameter("forgetting_factor", value=0.9)])
+    assert ok.successful and node.core.forgetting_factor == 0.9
+    ok, = node.set_parameters([Parameter("window_size", value=2)])
+    assert ok.successful and node.core._window.maxlen == 2
+    out_of_range, = node.set_parameters([Parameter("forgetting_factor", value=1.5)])
+    assert not out_of_range.successful and "forgetting_factor" in out_of_range.reason
+    assert node.core.forgetting_factor == 0.9 and node.get_parameter("forgetting_factor").value == 0.9
+    fixed, = node.set_parameters([Parameter("eps_abs", value=1e-6)])
+    assert not fixed.successful and node.get_parameter("eps_abs").value == 1e-10
+    wrong_type, = node.set_parameters([Parameter("validation_gate", value="yes")])
+    assert not wrong_type.successful and node.core.validation_gate is False

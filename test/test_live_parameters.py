@@ -1,0 +1,76 @@
+"""`ros2 param set` in a running loop: the compensator's slew limit and an identifier option.
+
+The loop runs in a thread; this process calls the `ros2` on PATH (ros2cli, or the pip
+stand-in that calls the same SetParameters service) once the identifier has published
+weights. The new slew limit must hold for every command from the sample the compensator
+says it took effect at, and must have been exceeded before (so the test can fail).
+"""
+import os
+import re
+import subprocess
+import threading
+import time
+
+import numpy as np
+import pytest
+
+from loop_fixture import SETTINGS, run_loop_and_read_bag
+
+DOMAIN_ID = 77
+SLEW = 20.0                                    # V/s: 0.02 V per sample at 1 kHz (shipped: 1000)
+
+
+def param_sets(requests: dict) -> dict:
+    """Run ``ros2 param set NODE NAME VALUE`` for each request at once; their output by key."""
+    env = {**os.environ, "ROS_DOMAIN_ID": str(DOMAIN_ID), "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"}
+    running = {key: subprocess.Popen(["ros2", "param", "set", "--timeout", "10", *args], env=env, text=True,
+                                     stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
+               for key, args in requests.items()}
+    return {key: process.communicate(timeout=60)[0] for key, process in running.items()}
+
+
+@pytest.fixture(scope="module")
+def retuned_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("live-parameters")
+    result = {}
+    loop = threading.Thread(target=lambda: result.update(run=run_loop_and_read_bag(out, domain_id=DOMAIN_ID,
+                                                                                    duration=20.0)))
+    loop.start()
+    log = out / "logs" / "compensator.log"
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and loop.is_alive():
+        if log.exists() and re.search(r"weights of database 3 \(window", log.read_text()):
+            break
+        time.sleep(0.1)
+    answers = param_sets({"slew": ("/compensator", "slew_rate", str(SLEW)),
+                          "bad_slew": ("/compensator", "slew_rate", "-5.0"),
+                          "fixed": ("/compensator", "x_max", "9.0"),
+                          "forgetting": ("/identifier", "forgetting_factor", "0.95")})
+    loop.join()
+    assert "run" in result, "the loop did not finish (see the assertion above in the thread's output)"
+    bag, logs = result["run"]
+    return bag, logs, answers
+
+
+def test_a_new_slew_limit_holds_from_the_sample_it_took_effect_at(retuned_run):
+    bag, logs, answers = retuned_run
+    assert "Set parameter successful" in answers["slew"], answers["slew"]
+    found = re.search(r"slew_rate 20 V/s from sample (\d+) on", logs["compensator"])
+    assert found, logs["compensator"][-2000:]
+    first = int(found.group(1))
+    x = bag.tracks["/x/command"].values
+    step = np.abs(np.diff(x))
+    limit = SLEW * SETTINGS.get("sample_time", 1e-3)
+    print(f"slew limit from sample {first}: largest step before {step[:first - 1].max():.4f} V, "
+          f"after {step[first:].max():.4f} V (limit {limit} V)")
+    assert step[:first - 1].max() > 2 * limit        # the shipped limit let larger steps through
+    assert step[first:].max() <= limit + 1e-12
+    assert bag.tracks["/x/command"].missing.size == 0
+
+
+def test_refused_changes_say_why_and_an_identifier_option_is_retuned(retuned_run):
+    _, logs, answers = retuned_run
+    assert "Setting parameter failed" in answers["bad_slew"] and "slew_rate" in answers["bad_slew"]
+    assert "Setting parameter failed" in answers["fixed"] and "read-only parameter: x_max" in answers["fixed"]
+    assert "Set parameter successful" in answers["forgetting"], answers["forgetting"]
+    assert "retuned: forgetting_factor = 0.95" in logs["identifier"]
