@@ -1,4 +1,6 @@
 #!/usr/bin/env python3
+# Copyright 2026 The piezo_mpi authors
+# SPDX-License-Identifier: Apache-2.0
 """Measure the ROS loop for several chunk sizes (samples per message), or one configuration.
 
 For each run: samples missing in the bag, latency desired -> command and command -> measured

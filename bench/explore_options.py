@@ -1,4 +1,6 @@
 #!/usr/bin/env python3
+# Copyright 2026 The piezo_mpi authors
+# SPDX-License-Identifier: Apache-2.0
 """Choose the identifier options beyond the paper on development seeds (100-102) only.
 
 The experiment table (`experiment paper`, seed 0) is never used to pick a value. Prints the

@@ -1,3 +1,5 @@
+# Copyright 2026 The piezo_mpi authors
+# SPDX-License-Identifier: Apache-2.0
 """The validation gate against the paper's identification: per-database tracking after convergence.
 
     python bench/gate_study.py [--seeds 0,1,2,3] [--out bench/gate_study.json]

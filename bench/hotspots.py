@@ -1,4 +1,6 @@
 #!/usr/bin/env python3
+# Copyright 2026 The piezo_mpi authors
+# SPDX-License-Identifier: Apache-2.0
 """Where the time goes: pyinstrument profiles of the hot code paths (issue 6, "profile first").
 
 Profiles, with the paper-sized model:

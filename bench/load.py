@@ -1,3 +1,5 @@
+# Copyright 2026 The piezo_mpi authors
+# SPDX-License-Identifier: Apache-2.0
 """The loop at 1 kHz beside CPU-bound processes: samples lost per topic (issue 14).
 
     python bench/load.py [--busy 0,2,4,5] [--duration 60] [--out DIR]     (inside ``source env.sh``)

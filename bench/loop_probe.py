@@ -1,3 +1,5 @@
+# Copyright 2026 The piezo_mpi authors
+# SPDX-License-Identifier: Apache-2.0
 """Run the five-process loop from a bench script and watch its node processes (bench helper)."""
 from __future__ import annotations
 
@@ -46,7 +48,8 @@ class LoopProbe:
 
     def wait_for_first_sample(self, timeout: float = 120.0) -> bool:
         """Block until every node runs and the planner has published sample 0 (after discovery
-        and its start delay), so that measurements skip the idle start-up."""
+        and its start delay), so that measurements skip the idle start-up.
+        """
         log = self.out / "logs" / "planner.log"
         deadline = time.monotonic() + timeout
         while time.monotonic() < deadline:

@@ -1,4 +1,6 @@
 #!/usr/bin/env python3
+# Copyright 2026 The piezo_mpi authors
+# SPDX-License-Identifier: Apache-2.0
 """Peak RSS of every node process over a 10-minute tracking run, and whether it grows.
 
 Runs the five-process loop for 600 simulated seconds (set B, N_k 1000, N_t 7) at a rate

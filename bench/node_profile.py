@@ -1,4 +1,6 @@
 #!/usr/bin/env python3
+# Copyright 2026 The piezo_mpi authors
+# SPDX-License-Identifier: Apache-2.0
 """Where the node processes spend their CPU: py-spy on the running loop (issue 6, item 4).
 
 Runs the five-process loop (set B, chunks of 10) at a rate factor, attaches py-spy to the

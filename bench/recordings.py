@@ -1,3 +1,5 @@
+# Copyright 2026 The piezo_mpi authors
+# SPDX-License-Identifier: Apache-2.0
 """`experiment recording` on the class of recordings real actuators give (issue 12).
 
     python bench/recordings.py [--out DIR]        (inside ``source env.sh``)
@@ -29,7 +31,8 @@ from piezo_analysis.experiment import main as experiment
 from piezo_analysis.generators import BoucWenActuator, decaying_sine, sine_with_holds
 from piezo_hysteresis.stage import UNIPOLAR_AXES, AxisPlant
 
-SHARED = pathlib.Path(__file__).resolve().parents[1] / ".." / "shared" / "data" / "smarthysteresis_150V_1Hz" / "piezo_150V_1Hz.csv"
+SHARED = (pathlib.Path(__file__).resolve().parents[1] / ".." / "shared" / "data" / "smarthysteresis_150V_1Hz"
+          / "piezo_150V_1Hz.csv")
 
 
 def save(path: pathlib.Path, t, x, y) -> pathlib.Path:
@@ -42,7 +45,8 @@ def recordings(folder: pathlib.Path):
     if SHARED.exists():
         yield "shared 150 V, 1 Hz, 5 kHz", SHARED, "um"
         t, x, y = np.loadtxt(SHARED, delimiter=",", skiprows=1, unpack=True)
-        yield "shared, drive +150, output 10y-100", save(folder / "shared_shifted.csv", t, x + 150.0, 10.0 * y - 100.0), "nm"
+        shifted = save(folder / "shared_shifted.csv", t, x + 150.0, 10.0 * y - 100.0)
+        yield "shared, drive +150, output 10y-100", shifted, "nm"
     else:
         print(f"(the shared recording {SHARED} is absent: its rows are skipped)")
     t, x = decaying_sine(6.0, 1e-4, 10.0, 3.0, 3.0, 4.0, lead_in=0.3, rest=0.0)
@@ -52,7 +56,8 @@ def recordings(folder: pathlib.Path):
     t, x = decaying_sine(40.0, 5e-3, 1.0, 1.8, 1.8, 1e9, lead_in=2.0, rest=0.0)
     yield "Bouc-Wen 200 Hz sine 0-3.6 V, um", save(folder / "bw_200.csv", t, x, bw2.response(x, 5e-3)), "um"
     t, x = sine_with_holds(40.0, 5e-3, 1.0, 0.0, 3.6, 0.7, lead_in=2.0)
-    yield "Bouc-Wen 200 Hz sine with holds, um", save(folder / "bw_200_holds.csv", t, x, bw2.response(x, 5e-3, seed=1)), "um"
+    holds = save(folder / "bw_200_holds.csv", t, x, bw2.response(x, 5e-3, seed=1))
+    yield "Bouc-Wen 200 Hz sine with holds, um", holds, "um"
     for fs, duration in ((200, 40.0), (1000, 20.0), (10000, 6.0)):
         p = dataclasses.replace(UNIPOLAR_AXES["x"], sample_time_s=1.0 / fs, sensor_offset=120.0,
                                 adc_min=20.0, adc_max=220.0)
@@ -75,7 +80,8 @@ def main(argv=None) -> int:
         seconds = time.perf_counter() - start
         r = json.loads((out / "results.json").read_text())
         h, e = r["nrmse_holdout"], r["nrmse_holdout_eq10"]
-        rows.append(f"| {name} | {h['mpi']:.4f} | {h['mpi_qp']:.4f} | {h['plain_play']:.4f} | {e['mpi']:.4f} | {seconds:.0f} s |")
+        rows.append(f"| {name} | {h['mpi']:.4f} | {h['mpi_qp']:.4f} | {h['plain_play']:.4f} | {e['mpi']:.4f} | "
+                    f"{seconds:.0f} s |")
     print("\n| recording | MPI | QP weights alone | plain play | MPI, Eq. 10 | time |")
     print("|---|---|---|---|---|---|")
     print("\n".join(rows))

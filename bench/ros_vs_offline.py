@@ -1,4 +1,6 @@
 #!/usr/bin/env python3
+# Copyright 2026 The piezo_mpi authors
+# SPDX-License-Identifier: Apache-2.0
 """The loop over ROS 2 against the same configuration offline, for several seeds.
 
 For each seed: 24 s of set B (N_k = 1000, N_t = 7, validation gate) through the five

@@ -1,4 +1,6 @@
 #!/usr/bin/env python3
+# Copyright 2026 The piezo_mpi authors
+# SPDX-License-Identifier: Apache-2.0
 """`make bench`: benchmarks of the compensator, identifier, QP solvers, offline runner and ROS loop.
 
 Every figure that matters is reported with min / median / max over repeats and, where a
@@ -28,7 +30,6 @@ from piezo_hysteresis import RecursiveIdentifier
 from piezo_hysteresis.compensator import FeedforwardCompensator
 from piezo_hysteresis.constraints import kuhnen_constraints
 from piezo_hysteresis.handover import HandoverWriter
-from piezo_hysteresis.inverse import InverseModel
 from piezo_hysteresis.operators import creep_step, play_step, superposition_operators
 from piezo_hysteresis.qp import WarmStartedQP
 from piezo_hysteresis.regressor import DatabaseMatrices, regressor
@@ -55,7 +56,8 @@ def machine():
 # ------------------------------------------------------------------ 1. compensator step
 class NaiveInverse:
     """Eq. 6 written straight from the paper: inverse play states kept as such, every operator
-    evaluated with numpy per sample, no precomputed matrices (the baseline)."""
+    evaluated with numpy per sample, no precomputed matrices (the baseline).
+    """
 
     def __init__(self, weights):
         s = weights.structure
@@ -147,7 +149,8 @@ def bench_regressor(structure, repeats):
             regressor_loop(structure, x, y)
             base.append((time.perf_counter() - t0) * 1e3)
         out[f"Nk{n_k}"] = {"ours_ms": spread(ours), "per_sample_loop_ms": spread(base),
-                           "ratio": spread(o / b for o, b in zip(ours, base)), "target_ms": 10.0 if n_k == 4000 else None}
+                           "ratio": spread(o / b for o, b in zip(ours, base)),
+                           "target_ms": 10.0 if n_k == 4000 else None}
     return out
 
 
@@ -211,7 +214,8 @@ def bench_qp(structure, problems):
             viol.append(violation(x))
         good = [v for v in viol if v is not None]
         results[f"qpsolvers_{solver}"] = {"ms": spread(times), "max_violation": max(good) if good else None,
-                                          "failed": failed, "reason": reason or ("returned no solution" if failed else "")}
+                                          "failed": failed,
+                                          "reason": reason or ("returned no solution" if failed else "")}
     base = results["proxqp_cold"]["ms"]["median"]
     for r in results.values():
         r["median_vs_proxqp_cold"] = r["ms"]["median"] / base
@@ -306,10 +310,14 @@ def write_markdown(results, path):
     c = results["compensator"]
     lines += ["## 1. Compensator Γ⁻¹ per sample (node code path, chunks of 10)", "",
               "| | min | median | max |", "|---|---|---|---|",
-              f"| ours, mean [µs] | {c['ours_us']['min']:.2f} | {c['ours_us']['median']:.2f} | {c['ours_us']['max']:.2f} |",
-              f"| ours, p99 [µs] | {c['ours_p99_us']['min']:.2f} | {c['ours_p99_us']['median']:.2f} | {c['ours_p99_us']['max']:.2f} |",
-              f"| straightforward numpy per sample [µs] | {c['baseline_us']['min']:.2f} | {c['baseline_us']['median']:.2f} | {c['baseline_us']['max']:.2f} |",
-              f"| ratio ours / baseline | {c['ratio']['min']:.2f} | {c['ratio']['median']:.2f} | {c['ratio']['max']:.2f} |",
+              f"| ours, mean [µs] | {c['ours_us']['min']:.2f} | {c['ours_us']['median']:.2f} | "
+              f"{c['ours_us']['max']:.2f} |",
+              f"| ours, p99 [µs] | {c['ours_p99_us']['min']:.2f} | {c['ours_p99_us']['median']:.2f} | "
+              f"{c['ours_p99_us']['max']:.2f} |",
+              f"| straightforward numpy per sample [µs] | {c['baseline_us']['min']:.2f} | "
+              f"{c['baseline_us']['median']:.2f} | {c['baseline_us']['max']:.2f} |",
+              f"| ratio ours / baseline | {c['ratio']['min']:.2f} | {c['ratio']['median']:.2f} | "
+              f"{c['ratio']['max']:.2f} |",
               *([f"| handover record write per chunk of 10 [µs] | {c['handover_us_per_chunk']['min']:.2f} | "
                  f"{c['handover_us_per_chunk']['median']:.2f} | {c['handover_us_per_chunk']['max']:.2f} |",
                  f"| ratio handover write / the chunk's commands | {c['handover_vs_chunk']['min']:.2f} | "
@@ -340,7 +348,8 @@ def write_markdown(results, path):
               f"{s['max']:.1f} ms (target 20 ms).", ""]
     if "ros" in results:
         r = results["ros"]
-        lines += ["## 4. ROS loop (five processes, chunks of 10)", "", "| run | samples missing | y_d→x p50 / p99 / max [ms] | "
+        lines += ["## 4. ROS loop (five processes, chunks of 10)", "",
+                  "| run | samples missing | y_d→x p50 / p99 / max [ms] | "
                   "x→y p50 / p99 / max [ms] | CPU % stage / identifier / compensator / recorder / planner |",
                   "|---|---|---|---|---|"]
         for name, v in r.items():
@@ -363,12 +372,14 @@ def write_markdown(results, path):
                       f"{prof['profile_s']:g} s per process, `bench/node_profile.py`):", "",
                       "| node | " + " | ".join(kinds) + " |", "|---|" + "---|" * len(kinds)]
             for name, v in prof["nodes"].items():
-                lines.append(f"| {name} | " + " | ".join(f"{100 * v['shares'].get(k, 0.0):.0f} %" for k in kinds) + " |")
+                shares = " | ".join(f"{100 * v['shares'].get(k, 0.0):.0f} %" for k in kinds)
+                lines.append(f"| {name} | {shares} |")
             lines.append("")
     o = results["offline"]["simulated_per_wall"]
     lines += ["## 5. Offline paper experiment", "",
-              f"All {results['offline']['configurations']} configurations, {results['offline']['duration_s']:g} s each: "
-              f"{o['min']:.1f} / {o['median']:.1f} / {o['max']:.1f} simulated seconds per wall second (target 50).", ""]
+              f"All {results['offline']['configurations']} configurations, {results['offline']['duration_s']:g} s "
+              f"each: {o['min']:.1f} / {o['median']:.1f} / {o['max']:.1f} simulated seconds per wall second "
+              "(target 50).", ""]
     if "diagnosis" in results:
         dg = results["diagnosis"]
         w = dg["wall_s"]

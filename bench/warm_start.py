@@ -1,3 +1,5 @@
+# Copyright 2026 The piezo_mpi authors
+# SPDX-License-Identifier: Apache-2.0
 """Starting compensated from a weights file instead of from no weights (issue 12).
 
     python bench/warm_start.py [--seeds 0,1,2,3] [--out DIR]     (inside ``source env.sh``)
@@ -30,7 +32,8 @@ def last_weights(record):
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seeds", default="0,1,2,3")
-    parser.add_argument("--out", type=pathlib.Path, default=None, help="where the weights files go (default: a temp dir)")
+    parser.add_argument("--out", type=pathlib.Path, default=None,
+                        help="where the weights files go (default: a temp dir)")
     args = parser.parse_args(argv)
     folder = args.out or pathlib.Path(tempfile.mkdtemp(prefix="warm_start_"))
     folder.mkdir(parents=True, exist_ok=True)

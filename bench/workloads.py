@@ -1,3 +1,5 @@
+# Copyright 2026 The piezo_mpi authors
+# SPDX-License-Identifier: Apache-2.0
 """Inputs shared by the benchmarks (bench/run.py) and the profiles (bench/hotspots.py)."""
 from __future__ import annotations
 

@@ -1,3 +1,5 @@
+# Copyright 2026 The piezo_mpi authors
+# SPDX-License-Identifier: Apache-2.0
 """Shared set-up of the system tests: the five-process loop on its own ROS domain, and its bag."""
 import os
 import pathlib

@@ -12,6 +12,7 @@
   <test_depend>piezo_analysis</test_depend>
   <test_depend>rclpy</test_depend>
   <test_depend>python3-pytest</test_depend>
+  <test_depend>python3-numpy</test_depend>
 
   <export>
     <build_type>ament_python</build_type>

@@ -1,3 +1,5 @@
+# Copyright 2026 The piezo_mpi authors
+# SPDX-License-Identifier: Apache-2.0
 from setuptools import setup
 
 package_name = "piezo_system_tests"

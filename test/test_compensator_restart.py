@@ -1,3 +1,5 @@
+# Copyright 2026 The piezo_mpi authors
+# SPDX-License-Identifier: Apache-2.0
 """The compensator killed (SIGKILL) mid-run and started again: the loop goes on.
 
 While it is down the stage gets no commands and holds its input, and the planner goes on

@@ -1,3 +1,5 @@
+# Copyright 2026 The piezo_mpi authors
+# SPDX-License-Identifier: Apache-2.0
 """Command-line entry points run through `ros2 run` as a user would (env.sh's minimal ros2 here)."""
 import re
 import subprocess

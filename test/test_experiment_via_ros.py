@@ -1,3 +1,5 @@
+# Copyright 2026 The piezo_mpi authors
+# SPDX-License-Identifier: Apache-2.0
 """`experiment paper --via-ros`: the same configuration through the ROS nodes agrees with offline."""
 import json
 import os

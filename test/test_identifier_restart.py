@@ -1,3 +1,5 @@
+# Copyright 2026 The piezo_mpi authors
+# SPDX-License-Identifier: Apache-2.0
 """The identifier killed (SIGKILL) mid-run and started again: the loop goes on (issue 7).
 
 The compensator keeps its current weights while the identifier is down; the restarted

@@ -1,3 +1,5 @@
+# Copyright 2026 The piezo_mpi authors
+# SPDX-License-Identifier: Apache-2.0
 """`ros2 param set` in a running loop: the compensator's slew limit and an identifier option.
 
 The loop runs in a thread; this process calls the `ros2` on PATH (ros2cli, or the pip

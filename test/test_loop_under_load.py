@@ -1,3 +1,5 @@
+# Copyright 2026 The piezo_mpi authors
+# SPDX-License-Identifier: Apache-2.0
 """The loop in real time beside four CPU-bound processes on a 2-core machine: no sample lost.
 
 The shorter version (12 s) of `python bench/load.py` (60 s, 0-5 busy processes; docs/benchmarks.md).

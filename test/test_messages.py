@@ -1,3 +1,5 @@
+# Copyright 2026 The piezo_mpi authors
+# SPDX-License-Identifier: Apache-2.0
 """The generated piezo_msgs types carry what the core puts in them."""
 import numpy as np
 

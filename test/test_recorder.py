@@ -1,3 +1,5 @@
+# Copyright 2026 The piezo_mpi authors
+# SPDX-License-Identifier: Apache-2.0
 """The recorder process closes a complete, readable bag on SIGINT and on SIGTERM."""
 import os
 import signal

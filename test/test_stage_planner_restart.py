@@ -1,3 +1,5 @@
+# Copyright 2026 The piezo_mpi authors
+# SPDX-License-Identifier: Apache-2.0
 """The stage and the planner SIGKILLed mid-run (their process groups) and started again.
 
 Stage: the compensator goes on commanding; the new stage does not answer the command history

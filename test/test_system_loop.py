@@ -1,3 +1,5 @@
+# Copyright 2026 The piezo_mpi authors
+# SPDX-License-Identifier: Apache-2.0
 """The whole loop as separate processes, judged from its rosbag2 alone (issue 3).
 
 Stage, identifier, compensator, recorder and planner run as five processes on their own

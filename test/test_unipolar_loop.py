@@ -1,5 +1,8 @@
+# Copyright 2026 The piezo_mpi authors
+# SPDX-License-Identifier: Apache-2.0
 """The loop over ROS on the unipolar stage (amplifier -1 ... 7.5 V, sensor in um with an
-offset; piezo_analysis/config/unipolar.yaml), judged from its bag."""
+offset; piezo_analysis/config/unipolar.yaml), judged from its bag.
+"""
 import numpy as np
 import pytest
 
@@ -44,7 +47,8 @@ def test_ros_tracks_as_the_offline_loop_of_the_same_stage(unipolar_bag):
 
 def test_a_run_started_from_a_weights_file_is_compensated_from_database_0(tmp_path):
     """Weights identified offline on another seed's run, loaded by the compensator's
-    initial_weights: the first database already tracks like a converged one."""
+    initial_weights: the first database already tracks like a converged one.
+    """
     donor = run_config(Config(N_K, 7), trajectory("B", 1, 20.0, "unipolar"), 1, stage="unipolar")
     path = save_weights(tmp_path / "weights.yaml", [r.weights for r in donor.results if r.ok][-1],
                         {"source": "offline unipolar run, seed 1"})

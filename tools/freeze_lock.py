@@ -1,4 +1,6 @@
 #!/usr/bin/env python3
+# Copyright 2026 The piezo_mpi authors
+# SPDX-License-Identifier: Apache-2.0
 """Print a pinned lock file for the running venv (used by ``make lock``).
 
 Only distributions that pip installed are listed: the rosidl dist-infos embedded in the

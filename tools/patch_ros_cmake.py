@@ -1,4 +1,6 @@
 #!/usr/bin/env python3
+# Copyright 2026 The piezo_mpi authors
+# SPDX-License-Identifier: Apache-2.0
 """Point the ROS wheels' exported CMake files at this venv's Python and numpy headers.
 
 The ros-jazzy-*msgs* wheels were built in a manylinux container; about 20 exported

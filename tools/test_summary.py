@@ -1,4 +1,6 @@
 #!/usr/bin/env python3
+# Copyright 2026 The piezo_mpi authors
+# SPDX-License-Identifier: Apache-2.0
 """Sum the JUnit results colcon left in build/ and fail on failures or on zero tests.
 
 Prints one plain line ``N passed, N failed, N skipped`` plus a line per package, and exits

@@ -1,10 +1,13 @@
 #!/usr/bin/env python3
+# Copyright 2026 The piezo_mpi authors
+# SPDX-License-Identifier: Apache-2.0
 """`make verify-ros2`: the project with the real ROS 2 command-line tools (ros2cli, launch).
 
 Where ros2cli and launch_ros are installed (a full ROS 2 Jazzy, or built from source into
 the venv), runs what a user with them would: ``ros2 pkg executables``; every node under
 ``ros2 run`` stopped by Ctrl-C (SIGINT to the terminal's process group) and by SIGKILL to
-the group; ``run_loop``; the restart tests (compensator, identifier, stage, planner) and `ros2 param set` in a running loop;
+the group; ``run_loop``; the restart tests (compensator, identifier, stage, planner) and
+``ros2 param set`` in a running loop;
 ``ros2 launch piezo_analysis loop.launch.py`` on axes x, y and z. After each: no node of
 the project is left running. Prints one line per check and exits 1 if any failed. Where
 the real tools are not installed it says so and exits 0 (the minimal stand-in of

@@ -1,3 +1,5 @@
+# Copyright 2026 The piezo_mpi authors
+# SPDX-License-Identifier: Apache-2.0
 from setuptools import find_packages, setup
 
 package_name = "piezo_compensator"
@@ -15,7 +17,8 @@ setup(
     zip_safe=True,
     maintainer="piezo_mpi maintainers",
     maintainer_email="maintainers@piezo-mpi.invalid",
-    description="Feedforward compensator node: x = inverse MPI model of y_d every sample, weight swaps without a jump, databases of N_k samples.",
+    description="Feedforward compensator node: x = inverse MPI model of y_d every sample, weight swaps without "
+                "a jump, databases of N_k samples.",
     license="Apache-2.0",
     extras_require={"test": ["pytest"]},
     entry_points={"console_scripts": ["compensator = piezo_compensator.compensator_node:main"]},

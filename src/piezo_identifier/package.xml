@@ -12,6 +12,8 @@
   <exec_depend>piezo_hysteresis</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
   <test_depend>python3-pytest</test_depend>
+  <test_depend>python3-hypothesis</test_depend>
+  <test_depend>python3-numpy</test_depend>
 
   <export>
     <build_type>ament_python</build_type>

@@ -1,3 +1,5 @@
+# Copyright 2026 The piezo_mpi authors
+# SPDX-License-Identifier: Apache-2.0
 from setuptools import find_packages, setup
 
 package_name = "piezo_identifier"
@@ -15,7 +17,8 @@ setup(
     zip_safe=True,
     maintainer="piezo_mpi maintainers",
     maintainer_email="maintainers@piezo-mpi.invalid",
-    description="Recursive identifier node: per-database A_i, b_i, window of N_t, Kuhnen-constrained QP by ProxQP, weights published latched.",
+    description="Recursive identifier node: per-database A_i, b_i, window of N_t, Kuhnen-constrained QP by "
+                "ProxQP, weights published latched.",
     license="Apache-2.0",
     extras_require={"test": ["pytest"]},
     entry_points={"console_scripts": ["identifier = piezo_identifier.identifier_node:main"]},

@@ -1,3 +1,5 @@
+# Copyright 2026 The piezo_mpi authors
+# SPDX-License-Identifier: Apache-2.0
 from setuptools import find_packages, setup
 
 package_name = "piezo_sim"
@@ -15,7 +17,8 @@ setup(
     zip_safe=True,
     maintainer="piezo_mpi maintainers",
     maintainer_email="maintainers@piezo-mpi.invalid",
-    description="Simulated Cedrat XYZ200M stage node: three MPI + creep axes, amplifier, strain-gauge sensor with noise and quantisation.",
+    description="Simulated Cedrat XYZ200M stage node: three MPI + creep axes, amplifier, strain-gauge sensor "
+                "with noise and quantisation.",
     license="Apache-2.0",
     extras_require={"test": ["pytest"]},
     entry_points={"console_scripts": ["stage = piezo_sim.stage_node:main"]},

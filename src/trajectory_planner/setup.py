@@ -1,3 +1,5 @@
+# Copyright 2026 The piezo_mpi authors
+# SPDX-License-Identifier: Apache-2.0
 from setuptools import find_packages, setup
 
 package_name = "trajectory_planner"
@@ -16,7 +18,8 @@ setup(
     zip_safe=True,
     maintainer="piezo_mpi maintainers",
     maintainer_email="maintainers@piezo-mpi.invalid",
-    description="Pick-and-place trajectory planner: quintic moves between final states with dwells (paper Sec. 5.2), published in indexed chunks.",
+    description="Pick-and-place trajectory planner: quintic moves between final states with dwells (paper "
+                "Sec. 5.2), published in indexed chunks.",
     license="Apache-2.0",
     extras_require={"test": ["pytest"]},
     entry_points={"console_scripts": ["planner = trajectory_planner.planner_node:main"]},

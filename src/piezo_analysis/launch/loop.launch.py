@@ -1,3 +1,5 @@
+# Copyright 2026 The piezo_mpi authors
+# SPDX-License-Identifier: Apache-2.0
 """Full-ROS users: `ros2 launch piezo_analysis loop.launch.py [bag:=/tmp/run1/bag] [set:=b axis:=x ...]`.
 
 Starts the same processes with the same parameter files and overrides as

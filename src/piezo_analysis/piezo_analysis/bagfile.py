@@ -1,3 +1,5 @@
+# Copyright 2026 The piezo_mpi authors
+# SPDX-License-Identifier: Apache-2.0
 """rosbag2 (mcap) files through the `rosbags` library: type registration, writing raw CDR, reading back."""
 from __future__ import annotations
 

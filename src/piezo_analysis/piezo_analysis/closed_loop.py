@@ -1,3 +1,5 @@
+# Copyright 2026 The piezo_mpi authors
+# SPDX-License-Identifier: Apache-2.0
 """The paper's loop (Fig. 1, Fig. 3) offline: planner -> compensator -> stage -> databases -> identifier.
 
 It drives the very core objects the ROS nodes own (FeedforwardCompensator,

@@ -1,3 +1,5 @@
+# Copyright 2026 The piezo_mpi authors
+# SPDX-License-Identifier: Apache-2.0
 """`ros2 run piezo_analysis demo` (what `make demo` runs): the tracking loop over ROS 2, recorded and plotted.
 
 60 s of the paper's set B ({-3, -1, 0, 1, 3} sensor volts) on the simulated X axis with

@@ -1,3 +1,5 @@
+# Copyright 2026 The piezo_mpi authors
+# SPDX-License-Identifier: Apache-2.0
 """`ros2 run piezo_analysis experiment`: the paper's experiments on the simulated stage, and real recordings.
 
 ``experiment paper --out DIR`` runs both trajectory sets of the paper (A {-3, 0, 3},
@@ -94,7 +96,8 @@ CONFIGS = {**PAPER_CONFIGS, **BEYOND_CONFIGS}
 @dataclass(frozen=True)
 class LoopSetup:
     """The compensator's settings and the model structure of one stage variant, read from
-    the parameter files the nodes read (compensator.yaml, plus config/unipolar.yaml)."""
+    the parameter files the nodes read (compensator.yaml, plus config/unipolar.yaml).
+    """
 
     stage: str
     structure: object
@@ -212,7 +215,8 @@ def run_paper(out: pathlib.Path, duration: float, seed: int, configs=None) -> di
 
 def print_table(results: dict) -> None:
     names = list(results["set_A"])
-    print(f"{'configuration':24s} {'set A':>8s} {'(paper)':>8s} {'set B':>8s} {'(paper)':>8s}   from 2nd database: A, B")
+    print(f"{'configuration':24s} {'set A':>8s} {'(paper)':>8s} {'set B':>8s} {'(paper)':>8s}   from 2nd database: "
+          f"A, B")
     for name in names:
         pa, pb = results["paper"]["set_A"].get(name), results["paper"]["set_B"].get(name)
         fa, fb = results["from_second_database"]["set_A"][name], results["from_second_database"]["set_B"][name]

@@ -1,3 +1,5 @@
+# Copyright 2026 The piezo_mpi authors
+# SPDX-License-Identifier: Apache-2.0
 """Figures of the paper experiment (our Fig. 4, 5, 6 and the weight trajectories) and of a recording fit."""
 from __future__ import annotations
 
@@ -120,7 +122,8 @@ def paper_figures(records: dict[tuple[str, str], LoopRecord], out: pathlib.Path)
 def recording_figure(rec, mpi, plain, lead_in: int, train_end: int, path: pathlib.Path,
                      max_points: int = 40_000) -> None:
     """Recorded output, both fits and their residuals over time; long recordings are drawn
-    with every k-th sample (at most ``max_points`` per line)."""
+    with every k-th sample (at most ``max_points`` per line).
+    """
     plt = _plt()
     fig, axes = plt.subplots(2, 1, figsize=(12, 6.5), sharex=True)
     step = max(1, len(rec.t) // max_points)

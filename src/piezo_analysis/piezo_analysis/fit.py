@@ -1,3 +1,5 @@
+# Copyright 2026 The piezo_mpi authors
+# SPDX-License-Identifier: Apache-2.0
 """Fit models to a recording: the MPI model through the core identifier, and a plain play-operator baseline.
 
 Both work on any recording: a drive of any range and sign (bipolar or unipolar), an output
@@ -36,7 +38,8 @@ class RecordingFit:
 
     def nrmse(self, y: np.ndarray, part: slice, prediction: np.ndarray | None = None) -> float:
         """Held-out error on ``part``, normalised by the spread of y about its mean there
-        (invariant to the output's unit and offset; see metrics.nrmse_centred)."""
+        (invariant to the output's unit and offset; see metrics.nrmse_centred).
+        """
         p = self.prediction if prediction is None else prediction
         return nrmse_centred(y[part], p[part])
 
@@ -90,7 +93,8 @@ def simulate_piecewise(weights: MPIWeights, x: np.ndarray, state: OperatorState,
 def _identify(x, y, lead_in: int, train_end: int, structure, refine: bool, tick):
     """QP on [lead_in, train_end), then (optionally) the output-error refinement.
 
-    Returns (QP weights, final weights, the state before x[0], notes)."""
+    Returns (QP weights, final weights, the state before x[0], notes).
+    """
     n, n_s, n_k = structure.n_play - 1, structure.n_superposition, structure.n_creep
     state = start_state = OperatorState.relaxed(structure, float(x[0]))
     for part in _pieces(lead_in):

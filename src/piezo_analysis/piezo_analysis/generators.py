@@ -1,3 +1,5 @@
+# Copyright 2026 The piezo_mpi authors
+# SPDX-License-Identifier: Apache-2.0
 """Recordings from actuators that are not this project's model, for tests and studies.
 
 :class:`BoucWenActuator` is a Bouc-Wen hysteresis with linear creep, an output gain and
@@ -100,7 +102,7 @@ def sine_with_holds(duration: float, sample_time: float, frequency: float, low: 
     """
     n = int(round(duration / sample_time))
     t = np.arange(n) * sample_time
-    pieces, level = [np.full(int(round(lead_in / sample_time)), low)], low
+    pieces = [np.full(int(round(lead_in / sample_time)), low)]
     quarter = max(1, int(round(0.25 / frequency / sample_time)))
     hold = int(round(hold_s / sample_time))
     centre, amp = 0.5 * (low + high), 0.5 * (high - low)
@@ -117,7 +119,8 @@ def sine_with_holds(duration: float, sample_time: float, frequency: float, low: 
 
 def fit_bouc_wen(x: np.ndarray, y: np.ndarray, sample_time: float) -> "BoucWenActuator":
     """The Bouc-Wen actuator (with its two creep terms) closest to ``y`` for the drive ``x``
-    in least squares: a simulator of another hysteresis family fitted to the same drive."""
+    in least squares: a simulator of another hysteresis family fitted to the same drive.
+    """
     from scipy.optimize import least_squares
     x = np.asarray(x, dtype=np.float64)
     k, c = np.linalg.lstsq(np.column_stack([x, np.ones_like(x)]), y, rcond=None)[0]

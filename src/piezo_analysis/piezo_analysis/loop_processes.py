@@ -1,3 +1,5 @@
+# Copyright 2026 The piezo_mpi authors
+# SPDX-License-Identifier: Apache-2.0
 """The processes of one tracking run, described once for `run_loop` and for `launch/loop.launch.py`."""
 from __future__ import annotations
 
@@ -129,7 +131,8 @@ def overrides_file(values: dict, directory: str | None = None) -> str:
     """A node's parameter overrides as a ROS parameter file (``/**``), every string quoted;
     returns its path. For launch: launch_ros writes a parameter dict with ``yaml.dump``,
     which leaves ``y`` unquoted even as ``ParameterValue(..., value_type=str)``, and the node
-    then dies with InvalidParameterTypeException (BOOL, expecting STRING)."""
+    then dies with InvalidParameterTypeException (BOOL, expecting STRING).
+    """
     import tempfile
     with tempfile.NamedTemporaryFile("w", prefix="piezo_params_", suffix=".yaml", delete=False, dir=directory) as f:
         yaml.dump({"/**": {"ros__parameters": values}}, f, Dumper=_QuotedStrings, default_flow_style=False)

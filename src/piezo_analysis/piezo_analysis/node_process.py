@@ -1,3 +1,5 @@
+# Copyright 2026 The piezo_mpi authors
+# SPDX-License-Identifier: Apache-2.0
 """Start a node executable as launch does, in its own process group, and signal that group.
 
 ``ros2 run`` (ros2cli's ros2run) starts the node as a *child* and does not forward a signal

@@ -1,3 +1,5 @@
+# Copyright 2026 The piezo_mpi authors
+# SPDX-License-Identifier: Apache-2.0
 """The shipped node parameter files, read for offline runs the way the nodes read them.
 
 A ROS parameter file maps node names (or ``/**`` for every node) to ``ros__parameters``;

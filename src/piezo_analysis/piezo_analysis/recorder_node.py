@@ -1,3 +1,5 @@
+# Copyright 2026 The piezo_mpi authors
+# SPDX-License-Identifier: Apache-2.0
 """`ros2 run piezo_analysis recorder`: record topics to a rosbag2 (mcap) through `rosbags`.
 
 rosbag2 is not installable from PyPI, so this node subscribes with ``raw=True`` and writes

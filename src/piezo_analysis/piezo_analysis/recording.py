@@ -1,3 +1,5 @@
+# Copyright 2026 The piezo_mpi authors
+# SPDX-License-Identifier: Apache-2.0
 """Recordings as CSV files with the header ``t,x,y`` (time [s], drive [V], output)."""
 from __future__ import annotations
 
@@ -59,7 +61,8 @@ def load_csv(path, min_samples: int = 2) -> Recording:
                 try:
                     rows.append([float(row[c]) for c in cols])
                 except (IndexError, ValueError):
-                    raise RecordingError(f"{p}: line {line_no} is not numbers in {','.join(['t', 'x', 'y'] + extra_names)}: "
+                    raise RecordingError(f"{p}: line {line_no} is not numbers in "
+                                         f"{','.join(['t', 'x', 'y'] + extra_names)}: "
                                          f"{','.join(row)[:60]}")
     except UnicodeDecodeError:
         raise RecordingError(f"{p}: not a text CSV file") from None
@@ -71,14 +74,16 @@ def load_csv(path, min_samples: int = 2) -> Recording:
         raise RecordingError(f"{p}: line {int(np.flatnonzero(bad)[0]) + 2} has a NaN or infinite value")
     t, x, y = data[:, :3].T
     if np.any(np.diff(t) <= 0):
-        raise RecordingError(f"{p}: time does not strictly increase at line {int(np.flatnonzero(np.diff(t) <= 0)[0]) + 3}")
+        raise RecordingError(f"{p}: time does not strictly increase at line "
+                             f"{int(np.flatnonzero(np.diff(t) <= 0)[0]) + 3}")
     return Recording(t, x, y, str(p), {n: data[:, 3 + i].copy() for i, n in enumerate(extra_names)})
 
 
 def drive_start(x: np.ndarray, fraction: float = 0.01) -> int:
     """Index of the first sample where the drive has left its initial level by more than
     ``fraction`` of its span (0 if it never rests): the end of an idle lead-in. A fraction
-    of the span rather than any change, so a measured drive column with noise works too."""
+    of the span rather than any change, so a measured drive column with noise works too.
+    """
     span = float(np.ptp(x))
     moving = np.flatnonzero(np.abs(x - x[0]) > fraction * span) if span > 0 else np.empty(0, dtype=int)
     return int(moving[0]) if moving.size else 0

@@ -1,3 +1,5 @@
+# Copyright 2026 The piezo_mpi authors
+# SPDX-License-Identifier: Apache-2.0
 """`ros2 run piezo_analysis run_loop`: the whole tracking loop as separate processes, recorded to a bag.
 
 Starts the stage, identifier, compensator, recorder and planner (each by its executable, as
@@ -41,7 +43,8 @@ def node_arguments(process) -> list[str]:
 class Restart:
     """A fault to inject: kill process ``name`` (its process group) with ``sig`` once the log of
     ``watch`` (default: ``name``) matches the regular expression ``kill_after``, start it again
-    ``down_s`` wall seconds later. For tests of a node restarted mid-run."""
+    ``down_s`` wall seconds later. For tests of a node restarted mid-run.
+    """
 
     name: str
     kill_after: str

@@ -1,3 +1,5 @@
+# Copyright 2026 The piezo_mpi authors
+# SPDX-License-Identifier: Apache-2.0
 """Tracking results of a recorded run: sample accounting, NRMSE per database, a Fig. 6-style plot."""
 from __future__ import annotations
 
@@ -15,7 +17,8 @@ from .bagfile import LoopBag
 
 def nrmse_measured(desired: np.ndarray, actual: np.ndarray) -> float:
     """Eq. (10) over the samples that were measured (finite in both); NaN if none was, or if
-    y_d is all zero there. A recorded run may have lost samples (NaN in the bag's track)."""
+    y_d is all zero there. A recorded run may have lost samples (NaN in the bag's track).
+    """
     measured = np.isfinite(desired) & np.isfinite(actual)
     if not measured.any() or not np.any(desired[measured]):
         return float("nan")
@@ -25,7 +28,8 @@ def nrmse_measured(desired: np.ndarray, actual: np.ndarray) -> float:
 @dataclass
 class TrackingReport:
     """A recorded run's tracking; samples lost on the way are NaN in ``y`` and left out of
-    every figure (``missing`` says which, per topic)."""
+    every figure (``missing`` says which, per topic).
+    """
 
     y_desired: np.ndarray
     y: np.ndarray
@@ -60,7 +64,8 @@ class TrackingReport:
 def uncompensated_response(y_desired: np.ndarray, axis: str, seed: int, stage: str = "bipolar") -> np.ndarray:
     """The same stage (same parameters and noise seed) driven by the compensator before any
     weights: x = x_c + (y_d - y_c) / nominal gain, within the amplifier range and slew limit
-    (the offline 'uncompensated' run; x = y_d / gain for the paper's bipolar stage)."""
+    (the offline 'uncompensated' run; x = y_d / gain for the paper's bipolar stage).
+    """
     from .experiment import loop_setup
     params = AMPLIFIERS[stage][axis]
     params = dataclasses.replace(params, seed=params.seed + 1000 * seed)

@@ -1,3 +1,5 @@
+# Copyright 2026 The piezo_mpi authors
+# SPDX-License-Identifier: Apache-2.0
 """Subsets of the three blind studies (the full studies: `make blind`, `make blind-other`,
 `make blind-real`; results in docs/diagnosis.md).
 
@@ -8,8 +10,8 @@
    free-weight MPI, the stage re-calibrated) and confuses the lag-like effects (delay,
    amplifier bandwidth, actuator dynamics) more: the bars below are what it is held to,
    fixed when the method was, and the misses are in docs/diagnosis.md.
-2. Another simulator (seed 2, four cases, for the time budget of make test): the simulation is a Bouc-Wen actuator fitted to
-   the drive, far from the recording (9-51x the noise); an effect must still be named, and
+2. Another simulator (seed 2, four cases, for the time budget of make test): the simulation is a Bouc-Wen
+   actuator fitted to the drive, far from the recording (9-51x the noise); an effect must still be named, and
    the case without effect must stay silent.
 3. Semi-real: effects concealed in the shared real recording (skipped without it).
 """

@@ -1,7 +1,8 @@
+# Copyright 2026 The piezo_mpi authors
+# SPDX-License-Identifier: Apache-2.0
 """The diagnose command: bad input, what it writes, and its statistics (ROS-free)."""
 import dataclasses
 import json
-import pathlib
 
 import numpy as np
 import pytest
@@ -11,7 +12,7 @@ from piezo_analysis.diagnosis import localise, statistics
 from piezo_analysis.diagnosis.blind import make_case, write_case
 from piezo_analysis.diagnosis.cli import main
 from piezo_analysis.diagnosis.candidates import KEYS as EFFECT_KEYS
-from piezo_hysteresis.stage import AxisParameters, AxisPlant
+from piezo_hysteresis.stage import AxisPlant
 
 
 def write_csv(path, t, x, y, header="t,x,y"):
@@ -124,7 +125,8 @@ def test_report_md_and_figures(drift_report):
 
 def test_sim_params_yaml_switches_the_found_effect_on_in_the_stage(drift_report):
     """The YAML is a piezo_sim parameter file: on top of the stage's own parameters it switches
-    the accepted effect on with its fitted value."""
+    the accepted effect on with its fitted value.
+    """
     import dataclasses
     from piezo_hysteresis.stage import DEFAULT_AXES
     out, report, _ = drift_report
@@ -190,7 +192,8 @@ def test_sim_params_quote_axis_names_for_ros():
 @pytest.mark.parametrize("seed", [11])
 def test_a_perfect_simulation_is_told_nothing_is_missing(tmp_path, seed):
     """sim = the very stage of the recording without its sensor noise: no effect is named and
-    the loop shape is not called a mismatch (issue 13: no false alarm on a perfect sim)."""
+    the loop shape is not called a mismatch (issue 13: no false alarm on a perfect sim).
+    """
     from piezo_analysis.diagnosis.blind import SAMPLE_TIME, drive
     from piezo_analysis.diagnosis.cli import diagnose
     from piezo_hysteresis.stage import DEFAULT_AXES, noise_free_output

@@ -1,3 +1,5 @@
+# Copyright 2026 The piezo_mpi authors
+# SPDX-License-Identifier: Apache-2.0
 """The paper experiment runner: JSON layout, determinism, N_t = 7 beating N_t = 1 on set B."""
 import json
 import subprocess

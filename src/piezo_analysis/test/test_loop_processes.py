@@ -1,3 +1,5 @@
+# Copyright 2026 The piezo_mpi authors
+# SPDX-License-Identifier: Apache-2.0
 """The loop's process list and the parameter files it gives launch (ROS-free)."""
 import re
 

@@ -1,3 +1,5 @@
+# Copyright 2026 The piezo_mpi authors
+# SPDX-License-Identifier: Apache-2.0
 """The MPI core on a real piezo recording (../shared/data, read in place, never copied)."""
 import os
 import pathlib
@@ -69,7 +71,8 @@ def test_experiment_recording_mode(recording, tmp_path):
     assert result["train"]["t_start"] == pytest.approx(3.2572, abs=1e-3)
     assert result["train"]["t_end"] - result["train"]["t_start"] == pytest.approx(3.37, abs=0.01)
     h = result["nrmse_holdout"]
-    assert h["mpi"] < h["plain_play"] and result["nrmse_holdout_eq10"]["mpi"] < result["nrmse_holdout_eq10"]["plain_play"]
+    eq10 = result["nrmse_holdout_eq10"]
+    assert h["mpi"] < h["plain_play"] and eq10["mpi"] < eq10["plain_play"]
     weights, meta = load_weights(tmp_path / "weights.yaml")
     assert weights.structure.output_unit == "um" and weights.structure.offset
     assert meta["nrmse_holdout"] == pytest.approx(h["mpi"])
@@ -78,7 +81,8 @@ def test_experiment_recording_mode(recording, tmp_path):
 
 def test_diagnosis_of_the_real_recording_runs_and_says_what_it_found(recording, tmp_path):
     """docs/diagnosis.md: on this recording the paper's 11/11 MPI is too coarse (the hysteresis
-    model is the finding), no effect is named, and the final model beats the plain play fit."""
+    model is the finding), no effect is named, and the final model beats the plain play fit.
+    """
     import json
 
     from piezo_analysis.diagnosis.cli import main

@@ -1,6 +1,9 @@
+# Copyright 2026 The piezo_mpi authors
+# SPDX-License-Identifier: Apache-2.0
 """`experiment recording` on the kinds of recording real actuators give: unipolar drives,
 outputs with offsets in um or V, 200 Hz to 10 kHz, lead-ins, holds; from the project's
-unipolar stage and from a Bouc-Wen actuator that is not the project's model."""
+unipolar stage and from a Bouc-Wen actuator that is not the project's model.
+"""
 import dataclasses
 import json
 
@@ -53,7 +56,8 @@ def test_offset_and_unit_do_not_change_the_fit(tmp_path):
 @pytest.mark.parametrize("name", ["decaying_10khz", "sine_200hz_um", "holds_200hz_um"])
 def test_recordings_of_an_actuator_that_is_not_ours(tmp_path, name):
     """Bouc-Wen hysteresis with two-time-constant creep: a 10 kHz decaying sine about 3 V read
-    in V, and 200 Hz drives (a sine, a sine with holds) over 0 ... 3.6 V read in um about -100."""
+    in V, and 200 Hz drives (a sine, a sine with holds) over 0 ... 3.6 V read in um about -100.
+    """
     if name == "decaying_10khz":
         t, x = decaying_sine(3.0, 1e-4, 10.0, 3.0, 3.0, 4.0, lead_in=0.2)
         actuator = BoucWenActuator(d=1.0, alpha=0.35, beta=0.25, gamma=0.05, gain=0.9, offset=0.45, noise=1e-3)

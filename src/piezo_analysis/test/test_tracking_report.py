@@ -1,3 +1,5 @@
+# Copyright 2026 The piezo_mpi authors
+# SPDX-License-Identifier: Apache-2.0
 """Tracking figures of a recorded run cope with samples lost on the way (NaN in the bag's track)."""
 import numpy as np
 

@@ -1,3 +1,5 @@
+# Copyright 2026 The piezo_mpi authors
+# SPDX-License-Identifier: Apache-2.0
 """`ros2 run piezo_compensator compensator`: x = Γ⁻¹[y_d] per sample, databases of (x, y), weight swaps.
 
 Data-driven: every desired chunk is answered at once with a command chunk carrying the

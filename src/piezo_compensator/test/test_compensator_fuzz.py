@@ -1,3 +1,5 @@
+# Copyright 2026 The piezo_mpi authors
+# SPDX-License-Identifier: Apache-2.0
 """Hypothesis-generated messages into the compensator's callbacks: nothing escapes, nothing invalid goes out."""
 import numpy as np
 import pytest
@@ -13,7 +15,7 @@ from rclpy.parameter import Parameter  # noqa: E402
 from piezo_compensator.compensator_node import CompensatorNode  # noqa: E402
 from piezo_hysteresis import MPIWeights  # noqa: E402
 from piezo_hysteresis.identifier import IdentificationResult  # noqa: E402
-from piezo_hysteresis.messages import chunk_to_msg, result_to_weights_msg  # noqa: E402
+from piezo_hysteresis.messages import result_to_weights_msg  # noqa: E402
 from piezo_hysteresis.parameters import MODEL, structure_from  # noqa: E402
 from piezo_msgs.msg import SampleChunk, Weights  # noqa: E402
 

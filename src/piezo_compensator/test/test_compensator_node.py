@@ -1,3 +1,5 @@
+# Copyright 2026 The piezo_mpi authors
+# SPDX-License-Identifier: Apache-2.0
 """The compensator node's callbacks on hand-made messages (no processes, no spinning)."""
 import numpy as np
 import pytest
@@ -140,7 +142,8 @@ def test_slew_rate_limits_every_step():
 
 def test_sensor_silence_discards_the_partial_database(node, monkeypatch):
     """During silence the compensator keeps commanding (feedforward); the samples before the
-    silence never end up in a database with samples after it."""
+    silence never end up in a database with samples after it.
+    """
     import piezo_compensator.compensator_node as module
     now = [100.0]
     monkeypatch.setattr(module.time, "monotonic", lambda: now[0])
@@ -162,7 +165,8 @@ def test_sensor_silence_discards_the_partial_database(node, monkeypatch):
 
 def test_restarted_compensator_gets_the_current_weights_at_once():
     """Weights are latched (transient_local): a compensator started after the identifier
-    published gets them without waiting for the next database."""
+    published gets them without waiting for the next database.
+    """
     import time as _time
 
     import rclpy

@@ -1,3 +1,5 @@
+# Copyright 2026 The piezo_mpi authors
+# SPDX-License-Identifier: Apache-2.0
 """Modified Prandtl-Ishlinskii hysteresis and creep: model, inverse and recursive identification.
 
 A ROS-free core (numpy, proxsuite) shared by the compensator, identifier and stage nodes

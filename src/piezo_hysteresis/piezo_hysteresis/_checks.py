@@ -1,3 +1,5 @@
+# Copyright 2026 The piezo_mpi authors
+# SPDX-License-Identifier: Apache-2.0
 """Input checks at the library boundary: clear errors instead of silent wrong numbers."""
 from __future__ import annotations
 

@@ -1,3 +1,5 @@
+# Copyright 2026 The piezo_mpi authors
+# SPDX-License-Identifier: Apache-2.0
 """Compiled loops (numba) for the few places where numpy's per-call cost dominates.
 
 Every kernel is a plain loop in a fixed order, compiled without ``fastmath``, so LLVM may
@@ -111,7 +113,8 @@ def back_substitution(up, b):
 @njit(**_JIT)
 def pivoted_cholesky(m, tolerance):
     """``G`` (n, r) with ``m = G G^T`` for a symmetric positive semi-definite ``m``; r its
-    numerical rank (pivots below ``tolerance`` times the largest diagonal entry stop it)."""
+    numerical rank (pivots below ``tolerance`` times the largest diagonal entry stop it).
+    """
     a = m.copy()
     n = a.shape[0]
     perm = np.arange(n)
@@ -170,7 +173,8 @@ def cholesky(m):
 @njit(**_JIT)
 def lagged_dead_zone_pass(x, thresholds, gains, initial):
     """States of independent elements ``y(k+1) = y(k) + g (u - clip(u, -r, r))``, ``u = x(k) - y(k)``;
-    shape (N+1, n): row k is the state before x(k). The arithmetic of operators.creep_step."""
+    shape (N+1, n): row k is the state before x(k). The arithmetic of operators.creep_step.
+    """
     n_samples, n = x.shape[0], thresholds.shape[0]
     history = np.empty((n_samples + 1, n))
     history[0] = initial
@@ -187,7 +191,8 @@ def lagged_dead_zone_pass(x, thresholds, gains, initial):
 
 def warm_up() -> None:
     """Compile (or load from the cache) every kernel now, on tiny inputs: a node calls this
-    before it subscribes, so the first database does not wait for the compiler."""
+    before it subscribes, so the first database does not wait for the compiler.
+    """
     a = np.eye(3) + 0.1
     v = np.ones(3)
     matvec(a, v)
@@ -216,7 +221,8 @@ def slew_limit(u, step, last):
 @njit(**_JIT)
 def rate_dependent_play(x, thresholds, rate_scale, state, last):
     """Play operators whose thresholds widen with the rate: r_i (1 + c |x(k) - x(k-1)|);
-    returns (outputs (N, n), final state)."""
+    returns (outputs (N, n), final state).
+    """
     n_samples, n = x.shape[0], thresholds.shape[0]
     out = np.empty((n_samples, n))
     z = state.copy()

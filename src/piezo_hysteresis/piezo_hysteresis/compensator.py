@@ -1,3 +1,5 @@
+# Copyright 2026 The piezo_mpi authors
+# SPDX-License-Identifier: Apache-2.0
 """The compensator's core: feedforward x = Γ⁻¹[y_d], weight swaps, limits and databases (Fig. 1, Fig. 3 A)."""
 from __future__ import annotations
 
@@ -138,7 +140,8 @@ class FeedforwardCompensator:
     def discard_partial_database(self) -> int:
         """Drop the samples of the database being filled (e.g. after sensor silence); returns how many.
 
-        The next database starts at the next multiple of N_k."""
+        The next database starts at the next multiple of N_k.
+        """
         dropped = self._db_fill
         self._db_fill = 0
         return dropped

@@ -1,3 +1,5 @@
+# Copyright 2026 The piezo_mpi authors
+# SPDX-License-Identifier: Apache-2.0
 """Optional stage physics beyond the MPI + creep model, each off by default.
 
 These are the effects the mismatch diagnosis (``piezo_analysis diagnose``) can name. The

@@ -1,3 +1,5 @@
+# Copyright 2026 The piezo_mpi authors
+# SPDX-License-Identifier: Apache-2.0
 """Forward model Γ of Eq. (5): y = S_δ[H_δ[x] + K_δ[x]].
 
 On an operating range (ModelStructure): ``y = y_c + S[H[u] + K[u] + w_0]`` with

@@ -1,3 +1,5 @@
+# Copyright 2026 The piezo_mpi authors
+# SPDX-License-Identifier: Apache-2.0
 """The compensator's handover record: a memory-mapped file that outlives a crash.
 
 A compensator killed mid-run leaves the stage holding its last input, and the stage's

@@ -1,3 +1,5 @@
+# Copyright 2026 The piezo_mpi authors
+# SPDX-License-Identifier: Apache-2.0
 """Recursive identification over a window of databases (paper Sec. 4, Eq. 7-9)."""
 from __future__ import annotations
 

@@ -1,3 +1,5 @@
+# Copyright 2026 The piezo_mpi authors
+# SPDX-License-Identifier: Apache-2.0
 """Analytic inverse Γ⁻¹ of Eq. (6): the feedforward compensator's core."""
 from __future__ import annotations
 

@@ -1,3 +1,5 @@
+# Copyright 2026 The piezo_mpi authors
+# SPDX-License-Identifier: Apache-2.0
 """Conversion between core objects and piezo_msgs messages, without importing rclpy.
 
 The functions fill or read any object with the message's field names (a generated
@@ -108,7 +110,8 @@ def database_to_msg(database: Database, msg, axis: str, sample_time: float, outp
 
 def database_from_msg(msg, structure: ModelStructure | None = None) -> Database:
     """The database of a message; its initial operator state is read (and checked) when
-    ``structure`` is given and the message carries one."""
+    ``structure`` is given and the message carries one.
+    """
     x = np.asarray(msg.x, dtype=np.float64)
     y = np.asarray(msg.y, dtype=np.float64)
     if x.shape != y.shape:

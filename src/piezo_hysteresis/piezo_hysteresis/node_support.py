@@ -1,3 +1,5 @@
+# Copyright 2026 The piezo_mpi authors
+# SPDX-License-Identifier: Apache-2.0
 """What every node's ROS plumbing shares: the main() life cycle and /diagnostics messages.
 
 rclpy and diagnostic_msgs are imported inside the functions, so the core stays importable
@@ -74,7 +76,8 @@ def parse_waits(items, what: str) -> list[tuple[str, int]]:
 
 def matched_peers(node, topic: str) -> int | None:
     """Peers matched to this node's own publishers and subscriptions on ``topic`` (the DDS
-    matches, not the graph's view); None if the node has no endpoint there."""
+    matches, not the graph's view); None if the node has no endpoint there.
+    """
     name = topic if topic.startswith("/") else node.resolve_topic_name(topic)
     counts = [p.get_subscription_count() for p in node.publishers if p.topic_name == name]
     counts += [s.get_publisher_count() for s in node.subscriptions if s.topic_name == name]

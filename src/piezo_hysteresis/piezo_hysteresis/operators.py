@@ -1,3 +1,5 @@
+# Copyright 2026 The piezo_mpi authors
+# SPDX-License-Identifier: Apache-2.0
 """Elementary operators of the modified Prandtl-Ishlinskii model (paper Sec. 2).
 
 Each operator comes as a stateful per-sample step and as a whole-signal batch form; the two
@@ -9,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from . import _kernels
-from ._checks import ModelError, finite_vector
+from ._checks import ModelError
 
 try:   # the clip ufunc itself: np.clip's Python wrapper costs more than the clipping here
     from numpy._core.umath import clip as clip_ufunc
@@ -67,7 +69,8 @@ def play_batch(x: np.ndarray, thresholds: np.ndarray, initial: np.ndarray | None
     r = np.ascontiguousarray(thresholds, dtype=np.float64)
     y0 = np.zeros_like(r) if initial is None else np.ascontiguousarray(initial, dtype=np.float64)
     if x.ndim != 1 or r.ndim != 1 or y0.shape != r.shape:
-        raise ModelError(f"play_batch: x must be (N,), thresholds (n,), initial (n,); got {x.shape}, {r.shape}, {y0.shape}")
+        raise ModelError(f"play_batch: x must be (N,), thresholds (n,), initial (n,); got {x.shape}, {r.shape}, "
+                         f"{y0.shape}")
     return _kernels.play_pass(x, r, y0)
 
 

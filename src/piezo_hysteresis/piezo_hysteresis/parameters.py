@@ -1,3 +1,5 @@
+# Copyright 2026 The piezo_mpi authors
+# SPDX-License-Identifier: Apache-2.0
 """Node parameters as data: names, defaults, ranges and descriptions, plus their validation.
 
 The nodes declare these through :func:`declare` (which needs a ROS node, duck-typed, and

@@ -1,3 +1,5 @@
+# Copyright 2026 The piezo_mpi authors
+# SPDX-License-Identifier: Apache-2.0
 """Exact, deterministic polish of a QP solution on its active set.
 
 ProxQP's solution is accurate to its tolerance, and its last digits change from process to
@@ -71,7 +73,8 @@ def back_substitution(up: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 def pivoted_cholesky(m: np.ndarray, tolerance: float = RANK_TOLERANCE) -> np.ndarray:
     """``G`` (n, r) with ``m = G G^T`` for a symmetric positive semi-definite ``m``; r its
-    numerical rank (pivots below ``tolerance`` times the largest diagonal entry stop it)."""
+    numerical rank (pivots below ``tolerance`` times the largest diagonal entry stop it).
+    """
     return _kernels.pivoted_cholesky(_c(m), float(tolerance))
 
 
@@ -86,7 +89,8 @@ def cholesky(m: np.ndarray) -> np.ndarray:
 def min_norm_solve(m: np.ndarray, b: np.ndarray) -> np.ndarray:
     """The minimum-norm solution of ``m x = b`` for a symmetric positive semi-definite ``m``
     (the pseudo-inverse solution): with m = G G^T, G of full column rank, x = G S^-2 G^T b
-    where S = G^T G."""
+    where S = G^T G.
+    """
     g = pivoted_cholesky(m)
     if g.shape[1] == 0:
         return np.zeros(m.shape[0])
@@ -168,7 +172,8 @@ def solve_on_active_set(H: np.ndarray, g: np.ndarray, C: np.ndarray, lower: np.n
                         cache: dict | None = None):
     """Minimiser of the QP with the ``active`` constraints as equalities, and their
     multipliers: (w, lam, "") or (None, None, reason). ``cache`` keeps the factorisations
-    per active set for calls with the same H (proximal steps change only g)."""
+    per active set for calls with the same H (proximal steps change only g).
+    """
     key = tuple(int(i) for i in active)
     face = cache.get(key) if cache is not None else None
     if face is None:

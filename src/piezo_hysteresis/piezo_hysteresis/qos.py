@@ -1,3 +1,5 @@
+# Copyright 2026 The piezo_mpi authors
+# SPDX-License-Identifier: Apache-2.0
 """The loop's QoS, defined once (rclpy is imported only when a profile is asked for).
 
 Sample streams (SampleChunk, Database) are reliable and *transient_local* with a deep

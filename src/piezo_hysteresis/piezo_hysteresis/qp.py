@@ -1,3 +1,5 @@
+# Copyright 2026 The piezo_mpi authors
+# SPDX-License-Identifier: Apache-2.0
 """The identification QP solved by ProxQP (proxsuite), warm-started between solves."""
 from __future__ import annotations
 
@@ -92,7 +94,8 @@ class WarmStartedQP:
 
     def delta(self, H: np.ndarray) -> np.ndarray:
         """The proximal weights ``d_i = tie_break * H_ii`` (a weight whose column is all zero,
-        which nothing determines, gets 1e-12 of the mean diagonal); shape (n,)."""
+        which nothing determines, gets 1e-12 of the mean diagonal); shape (n,).
+        """
         diag = np.array(np.diag(H), dtype=np.float64)
         floor = 1e-12 * max(float(diag.mean()), 1e-300)
         return self.tie_break * np.maximum(diag, floor) if self.tie_break else np.zeros_like(diag)

@@ -1,3 +1,5 @@
+# Copyright 2026 The piezo_mpi authors
+# SPDX-License-Identifier: Apache-2.0
 """Output-error refinement of identified weights: fit y itself, not the equation error.
 
 The paper's QP (Eq. 9) minimises the equation error ``E = u + w^T Φ`` in the input domain,

@@ -1,3 +1,5 @@
+# Copyright 2026 The piezo_mpi authors
+# SPDX-License-Identifier: Apache-2.0
 """Regressor Φ of Eq. (8) and the per-database matrices A_i, b_i, c_i of Eq. (9)."""
 from __future__ import annotations
 
@@ -112,6 +114,7 @@ class DatabaseMatrices:
 
     def cost(self, w: np.ndarray) -> float:
         """``1/2 w^T A w + b^T w + c/2`` = 1/2 sum E(k)^2 (Eq. 9), as row-wise sums (no BLAS:
-        the same bits at any address, since decisions are taken on it)."""
+        the same bits at any address, since decisions are taken on it).
+        """
         w = np.asarray(w, dtype=np.float64)
         return float(0.5 * ((self.A * w).sum(axis=1) * w).sum() + (self.b * w).sum() + 0.5 * self.c)

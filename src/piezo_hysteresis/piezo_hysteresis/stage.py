@@ -1,3 +1,5 @@
+# Copyright 2026 The piezo_mpi authors
+# SPDX-License-Identifier: Apache-2.0
 """Simulated Cedrat XYZ200M stage: one MPI + creep plant per axis, amplifier and strain-gauge sensor.
 
 Pure numpy; the ``piezo_sim`` node, the offline experiments and the mismatch diagnosis all
@@ -166,7 +168,7 @@ def plant_weights(p: AxisParameters) -> MPIWeights:
     half_stroke = p.stroke_um / 2
     # Forward gain so that full drive reaches about half the stroke (play sum at the half-span).
     gain = half_stroke / (half * play.sum() - np.sum(play * r_h))
-    l = 4
+    l = 4  # noqa: E741 -- the paper's symbol: 2l + 1 superposition slopes
     steps = np.arange(1, l + 1)
     slopes = np.concatenate([(1 + p.stiffening * steps[::-1] * (1 - p.asymmetry)), [1.0],
                              1 + p.stiffening * steps * (1 + p.asymmetry)]) / gain
@@ -192,7 +194,8 @@ def plant_weights(p: AxisParameters) -> MPIWeights:
 def input_chain(p: AxisParameters) -> list:
     """Processors between the commanded drive and the actuator (amplifier side), in order.
 
-    Each starts at rest at :func:`rest_input`."""
+    Each starts at rest at :func:`rest_input`.
+    """
     chain = []
     rest = rest_input(p)
     if p.delay_s > 0:
@@ -324,7 +327,8 @@ class AxisPlant:
 
     def sensor(self, y_um: np.ndarray) -> np.ndarray:
         """Sensor reading [output unit]: gain, offset, drift, white noise, converter range and
-        quantisation (levels at multiples of the converter step)."""
+        quantisation (levels at multiples of the converter step).
+        """
         p = self.params
         v = y_um * p.sensor_gain_per_um + p.sensor_offset
         if self._drift is not None:

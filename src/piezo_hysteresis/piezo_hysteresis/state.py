@@ -1,3 +1,5 @@
+# Copyright 2026 The piezo_mpi authors
+# SPDX-License-Identifier: Apache-2.0
 """Operator states that depend only on the input history, never on the weights."""
 from __future__ import annotations
 

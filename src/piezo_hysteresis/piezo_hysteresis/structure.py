@@ -1,3 +1,5 @@
+# Copyright 2026 The piezo_mpi authors
+# SPDX-License-Identifier: Apache-2.0
 """The model structure: everything about an MPI model except its weights."""
 from __future__ import annotations
 

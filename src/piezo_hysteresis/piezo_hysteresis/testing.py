@@ -1,3 +1,5 @@
+# Copyright 2026 The piezo_mpi authors
+# SPDX-License-Identifier: Apache-2.0
 """Helpers for the node packages' tests: capture publishes, one rclpy context per module."""
 from __future__ import annotations
 

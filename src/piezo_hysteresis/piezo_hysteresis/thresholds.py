@@ -1,3 +1,5 @@
+# Copyright 2026 The piezo_mpi authors
+# SPDX-License-Identifier: Apache-2.0
 """Threshold and eigenvalue construction (ERRATA "Usual threshold choices", Sec. 2.3).
 
 The paper places the thresholds on a range symmetric about 0. Here they are placed on the
@@ -29,7 +31,7 @@ def play_thresholds(n: int, half_span: float) -> np.ndarray:
     return np.arange(n + 1) / (n + 1) * h
 
 
-def superposition_thresholds(l: int, y_min: float, y_max: float) -> np.ndarray:
+def superposition_thresholds(l: int, y_min: float, y_max: float) -> np.ndarray:  # noqa: E741 (the paper's l)
     """Thresholds ``r'_Sk`` of the inverse superposition on v = y - y_c, k = -l..l; shape (2l+1,).
 
     ``k / (l+1) * h_y`` with ``h_y = (y_max - y_min) / 2`` and ``y_c`` the midpoint: the
@@ -46,7 +48,8 @@ def superposition_thresholds(l: int, y_min: float, y_max: float) -> np.ndarray:
 
 def creep_eigenvalues(m: int, sample_time: float, first_decade: int = 0) -> np.ndarray:
     """``a_Kj = 1 / (10^(j-1) T_s)`` for j = 1..m, shape (m,), Sec. 2.3; ``first_decade`` > 0
-    starts at the time constant 10^first_decade T_s instead of T_s."""
+    starts at the time constant 10^first_decade T_s instead of T_s.
+    """
     if m < 1:
         raise ModelError(f"need at least one creep eigenvalue, got {m}")
     return 1.0 / (10.0 ** np.arange(first_decade, first_decade + m) * sample_time)

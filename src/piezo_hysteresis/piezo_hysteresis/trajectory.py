@@ -1,3 +1,5 @@
+# Copyright 2026 The piezo_mpi authors
+# SPDX-License-Identifier: Apache-2.0
 """Pick-and-place trajectories of the paper's Sec. 5.2: quintic moves between final states and dwells."""
 from __future__ import annotations
 
@@ -109,7 +111,8 @@ class TrajectoryStream:
 
     def skip_to(self, index: int) -> None:
         """Advance to sample ``index`` without serving the samples before it (a restarted
-        planner resuming a run); ``index`` may not lie behind the stream."""
+        planner resuming a run); ``index`` may not lie behind the stream.
+        """
         if index < self.next_index:
             raise ModelError(f"cannot skip back from sample {self.next_index} to {index}")
         while self.next_index < index:

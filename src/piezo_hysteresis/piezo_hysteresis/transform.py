@@ -1,3 +1,5 @@
+# Copyright 2026 The piezo_mpi authors
+# SPDX-License-Identifier: Apache-2.0
 """Parameter transformation to the inverse operators (paper Sec. 3, ERRATA item 2).
 
 The transformation is an involution: applied to its own output it returns the original

@@ -1,3 +1,5 @@
+# Copyright 2026 The piezo_mpi authors
+# SPDX-License-Identifier: Apache-2.0
 """Weights of the identified MPI model and Kuhnen's invertibility conditions."""
 from __future__ import annotations
 
@@ -72,7 +74,8 @@ class MPIWeights:
     @classmethod
     def nominal(cls, structure: ModelStructure, gain: float) -> "MPIWeights":
         """The linear model ``y - y_c = gain * (x - x_c)``: no hysteresis, no creep (used before
-        the first solve; for the paper's symmetric structure ``y = gain * x``)."""
+        the first solve; for the paper's symmetric structure ``y = gain * x``).
+        """
         if not np.isfinite(gain) or gain <= 0:
             raise ModelError(f"nominal gain must be finite and > 0, got {gain!r}")
         play = np.zeros(structure.n_play)

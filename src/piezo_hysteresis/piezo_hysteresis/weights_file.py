@@ -1,3 +1,5 @@
+# Copyright 2026 The piezo_mpi authors
+# SPDX-License-Identifier: Apache-2.0
 """Weights files: an identified model, structure included, as versioned YAML.
 
 Written by ``experiment recording``, the identifier node (its latest weights, every M

@@ -1,3 +1,5 @@
+# Copyright 2026 The piezo_mpi authors
+# SPDX-License-Identifier: Apache-2.0
 """Shared strategies: random valid MPI models and desired signals with reversals and dwells."""
 import numpy as np
 import pytest
@@ -38,7 +40,8 @@ def segments_signal(segments, sample_time=1e-3) -> np.ndarray:
     return np.concatenate(out)
 
 
-segment = st.tuples(st.floats(-3.5, 3.5, allow_nan=False).map(lambda v: round(v, 3)), st.integers(1, 300), st.integers(0, 200))
+segment = st.tuples(st.floats(-3.5, 3.5, allow_nan=False).map(lambda v: round(v, 3)), st.integers(1, 300),
+                    st.integers(0, 200))
 signals = st.lists(segment, min_size=2, max_size=8).map(segments_signal)
 seeds = st.integers(0, 2**32 - 1)
 

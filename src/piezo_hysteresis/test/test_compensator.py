@@ -1,3 +1,5 @@
+# Copyright 2026 The piezo_mpi authors
+# SPDX-License-Identifier: Apache-2.0
 import numpy as np
 import pytest
 
@@ -105,7 +107,8 @@ from conftest import seeds, signals  # noqa: E402
        slew=st.floats(1.0, 5000.0), spikes=st.lists(st.integers(0, 10_000), max_size=5))
 def test_commands_never_leave_the_range_nor_exceed_the_slew_rate(seed, y_d, scale, lo, hi, slew, spikes):
     """Random valid weights, random desired signals (scaled far beyond reach, with NaN and
-    infinite spikes): every command is inside [x_min, x_max] and moves at most slew * T_s."""
+    infinite spikes): every command is inside [x_min, x_max] and moves at most slew * T_s.
+    """
     y_d = y_d * scale
     for i in spikes:
         if i < y_d.size:
@@ -121,7 +124,8 @@ def test_commands_never_leave_the_range_nor_exceed_the_slew_rate(seed, y_d, scal
 
 def test_databases_carry_the_operator_state_before_their_first_sample(rng):
     """The state the identifier needs to start a database after a gap: the regressor's over
-    every command from the start."""
+    every command from the start.
+    """
     from piezo_hysteresis.regressor import regressor
     comp = make(n_k=100)
     comp.offer_weights(random_weights(rng))

@@ -1,3 +1,5 @@
+# Copyright 2026 The piezo_mpi authors
+# SPDX-License-Identifier: Apache-2.0
 """Optional stage physics: each effect does what its docstring says, in chunks as whole."""
 import dataclasses
 

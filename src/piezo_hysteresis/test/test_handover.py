@@ -1,5 +1,8 @@
+# Copyright 2026 The piezo_mpi authors
+# SPDX-License-Identifier: Apache-2.0
 """Restart handover: a compensator that resumes from its predecessor's record commands what the
-predecessor would have, and the record survives a kill in the middle of a write."""
+predecessor would have, and the record survives a kill in the middle of a write.
+"""
 import numpy as np
 import pytest
 

@@ -1,3 +1,5 @@
+# Copyright 2026 The piezo_mpi authors
+# SPDX-License-Identifier: Apache-2.0
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -191,7 +193,8 @@ def test_a_database_after_a_gap_starts_from_the_state_it_carries(plant_data):
     relaxed = RecursiveIdentifier(STRUCTURE, 1)
     relaxed.add_database(x[:1000], y[:1000], 0)
     assert "relaxed at x[0]" in relaxed.add_database(x[3000:4000], y[3000:4000], 3000).message
-    print("relaxed after a gap: largest weight error", np.max(np.abs(relaxed.weights_.vector - seen_all.weights_.vector)))
+    print("relaxed after a gap: largest weight error",
+          np.max(np.abs(relaxed.weights_.vector - seen_all.weights_.vector)))
     assert not np.allclose(relaxed.weights_.vector, seen_all.weights_.vector, rtol=1e-2, atol=1e-3)
     # A restarted identifier's first database may be mid-run: its state is used there too.
     restarted = RecursiveIdentifier(STRUCTURE, 1)

@@ -1,3 +1,5 @@
+# Copyright 2026 The piezo_mpi authors
+# SPDX-License-Identifier: Apache-2.0
 """Core <-> message conversion on stand-in message objects (the real ones are tested in test/)."""
 from types import SimpleNamespace
 

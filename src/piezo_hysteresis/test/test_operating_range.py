@@ -1,3 +1,5 @@
+# Copyright 2026 The piezo_mpi authors
+# SPDX-License-Identifier: Apache-2.0
 """The model on any operating range: unipolar drives, outputs with offsets and in any unit."""
 import numpy as np
 import pytest
@@ -50,7 +52,8 @@ def test_the_paper_structure_is_the_symmetric_special_case():
 
 def test_a_unipolar_range_uses_every_play_operator():
     """Thresholds from the half-span: a 0-6 V drive moves every operator (max|x| would give
-    thresholds up to 5.45 V, of which those above 3 V never reverse)."""
+    thresholds up to 5.45 V, of which those above 3 V never reverse).
+    """
     s = range_structure((0.0, 6.0), (0.4, 6.0), 1e-3)
     assert s.input_centre == 3.0 and s.play_thresholds[-1] < 3.0
     x = np.concatenate([np.linspace(0, 6, 500), np.linspace(6, 0, 500), np.linspace(0, 6, 500)])
@@ -78,7 +81,8 @@ def test_forward_of_inverse_is_identity_on_any_range(r, seed, offset_weight):
 
 def test_identification_of_a_unipolar_model_with_an_offset_in_micrometres():
     """Noise-free data from a known MPI (drive 0-10 V, output -123 ... -74 um): the identified
-    model reproduces it to 1e-6 and the weights to 1e-6."""
+    model reproduces it to 1e-6 and the weights to 1e-6.
+    """
     rng = np.random.default_rng(3)
     s = ranged(0.0, 10.0, -123.0, 49.0)
     w_true = ranged_weights(rng, s, offset_weight=0.7)
@@ -119,7 +123,8 @@ def test_translating_the_drive_and_rescaling_the_output_changes_no_prediction():
 
 def test_slope_bound_is_relative_to_the_output_unit():
     """The same model in um and in nm has the same constraints, scaled: a slope bound in
-    absolute V per unit would make the nm model infeasible."""
+    absolute V per unit would make the nm model infeasible.
+    """
     um = ranged(0.0, 10.0, 0.0, 50.0)
     nm = ranged(0.0, 10.0, 0.0, 50_000.0, unit="nm")
     C_um, lo_um = kuhnen_constraints(um, 1e-3)

@@ -1,3 +1,5 @@
+# Copyright 2026 The piezo_mpi authors
+# SPDX-License-Identifier: Apache-2.0
 """The exact active-set polish after ProxQP, and the validation gate."""
 import subprocess
 import sys

@@ -1,3 +1,5 @@
+# Copyright 2026 The piezo_mpi authors
+# SPDX-License-Identifier: Apache-2.0
 """The simulated XYZ200M looks like a real stage: the numbers docs/stage.md quotes are measured here."""
 import numpy as np
 import pytest

@@ -1,3 +1,5 @@
+# Copyright 2026 The piezo_mpi authors
+# SPDX-License-Identifier: Apache-2.0
 """Bad input raises a clear ModelError at the boundary."""
 import numpy as np
 import pytest

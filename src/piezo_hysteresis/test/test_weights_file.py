@@ -1,3 +1,5 @@
+# Copyright 2026 The piezo_mpi authors
+# SPDX-License-Identifier: Apache-2.0
 """Weights files: exact round trip, and one clear line for every kind of bad file."""
 import numpy as np
 import pytest

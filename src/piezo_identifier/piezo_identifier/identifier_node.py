@@ -1,3 +1,5 @@
+# Copyright 2026 The piezo_mpi authors
+# SPDX-License-Identifier: Apache-2.0
 """`ros2 run piezo_identifier identifier`: Database -> A_i, b_i -> window of N_t -> QP -> Weights.
 
 Weights are state: published reliable + transient_local with depth 1, so a compensator

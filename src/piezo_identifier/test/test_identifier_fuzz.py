@@ -1,3 +1,5 @@
+# Copyright 2026 The piezo_mpi authors
+# SPDX-License-Identifier: Apache-2.0
 """Hypothesis-generated Database messages into the identifier: nothing escapes, only valid weights go out."""
 import numpy as np
 import pytest

@@ -1,3 +1,5 @@
+# Copyright 2026 The piezo_mpi authors
+# SPDX-License-Identifier: Apache-2.0
 """The identifier node's callback on hand-made Database messages."""
 import numpy as np
 import pytest
@@ -22,7 +24,8 @@ ros = pytest.fixture(scope="module", autouse=True)(ros_context)
 
 @pytest.fixture
 def node():
-    n = IdentifierNode(parameter_overrides=[Parameter("window_size", value=3), Parameter("validation_gate", value=False)])
+    n = IdentifierNode(parameter_overrides=[Parameter("window_size", value=3),
+                                            Parameter("validation_gate", value=False)])
     n.weights_pub, n.diagnostics_pub = Capture(), Capture()
     yield n
     n.destroy_node()

@@ -1,3 +1,5 @@
+# Copyright 2026 The piezo_mpi authors
+# SPDX-License-Identifier: Apache-2.0
 """`ros2 run piezo_sim stage`: the simulated XYZ200M, driven by arriving command chunks.
 
 Each axis answers every command chunk with a measured chunk of the same sample indices

@@ -1,3 +1,5 @@
+# Copyright 2026 The piezo_mpi authors
+# SPDX-License-Identifier: Apache-2.0
 """Hypothesis-generated command chunks into the stage: nothing escapes, every reading is finite."""
 import numpy as np
 import pytest

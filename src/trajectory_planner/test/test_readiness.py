@@ -1,5 +1,8 @@
+# Copyright 2026 The piezo_mpi authors
+# SPDX-License-Identifier: Apache-2.0
 """The readiness handshake: a node announces on /loop_ready once its endpoints are matched,
-and the planner holds sample 0 until it has heard every node it waits for."""
+and the planner holds sample 0 until it has heard every node it waits for.
+"""
 import time
 
 import pytest

@@ -1,3 +1,5 @@
+# Copyright 2026 The piezo_mpi authors
+# SPDX-License-Identifier: Apache-2.0
 """`ros2 run trajectory_planner planner`: pick-and-place y_d(k) in chunks, paced by a rate factor.
 
 Timers on these machines drop missed periods (gaps of 10-28 ms were seen), so the node

@@ -1,3 +1,5 @@
+# Copyright 2026 The piezo_mpi authors
+# SPDX-License-Identifier: Apache-2.0
 """Mismatch diagnosis: where a simulation and a recording differ, which physics was left out.
 
 ``diagnose`` (``ros2 run piezo_analysis diagnose``) is the command; :class:`Diagnosis`

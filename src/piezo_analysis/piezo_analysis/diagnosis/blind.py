@@ -1,3 +1,5 @@
+# Copyright 2026 The piezo_mpi authors
+# SPDX-License-Identifier: Apache-2.0
 """Prove the diagnosis blind: hidden effects, concealed under noise and parameter mismatch.
 
     blind --cases 72 --out DIR [--seed 0] [--jobs 2]
@@ -91,7 +93,8 @@ def _limit_for_ratio(name: str, contribution, target_rms: float, peak: float) ->
 def drive(rng, n: int, balanced: bool = False) -> np.ndarray:
     """A random pick-and-place drive [V]; ``balanced``: redrawn until its fastest move in the
     training part (first 65 %) and in the held-out part differ by less than 3 %, so that a
-    rate limit acts on both (applied to every case alike, it tells nothing about the effect)."""
+    rate limit acts on both (applied to every case alike, it tells nothing about the effect).
+    """
     split = int(0.65 * n)
     for _ in range(1000):
         states = np.sort(rng.uniform(-6.5, 6.5, size=int(rng.integers(5, 9))))
@@ -180,7 +183,8 @@ def make_case(index: int, seed: int, duration: float = 30.0, simulator: str = "o
     order = sorted(names, key=lambda nm: -contributions[nm])
     truth = {
         "index": index, "seed": seed, "category": category, "effects": order,
-        "params": {nm: {k: float(real_params.__dict__[STAGE_FIELDS[(nm, k)]]) for k in EFFECT_KEYS[nm]} for nm in order},
+        "params": {nm: {k: float(real_params.__dict__[STAGE_FIELDS[(nm, k)]]) for k in EFFECT_KEYS[nm]}
+                   for nm in order},
         "effect_rms": {nm: contributions[nm] for nm in order},
         "ratio_to_noise": {nm: contributions[nm] / noise for nm in order},
         "noise_rms": noise, "nominal_error_rms": nominal_error, "simulator": simulator,
@@ -313,7 +317,8 @@ def summary_markdown(summary: dict, results: list[dict]) -> str:
              f"| names right, effect ≥ 3 × noise rms | {pct(s['names_right_ge_3'], s['judged_ratio_ge_3'])} |",
              f"| key parameter within 20 % (delay: 1 sample), of those | "
              f"{pct(s['params_right_ge_3'], s['names_right_ge_3'])} |",
-             f"| names right, all cases with an effect (0.5-12 × noise) | {pct(s['names_right_all'], s['with_effect'])} |",
+             f"| names right, all cases with an effect (0.5-12 × noise) | "
+             f"{pct(s['names_right_all'], s['with_effect'])} |",
              f"| false alarms (cases without effect) | {pct(s['false_alarms'], s['none_cases'])} |",
              f"| mixtures: both named / in the right order | {s['mixtures_both_named']}/{s['mixtures']} / "
              f"{s['mixtures_order_right']}/{s['mixtures']} |",
@@ -328,7 +333,8 @@ def summary_markdown(summary: dict, results: list[dict]) -> str:
     for h in labels:
         row = s["confusion"][h]
         lines.append(f"| {short[h]} | " + " | ".join(str(row[n]) if row[n] else "·" for n in labels + ["other"]) + " |")
-    lines += ["", "Key parameter of every correctly named effect (truth → found, relative error; delays in samples):", "",
+    lines += ["", "Key parameter of every correctly named effect (truth → found, relative error; delays in "
+                  "samples):", "",
               "| case | effect | ratio to noise | key | truth | found | error |", "|---|---|---|---|---|---|---|"]
     for r in results:
         for name, p in r["params"].items():
@@ -356,14 +362,16 @@ def run_study(out: pathlib.Path, cases, seed: int = 0, duration: float = 30.0, j
     work = [(i, seed, out, duration, simulator) for i in cases]
     results = []
     with ProcessPoolExecutor(max_workers=jobs) as pool:
-        for r in tqdm(pool.map(run_case, work), total=len(work), desc="blind cases", disable=None if progress else True):
+        for r in tqdm(pool.map(run_case, work), total=len(work), desc="blind cases",
+                      disable=None if progress else True):
             results.append(r)
     failed = [r for r in results if "generator_failed" in r]
     results = [r for r in results if "generator_failed" not in r]
     summary = summarise(results)
     summary["generator_failed"] = [r["generator_failed"] for r in failed]
     summary["failures"] = acceptance(summary)
-    (out / "results.json").write_text(json.dumps({"summary": summary, "cases": results}, indent=2, default=float) + "\n")
+    (out / "results.json").write_text(json.dumps({"summary": summary, "cases": results}, indent=2, default=float)
+                                      + "\n")
     (out / "summary.md").write_text(summary_markdown(summary, results))
     return summary
 

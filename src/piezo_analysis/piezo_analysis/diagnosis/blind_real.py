@@ -1,3 +1,5 @@
+# Copyright 2026 The piezo_mpi authors
+# SPDX-License-Identifier: Apache-2.0
 """Prove the diagnosis on a real recording: effects concealed in it, found blind.
 
     blind-real --recording REAL.csv --out DIR [--cases 16] [--seed 0] [--jobs 2]
@@ -92,7 +94,8 @@ def _strength_for_ratio(name, target_rms, t, x, y, ts, f_drive):
         return 400.0
     # Monotone in the strength: bisection on a log scale.
     lo, hi = {"amplifier_bandwidth": (200.0, 1.5), "output_drift": (1e-9 * np.ptp(y), 0.5 * np.ptp(y) / t[-1]),
-              "saturation": (1e-9 * np.ptp(y), 0.3 * np.ptp(y)), "actuator_dynamics": (50 * f_drive, 1.5 * f_drive)}[name]
+              "saturation": (1e-9 * np.ptp(y), 0.3 * np.ptp(y)),
+              "actuator_dynamics": (50 * f_drive, 1.5 * f_drive)}[name]
     for _ in range(40):
         mid = math.sqrt(lo * hi)
         if size(mid) < target_rms:
@@ -129,9 +132,11 @@ def run_case(args) -> dict:
     report = diagnose(csv, d / "report", figures=False, quiet=True, jobs=1)
     return {"index": case["index"], "effect": case["effect"], "params": case["params"], "ratio": case["ratio"],
             "sample_time": float(case["t"][1] - case["t"][0]), "y_max": float(np.max(case["y"])),
-            "named": [e["name"] for e in report["effects"]], "found": {e["name"]: e["params"] for e in report["effects"]},
+            "named": [e["name"] for e in report["effects"]],
+            "found": {e["name"]: e["params"] for e in report["effects"]},
             "verdict": report["verdict"], "elapsed_s": report["elapsed_s"],
-            "nrmse_final": report["final"]["nrmse_holdout"], "nrmse_plain": report["baseline"]["plain_play_nrmse_holdout"]}
+            "nrmse_final": report["final"]["nrmse_holdout"],
+            "nrmse_plain": report["baseline"]["plain_play_nrmse_holdout"]}
 
 
 def score(results: list[dict]) -> dict:
@@ -186,7 +191,8 @@ def markdown(summary: dict) -> str:
                      f"{param} | {', '.join(c['extra']) or '-'} |")
     lines += ["", f"Names right: {summary['names_right']}/{summary['cases']} (size >= 3 x noise: "
               f"{summary['names_right_ge_3']}/{summary['judged_ge_3']}); key parameter within 20 % (delay: 1 sample) "
-              f"for {summary['params_right']} of those named; false alarms {summary['false_alarms']}/{summary['cases']}."]
+              f"for {summary['params_right']} of those named; false alarms "
+              f"{summary['false_alarms']}/{summary['cases']}."]
     return "\n".join(lines) + "\n"
 
 

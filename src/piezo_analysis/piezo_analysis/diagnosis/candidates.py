@@ -1,3 +1,5 @@
+# Copyright 2026 The piezo_mpi authors
+# SPDX-License-Identifier: Apache-2.0
 """The candidate effects the diagnosis tries: what each does to the nominal prediction.
 
 Every candidate is one physical effect a simulation may leave out, with free parameters,

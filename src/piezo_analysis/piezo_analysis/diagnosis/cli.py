@@ -1,3 +1,5 @@
+# Copyright 2026 The piezo_mpi authors
+# SPDX-License-Identifier: Apache-2.0
 """`ros2 run piezo_analysis diagnose`: locate a sim/real mismatch, name the missing physics, fit it.
 
     diagnose --real REAL [--sim SIM] [--axis x] --out DIR

@@ -1,3 +1,5 @@
+# Copyright 2026 The piezo_mpi authors
+# SPDX-License-Identifier: Apache-2.0
 """Locate, name, fit, prove: the mismatch diagnosis as one estimator (``fit()`` returns self).
 
 1. Nominal: with a simulation, the simulation itself (gain and offset calibrated on the
@@ -239,7 +241,8 @@ class Diagnosis:
 
     def _predict(self, effects: list[tuple[str, dict]]) -> tuple[np.ndarray, np.ndarray]:
         """Whole-recording prediction of the nominal with ``effects`` and its re-fitted own
-        directions; and the training signature."""
+        directions; and the training signature.
+        """
         n, total = self.y_.shape[0], self.n_train_
         s_full = np.zeros(n)
         for name, values in effects:
@@ -273,7 +276,8 @@ class Diagnosis:
     def _nominal(self, sig: Signals):
         """The nominal model, chosen by held-out error among those that may stand for the
         stage, and the hysteresis-model finding if a model fitted to the recording beats the
-        simulation (or the paper's 11/11 MPI) significantly."""
+        simulation (or the paper's 11/11 MPI) significantly.
+        """
         train = self.train_
         self.progress("fitting the nominal candidates: free-weight MPI, the project's stage model"
                       + (", the simulation" if sig.y_sim is not None else ", a richer MPI"))

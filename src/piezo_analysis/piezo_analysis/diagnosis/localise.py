@@ -1,3 +1,5 @@
+# Copyright 2026 The piezo_mpi authors
+# SPDX-License-Identifier: Apache-2.0
 """Where does the residual sit? Phases of the drive, bins of amplitude and rate, spectrum, lag."""
 from __future__ import annotations
 
@@ -56,7 +58,8 @@ def segments(t: np.ndarray, labels: np.ndarray, residual: np.ndarray, min_sample
 
 
 def by_phase(labels: np.ndarray, residual: np.ndarray) -> dict:
-    return {p: {"residual_rms": float(np.sqrt(np.mean(residual[labels == p] ** 2))), "samples": int(np.sum(labels == p))}
+    return {p: {"residual_rms": float(np.sqrt(np.mean(residual[labels == p] ** 2))),
+                "samples": int(np.sum(labels == p))}
             for p in PHASES if np.any(labels == p)}
 
 

@@ -1,3 +1,5 @@
+# Copyright 2026 The piezo_mpi authors
+# SPDX-License-Identifier: Apache-2.0
 """The simulated stage as a model with free parameters, fitted to a recording by least squares.
 
 The model *is* the stage physics of :mod:`piezo_hysteresis.stage` (the code the

@@ -1,3 +1,5 @@
+# Copyright 2026 The piezo_mpi authors
+# SPDX-License-Identifier: Apache-2.0
 """Nominal models the diagnosis explains a recording with, before any missing physics.
 
 Each nominal model predicts the real output from the drive and knows the directions in
@@ -82,7 +84,8 @@ class MPINominal:
 
     def jacobian(self, rows: slice | None = None) -> np.ndarray:
         """d prediction / d weights by central differences on the refinement's parameters;
-        shape (N, p). The directions a candidate's fit may also move the nominal along."""
+        shape (N, p). The directions a candidate's fit may also move the nominal along.
+        """
         plays, creeps = self.operators(self.x)
         if rows is not None:
             plays, creeps = plays[rows], creeps[rows]
@@ -106,13 +109,15 @@ class MPINominal:
 
     def surrogate_difference(self, drive: np.ndarray, n: int | None = None) -> np.ndarray:
         """Change of the prediction over the first n samples when the drive is ``drive``
-        (those n samples) instead of the recorded one; shape (n,)."""
+        (those n samples) instead of the recorded one; shape (n,).
+        """
         n = self.x.shape[0] if n is None else n
         return self.predict(drive[:n]) - self.prediction[:n]
 
     def rate_dependent_difference(self, rate_gain: float, n: int | None = None) -> np.ndarray:
         """Change of the prediction over the first n samples when the play thresholds widen
-        with the drive rate, r_i (1 + c |dx/dt|) (effects.RateDependentPlay)."""
+        with the drive rate, r_i (1 + c |dx/dt|) (effects.RateDependentPlay).
+        """
         from piezo_hysteresis.effects import RateDependentPlay
         n = self.x.shape[0] if n is None else n
         s = self.weights.structure
@@ -157,7 +162,8 @@ class SimNominal:
     def jacobian(self, rows: slice | None = None) -> np.ndarray:
         """Gain and offset, and the directions of the simulator's surrogate weights (scaled by
         the gain): a simulation whose hysteresis parameters are a little off is re-calibrated,
-        not reported as missing physics."""
+        not reported as missing physics.
+        """
         ys = self.y_sim if rows is None else self.y_sim[rows]
         return np.column_stack([ys, np.ones(ys.shape[0]), self.gain * self.surrogate.jacobian(rows)])
 
@@ -184,7 +190,8 @@ def stage_base_parameters(axis: str, x: np.ndarray, sample_time: float):
 
     The amplifier range stays the stage's unless the drive leaves it (a lab recording at
     +-150 V): then it becomes +-max|x| with the play density's decay scaled alike. The
-    sensor noise and converter are switched off (a noise-free prediction)."""
+    sensor noise and converter are switched off (a noise-free prediction).
+    """
     import dataclasses
     from piezo_hysteresis.stage import DEFAULT_AXES
     base = DEFAULT_AXES.get(axis, DEFAULT_AXES["x"])
@@ -202,7 +209,8 @@ def stage_base_parameters(axis: str, x: np.ndarray, sample_time: float):
 @dataclass
 class StageNominal:
     """The project's stage physics with its MPI + creep parameters re-calibrated on the
-    training part (stroke, play weight and decay, asymmetry, stiffening, creep, offset)."""
+    training part (stroke, play weight and decay, asymmetry, stiffening, creep, offset).
+    """
 
     model: object                             # model.StageModel
     params: object                            # the fitted AxisParameters

@@ -1,7 +1,8 @@
+# Copyright 2026 The piezo_mpi authors
+# SPDX-License-Identifier: Apache-2.0
 """What the diagnosis writes: report.json, sim_params.yaml, report.md with its figures."""
 from __future__ import annotations
 
-import dataclasses
 import json
 import math
 import pathlib
@@ -80,11 +81,12 @@ def _fmt(v, digits=4):
 
 def write_weights(diag: Diagnosis, path: pathlib.Path) -> pathlib.Path:
     """The free-weight MPI identified on the recording, as a weights file (its structure
-    included) for the compensator's ``initial_weights``."""
+    included) for the compensator's ``initial_weights``.
+    """
     from piezo_hysteresis.weights_file import save_weights
     mpi = diag.mpi_nominal_
-    return save_weights(path, mpi.weights, {"source": f"diagnose: {mpi.name}",
-                                            "nrmse_holdout": float(diag.nominal_options_[diag.mpi_key_]["nrmse_holdout"])})
+    held_out = float(diag.nominal_options_[diag.mpi_key_]["nrmse_holdout"])
+    return save_weights(path, mpi.weights, {"source": f"diagnose: {mpi.name}", "nrmse_holdout": held_out})
 
 
 def write_markdown(diag: Diagnosis, summary: dict, figures: dict, path: pathlib.Path, sources: dict) -> None:
@@ -99,7 +101,8 @@ def write_markdown(diag: Diagnosis, summary: dict, figures: dict, path: pathlib.
               f"noise floor {_fmt(s['noise_rms'])} (output units, rms)",
               f"- held-out NRMSE (about the mean): nominal {_fmt(s['nominal']['nrmse_holdout'])}, plain play-operator "
               f"fit {_fmt(s['baseline']['plain_play_nrmse_holdout'])}, final {_fmt(s['final']['nrmse_holdout'])}"
-              + (f"; the simulation as given {_fmt(s['sim_as_given']['nrmse_holdout'])}" if 'sim_as_given' in s else ""),
+              + (f"; the simulation as given {_fmt(s['sim_as_given']['nrmse_holdout'])}"
+                 if 'sim_as_given' in s else ""),
               f"- remaining held-out residual: {_fmt(s['final']['residual_rms_over_noise'], 3)} x the noise floor "
               f"(Ljung-Box p = {_fmt(s['final']['ljung_box_p'], 2)})", ""]
     if s.get("hysteresis_model"):
@@ -116,10 +119,12 @@ def write_markdown(diag: Diagnosis, summary: dict, figures: dict, path: pathlib.
               "model also beats the plain play-operator fit.", ""]
     lines += ["## Accepted effects", ""]
     if s["effects"]:
-        lines += ["| effect | parameters | held-out NRMSE before | after | p-value | equivalent |", "|---|---|---|---|---|---|"]
+        lines += ["| effect | parameters | held-out NRMSE before | after | p-value | equivalent |",
+                  "|---|---|---|---|---|---|"]
         for e in s["effects"]:
             params = ", ".join(f"{k} = {_fmt(v) if not isinstance(v, str) else v}" for k, v in e["params"].items())
-            eq = "; ".join(f"{q['name']} ({', '.join(f'{k} = {_fmt(v)}' for k, v in q['params'].items() if not isinstance(v, str))}): "
+            eq = "; ".join(f"{q['name']} "
+                f"({', '.join(f'{k} = {_fmt(v)}' for k, v in q['params'].items() if not isinstance(v, str))}): "
                            f"{q['separating_drive']}" for q in e["equivalent"]) or "-"
             lines.append(f"| {e['name']} | {params} | {_fmt(e['nrmse_before'])} | {_fmt(e['nrmse_after'])} | "
                          f"{_fmt(e['p_value'], 2)} | {eq} |")

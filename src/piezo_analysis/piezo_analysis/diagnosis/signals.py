@@ -1,3 +1,5 @@
+# Copyright 2026 The piezo_mpi authors
+# SPDX-License-Identifier: Apache-2.0
 """The diagnosis' input: a real recording and, optionally, the simulation of the same drive.
 
 Both come as CSV files (``t,x,y``; further axes as ``x_<axis>,y_<axis>``) or as rosbag2

@@ -1,4 +1,6 @@
-"""Tests on held-out residuals: is one simulation significantly closer to the recording?"""
+# Copyright 2026 The piezo_mpi authors
+# SPDX-License-Identifier: Apache-2.0
+"""Tests on held-out residuals: whether one simulation is significantly closer to the recording."""
 from __future__ import annotations
 
 import math
