@@ -318,11 +318,13 @@ class CompensatorNode(Node):
         out = chunk_to_msg(SampleChunk(), self.axis, first, x, self.sample_time, msg.final)
         out.header.stamp = now.to_msg()
         out.header.frame_id = self.frame_id
-        self.command_pub.publish(out)
         if self.handover is not None:
+            # Written before the chunk is published: a kill in between leaves the record one chunk
+            # ahead of the stage (its previous slot then matches the stage's report), never behind.
             core = self.core
             self.handover.write(core.next_sample_index, core.last_command, core.peek_state(),
                                 core.weights_in_effect, core.weights_label)
+        self.command_pub.publish(out)
 
     def _ring(self, first: int, count: int) -> np.ndarray:
         """Positions of samples first..first+count-1 in the command history (any uint64 index)."""

@@ -65,9 +65,10 @@ class Handover:
     weights: MPIWeights | None      # the weights in effect (None: still the nominal gain)
     weights_database: int           # their label: database index, or negative (from a weights file; -1 with None)
     age_s: float                    # wall seconds since the record was written
-    #: The record written one chunk earlier (None: none). The last chunk may never have left
-    #: the predecessor (killed between ``publish`` and the middleware's send); the stage's
-    #: report of the input it holds tells which of the two records is the stage's.
+    #: The record written one chunk earlier (None: none). The compensator writes a record
+    #: before it publishes the chunk, and the chunk may never leave a process killed in
+    #: between (or before the middleware sent it); the stage's report of the input it holds
+    #: tells which of the two records is the stage's.
     previous: "Handover | None" = None
 
 
