@@ -35,8 +35,9 @@ test: build
 	$(IN_ENV) colcon test-result --all --verbose >/dev/null; \
 	$(IN_ENV) python tools/test_summary.py build || rc=1; exit $$rc
 
+AXES ?= x
 demo: build
-	$(IN_ENV) ros2 run piezo_analysis demo
+	$(IN_ENV) ros2 run piezo_analysis demo --axes $(AXES)
 
 # Benchmarks (not part of make test): writes bench/results.json and BENCHMARKS.md.
 BENCH_STAMP := $(VENV)/.piezo-bench-installed

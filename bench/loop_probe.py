@@ -50,7 +50,7 @@ class LoopProbe:
         """Block until every node runs and the planner has published sample 0 (after discovery
         and its start delay), so that measurements skip the idle start-up.
         """
-        log = self.out / "logs" / "planner.log"
+        log = self.out / "logs" / self.cfg.axes[0] / "planner.log"
         deadline = time.monotonic() + timeout
         while time.monotonic() < deadline:
             if (len(self.started) == len(NODES) and log.exists()

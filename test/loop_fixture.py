@@ -9,7 +9,7 @@ from piezo_analysis.loop_processes import LoopConfig
 from piezo_analysis.run_loop import Restart, run
 
 #: The system tests' run: 24 s of trajectory set B on the X axis at rate factor 2, N_k 1000, N_t 7.
-SETTINGS = dict(axis="x", trajectory_set="b", duration=24.0, database_size=1000, window_size=7,
+SETTINGS = dict(axes=("x",), trajectory_set="b", duration=24.0, database_size=1000, window_size=7,
                 rate_factor=2.0, seed=0)
 
 
@@ -24,7 +24,9 @@ def run_loop_and_read_bag(out: pathlib.Path, domain_id: int, restart: Restart | 
     os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
     cfg = LoopConfig(bag=str(out / "bag"), **{**SETTINGS, **changes})
     rc = run(cfg, out / "logs", timeout=180.0, quiet=True, restart=restart)
-    logs = {p.stem: p.read_text() for p in sorted((out / "logs").glob("*.log"))}
+    # Keyed by node: "stage", "recorder", "x/compensator", ...
+    logs = {str(p.relative_to(out / "logs").with_suffix("")): p.read_text()
+            for p in sorted((out / "logs").rglob("*.log"))}
     restarted = restart is None or restart.state == "restarted"
     assert rc == 0 and restarted, "\n".join(f"--- {name}\n{text[-2000:]}" for name, text in logs.items())
-    return read_loop_bag(out / "bag", SETTINGS["axis"]), logs
+    return read_loop_bag(out / "bag", "x"), logs

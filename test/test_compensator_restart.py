@@ -35,12 +35,12 @@ SETTLE = 10                           # samples after the outage left out of the
 @pytest.fixture(scope="module")
 def restarted_run(tmp_path_factory):
     return run_loop_and_read_bag(tmp_path_factory.mktemp("compensator-restart"), domain_id=76,
-                                 restart=Restart("compensator", KILL_AFTER, DOWN_S))
+                                 restart=Restart("x/compensator", KILL_AFTER, DOWN_S))
 
 
 def resumed_at(logs) -> int:
     """Sample index the new compensator took over at (from its log)."""
-    restarted_log = logs["compensator"].split("restarted by run_loop", 1)[1]
+    restarted_log = logs["x/compensator"].split("restarted by run_loop", 1)[1]
     found = re.search(r"resuming from .* commanded samples up to (\d+)", restarted_log)
     assert found, restarted_log[:2000]
     return int(found.group(1)) + 1
@@ -75,10 +75,10 @@ def test_databases_keep_their_numbers_and_weights_resume(restarted_run):
     after = int(missing[-1]) // N_K + 1
     assert after < n_db - 3 and set(range(after, n_db)) <= published, sorted(published)
     # The identifier started the first one after the gap from the state the database carried.
-    assert "state from the database's" in logs["identifier"] and "relaxed at x[0]" not in logs["identifier"]
+    assert "state from the database's" in logs["x/identifier"] and "relaxed at x[0]" not in logs["x/identifier"]
     weights = [w.database_index for w in bag.weights]
     assert max(weights) == n_db - 1, weights                               # the identifier took them
-    restarted_log = logs["compensator"].split("restarted by run_loop", 1)[1]
+    restarted_log = logs["x/compensator"].split("restarted by run_loop", 1)[1]
     # It took (or the gate held back) new weights, and rejected none.
     assert re.search(r"accepted|held back", restarted_log) and "rejected" not in restarted_log
 

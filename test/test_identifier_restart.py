@@ -24,7 +24,7 @@ DOWN_S = 3.0                          # wall seconds: about 6 databases at rate 
 @pytest.fixture(scope="module")
 def restarted_run(tmp_path_factory):
     return run_loop_and_read_bag(tmp_path_factory.mktemp("restart"), domain_id=74,
-                                 restart=Restart("identifier", KILL_AFTER, DOWN_S))
+                                 restart=Restart("x/identifier", KILL_AFTER, DOWN_S))
 
 
 def test_no_sample_is_lost_while_the_identifier_is_down(restarted_run):
@@ -38,15 +38,15 @@ def test_weights_stop_while_down_and_resume_for_new_databases(restarted_run):
     bag, logs = restarted_run
     indices = [w.database_index for w in bag.weights]
     n_db = int(DURATION * 1000) // N_K
-    assert "restarted by run_loop" in logs["identifier"]
+    assert "restarted by run_loop" in logs["x/identifier"]
     assert indices and max(indices) == n_db - 1, indices            # weights for the last database
     # While the identifier was down some databases got no weights, or the restarted one
     # republished old ones from the replayed history (the compensator ignores those).
     republished = any(b <= a for a, b in zip(indices, indices[1:]))
     assert republished or set(range(n_db)) - set(indices), indices
     if republished:
-        assert "ignored" in logs["compensator"]
-    assert "rejected" not in logs["compensator"]
+        assert "ignored" in logs["x/compensator"]
+    assert "rejected" not in logs["x/compensator"]
 
 
 def test_tracking_stays_compensated_through_the_restart(restarted_run):

@@ -57,8 +57,8 @@ def retuned_run(tmp_path_factory):
 def test_a_new_slew_limit_holds_from_the_sample_it_took_effect_at(retuned_run):
     bag, logs, answers = retuned_run
     assert "Set parameter successful" in answers["slew"], answers["slew"]
-    found = re.search(r"slew_rate 20 V/s from sample (\d+) on", logs["compensator"])
-    assert found, logs["compensator"][-2000:]
+    found = re.search(r"slew_rate 20 V/s from sample (\d+) on", logs["x/compensator"])
+    assert found, logs["x/compensator"][-2000:]
     first = int(found.group(1))
     x = bag.tracks["/x/command"].values
     step = np.abs(np.diff(x))
@@ -75,4 +75,4 @@ def test_refused_changes_say_why_and_an_identifier_option_is_retuned(retuned_run
     assert "Setting parameter failed" in answers["bad_slew"] and "slew_rate" in answers["bad_slew"]
     assert "Setting parameter failed" in answers["fixed"] and "read-only parameter: x_max" in answers["fixed"]
     assert "Set parameter successful" in answers["forgetting"], answers["forgetting"]
-    assert "retuned: forgetting_factor = 0.95" in logs["identifier"]
+    assert "retuned: forgetting_factor = 0.95" in logs["x/identifier"]

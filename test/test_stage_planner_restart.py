@@ -32,13 +32,13 @@ def stage_restarted(tmp_path_factory):
     # and on a slow machine the new stage's start-up alone took 10 s, longer than the rest of
     # a run at rate factor 2.
     return run_loop_and_read_bag(tmp_path_factory.mktemp("stage-restart"), domain_id=82, rate_factor=1.0,
-                                 restart=Restart("stage", KILL_AFTER, DOWN_S, watch="compensator"))
+                                 restart=Restart("stage", KILL_AFTER, DOWN_S, watch="x/compensator"))
 
 
 @pytest.fixture(scope="module")
 def planner_restarted(tmp_path_factory):
     return run_loop_and_read_bag(tmp_path_factory.mktemp("planner-restart"), domain_id=83,
-                                 restart=Restart("planner", KILL_AFTER, DOWN_S, watch="compensator"))
+                                 restart=Restart("x/planner", KILL_AFTER, DOWN_S, watch="x/compensator"))
 
 
 def test_stage_restart_loses_one_block_of_measurements_and_replays_none(stage_restarted):
@@ -73,7 +73,7 @@ def test_planner_restart_resumes_after_the_last_commanded_sample(planner_restart
     for topic in ("/x/desired", "/x/command", "/x/measured"):
         assert bag.tracks[topic].missing.size == 0, topic
     assert bag.duplicates.get("/x/command", 0) == 0 and bag.duplicates.get("/x/measured", 0) == 0
-    restarted = logs["planner"].split("restarted by run_loop", 1)[1]
+    restarted = logs["x/planner"].split("restarted by run_loop", 1)[1]
     assert "resuming at sample" in restarted, restarted[:2000]
     # The database being filled when the planner died is discarded (no database mixes data
     # from before and after a silence of the sensor: on a real stage creep goes on while

@@ -101,20 +101,20 @@ def check_run_loop(work: pathlib.Path) -> tuple[bool, str]:
     return rc == 0 and not left, f"exit {rc}, left running: {len(left)}" + _bag_line(work / "loop" / "bag", "x")
 
 
-def _bag_line(bag: pathlib.Path, axis: str) -> str:
+def _bag_line(bag: pathlib.Path, axes: str) -> str:
     try:
         from piezo_analysis.bagfile import read_loop_bag
-        loop = read_loop_bag(bag, axis)
+        loops = {axis: read_loop_bag(bag, axis) for axis in axes.split(",")}
     except Exception as exc:           # noqa: BLE001 -- reported, not raised: one line per check
         return f"; bag unreadable: {exc}"
-    missing = {t.split("/")[-1]: int(tr.missing.size) for t, tr in loop.tracks.items()}
-    return f"; bag: {sum(loop.counts.values())} messages, missing {missing}"
+    missing = {t.lstrip("/"): int(tr.missing.size) for loop in loops.values() for t, tr in loop.tracks.items()}
+    return f"; bag: {sum(next(iter(loops.values())).counts.values())} messages, missing {missing}"
 
 
-def check_launch(axis: str, work: pathlib.Path) -> tuple[bool, str]:
-    log = work / f"launch_{axis}.log"
-    bag = work / f"launch_{axis}" / "bag"
-    p = start(["ros2", "launch", "piezo_analysis", "loop.launch.py", f"bag:={bag}", f"axis:={axis}", "duration:=8.0",
+def check_launch(axes: str, work: pathlib.Path) -> tuple[bool, str]:
+    log = work / f"launch_{axes.replace(',', '')}.log"
+    bag = work / f"launch_{axes.replace(',', '')}" / "bag"
+    p = start(["ros2", "launch", "piezo_analysis", "loop.launch.py", f"bag:={bag}", f"axes:={axes}", "duration:=8.0",
                "rate_factor:=2.0"], log)
     closed = wait_for(log, "closed:", 180.0)
     time.sleep(1.0)
@@ -130,7 +130,7 @@ def check_launch(axis: str, work: pathlib.Path) -> tuple[bool, str]:
     detail = f"bag closed {closed}, launch exit {rc}, left running: {len(left)}, errors: {len(errors)}"
     if errors:
         detail += f" (first: {errors[0][:160]})"
-    return closed and not left and not errors, detail + (_bag_line(bag, axis) if closed else "")
+    return closed and not left and not errors, detail + (_bag_line(bag, axes) if closed else "")
 
 
 def check_restart_tests(work: pathlib.Path) -> tuple[bool, str]:
@@ -165,8 +165,8 @@ def main() -> int:
     checks.append(("ros2 run piezo_analysis run_loop (8 s at rate 2)", lambda: check_run_loop(work)))
     checks.append(("restart tests (compensator, identifier, stage, planner SIGKILLed mid-run) and ros2 param set",
                    lambda: check_restart_tests(work)))
-    for axis in ("x", "y", "z"):
-        checks.append((f"ros2 launch piezo_analysis loop.launch.py axis:={axis}", lambda a=axis: check_launch(a, work)))
+    for axes in ("x", "y", "z", "x,y,z"):
+        checks.append((f"ros2 launch piezo_analysis loop.launch.py axes:={axes}", lambda a=axes: check_launch(a, work)))
     failed = 0
     print(f"verify-ros2 with {shutil.which('ros2')} (logs in {work}):", flush=True)
     for name, check in checks:

@@ -1,9 +1,9 @@
 # piezo_analysis recorder: raw CDR -> rosbag2 (mcap) via rosbags.
-recorder:
+/**/recorder:
   ros__parameters:
     output: ""                  # bag directory to create; required
     storage: mcap
-    stop_on_final: ""           # e.g. /x/measured: stop after the run's last sample
+    # stop_on_final: ["/x/measured", "/y/measured"]   # stop after the last sample of each axis (default: never)
     drain_time: 0.5             # [s]
     topics:
       - "x/desired:piezo_msgs/msg/SampleChunk"

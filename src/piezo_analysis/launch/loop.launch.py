@@ -1,6 +1,6 @@
 # Copyright 2026 The piezo_mpi authors
 # SPDX-License-Identifier: Apache-2.0
-"""Full-ROS users: `ros2 launch piezo_analysis loop.launch.py [bag:=/tmp/run1/bag] [set:=b axis:=x ...]`.
+"""Full-ROS users: `ros2 launch piezo_analysis loop.launch.py [bag:=/tmp/run1/bag] [set:=b axes:=x,y,z ...]`.
 
 Starts the same processes with the same parameter files and overrides as
 `ros2 run piezo_analysis run_loop` (both read piezo_analysis.loop_processes). Without
@@ -19,7 +19,7 @@ from launch_ros.actions import Node
 
 from piezo_analysis.loop_processes import LoopConfig, loop_processes, overrides_file
 
-ARGUMENTS = {"bag": "", "axis": "x", "set": "b", "duration": "60.0", "database_size": "1000",
+ARGUMENTS = {"bag": "", "axes": "x", "set": "", "duration": "60.0", "database_size": "1000",
              "window_size": "7", "rate_factor": "1.0", "chunk_size": "10", "seed": "0", "stage": "bipolar",
              "initial_weights": ""}
 
@@ -28,7 +28,8 @@ def _nodes(context):
     value = {k: LaunchConfiguration(k).perform(context) for k in ARGUMENTS}
     if not value["bag"]:
         value["bag"] = os.path.abspath(os.path.join(f"piezo_run_{time.strftime('%Y%m%d-%H%M%S')}", "bag"))
-    cfg = LoopConfig(bag=value["bag"], axis=value["axis"], trajectory_set=value["set"].lower(),
+    trajectory_set = value["set"].lower() or ("xyz" if "," in value["axes"] else "b")
+    cfg = LoopConfig(bag=value["bag"], axes=value["axes"], trajectory_set=trajectory_set,
                      duration=float(value["duration"]), database_size=int(value["database_size"]),
                      window_size=int(value["window_size"]), rate_factor=float(value["rate_factor"]),
                      chunk_size=int(value["chunk_size"]), seed=int(value["seed"]), stage=value["stage"],
@@ -36,7 +37,8 @@ def _nodes(context):
     nodes = []
     for p in loop_processes(cfg):
         files = [os.path.join(get_package_share_directory(pkg), "config", name) for pkg, name in p.params_files]
-        nodes.append(Node(package=p.package, executable=p.executable, name=p.name, output="screen",
+        nodes.append(Node(package=p.package, executable=p.executable, name=p.node_name, namespace=p.namespace,
+                          output="screen",
                           # Our own file, not a dict: launch_ros writes a dict with yaml.dump, which
                           # leaves axis y unquoted, and rcl reads it as a boolean.
                           parameters=[*files, pathlib.Path(overrides_file(p.parameters))]))

@@ -2,10 +2,12 @@
 # SPDX-License-Identifier: Apache-2.0
 """`ros2 run piezo_analysis demo` (what `make demo` runs): the tracking loop over ROS 2, recorded and plotted.
 
-60 s of the paper's set B ({-3, -1, 0, 1, 3} sensor volts) on the simulated X axis with
-N_k = 1000 and N_t = 7: five processes (stage, identifier, compensator, recorder,
-planner), a rosbag2 of every topic, then from the bag alone the tracking NRMSE per
-database, the same trajectory uncompensated, and a plot like the paper's Fig. 6.
+60 s of the paper's set B ({-3, -1, 0, 1, 3} sensor volts) on the simulated X axis (or
+``--axes x,y,z``: the 3-D pick-and-place set, every axis at once) with N_k = 1000 and
+N_t = 7: the stage, a recorder and per axis a planner, compensator and identifier, a
+rosbag2 of every topic, then from the bag alone the tracking NRMSE per database and axis,
+the same trajectory uncompensated, a plot like the paper's Fig. 6 per axis and, with
+several axes, the path desired against measured.
 `--offline` runs the same core objects without ROS, much faster than real time.
 """
 from __future__ import annotations
@@ -27,6 +29,7 @@ def print_table(per_unc, per_comp) -> None:
 
 def offline(args) -> int:
     from .experiment import Config, run_config, trajectory
+    args.trajectory_set = args.trajectory_set or "b"
     y_d = trajectory(args.trajectory_set.upper(), args.seed, args.duration)
     records = {}
     for label, config in (("uncompensated", Config(None)), ("compensated", Config(args.database_size, args.window))):
@@ -55,30 +58,36 @@ def main(argv=None) -> int:
         print(f"demo: {args.out / 'bag'} exists already; choose another --out", file=sys.stderr)
         return 2
     cfg = config_from(args)
-    print(f"running the loop over ROS 2: set {cfg.trajectory_set.upper()}, axis {cfg.axis}, {cfg.duration:g} s "
-          f"at rate factor {cfg.rate_factor:g}, N_k = {cfg.database_size}, N_t = {cfg.window_size}", flush=True)
+    print(f"running the loop over ROS 2: set {cfg.trajectory_set.upper()}, axes {','.join(cfg.axes)}, "
+          f"{cfg.duration:g} s at rate factor {cfg.rate_factor:g}, N_k = {cfg.database_size}, N_t = {cfg.window_size}",
+          flush=True)
     rc = run(cfg, args.out / "logs")
     if rc != 0:
         return rc
     from .bagfile import read_loop_bag
-    from .tracking_report import plot_tracking, report_from_bag
-    bag = read_loop_bag(cfg.bag, cfg.axis)
-    report = report_from_bag(bag, cfg.axis, cfg.database_size, cfg.seed, cfg.stage)
-    lost = {topic: len(m) for topic, m in report.missing.items()}
-    print(f"bag {cfg.bag}: {sum(bag.counts.values())} messages; samples missing per topic: {lost}; "
-          f"{len(bag.databases)} databases, {len(bag.weights)} weight messages")
-    if report.unmeasured:
-        print(f"note: {report.unmeasured} of {report.y.shape[0]} samples were not measured (lost or held); every "
-              "NRMSE below is over the measured samples only, '  nan' where a database has none")
-    print_table(report.per_database(report.y_uncompensated), report.per_database(report.y))
-    print(f"NRMSE over the whole run:      uncompensated {report.nrmse_uncompensated():.4f}   "
-          f"compensated {report.nrmse():.4f}")
-    print(f"NRMSE from database 3 on:      uncompensated {report.nrmse_uncompensated(3):.4f}   "
-          f"compensated {report.nrmse(3):.4f}   (factor {report.nrmse_uncompensated(3) / report.nrmse(3):.1f})")
-    plot = plot_tracking(report, args.out / "tracking.png",
-                         f"Set {cfg.trajectory_set.upper()}, axis {cfg.axis}: N_k = {cfg.database_size}, "
-                         f"N_t = {cfg.window_size} (over ROS 2, from the bag)")
-    print(f"plot: {plot}")
+    from .tracking_report import plot_path, plot_tracking, report_from_bag
+    reports = {}
+    for axis in cfg.axes:
+        bag = read_loop_bag(cfg.bag, axis)
+        report = reports[axis] = report_from_bag(bag, axis, cfg.database_size, cfg.seed, cfg.stage)
+        lost = {topic: len(m) for topic, m in report.missing.items()}
+        print(f"\naxis {axis}: {sum(n for t, n in bag.counts.items() if t.startswith(f'/{axis}/'))} messages; "
+              f"samples missing per topic: {lost}; {len(bag.databases)} databases, {len(bag.weights)} weight messages")
+        if report.unmeasured:
+            print(f"note: {report.unmeasured} of {report.y.shape[0]} samples were not measured (lost or held); every "
+                  "NRMSE below is over the measured samples only, '  nan' where a database has none")
+        print_table(report.per_database(report.y_uncompensated), report.per_database(report.y))
+        print(f"NRMSE over the whole run:      uncompensated {report.nrmse_uncompensated():.4f}   "
+              f"compensated {report.nrmse():.4f}")
+        print(f"NRMSE from database 3 on:      uncompensated {report.nrmse_uncompensated(3):.4f}   "
+              f"compensated {report.nrmse(3):.4f}   (factor {report.nrmse_uncompensated(3) / report.nrmse(3):.1f})")
+        name = "tracking.png" if len(cfg.axes) == 1 else f"tracking_{axis}.png"
+        plot = plot_tracking(report, args.out / name,
+                             f"Set {cfg.trajectory_set.upper()}, axis {axis}: N_k = {cfg.database_size}, "
+                             f"N_t = {cfg.window_size} (over ROS 2, from the bag)")
+        print(f"plot: {plot}")
+    if len(cfg.axes) > 1:
+        print(f"path: {plot_path(reports, args.out / 'path.png')}")
     return 0
 
 

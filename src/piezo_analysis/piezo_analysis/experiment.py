@@ -232,7 +232,7 @@ def via_ros(out: pathlib.Path, name: str, set_name: str, duration: float, seed: 
     config = CONFIGS[name]
     if config.database_size is None:
         raise ValueError("--via-ros needs a compensated configuration")
-    cfg = LoopConfig(bag=str(out / "bag"), axis="x", trajectory_set=set_name.lower(), duration=duration,
+    cfg = LoopConfig(bag=str(out / "bag"), axes=("x",), trajectory_set=set_name.lower(), duration=duration,
                      database_size=config.database_size, window_size=config.window_size,
                      rate_factor=rate_factor, seed=seed,
                      identifier_options={"forgetting_factor": config.forgetting_factor,

@@ -10,11 +10,11 @@ import yaml
 
 @dataclass(frozen=True)
 class LoopConfig:
-    """A tracking run: which axis, which trajectory set, the identifier's N_k and N_t, pacing."""
+    """A tracking run: which axes, which trajectory set, the identifier's N_k and N_t, pacing."""
 
     bag: str
-    axis: str = "x"
-    trajectory_set: str = "b"        # "a" = {-3, 0, 3}, "b" = {-3, -1, 0, 1, 3}
+    axes: tuple = ("x",)             # one planner, compensator and identifier per axis (namespace /<axis>)
+    trajectory_set: str = "b"        # "a" = {-3, 0, 3}, "b" = {-3, -1, 0, 1, 3} on each axis; "xyz": 3-D points
     duration: float = 60.0           # simulated seconds
     database_size: int = 1000        # N_k
     window_size: int = 7             # N_t
@@ -27,18 +27,34 @@ class LoopConfig:
     identifier_options: dict = field(default_factory=lambda: {"forgetting_factor": 1.0})
 
 
+    def __post_init__(self):
+        axes = tuple(self.axes.split(",")) if isinstance(self.axes, str) else tuple(self.axes)
+        if not axes or len(set(axes)) != len(axes) or any(a not in ("x", "y", "z") for a in axes):
+            raise ValueError(f"axes {self.axes!r}: one or more of x, y, z, each once")
+        object.__setattr__(self, "axes", axes)
+        if self.trajectory_set not in ("a", "b", "xyz"):
+            raise ValueError(f"trajectory set {self.trajectory_set!r}: choose a, b or xyz")
+        if self.trajectory_set == "xyz" and self.stage == "unipolar":
+            raise ValueError("the 3-D set xyz is in sensor volts of the bipolar stage; use set a or b for unipolar")
+
+
 @dataclass(frozen=True)
 class Process:
-    name: str
+    name: str                        # the node's fully qualified name without the leading slash: x/compensator
     package: str
     executable: str
     params_files: tuple              # (package, file under share/<package>/config)
     parameters: dict = field(default_factory=dict)
+    namespace: str = "/"
+
+    @property
+    def node_name(self) -> str:
+        return self.name.rsplit("/", 1)[-1]
 
 
-def handover_path(cfg: LoopConfig) -> str:
-    """The compensator's restart handover record of this run (beside the bag, one per run)."""
-    return f"{cfg.bag}.{cfg.axis}.handover"
+def handover_path(cfg: LoopConfig, axis: str) -> str:
+    """The compensator's restart handover record of this run and axis (beside the bag)."""
+    return f"{cfg.bag}.{axis}.handover"
 
 
 STAGES = ("bipolar", "unipolar")
@@ -51,54 +67,57 @@ def loop_processes(cfg: LoopConfig) -> list[Process]:
     if not cfg.bag:
         # The handover record goes beside the bag: without one it would land in the working directory.
         raise ValueError("no bag path: the recorder needs one, and the handover record goes beside it")
-    a = cfg.axis
     # The stage variant's file comes after each node's own YAML, so it overrides it.
     variant = (("piezo_analysis", "unipolar.yaml"),) if cfg.stage == "unipolar" else ()
     trajectory_file = f"set_{cfg.trajectory_set}{'_unipolar' if cfg.stage == 'unipolar' else ''}.yaml"
-    compensator = {"axis": a, "database_size": cfg.database_size, "handover_file": handover_path(cfg)}
-    if cfg.rate_factor > 1:
-        # Faster than real time is a simulation: the compensator holds the sample at which a
-        # database's weights are due until they are in, so the run is the offline computation
-        # however slow the machine (at rate 2 here the weights came 100-500 samples late).
-        compensator["weights_wait"] = 2.0
-    if cfg.initial_weights:
-        compensator["initial_weights"] = cfg.initial_weights
-    recorder_topics = [f"{a}/desired:piezo_msgs/msg/SampleChunk", f"{a}/command:piezo_msgs/msg/SampleChunk",
-                       f"{a}/measured:piezo_msgs/msg/SampleChunk", f"{a}/database:piezo_msgs/msg/Database",
-                       f"{a}/weights:piezo_msgs/msg/Weights", "/diagnostics:diagnostic_msgs/msg/DiagnosticArray"]
+    types = {"desired": "SampleChunk", "command": "SampleChunk", "measured": "SampleChunk", "database": "Database",
+             "weights": "Weights"}
+    recorder_topics = [f"/{a}/{t}:piezo_msgs/msg/{m}" for a in cfg.axes for t, m in types.items()]
+    recorder_topics.append("/diagnostics:diagnostic_msgs/msg/DiagnosticArray")
     # The readiness handshake (node_support.ReadyAnnouncer): each node announces on /loop_ready
-    # once the peers of its own endpoints are matched (by DDS, seen from its side), and the
-    # planner holds sample 0 until it has heard all four and its own publisher is matched.
-    # This replaces a fixed start delay: in one CI run the identifier got database 0 2.3 s
-    # late because compensator-identifier discovery was still going on.
-    ready_when = {
-        "stage": [f"/{a}/command:1", f"/{a}/measured:2"],
-        "identifier": [f"/{a}/database:1", f"/{a}/weights:2"],
-        "compensator": [f"/{a}/desired:1", f"/{a}/measured:1", f"/{a}/command:2", f"/{a}/database:2",
-                        f"/{a}/weights:1"],
-        "recorder": [f"/{a}/{t}:1" for t in ("desired", "command", "measured", "database", "weights")],
-    }
-    start_when = [f"/{a}/desired:2", *(f"ready:{name}" for name in ready_when)]
-    return [
-        Process("stage", "piezo_sim", "stage", (("piezo_sim", "stage.yaml"), *variant),
-                {"axes": [a], "seed": cfg.seed, "ready_when": ready_when["stage"]}),
-        Process("identifier", "piezo_identifier", "identifier",
-                (("piezo_identifier", "identifier.yaml"), *variant),
-                {"axis": a, "window_size": cfg.window_size, **cfg.identifier_options,
-                 "ready_when": ready_when["identifier"]}),
-        Process("compensator", "piezo_compensator", "compensator",
-                (("piezo_compensator", "compensator.yaml"), *variant),
-                {**compensator, "ready_when": ready_when["compensator"]}),
-        Process("recorder", "piezo_analysis", "recorder", (("piezo_analysis", "recorder.yaml"),),
-                # After the final measured chunk the last database and its weights are still on
-                # their way (the identifier's solve): 2 s of quiet on the loop's topics ends it.
-                {"output": cfg.bag, "topics": recorder_topics, "stop_on_final": f"/{a}/measured",
-                 "drain_time": 2.0, "ready_when": ready_when["recorder"]}),
-        Process("planner", "trajectory_planner", "planner",
-                (("trajectory_planner", "planner.yaml"), ("trajectory_planner", trajectory_file)),
-                {"axis": a, "duration": cfg.duration, "rate_factor": cfg.rate_factor, "chunk_size": cfg.chunk_size,
-                 "seed": cfg.seed, "start_when": start_when, "start_delay": 0.0}),
-    ]
+    # once the peers of its own endpoints are matched (by DDS, seen from its side), and each
+    # planner holds sample 0 until it has heard the nodes of its axis, the stage and the
+    # recorder, and its own publisher is matched. This replaces a fixed start delay: in one
+    # CI run the identifier got database 0 2.3 s late because discovery was still going on.
+    stage_ready = [w for a in cfg.axes for w in (f"/{a}/command:1", f"/{a}/measured:2")]
+    recorder_ready = [f"/{a}/{t}:1" for a in cfg.axes for t in types]
+    stage = Process("stage", "piezo_sim", "stage", (("piezo_sim", "stage.yaml"), *variant),
+                    {"axes": list(cfg.axes), "seed": cfg.seed, "ready_when": stage_ready})
+    # After the final measured chunks the last databases and their weights are still on their
+    # way (the identifiers' solves): 2 s of quiet on the loop's topics ends the recording.
+    recorder = Process("recorder", "piezo_analysis", "recorder", (("piezo_analysis", "recorder.yaml"),),
+                       {"output": cfg.bag, "topics": recorder_topics,
+                        "stop_on_final": [f"/{a}/measured" for a in cfg.axes], "drain_time": 2.0,
+                        "ready_when": recorder_ready})
+    per_axis = []
+    for a in cfg.axes:
+        compensator = {"axis": a, "database_size": cfg.database_size, "handover_file": handover_path(cfg, a),
+                       "ready_when": [f"/{a}/desired:1", f"/{a}/measured:1", f"/{a}/command:2", f"/{a}/database:2",
+                                      f"/{a}/weights:1"]}
+        if cfg.rate_factor > 1:
+            # Faster than real time is a simulation: the compensator holds the sample at which a
+            # database's weights are due until they are in, so the run is the offline computation
+            # however slow the machine (at rate 2 here the weights came 100-500 samples late).
+            compensator["weights_wait"] = 2.0
+        if cfg.initial_weights:
+            compensator["initial_weights"] = cfg.initial_weights
+        identifier = {"axis": a, "window_size": cfg.window_size, **cfg.identifier_options,
+                      "ready_when": [f"/{a}/database:1", f"/{a}/weights:2"]}
+        start_when = [f"/{a}/desired:2", f"ready:/{a}/identifier", f"ready:/{a}/compensator", "ready:/stage",
+                      "ready:/recorder"]
+        planner = {"axis": a, "duration": cfg.duration, "rate_factor": cfg.rate_factor, "chunk_size": cfg.chunk_size,
+                   "seed": cfg.seed, "start_when": start_when, "start_delay": 0.0}
+        per_axis.append([
+            Process(f"{a}/identifier", "piezo_identifier", "identifier",
+                    (("piezo_identifier", "identifier.yaml"), *variant), identifier, f"/{a}"),
+            Process(f"{a}/compensator", "piezo_compensator", "compensator",
+                    (("piezo_compensator", "compensator.yaml"), *variant), compensator, f"/{a}"),
+            Process(f"{a}/planner", "trajectory_planner", "planner",
+                    (("trajectory_planner", "planner.yaml"), ("trajectory_planner", trajectory_file)), planner,
+                    f"/{a}")])
+    # Start order: stage, identifiers, compensators, recorder, planners (the planners start the run).
+    return [stage, *(axis[0] for axis in per_axis), *(axis[1] for axis in per_axis), recorder,
+            *(axis[2] for axis in per_axis)]
 
 
 def ros_value(value) -> str:

@@ -10,6 +10,7 @@ loop and the ROS loop cannot drift apart.
 from __future__ import annotations
 
 import pathlib
+import re
 
 import yaml
 
@@ -31,18 +32,32 @@ def _flatten(values: dict, prefix: str = "") -> dict:
     return out
 
 
+def _section_matches(section: str, node: str) -> bool:
+    """Whether a parameter file's node key (``/**``, ``/**/compensator``, ``/x/planner``,
+    ``planner``) applies to the node of fully qualified name ``node``, as rcl matches them:
+    ``/**`` stands for any namespaces, ``*`` for one name token.
+    """
+    key = section if section.startswith("/") else "/" + section
+    pattern = "".join("(/[^/]+)*" if tok == "**" else "/[^/]+" if tok == "*" else "/" + re.escape(tok)
+                      for tok in key.strip("/").split("/"))
+    return re.fullmatch(pattern or "/", node) is not None
+
+
 def read_parameters(node: str, files) -> dict:
     """Parameters of ``node`` from ``files`` ((package, name) pairs or paths), later files winning.
 
-    Only the ``/**`` section and the node's own section are read, as rcl does.
+    ``node`` is a fully qualified name (``/x/compensator``) or a name in the root namespace;
+    every section whose key matches it (``/**``, ``/**/compensator``, ``/x/compensator``) is
+    read, in file order, as rcl does.
     """
+    fqn = node if node.startswith("/") else "/" + node
     values: dict = {}
     for f in files:
         path = share_file(*f) if isinstance(f, tuple) else pathlib.Path(f)
         doc = yaml.safe_load(path.read_text()) or {}
-        for section in ("/**", node, f"/{node}"):
-            params = (doc.get(section) or {}).get("ros__parameters")
-            if params:
+        for section, body in doc.items():
+            params = (body or {}).get("ros__parameters") if isinstance(body, dict) else None
+            if params and _section_matches(str(section), fqn):
                 values.update(_flatten(params))
     return values
 

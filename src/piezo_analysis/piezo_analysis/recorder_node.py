@@ -53,7 +53,8 @@ SPECS = (
     Spec("output", "", "Bag directory to create (must not exist)"),
     Spec("topics", DEFAULT_TOPICS, "Topics to record as 'topic:package/msg/Type[:volatile|:transient_local]'"),
     Spec("storage", "mcap", "Storage plugin", choices=("mcap", "sqlite3")),
-    Spec("stop_on_final", "", "Stop after a SampleChunk with final=true arrives on this topic ('' = never)"),
+    Spec("stop_on_final", [], "Stop once a SampleChunk with final=true has arrived on each of these topics (one per "
+         "axis; [] = never)"),
     Spec("drain_time", 0.5, "Quiet time (no message but /diagnostics) that ends the drain after a stop request [s]",
          0.0, 60.0),
     Spec("split_seconds", 0.0, "Close the bag and start the next part after this long (0 = one bag); "
@@ -94,13 +95,16 @@ class RecorderNode(Node):
         self.topics = [self._parse_topic(item) for item in p["topics"]]
         self.writer, self.connections = None, {}
         self._open_part()
-        stop_topic = self.resolve_topic_name(p["stop_on_final"]) if p["stop_on_final"] else None
+        self.awaiting_final = {self.resolve_topic_name(t) for t in p["stop_on_final"]}
+        unknown = self.awaiting_final - {self.resolve_topic_name(t) for t, _, _ in self.topics}
+        if unknown:
+            raise ModelError(f"stop_on_final names topics that are not recorded: {sorted(unknown)}")
         for topic, msgtype, durable in self.topics:
             depth = 1 if msgtype in LATCHED_TYPES else qos.STREAM_DEPTH
             profile = qos.stream(depth) if durable else QoSProfile(
                 history=HistoryPolicy.KEEP_LAST, depth=depth, reliability=ReliabilityPolicy.RELIABLE)
             msg_class = _message_class(msgtype)
-            watch_final = msg_class if topic == stop_topic else None
+            watch_final = msg_class if self.resolve_topic_name(topic) in self.awaiting_final else None
             # /diagnostics comes at 1 Hz from every node whatever the loop does: it does not
             # keep the drain open (it would rarely leave drain_time of quiet).
             periodic = msgtype == "diagnostic_msgs/msg/DiagnosticArray"
@@ -163,9 +167,14 @@ class RecorderNode(Node):
             self.counts[topic] += 1
             if not periodic:
                 self.last_message = time.monotonic()
-            if watch_final is not None and deserialize_message(raw, watch_final).final:
-                self.get_logger().info(f"final chunk on {topic}: stopping after the drain")
-                self.stop_requested = True
+            if watch_final is not None and topic in self.awaiting_final and deserialize_message(raw, watch_final).final:
+                self.awaiting_final.discard(topic)
+                if self.awaiting_final:
+                    waiting = ", ".join(sorted(self.awaiting_final))
+                    self.get_logger().info(f"final chunk on {topic}; waiting for {waiting}")
+                else:
+                    self.get_logger().info(f"final chunk on {topic}: stopping after the drain")
+                    self.stop_requested = True
         return callback
 
     def close(self) -> None:

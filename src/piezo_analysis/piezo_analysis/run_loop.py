@@ -2,10 +2,12 @@
 # SPDX-License-Identifier: Apache-2.0
 """`ros2 run piezo_analysis run_loop`: the whole tracking loop as separate processes, recorded to a bag.
 
-Starts the stage, identifier, compensator, recorder and planner (each by its executable, as
-launch does, in its own process group, with its shipped YAML), waits until the planner's
+Starts the stage, and per axis (``--axes x,y,z``) an identifier, compensator and planner in
+the axis' namespace (``/x/compensator``), and one recorder (each by its executable, as
+launch does, in its own process group, with its shipped YAML), waits until every planner's
 last sample has come back from the stage and the recorder has closed the bag, then stops
-the other nodes with SIGINT to their process groups. The same processes
+the other nodes with SIGINT to their process groups. Logs: ``<out>/logs/<node>.log``
+(``logs/x/compensator.log``). The same processes
 and parameters as `launch/loop.launch.py` for users with a full ROS 2 install.
 """
 from __future__ import annotations
@@ -30,8 +32,8 @@ def _share(package: str) -> pathlib.Path:
 
 
 def node_arguments(process) -> list[str]:
-    """The node's ``--ros-args``: its shipped YAML files, then the run's parameters."""
-    cmd = ["--ros-args"]
+    """The node's ``--ros-args``: its namespace, its shipped YAML files, then the run's parameters."""
+    cmd = ["--ros-args"] + (["-r", f"__ns:={process.namespace}"] if process.namespace != "/" else [])
     for package, name in process.params_files:
         cmd += ["--params-file", str(_share(package) / "config" / name)]
     for key, value in process.parameters.items():
@@ -61,7 +63,8 @@ def run(cfg: LoopConfig, log_dir: pathlib.Path, timeout: float | None = None, qu
     log_dir.mkdir(parents=True, exist_ok=True)
     # A record left by a compensator killed in an earlier run into the same place is not this
     # run's: the new compensator must start from the relaxed stage, not resume it.
-    pathlib.Path(handover_path(cfg)).unlink(missing_ok=True)
+    for axis in cfg.axes:
+        pathlib.Path(handover_path(cfg, axis)).unlink(missing_ok=True)
     env = dict(os.environ)
     env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     env["PYTHONUNBUFFERED"] = "1"
@@ -77,6 +80,7 @@ def run(cfg: LoopConfig, log_dir: pathlib.Path, timeout: float | None = None, qu
 
     try:
         for name in processes:
+            (log_dir / name).parent.mkdir(parents=True, exist_ok=True)
             logs[name] = open(log_dir / f"{name}.log", "w")
             procs[name] = start(name)
         if not quiet:
@@ -102,7 +106,7 @@ def run(cfg: LoopConfig, log_dir: pathlib.Path, timeout: float | None = None, qu
             # the injected fault has taken down.
             down = restart.name if restart is not None and restart.state == "down" else None
             crashed = [n for n, p in procs.items() if p.poll() is not None and n != down
-                       and not (n == "planner" and p.poll() == 0)]
+                       and not (n.endswith("planner") and p.poll() == 0)]
             if crashed:
                 print(f"run_loop: {', '.join(crashed)} exited early (see {log_dir})", file=sys.stderr)
                 return 1
@@ -128,9 +132,11 @@ def parser(description: str = __doc__.splitlines()[0], out_help: str | None = No
     ap = argparse.ArgumentParser(description=description)
     ap.add_argument("--out", required=out_help is None, type=pathlib.Path,
                     help=out_help or "output directory (bag, logs)")
-    ap.add_argument("--axis", default="x", choices=("x", "y", "z"))
-    ap.add_argument("--set", dest="trajectory_set", default="b", type=str.lower, choices=("a", "b"),
-                    help="trajectory set A {-3,0,3} or B {-3,-1,0,1,3} (default B)")
+    ap.add_argument("--axes", default="x", help="axes to run, comma-separated: x, y, z (default x); one planner, "
+                    "compensator and identifier per axis, namespaced /<axis>")
+    ap.add_argument("--set", dest="trajectory_set", default=None, type=str.lower, choices=("a", "b", "xyz"),
+                    help="trajectory set A {-3,0,3} or B {-3,-1,0,1,3} per axis, or xyz: 3-D pick-and-place between "
+                    "five points (default: B for one axis, xyz for several)")
     ap.add_argument("--duration", type=float, default=60.0, help="simulated seconds (default 60)")
     ap.add_argument("--database-size", type=int, default=1000, help="N_k (default 1000)")
     ap.add_argument("--window", type=int, default=7, help="N_t (default 7)")
@@ -145,7 +151,9 @@ def parser(description: str = __doc__.splitlines()[0], out_help: str | None = No
 
 
 def config_from(args) -> LoopConfig:
-    return LoopConfig(bag=str(args.out / "bag"), axis=args.axis, trajectory_set=args.trajectory_set,
+    several = "," in args.axes
+    trajectory_set = args.trajectory_set or ("xyz" if several else "b")
+    return LoopConfig(bag=str(args.out / "bag"), axes=args.axes, trajectory_set=trajectory_set,
                       duration=args.duration, database_size=args.database_size, window_size=args.window,
                       rate_factor=args.rate_factor, chunk_size=args.chunk_size, seed=args.seed, stage=args.stage,
                       initial_weights=str(args.initial_weights.resolve()) if args.initial_weights else "")

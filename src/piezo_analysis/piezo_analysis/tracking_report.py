@@ -127,3 +127,36 @@ def plot_tracking(report: TrackingReport, path: pathlib.Path, title: str) -> pat
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return path
+
+
+def plot_path(reports: dict, path: pathlib.Path, start_database: int = 3) -> pathlib.Path:
+    """The stage's path from database ``start_database`` on: desired, measured, uncompensated.
+
+    ``reports`` maps axis -> TrackingReport of one run (two axes: a plane, three: 3-D).
+    """
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    axes = list(reports)
+    n = min(r.y.shape[0] for r in reports.values())
+    first = min(start_database * next(iter(reports.values())).database_size, n - 1)
+    part = {name: {k: getattr(r, k)[first:n] for k in ("y_desired", "y", "y_uncompensated")}
+            for name, r in reports.items()}
+    fig = plt.figure(figsize=(8, 7))
+    ax = fig.add_subplot(projection="3d" if len(axes) == 3 else None)
+    styles = (("y_uncompensated", "uncompensated", dict(color="tab:orange", lw=0.6, alpha=0.7)),
+              ("y", "compensated (online MPI)", dict(color="tab:blue", lw=0.9)),
+              ("y_desired", "desired", dict(color="k", lw=0.8, ls="--")))
+    for key, label, style in styles:
+        ax.plot(*(part[a][key] for a in axes), label=label, **style)
+    for setter, a in zip((ax.set_xlabel, ax.set_ylabel, getattr(ax, "set_zlabel", None)), axes):
+        setter(f"{a}: sensor output [V]")
+    ax.set_title(f"path from database {start_database} on; NRMSE per axis compensated / uncompensated: "
+                 + ", ".join(f"{a} {r.nrmse(start_database):.4f} / {r.nrmse_uncompensated(start_database):.4f}"
+                             for a, r in reports.items()), fontsize=8)
+    ax.legend(loc="upper left", fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path

@@ -12,7 +12,7 @@ from piezo_analysis.loop_processes import LoopConfig, loop_processes, overrides_
 @pytest.mark.parametrize("axis", ["x", "y", "z"])
 def test_overrides_files_quote_every_string(tmp_path, axis):
     """rcl reads a bare y as a boolean (launch_ros' own dict files failed with axis:=y)."""
-    for process in loop_processes(LoopConfig(bag=str(tmp_path / "bag"), axis=axis)):
+    for process in loop_processes(LoopConfig(bag=str(tmp_path / "bag"), axes=(axis,))):
         path = overrides_file(process.parameters, directory=str(tmp_path))
         text = open(path).read()
         assert yaml.safe_load(text) == {"/**": {"ros__parameters": process.parameters}}
@@ -26,3 +26,29 @@ def test_overrides_files_quote_every_string(tmp_path, axis):
 def test_a_run_needs_a_bag_path():
     with pytest.raises(ValueError, match="no bag path"):
         loop_processes(LoopConfig(bag=""))
+
+
+def test_three_axes_are_three_namespaced_sets_around_one_stage_and_one_recorder(tmp_path):
+    processes = loop_processes(LoopConfig(bag=str(tmp_path / "bag"), axes="x,y,z", trajectory_set="xyz"))
+    names = [p.name for p in processes]
+    assert names[0] == "stage" and names.count("recorder") == 1 and names[-3:] == ["x/planner", "y/planner",
+                                                                                   "z/planner"]
+    for axis in "xyz":
+        mine = [p for p in processes if p.namespace == f"/{axis}"]
+        assert sorted(p.node_name for p in mine) == ["compensator", "identifier", "planner"]
+        assert all(p.parameters["axis"] == axis for p in mine)
+        assert next(p for p in mine if p.node_name == "compensator").parameters["handover_file"].endswith(
+            f".{axis}.handover")
+    stage = processes[0]
+    recorder = next(p for p in processes if p.name == "recorder")
+    assert stage.parameters["axes"] == ["x", "y", "z"]
+    assert recorder.parameters["stop_on_final"] == ["/x/measured", "/y/measured", "/z/measured"]
+    assert len(recorder.parameters["topics"]) == 3 * 5 + 1
+
+
+def test_bad_axes_and_sets_are_refused(tmp_path):
+    for axes in ("", "x,x", "w"):
+        with pytest.raises(ValueError, match="axes"):
+            LoopConfig(bag=str(tmp_path / "bag"), axes=axes)
+    with pytest.raises(ValueError, match="xyz"):
+        LoopConfig(bag=str(tmp_path / "bag"), trajectory_set="xyz", stage="unipolar")

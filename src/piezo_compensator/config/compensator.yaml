@@ -1,5 +1,5 @@
 # piezo_compensator compensator: x = Gamma^-1[y_d] (paper Eq. 6), databases of N_k samples.
-compensator:
+/**/compensator:
   ros__parameters:
     axis: "x"          # quoted: YAML reads a bare y as a boolean
     sample_time: 0.001          # [s]

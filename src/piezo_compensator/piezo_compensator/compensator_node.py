@@ -22,8 +22,8 @@ from piezo_hysteresis.handover import Handover, HandoverWriter, read_handover
 from piezo_hysteresis.weights_file import load_weights
 from piezo_hysteresis.compensator import FeedforwardCompensator
 from piezo_hysteresis.messages import chunk_to_msg, chunk_values, database_to_msg, stamp_ns, weights_from_msg
-from piezo_hysteresis.node_support import (OK, WARN, ReadyAnnouncer, accept_live_parameters, publish_diagnostics,
-                                          run_node, status)
+from piezo_hysteresis.node_support import (OK, WARN, ReadyAnnouncer, accept_live_parameters, axis_topics,
+                                          publish_diagnostics, run_node, status)
 from piezo_hysteresis.parameters import AXIS, FRAME_ID, MODEL, READY_WHEN, SAMPLE_TIME, Spec, declare, structure_from
 from piezo_msgs.msg import Database, SampleChunk, Weights
 
@@ -117,13 +117,14 @@ class CompensatorNode(Node):
         self.dropped_desired = 0
         self.stale_desired = 0
         self._born_ns = self.get_clock().now().nanoseconds
-        self.command_pub = self.create_publisher(SampleChunk, f"{self.axis}/command", qos.stream())
-        self.database_pub = self.create_publisher(Database, f"{self.axis}/database",
+        self._topic = topic = axis_topics(self, self.axis)
+        self.command_pub = self.create_publisher(SampleChunk, topic("command"), qos.stream())
+        self.database_pub = self.create_publisher(Database, topic("database"),
                                                   qos.stream(qos.DATABASE_DEPTH))
         self.diagnostics_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
-        self.create_subscription(SampleChunk, f"{self.axis}/desired", self.on_desired, qos.stream())
-        self.create_subscription(SampleChunk, f"{self.axis}/measured", self.on_measured, qos.stream())
-        self.create_subscription(Weights, f"{self.axis}/weights", self.on_weights, qos.latched())
+        self.create_subscription(SampleChunk, topic("desired"), self.on_desired, qos.stream())
+        self.create_subscription(SampleChunk, topic("measured"), self.on_measured, qos.stream())
+        self.create_subscription(Weights, topic("weights"), self.on_weights, qos.latched())
         self.create_timer(1.0, self.publish_diagnostics)
         if self.weights_wait > 0:
             self.create_timer(0.02, self._release_held)
@@ -174,7 +175,7 @@ class CompensatorNode(Node):
         else:
             self._found = found
             self._found_deadline = time.monotonic() + wait
-            self.create_subscription(SampleChunk, f"{self.axis}/held_input", self.on_held_input, qos.latched())
+            self.create_subscription(SampleChunk, self._topic("held_input"), self.on_held_input, qos.latched())
         try:
             self.handover = HandoverWriter(path, self.structure, self.axis)
         except OSError as exc:

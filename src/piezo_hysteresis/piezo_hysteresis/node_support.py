@@ -59,6 +59,29 @@ def run_node(factory, name: str, args=None, spin=None) -> int:
     return 0
 
 
+def axis_topics(node, axis: str):
+    """The topic naming of a per-axis node: in a namespace (``/x/compensator``, the ROS way:
+    remappable, several axes side by side) its topics are relative (``command`` is
+    ``/x/command``); in the root namespace the axis is their prefix (``x/command``), so a
+    plain ``ros2 run`` uses the same topics. Raises :class:`ModelError` if the namespace
+    names another axis than the ``axis`` parameter.
+    """
+    from .stage import AXES
+    namespace = node.get_namespace()
+    last = namespace.rstrip("/").rsplit("/", 1)[-1]
+    if last in AXES and last != axis:
+        raise ModelError(f"{node.get_fully_qualified_name()} is in the namespace of axis {last} but has "
+                         f"axis = {axis!r}: set axis:={last} or move it")
+    return (lambda name: name) if namespace != "/" else (lambda name: f"{axis}/{name}")
+
+
+def resolve_node_name(node, name: str) -> str:
+    """``name`` as a fully qualified node name, relative ones in ``node``'s namespace (as ROS resolves)."""
+    if name.startswith("/"):
+        return name
+    return node.get_namespace().rstrip("/") + "/" + name
+
+
 #: Latched topic on which each loop node announces, once, that its endpoints are matched.
 READY_TOPIC = "/loop_ready"
 
@@ -106,7 +129,7 @@ class ReadyAnnouncer:
         missing = [t for t, _ in self.waits if matched_peers(node, t) is None]
         if missing:
             raise ModelError(f"ready_when names topics this node has no endpoint on: {missing}")
-        self._message = String(data=node.get_name())
+        self._message = String(data=node.get_fully_qualified_name())
         self.publisher = node.create_publisher(String, READY_TOPIC, qos.latched())
         self.ready = False
         self._repeat = repeat

@@ -141,3 +141,34 @@ class TrajectoryStream:
         self._pending = buffer[count:].copy()
         self.next_index += count
         return buffer[:count].copy()
+
+
+def pick_and_place_3d(points, axes=("x", "y", "z"), start=None, **options) -> dict:
+    """One :class:`PickAndPlace` per axis whose moves run together between 3-D final states.
+
+    Each axis draws its next state and its move and dwell times from its own generator with
+    the same seed; with the states of every axis distinct (and the start one of the points)
+    every axis removes the same index and draws the same one, so the axes move at the same
+    samples, between the rows of ``points``.
+
+    Parameters
+    ----------
+    points : array_like, shape (M, len(axes))
+        The final states (sensor units), row i is point i; M >= 2.
+    start : array_like, shape (len(axes),), optional
+        Where the stage rests before the first move; must be one of the points. Default:
+        the first point.
+    **options
+        Passed to every :class:`PickAndPlace` (seed, move_time, dwell_time, sample_time).
+    """
+    pts = np.asarray(points, dtype=float)
+    if pts.ndim != 2 or pts.shape[1] != len(axes) or pts.shape[0] < 2:
+        raise ModelError(f"points must have shape (M >= 2, {len(axes)}), got {pts.shape}")
+    first = pts[0] if start is None else np.asarray(start, dtype=float)
+    if not np.any(np.all(pts == first, axis=1)):
+        raise ModelError(f"start {first.tolist()} is not one of the points: the axes would draw apart")
+    for k, axis in enumerate(axes):
+        if np.unique(pts[:, k]).size != pts.shape[0]:
+            raise ModelError(f"axis {axis}: the points' coordinates {pts[:, k].tolist()} repeat; every axis needs "
+                             "distinct ones to move together")
+    return {axis: PickAndPlace(tuple(pts[:, k]), start=float(first[k]), **options) for k, axis in enumerate(axes)}

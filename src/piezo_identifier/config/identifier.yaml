@@ -1,5 +1,5 @@
 # piezo_identifier identifier: recursive QP over the N_t newest databases (paper Eq. 9).
-identifier:
+/**/identifier:
   ros__parameters:
     axis: "x"          # quoted: YAML reads a bare y as a boolean
     sample_time: 0.001          # [s]

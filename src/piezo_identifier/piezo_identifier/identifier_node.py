@@ -19,8 +19,8 @@ from rclpy.node import Node
 from piezo_hysteresis import ModelError, RecursiveIdentifier, qos, warm_up
 from piezo_hysteresis.messages import database_from_msg, result_to_weights_msg
 from piezo_hysteresis.qp import GATED
-from piezo_hysteresis.node_support import (OK, WARN, ReadyAnnouncer, accept_live_parameters, publish_diagnostics,
-                                          run_node, status)
+from piezo_hysteresis.node_support import (OK, WARN, ReadyAnnouncer, accept_live_parameters, axis_topics,
+                                          publish_diagnostics, run_node, status)
 from piezo_hysteresis.parameters import AXIS, FRAME_ID, MODEL, READY_WHEN, SAMPLE_TIME, Spec, declare, structure_from
 from piezo_hysteresis.weights_file import save_weights
 from piezo_msgs.msg import Database, Weights
@@ -80,9 +80,10 @@ class IdentifierNode(Node):
         self.last_result = None
         self.last_database = None
         self.last_problem = ""
-        self.weights_pub = self.create_publisher(Weights, f"{self.axis}/weights", qos.latched())
+        topic = axis_topics(self, self.axis)
+        self.weights_pub = self.create_publisher(Weights, topic("weights"), qos.latched())
         self.diagnostics_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
-        self.create_subscription(Database, f"{self.axis}/database", self.on_database, qos.stream(qos.DATABASE_DEPTH))
+        self.create_subscription(Database, topic("database"), self.on_database, qos.stream(qos.DATABASE_DEPTH))
         self.create_timer(1.0, self.publish_diagnostics)
         self.get_logger().info(f"axis {self.axis}: N_t = {self.core.window_size}, "
                                f"{self.structure.n_parameters} parameters, ProxQP warm-started")

@@ -4,7 +4,7 @@
 #     x:
 #       sensor_noise: 0.0002    # [output unit] rms (bipolar: sensor volts, 2 nm at 0.1 V/um)
 #       delay_s: 0.001          # an optional effect (0 = off)
-stage:
+/**/stage:
   ros__parameters:
     frame_id: stage
     axes: ["x", "y", "z"]

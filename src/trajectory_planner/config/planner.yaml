@@ -1,5 +1,5 @@
 # trajectory_planner planner: pick-and-place y_d in chunks (paper Sec. 5.2).
-planner:
+/**/planner:
   ros__parameters:
     axis: "x"          # quoted: YAML reads a bare y as a boolean
     sample_time: 0.001          # [s] 1 kHz as in the paper

@@ -1,6 +1,6 @@
 # The paper's set B for the unipolar stage (piezo_analysis/config/unipolar.yaml):
 # {-30, -10, 0, 10, 30} um about the range's centre, sensor in um with a 120 um offset.
-planner:
+/**/planner:
   ros__parameters:
     final_states: [90.0, 110.0, 120.0, 130.0, 150.0]
     start: 120.0

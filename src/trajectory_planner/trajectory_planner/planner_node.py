@@ -24,7 +24,8 @@ from rclpy.node import Node
 
 from piezo_hysteresis import ModelError, qos
 from piezo_hysteresis.messages import chunk_to_msg, chunk_values
-from piezo_hysteresis.node_support import READY_TOPIC, matched_peers, parse_waits, run_node
+from piezo_hysteresis.node_support import (READY_TOPIC, axis_topics, matched_peers, parse_waits, resolve_node_name,
+                                          run_node)
 from piezo_hysteresis.parameters import AXIS, FRAME_ID, SAMPLE_TIME, Spec, declare
 from piezo_hysteresis.trajectory import PickAndPlace, TrajectoryStream
 from piezo_msgs.msg import SampleChunk
@@ -71,14 +72,16 @@ class PlannerNode(Node):
                                   p["start"])
         self.stream = TrajectoryStream(trajectory)
         self.total = math.inf if p["duration"] == 0 else int(round(p["duration"] / self.sample_time))
-        self.wait_ready = {item.split(":", 1)[1] for item in p["start_when"] if item.startswith("ready:")}
+        self.wait_ready = {resolve_node_name(self, item.split(":", 1)[1]) for item in p["start_when"]
+                           if item.startswith("ready:")}
         self.start_when = [(t if t.startswith("/") else self.resolve_topic_name(t), n)
                            for t, n in parse_waits([i for i in p["start_when"] if not i.startswith("ready:")],
                                                    "start_when")]
         self.heard_ready = set()
         self.start_delay = p["start_delay"] + (p["resume_wait"] if p["resume"] else 0.0)
         self.ready_at = None
-        self.topic = f"{self.axis}/desired"
+        topic = axis_topics(self, self.axis)
+        self.topic = topic("desired")
         self.publisher = self.create_publisher(SampleChunk, self.topic, qos.stream())
         self._desired_name = self.publisher.topic_name
         if self.wait_ready:
@@ -88,7 +91,7 @@ class PlannerNode(Node):
         self.commanded_up_to = -1          # the last sample the compensator commanded (its topic's history)
         self._own_subscription = None
         if p["resume"]:
-            sub = self.create_subscription(SampleChunk, f"{self.axis}/command", self._on_command, qos.stream())
+            sub = self.create_subscription(SampleChunk, topic("command"), self._on_command, qos.stream())
             self._own_subscription = sub.topic_name
         self.t_start = None
         self.done = False
