@@ -38,16 +38,17 @@ def retuned_run(tmp_path_factory):
     loop = threading.Thread(target=lambda: result.update(run=run_loop_and_read_bag(out, domain_id=DOMAIN_ID,
                                                                                     duration=20.0)))
     loop.start()
-    log = out / "logs" / "compensator.log"
+    log = out / "logs" / "x" / "compensator.log"
     deadline = time.monotonic() + 120
     while time.monotonic() < deadline and loop.is_alive():
         if log.exists() and re.search(r"weights of database 3 \(window", log.read_text()):
             break
         time.sleep(0.1)
-    answers = param_sets({"slew": ("/compensator", "slew_rate", str(SLEW)),
-                          "bad_slew": ("/compensator", "slew_rate", "-5.0"),
-                          "fixed": ("/compensator", "x_max", "9.0"),
-                          "forgetting": ("/identifier", "forgetting_factor", "0.95")})
+    assert loop.is_alive(), f"the loop ended before the weights of database 3 were in {log}"
+    answers = param_sets({"slew": ("/x/compensator", "slew_rate", str(SLEW)),
+                          "bad_slew": ("/x/compensator", "slew_rate", "-5.0"),
+                          "fixed": ("/x/compensator", "x_max", "9.0"),
+                          "forgetting": ("/x/identifier", "forgetting_factor", "0.95")})
     loop.join()
     assert "run" in result, "the loop did not finish (see the assertion above in the thread's output)"
     bag, logs = result["run"]

@@ -13,6 +13,7 @@
   <exec_depend>std_msgs</exec_depend>
   <test_depend>python3-pytest</test_depend>
   <test_depend>python3-numpy</test_depend>
+  <test_depend>python3-yaml</test_depend>
 
   <export>
     <build_type>ament_python</build_type>

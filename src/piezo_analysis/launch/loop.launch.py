@@ -21,7 +21,7 @@ from piezo_analysis.loop_processes import LoopConfig, loop_processes, overrides_
 
 ARGUMENTS = {"bag": "", "axes": "x", "set": "", "duration": "60.0", "database_size": "1000",
              "window_size": "7", "rate_factor": "1.0", "chunk_size": "10", "seed": "0", "stage": "bipolar",
-             "initial_weights": ""}
+             "initial_weights": "", "coupling": "false"}
 
 
 def _nodes(context):
@@ -33,7 +33,7 @@ def _nodes(context):
                      duration=float(value["duration"]), database_size=int(value["database_size"]),
                      window_size=int(value["window_size"]), rate_factor=float(value["rate_factor"]),
                      chunk_size=int(value["chunk_size"]), seed=int(value["seed"]), stage=value["stage"],
-                     initial_weights=value["initial_weights"])
+                     initial_weights=value["initial_weights"], coupling=value["coupling"].lower() == "true")
     nodes = []
     for p in loop_processes(cfg):
         files = [os.path.join(get_package_share_directory(pkg), "config", name) for pkg, name in p.params_files]

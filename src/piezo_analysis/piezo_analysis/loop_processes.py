@@ -23,6 +23,7 @@ class LoopConfig:
     seed: int = 0
     stage: str = "bipolar"           # or "unipolar": config/unipolar.yaml for every node, set_<x>_unipolar.yaml
     initial_weights: str = ""        # a weights file the compensator starts compensated from
+    coupling: bool = False           # the stage's cross-coupling on (piezo_sim config/stage_coupled.yaml)
     # Further identifier parameters; the default keeps the paper's hard window of N_t databases.
     identifier_options: dict = field(default_factory=lambda: {"forgetting_factor": 1.0})
 
@@ -81,7 +82,8 @@ def loop_processes(cfg: LoopConfig) -> list[Process]:
     # CI run the identifier got database 0 2.3 s late because discovery was still going on.
     stage_ready = [w for a in cfg.axes for w in (f"/{a}/command:1", f"/{a}/measured:2")]
     recorder_ready = [f"/{a}/{t}:1" for a in cfg.axes for t in types]
-    stage = Process("stage", "piezo_sim", "stage", (("piezo_sim", "stage.yaml"), *variant),
+    coupled = (("piezo_sim", "stage_coupled.yaml"),) if cfg.coupling else ()
+    stage = Process("stage", "piezo_sim", "stage", (("piezo_sim", "stage.yaml"), *variant, *coupled),
                     {"axes": list(cfg.axes), "seed": cfg.seed, "ready_when": stage_ready})
     # After the final measured chunks the last databases and their weights are still on their
     # way (the identifiers' solves): 2 s of quiet on the loop's topics ends the recording.

@@ -146,6 +146,8 @@ def parser(description: str = __doc__.splitlines()[0], out_help: str | None = No
     ap.add_argument("--stage", default="bipolar", choices=("bipolar", "unipolar"),
                     help="simulated stage: bipolar (+-7.5 V, sensor volts) or unipolar (-1 ... 7.5 V, sensor um "
                     "with an offset; config/unipolar.yaml)")
+    ap.add_argument("--coupling", action="store_true", help="the stage's axes coupled (piezo_sim "
+                    "config/stage_coupled.yaml: 1 %% of x on z, 0.5 %% of z on y)")
     ap.add_argument("--initial-weights", type=pathlib.Path, help="weights file the compensator starts from")
     return ap
 
@@ -156,7 +158,8 @@ def config_from(args) -> LoopConfig:
     return LoopConfig(bag=str(args.out / "bag"), axes=args.axes, trajectory_set=trajectory_set,
                       duration=args.duration, database_size=args.database_size, window_size=args.window,
                       rate_factor=args.rate_factor, chunk_size=args.chunk_size, seed=args.seed, stage=args.stage,
-                      initial_weights=str(args.initial_weights.resolve()) if args.initial_weights else "")
+                      initial_weights=str(args.initial_weights.resolve()) if args.initial_weights else "",
+                      coupling=args.coupling)
 
 
 def main(argv=None) -> int:

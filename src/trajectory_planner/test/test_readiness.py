@@ -46,7 +46,7 @@ def test_a_node_announces_once_its_endpoint_is_matched():
     assert not heard
     reader = rclpy.create_node("reader")
     reader.create_subscription(SampleChunk, "rt/command", lambda m: None, qos.stream())
-    assert spin_until([node, listener, reader], lambda: heard == ["announcing"])
+    assert spin_until([node, listener, reader], lambda: heard == ["/announcing"])
     for n in (node, listener, reader):
         n.destroy_node()
 
@@ -66,12 +66,12 @@ def test_the_planner_waits_for_every_node_it_is_told_to(monkeypatch):
         Parameter("resume", value=False)])
     a = rclpy.create_node("a")
     ReadyAnnouncer(a, [])
-    assert spin_until([planner, a], lambda: "a" in planner.heard_ready)
+    assert spin_until([planner, a], lambda: "/a" in planner.heard_ready)
     planner._tick()
     assert planner.t_start is None                     # b has not announced
     b = rclpy.create_node("b")
     ReadyAnnouncer(b, [])
-    assert spin_until([planner, b], lambda: "b" in planner.heard_ready)
+    assert spin_until([planner, b], lambda: "/b" in planner.heard_ready)
     planner._tick()
     assert planner.t_start is not None
     for n in (planner, a, b):

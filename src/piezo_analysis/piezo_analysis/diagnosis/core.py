@@ -362,6 +362,9 @@ class Diagnosis:
         self.nominal_refit_ = y0 + self.jacobian_full_ @ d0
         e0 = self.profile_.residual(np.zeros(n_train))
         self.current_prediction_, self.current_sse_ = self.nominal_refit_, float(e0 @ e0)
+        if sig.others and len(sig.others) > 1:
+            sig = self.signals_ = self._choose_coupling_axis(sig, e0)
+            self.nominal_.coupled = sig.y_other
 
         dx = np.abs(np.diff(sig.x, prepend=sig.x[:1])) / sig.sample_time
         self.phases_ = localise.drive_phases(sig.x, sig.sample_time)
@@ -406,6 +409,23 @@ class Diagnosis:
         self._conclude()
         self.elapsed_s_ = time.perf_counter() - t0
         return self
+
+    def _choose_coupling_axis(self, sig: Signals, e0: np.ndarray) -> Signals:
+        """The other axis whose output explains most of the training residual beyond the
+        nominal's own directions (a gain on it, as the cross_coupling candidate fits); that
+        candidate is then judged on it like any other.
+        """
+        def explained(y_other: np.ndarray) -> float:
+            s = y_other[:self.n_train_] - np.mean(y_other[:self.n_train_])
+            q = e0 - self.profile_.residual(s)          # the whitened, projected signature
+            qq = float(q @ q)
+            return float(q @ e0) ** 2 / qq if qq > 0 else 0.0
+        scores = {a: explained(y) for a, y in sig.others.items()}
+        best = max(scores, key=scores.get)
+        self.coupling_screen_ = scores
+        self.progress("coupling axis: " + ", ".join(f"{a} explains {v:.3g}" for a, v in scores.items())
+                      + f"; cross_coupling is tried on {best}")
+        return dataclasses.replace(sig, y_other=sig.others[best], coupling_axis=best)
 
     def _equivalents(self, best: Trial, passing: list[Trial]) -> list[Trial]:
         """Passing candidates the winner does not beat significantly on the held-out part."""
@@ -452,6 +472,8 @@ class Diagnosis:
             level = float(values["limit"])
             return {"limit": abs(level - self._output_centre()), "level": level,
                     "side": "upper" if level > 0.5 * (self.context_.y_min + self.context_.y_max) else "lower"}
+        if name == "cross_coupling":
+            return {"gain": float(values["gain"]), "axis": self.signals_.coupling_axis}
         return {k: float(values[k]) for k in KEYS[name]}
 
     def _effect_entry(self, tr: Trial, equivalent: list[Trial]) -> dict:

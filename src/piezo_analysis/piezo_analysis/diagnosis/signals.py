@@ -31,6 +31,9 @@ class Signals:
     y_other: np.ndarray | None = None   # (N,) another axis' recorded output (cross-coupling)
     coupling_axis: str = ""
     source: str = ""
+    #: Every other axis' recorded output, axis -> (N,); the diagnosis picks the coupling axis
+    #: among them (Diagnosis.fit), y_other/coupling_axis being the first until then.
+    others: dict | None = None
 
 
 def _from_bag(path: pathlib.Path, axis: str) -> Recording:
@@ -53,7 +56,17 @@ def _from_bag(path: pathlib.Path, axis: str) -> Recording:
         raise RecordingError(f"{path}: {int(np.sum(~both[:last]))} samples of axis {axis!r} are missing; "
                              "the diagnosis needs an unbroken recording")
     ts = cmd.sample_time if np.isfinite(cmd.sample_time) and cmd.sample_time > 0 else 1e-3
-    return Recording(np.arange(last) * ts, cmd.values[:last].copy(), meas.values[:last].copy(), str(path))
+    extra = {}
+    topics = {t.split("/")[1] for t in bag.counts if t.count("/") == 2 and t.endswith("/measured")}
+    for other in sorted(topics - {axis}):
+        # The bag's other axes (a 3-axis run), for cross-coupling: only if recorded without a gap.
+        other_bag = read_loop_bag(path, other)
+        o_cmd, o_meas = other_bag.tracks.get(f"/{other}/command"), other_bag.tracks.get(f"/{other}/measured")
+        if (o_cmd is not None and o_meas is not None and min(o_cmd.values.shape[0], o_meas.values.shape[0]) >= last
+                and np.all(o_cmd.present[:last] & o_meas.present[:last])):
+            extra[f"x_{other}"], extra[f"y_{other}"] = o_cmd.values[:last].copy(), o_meas.values[:last].copy()
+    return Recording(np.arange(last) * ts, cmd.values[:last].copy(), meas.values[:last].copy(), str(path),
+                     extra)
 
 
 def load(path, axis: str = "x") -> Recording:
@@ -96,10 +109,12 @@ def prepare(real: Recording, sim: Recording | None = None, axis: str = "x") -> S
                                  f"(x = {sim.x[k]:.6g} vs {real.x[k]:.6g} at t = {real.t[k]:.6g} s)")
         y_sim = sim.y
     coupled, coupling_axis = None, ""
-    others = sorted({k[2:] for k in real.extra if k.startswith("y_")} - {axis})
+    others = {a: real.extra[f"y_{a}"] for a in sorted({k[2:] for k in real.extra if k.startswith("y_")} - {axis})}
     if others:
-        # Another axis' recorded output: cross-coupling is fitted as a gain on it (output unit
-        # per output unit of that axis; for two sensors of the same gain, displacement per displacement).
-        coupling_axis = others[0]
-        coupled = real.extra[f"y_{coupling_axis}"]
-    return Signals(real.t - real.t[0], real.x, real.y, ts, y_sim, coupled, coupling_axis, real.source)
+        # Other axes' recorded outputs: cross-coupling is fitted as a gain on one of them (output
+        # unit per output unit of that axis; for sensors of the same gain, displacement per
+        # displacement). The diagnosis chooses which (Diagnosis.fit); the first until then.
+        coupling_axis = next(iter(others))
+        coupled = others[coupling_axis]
+    return Signals(real.t - real.t[0], real.x, real.y, ts, y_sim, coupled, coupling_axis, real.source,
+                   others or None)
