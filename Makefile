@@ -11,7 +11,7 @@ BUILD_STAMP := build/.piezo-built
 SOURCES     := $(shell find src test -type f \( -name '*.py' -o -name '*.msg' -o -name 'package.xml' \
                  -o -name 'CMakeLists.txt' -o -name 'setup.cfg' -o -name '*.yaml' \) 2>/dev/null)
 
-.PHONY: all venv build test demo bench load blind blind-other blind-real diagnose-real verify-ros2 lock clean distclean
+.PHONY: all venv build test demo bench load three-axes blind blind-other blind-real diagnose-real verify-ros2 lock clean distclean
 all: build
 
 venv: $(VENV_STAMP)
@@ -47,6 +47,12 @@ $(BENCH_STAMP): $(VENV_STAMP) requirements-bench.lock
 bench: build $(BENCH_STAMP)
 	$(IN_ENV) python bench/run.py
 	$(IN_ENV) python bench/load.py
+	$(IN_ENV) python bench/three_axes.py
+
+# Three axes at once: loss per axis, latency, CPU per process, the highest lossless rate
+# factor (part of make bench; about 3 min).
+three-axes: build
+	$(IN_ENV) python bench/three_axes.py
 
 # The loop in real time beside 0, 2, 4 and 5 busy processes (part of make bench; about 5 min).
 load: build

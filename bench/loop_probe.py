@@ -10,7 +10,7 @@ import time
 from typing import Callable
 
 from piezo_analysis import run_loop
-from piezo_analysis.loop_processes import LoopConfig
+from piezo_analysis.loop_processes import LoopConfig, loop_processes
 
 NODES = ("stage", "identifier", "compensator", "recorder", "planner")
 #: The unpatched Popen, for helpers (py-spy) started while the loop runs.
@@ -31,7 +31,12 @@ class LoopProbe:
     def run(self, watch: Callable[["LoopProbe"], None] | None = None, **run_kwargs) -> int:
         def tracking_popen(*args, **kwargs):
             process = POPEN(*args, **kwargs)
-            self.started.append((args[0][3], process))     # ros2 run PKG EXE ...: EXE names the node
+            cmd = args[0]                                   # [<prefix>/lib/PKG/EXE, --ros-args, ...]
+            namespace = next((a.split(":=", 1)[1] for a in cmd if str(a).startswith("__ns:=")), "/")
+            exe = pathlib.Path(cmd[0]).name
+            # One axis: the node's name (as NODES); several: with its axis (x/compensator).
+            several = len(self.cfg.axes) > 1 and namespace != "/"
+            self.started.append((f"{namespace.strip('/')}/{exe}" if several else exe, process))
             return process
 
         watcher = threading.Thread(target=watch, args=(self,), daemon=True) if watch else None
@@ -53,7 +58,7 @@ class LoopProbe:
         log = self.out / "logs" / self.cfg.axes[0] / "planner.log"
         deadline = time.monotonic() + timeout
         while time.monotonic() < deadline:
-            if (len(self.started) == len(NODES) and log.exists()
+            if (len(self.started) == len(loop_processes(self.cfg)) and log.exists()
                     and "starting at sample 0" in log.read_text(errors="replace")):
                 return True
             time.sleep(0.02)

@@ -20,7 +20,7 @@ from launch_ros.actions import Node
 from piezo_analysis.loop_processes import LoopConfig, loop_processes, overrides_file
 
 ARGUMENTS = {"bag": "", "axes": "x", "set": "", "duration": "60.0", "database_size": "1000",
-             "window_size": "7", "rate_factor": "1.0", "chunk_size": "10", "seed": "0", "stage": "bipolar",
+             "window_size": "7", "rate_factor": "1.0", "chunk_size": "", "seed": "0", "stage": "bipolar",
              "initial_weights": "", "coupling": "false"}
 
 
@@ -28,11 +28,13 @@ def _nodes(context):
     value = {k: LaunchConfiguration(k).perform(context) for k in ARGUMENTS}
     if not value["bag"]:
         value["bag"] = os.path.abspath(os.path.join(f"piezo_run_{time.strftime('%Y%m%d-%H%M%S')}", "bag"))
-    trajectory_set = value["set"].lower() or ("xyz" if "," in value["axes"] else "b")
+    several = "," in value["axes"]
+    trajectory_set = value["set"].lower() or ("xyz" if several else "b")
     cfg = LoopConfig(bag=value["bag"], axes=value["axes"], trajectory_set=trajectory_set,
                      duration=float(value["duration"]), database_size=int(value["database_size"]),
                      window_size=int(value["window_size"]), rate_factor=float(value["rate_factor"]),
-                     chunk_size=int(value["chunk_size"]), seed=int(value["seed"]), stage=value["stage"],
+                     chunk_size=int(value["chunk_size"] or (50 if several else 10)), seed=int(value["seed"]),
+                     stage=value["stage"],
                      initial_weights=value["initial_weights"], coupling=value["coupling"].lower() == "true")
     nodes = []
     for p in loop_processes(cfg):

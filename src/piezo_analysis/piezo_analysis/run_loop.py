@@ -141,7 +141,8 @@ def parser(description: str = __doc__.splitlines()[0], out_help: str | None = No
     ap.add_argument("--database-size", type=int, default=1000, help="N_k (default 1000)")
     ap.add_argument("--window", type=int, default=7, help="N_t (default 7)")
     ap.add_argument("--rate-factor", type=float, default=1.0, help="simulated s per wall s (default 1)")
-    ap.add_argument("--chunk-size", type=int, default=10, help="samples per message (default 10)")
+    ap.add_argument("--chunk-size", type=int, default=None, help="samples per message (default 10 for one axis, 50 "
+                    "for several: eleven processes on two cores fall behind with 10; docs/ros.md)")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--stage", default="bipolar", choices=("bipolar", "unipolar"),
                     help="simulated stage: bipolar (+-7.5 V, sensor volts) or unipolar (-1 ... 7.5 V, sensor um "
@@ -157,7 +158,8 @@ def config_from(args) -> LoopConfig:
     trajectory_set = args.trajectory_set or ("xyz" if several else "b")
     return LoopConfig(bag=str(args.out / "bag"), axes=args.axes, trajectory_set=trajectory_set,
                       duration=args.duration, database_size=args.database_size, window_size=args.window,
-                      rate_factor=args.rate_factor, chunk_size=args.chunk_size, seed=args.seed, stage=args.stage,
+                      rate_factor=args.rate_factor, chunk_size=args.chunk_size or (50 if several else 10),
+                      seed=args.seed, stage=args.stage,
                       initial_weights=str(args.initial_weights.resolve()) if args.initial_weights else "",
                       coupling=args.coupling)
 
