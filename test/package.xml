@@ -10,6 +10,12 @@
   <test_depend>piezo_msgs</test_depend>
   <test_depend>piezo_hysteresis</test_depend>
   <test_depend>piezo_analysis</test_depend>
+  <!-- The loop these tests start runs the nodes of every package (and colcon then tests
+       them first: the identifier's fuzz test, run beside these loops, once took 24 min). -->
+  <test_depend>piezo_compensator</test_depend>
+  <test_depend>piezo_identifier</test_depend>
+  <test_depend>piezo_sim</test_depend>
+  <test_depend>trajectory_planner</test_depend>
   <test_depend>rclpy</test_depend>
   <test_depend>python3-pytest</test_depend>
   <test_depend>python3-numpy</test_depend>

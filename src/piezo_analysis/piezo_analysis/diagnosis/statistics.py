@@ -37,9 +37,8 @@ def improvement_p_value(y: np.ndarray, before: np.ndarray, after: np.ndarray, no
     mean ``-sum delta^2`` and standard deviation ``2 sigma sqrt(sum delta^2)``; the
     observed value is compared with that normal law. Residual structure that the
     candidate does not explain (a second effect) does not weaken the test, which is why it
-    is preferred here to a HAC Diebold-Mariano test (kept as
-    :func:`improvement_p_value_hac`): that one loses its power whenever anything else is
-    still unexplained.
+    is preferred here to a HAC Diebold-Mariano test, which loses its power whenever
+    anything else is still unexplained.
     """
     delta = after - before
     ss = float(delta @ delta)
