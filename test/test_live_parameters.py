@@ -22,13 +22,21 @@ DOMAIN_ID = 77
 SLEW = 20.0                                    # V/s: 0.02 V per sample at 1 kHz (shipped: 1000)
 
 
-def param_sets(requests: dict) -> dict:
-    """Run ``ros2 param set NODE NAME VALUE`` for each request at once; their output by key."""
+def param_set(node: str, name: str, value: str) -> str:
+    """``ros2 param set NODE NAME VALUE``; its output.
+
+    ros2param gives its new participant 5 s to discover the node's parameter services; on
+    two cores busy with the loop that was once not enough (with four calls at once), so a
+    timed-out discovery is tried again, at most three times -- what a user would do.
+    """
     env = {**os.environ, "ROS_DOMAIN_ID": str(DOMAIN_ID), "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"}
-    running = {key: subprocess.Popen(["ros2", "param", "set", "--timeout", "10", *args], env=env, text=True,
-                                     stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
-               for key, args in requests.items()}
-    return {key: process.communicate(timeout=60)[0] for key, process in running.items()}
+    for _ in range(3):
+        done = subprocess.run(["ros2", "param", "set", "--timeout", "10", node, name, value], env=env, text=True,
+                              capture_output=True, timeout=60)
+        out = done.stdout + done.stderr
+        if "Wait for service timed out" not in out:
+            break
+    return out
 
 
 @pytest.fixture(scope="module")
@@ -36,7 +44,7 @@ def retuned_run(tmp_path_factory):
     out = tmp_path_factory.mktemp("live-parameters")
     result = {}
     loop = threading.Thread(target=lambda: result.update(run=run_loop_and_read_bag(out, domain_id=DOMAIN_ID,
-                                                                                    duration=20.0)))
+                                                                                    duration=40.0)))
     loop.start()
     log = out / "logs" / "x" / "compensator.log"
     deadline = time.monotonic() + 120
@@ -45,10 +53,11 @@ def retuned_run(tmp_path_factory):
             break
         time.sleep(0.1)
     assert loop.is_alive(), f"the loop ended before the weights of database 3 were in {log}"
-    answers = param_sets({"slew": ("/x/compensator", "slew_rate", str(SLEW)),
-                          "bad_slew": ("/x/compensator", "slew_rate", "-5.0"),
-                          "fixed": ("/x/compensator", "x_max", "9.0"),
-                          "forgetting": ("/x/identifier", "forgetting_factor", "0.95")})
+    answers = {"slew": param_set("/x/compensator", "slew_rate", str(SLEW)),
+               "bad_slew": param_set("/x/compensator", "slew_rate", "-5.0"),
+               "fixed": param_set("/x/compensator", "x_max", "9.0"),
+               "forgetting": param_set("/x/identifier", "forgetting_factor", "0.95")}
+    assert loop.is_alive(), "the loop ended before every parameter call was answered"
     loop.join()
     assert "run" in result, "the loop did not finish (see the assertion above in the thread's output)"
     bag, logs = result["run"]
