@@ -129,6 +129,12 @@ class WarmStartedQP:
             # Subnormal or astronomically large entries: ProxQP's iterations slow down to minutes
             # on subnormals. No physical recording comes near either end.
             return QPSolution(None, ERROR, 0, 0.0, f"the QP's matrices are out of range (largest entry {size:.3g})")
+        g_size = float(np.max(np.abs(g), initial=0.0))
+        if not g_size < 1e100:
+            # A linear term this large (one output sample of 1e150, say) kept ProxQP iterating for
+            # minutes per solve in the fuzz test (make test once took 24 min in it).
+            return QPSolution(None, ERROR, 0, 0.0, f"the QP's linear term is out of range (largest entry "
+                                                   f"{g_size:.3g})")
         g_data = np.array(g, dtype=np.float64)
         delta = self.delta(np.asarray(H, dtype=np.float64))
         H, g = self.objective(H, g, reference)

@@ -153,3 +153,10 @@ def test_a_qp_with_matrices_no_recording_gives_is_refused_at_once(scale, message
     n = STRUCTURE.n_parameters
     solution = WarmStartedQP(C, lower).solve(np.eye(n) * scale, np.ones(n))
     assert solution.x is None and solution.status == "error" and message in solution.message
+
+
+def test_a_qp_whose_linear_term_no_recording_gives_is_refused_at_once():
+    C, lower = kuhnen_constraints(STRUCTURE, 1e-3)
+    n = STRUCTURE.n_parameters
+    solution = WarmStartedQP(C, lower).solve(np.eye(n), np.full(n, 1e150))
+    assert solution.x is None and solution.status == "error" and "linear term is out of range" in solution.message

@@ -30,7 +30,8 @@ def node():
 samples = st.one_of(st.floats(-4, 4), st.floats(allow_nan=True, allow_infinity=True, width=64))
 
 
-@settings(max_examples=1000, deadline=None, suppress_health_check=list(HealthCheck))
+# derandomize: the same examples every run, so the run time of make test does not depend on the draw
+@settings(max_examples=1000, deadline=None, suppress_health_check=list(HealthCheck), derandomize=True)
 @given(n=st.integers(0, 300), extra=st.integers(-2, 2), seed=st.integers(0, 2**32 - 1),
        spike=st.one_of(st.none(), samples), index=st.integers(0, 2**32 - 1),
        first=st.integers(0, 2**63), sample_time=st.sampled_from([1e-3, 1e-3, 2e-3, float("nan")]))
