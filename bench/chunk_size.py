@@ -14,32 +14,11 @@ import pathlib
 import shutil
 import sys
 import tempfile
-import time
 
-import numpy as np
 
-from loop_probe import NODES, LoopProbe
+from loop_probe import NODES, LoopProbe, latency_ms
 from piezo_analysis.bagfile import read_loop_bag
 from piezo_analysis.loop_processes import LoopConfig
-
-TICKS = os.sysconf("SC_CLK_TCK")
-
-
-def cpu_seconds(pid):
-    try:
-        fields = pathlib.Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
-        return (int(fields[11]) + int(fields[12])) / TICKS
-    except (FileNotFoundError, ProcessLookupError):
-        return None
-
-
-def _latency(bag, a, b):
-    ta, tb = bag.tracks[a].stamps_ns, bag.tracks[b].stamps_ns
-    lat = np.array([(tb[k] - ta[k]) / 1e6 for k in ta if k in tb])
-    # p50, p99, max [ms]: a single stall of the machine shows in the max (and, if it is long
-    # enough to hold 1 % of the samples, in the p99).
-    return [float(np.percentile(lat, 50)), float(np.percentile(lat, 99)), float(lat.max())]
-
 
 def measure(seconds, chunk=10, rate_factor=1.0):
     """One run of the loop; returns rc, missing samples, latencies [ms] and CPU [% of a core]."""
@@ -49,27 +28,13 @@ def measure(seconds, chunk=10, rate_factor=1.0):
     cpu = {}
     probe = LoopProbe(cfg, out)
 
-    def sample_cpu(probe):
-        # From the planner's first sample over 60 % of the run's wall time: the start-up,
-        # idle at high rate factors, is not the loop's load.
-        probe.wait_for_first_sample()
-        wall = seconds / rate_factor
-        time.sleep(min(1.0, 0.1 * wall))
-        t0 = time.monotonic()
-        first = {n: cpu_seconds(p.pid) for n, p in probe.started}
-        time.sleep(max(0.2, 0.6 * wall))
-        dt = time.monotonic() - t0
-        for n, p in probe.started:
-            a, b = first[n], cpu_seconds(p.pid)
-            cpu[n] = float("nan") if a is None or b is None else 100 * (b - a) / dt
-
-    rc = probe.run(sample_cpu)
+    rc = probe.run(probe.cpu_sampler(seconds, cpu))
     bag = read_loop_bag(out / "bag")
     result = {"seconds": seconds, "chunk": chunk, "rate_factor": rate_factor, "rc": rc,
               "missing": int(sum(t.missing.size for t in bag.tracks.values())),
-              "desired_to_command": _latency(bag, "/x/desired", "/x/command"),
-              "command_to_measured": _latency(bag, "/x/command", "/x/measured"),
-              "desired_to_measured": _latency(bag, "/x/desired", "/x/measured"), "cpu": cpu}
+              "desired_to_command": latency_ms(bag, "/x/desired", "/x/command"),
+              "command_to_measured": latency_ms(bag, "/x/command", "/x/measured"),
+              "desired_to_measured": latency_ms(bag, "/x/desired", "/x/measured"), "cpu": cpu}
     for topic, t in bag.tracks.items():
         if t.missing.size:
             print(f"chunk {chunk}: {topic} misses {t.missing.size} samples, first {t.missing[:5]}", flush=True)

@@ -3,15 +3,19 @@
 """Run the five-process loop from a bench script and watch its node processes (bench helper)."""
 from __future__ import annotations
 
+import os
 import pathlib
 import subprocess
 import threading
 import time
 from typing import Callable
 
+import numpy as np
+
 from piezo_analysis import run_loop
 from piezo_analysis.loop_processes import LoopConfig, loop_processes
 
+TICKS = os.sysconf("SC_CLK_TCK")
 NODES = ("stage", "identifier", "compensator", "recorder", "planner")
 #: The unpatched Popen, for helpers (py-spy) started while the loop runs.
 POPEN = subprocess.Popen
@@ -63,3 +67,40 @@ class LoopProbe:
                 return True
             time.sleep(0.02)
         return False
+
+    def cpu_sampler(self, seconds: float, cpu: dict) -> Callable[["LoopProbe"], None]:
+        """A ``watch`` for :meth:`run` that fills ``cpu`` with each process's CPU [% of one core],
+        measured from the planner's first sample over 60 % of the run's wall time (the
+        start-up, idle at high rate factors, is not the loop's load).
+        """
+        def sample(probe):
+            probe.wait_for_first_sample()
+            wall = seconds / self.cfg.rate_factor
+            time.sleep(min(1.0, 0.1 * wall))
+            t0 = time.monotonic()
+            first = {n: cpu_seconds(p.pid) for n, p in probe.started}
+            time.sleep(max(0.2, 0.6 * wall))
+            dt = time.monotonic() - t0
+            for n, p in probe.started:
+                a, b = first[n], cpu_seconds(p.pid)
+                cpu[n] = float("nan") if a is None or b is None else 100 * (b - a) / dt
+        return sample
+
+
+def cpu_seconds(pid):
+    """User + system CPU time of process ``pid`` [s], or None if it is gone."""
+    try:
+        fields = pathlib.Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+        return (int(fields[11]) + int(fields[12])) / TICKS
+    except (FileNotFoundError, ProcessLookupError):
+        return None
+
+
+def latency_ms(bag, a: str, b: str) -> list[float]:
+    """p50, p99 and max [ms] from a chunk on topic ``a`` to the chunk of the same index on ``b``
+    (as the recorder received them): a single stall of the machine shows in the max (and,
+    if it is long enough to hold 1 % of the samples, in the p99).
+    """
+    ta, tb = bag.tracks[a].stamps_ns, bag.tracks[b].stamps_ns
+    lat = np.array([(tb[k] - ta[k]) / 1e6 for k in ta if k in tb])
+    return [float(np.percentile(lat, 50)), float(np.percentile(lat, 99)), float(lat.max())]

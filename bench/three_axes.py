@@ -21,8 +21,7 @@ import shutil
 import tempfile
 import time
 
-from chunk_size import _latency, cpu_seconds
-from loop_probe import LoopProbe
+from loop_probe import LoopProbe, latency_ms
 from piezo_analysis.bagfile import read_loop_bag
 from piezo_analysis.loop_processes import LoopConfig
 
@@ -36,27 +35,15 @@ def measure(seconds: float, rate_factor: float, chunk: int) -> dict:
     cpu = {}
     probe = LoopProbe(cfg, out)
 
-    def sample_cpu(probe):
-        probe.wait_for_first_sample()
-        wall = seconds / rate_factor
-        time.sleep(min(1.0, 0.1 * wall))
-        t0 = time.monotonic()
-        first = {n: cpu_seconds(p.pid) for n, p in probe.started}
-        time.sleep(max(0.2, 0.6 * wall))
-        dt = time.monotonic() - t0
-        for n, p in probe.started:
-            a, b = first[n], cpu_seconds(p.pid)
-            cpu[n] = float("nan") if a is None or b is None else 100 * (b - a) / dt
-
     t0 = time.monotonic()
-    rc = probe.run(sample_cpu)
+    rc = probe.run(probe.cpu_sampler(seconds, cpu))
     row = {"rate_factor": rate_factor, "chunk": chunk, "rc": rc, "wall_s": time.monotonic() - t0, "cpu": cpu}
     if rc == 0:
         row["missing"], row["latency_ms"] = {}, {}
         for axis in AXES:
             bag = read_loop_bag(out / "bag", axis)
             row["missing"][axis] = int(sum(t.missing.size for t in bag.tracks.values()))
-            row["latency_ms"][axis] = _latency(bag, f"/{axis}/desired", f"/{axis}/measured")
+            row["latency_ms"][axis] = latency_ms(bag, f"/{axis}/desired", f"/{axis}/measured")
     shutil.rmtree(out, ignore_errors=True)
     return row
 

@@ -66,8 +66,5 @@ def with_defaults(specs, values: dict) -> dict:
     """``values`` completed with the defaults of ``specs`` (parameters.Spec), checked."""
     out = {}
     for spec in specs:
-        value = values.get(spec.name, spec.default)
-        if isinstance(spec.default, float) and isinstance(value, int) and not isinstance(value, bool):
-            value = float(value)
-        out[spec.name] = spec.check(value)
+        out[spec.name] = spec.check(values.get(spec.name, spec.default))
     return out

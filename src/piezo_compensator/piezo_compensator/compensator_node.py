@@ -162,11 +162,12 @@ class CompensatorNode(Node):
     def _take_over(self, path: str, max_age: float, wait: float) -> None:
         """Find a predecessor's handover record (if it died recently); resume once the stage says where it stopped.
 
-        The record is rewritten after every chunk is *published*; a SIGKILL before the
-        middleware sent that chunk leaves a record one chunk ahead of the stage. The stage
-        reports the input it holds when commands stop (``<axis>/held_input``), and the
-        record keeps the write before the last: the first command waits (at most ``wait``
-        seconds) for that report and resumes from the record that matches it.
+        The record is rewritten before every chunk is published; a SIGKILL before the
+        middleware sent that chunk leaves a record one chunk ahead of the stage (never
+        behind). The stage reports the input it holds when commands stop
+        (``<axis>/held_input``), and the record keeps the write before the last: the first
+        command waits (at most ``wait`` seconds) for that report and resumes from the
+        record that matches it.
         """
         self._handover_path = path
         found, why = read_handover(path, self.structure, self.axis, max_age)

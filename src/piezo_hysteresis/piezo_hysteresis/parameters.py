@@ -27,6 +27,9 @@ class Spec:
     live: bool = False
 
     def check(self, value):
+        """``value`` checked against the spec; an int for a float parameter comes back as float
+        (YAML and ``ros2 param set`` write 3 for 3.0).
+        """
         if isinstance(self.default, bool) != isinstance(value, bool):
             raise ModelError(f"parameter {self.name}: expected {type(self.default).__name__}, got {value!r}")
         if isinstance(self.default, (int, float)) and not isinstance(self.default, bool):
@@ -36,6 +39,8 @@ class Spec:
                 raise ModelError(f"parameter {self.name} = {value!r} is outside [{self.min}, {self.max}]")
         if self.choices and value not in self.choices:
             raise ModelError(f"parameter {self.name} = {value!r}; choose one of {', '.join(map(str, self.choices))}")
+        if isinstance(self.default, float) and isinstance(value, int) and not isinstance(value, bool):
+            return float(value)
         return value
 
 
@@ -107,8 +112,6 @@ def declare(node, specs) -> dict:
             value = [] if value is None else list(value)
         else:
             value = node.declare_parameter(spec.name, spec.default, descriptor).value
-        if isinstance(spec.default, float) and isinstance(value, int) and not isinstance(value, bool):
-            value = float(value)
         values[spec.name] = spec.check(value)
     return values
 
@@ -127,8 +130,6 @@ def checked_changes(specs, changes: dict) -> tuple[dict, str | None]:
             return {}, f"{name} is not a parameter of this node"
         if not spec.live:
             return {}, f"{name} is fixed while the node runs (retunable: {', '.join(s.name for s in specs if s.live)})"
-        if isinstance(spec.default, float) and isinstance(value, int) and not isinstance(value, bool):
-            value = float(value)
         try:
             out[name] = spec.check(value)
         except ModelError as exc:
