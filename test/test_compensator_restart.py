@@ -46,6 +46,13 @@ def resumed_at(logs) -> int:
     return int(found.group(1)) + 1
 
 
+def after_restart(logs) -> str:
+    """What the successor compensator and the identifier logged after the restart (for a failure)."""
+    restarted = logs["x/compensator"].split("restarted by run_loop", 1)[-1]
+    identifier = [line for line in logs["x/identifier"].splitlines() if re.search(r"database (\d{2,})", line)]
+    return "compensator after the restart:\n" + restarted[-6000:] + "\nidentifier:\n" + "\n".join(identifier[-30:])
+
+
 def test_the_stage_holds_its_input_through_the_outage_only(restarted_run):
     bag, logs = restarted_run
     resumed = resumed_at(logs)
@@ -84,7 +91,7 @@ def test_databases_keep_their_numbers_and_weights_resume(restarted_run):
 
 
 def test_tracking_stays_compensated_through_the_restart(restarted_run):
-    bag, _ = restarted_run
+    bag, logs = restarted_run
     report = report_from_bag(bag, "x", N_K, seed=0)
     # From database 3 on, over the samples that were measured (see the first test), without
     # the step from the held input to the live desired sample: y_d moved on during the
@@ -108,7 +115,7 @@ def test_tracking_stays_compensated_through_the_restart(restarted_run):
           f"{np.round(rmse_mv, 1)}")
     # Measured 52-119 in 9 runs, 7 of them 109-119 (uninterrupted run: 107); 19-117 with the step;
     # with a relaxed restart instead of the handover it was 1.8-16.
-    assert uncompensated / compensated > 20.0
+    assert uncompensated / compensated > 20.0, after_restart(logs)
     # And the step itself settles: once the slew-limited ramp from the held input has reached
     # the live desired value (one SLEW_STEP per sample; a 5.2 V step took 6 samples in one
     # run), the samples are tracked again.

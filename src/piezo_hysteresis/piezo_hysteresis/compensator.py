@@ -232,7 +232,8 @@ class FeedforwardCompensator:
                weights: MPIWeights | None = None, weights_label: int = -1) -> str | None:
         """Take over from a predecessor that commanded samples up to ``next_sample_index - 1``.
 
-        Only before this compensator's first command. The inverse continues from the
+        Only before this compensator's first command; measurements of samples before
+        ``next_sample_index`` go into no database. The inverse continues from the
         predecessor's operator state and last command, so its hysteresis memory is the
         stage's (a relaxed start would be wrong for every play operator whose threshold the
         trajectory never crosses again). ``weights`` (the ones in effect) are offered as by
@@ -246,6 +247,10 @@ class FeedforwardCompensator:
             raise ModelError(f"sample index {index} is negative")
         self.inverse.resume(state, last_command)
         self._next_command = index
+        # Measurements of the predecessor's samples (its stage's history, replayed to this node
+        # after the match) answer commands this node never sent: record() skips them as
+        # already seen. Paired with anything, they would make a database of another input.
+        self._next_record = index
         return None if weights is None else self.offer_weights(weights, label=weights_label)
 
     # databases ----------------------------------------------------------------

@@ -86,6 +86,25 @@ def test_the_first_resumed_command_is_slew_limited_from_the_held_input(rng, tmp_
     assert x[0] == pytest.approx(2.0 - 0.5)           # 500 V/s at 1 kHz from 2 V, not from 0 V
 
 
+def test_measurements_of_the_predecessors_samples_go_into_no_database(rng, tmp_path):
+    """The stage's measured history, replayed to a restarted compensator, answers commands the
+    predecessor sent: none of it is paired into a database (a CI run identified weights from
+    such a database, paired with zeros, and tracked 1.2x instead of 100x better than uncompensated).
+    """
+    first = make()                                      # N_k = 100
+    first.command(Y_D[:610])
+    record_of(first, tmp_path / "x.handover")
+    handover, _ = read_handover(tmp_path / "x.handover", STRUCTURE, "x", 60.0)
+    successor = make()
+    successor.resume(handover.next_sample_index, handover.state, handover.last_command)
+    replayed = successor.record(500, np.zeros(110), np.ones(110))           # database 5, all of it
+    assert replayed == [] and successor.repeated_samples == 110
+    # Its own samples from the resume point on fill databases from the next boundary (700).
+    x = successor.command(Y_D[610:1000])
+    databases = successor.record(610, x, np.ones(x.shape[0]))
+    assert [(d.index, d.first_sample_index) for d in databases] == [(7, 700), (8, 800), (9, 900)]
+
+
 def test_a_kill_during_a_write_leaves_the_previous_record(rng, tmp_path, monkeypatch):
     comp = make()
     comp.command(Y_D[:200])
