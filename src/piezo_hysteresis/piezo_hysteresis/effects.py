@@ -22,10 +22,17 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import signal
 
 from . import _kernels
 from ._checks import ModelError
+
+
+def _signal():
+    """scipy.signal, imported on first use: it costs about 2 s of start-up on these machines, and
+    a stage without a filtering effect (the default) never needs it.
+    """
+    from scipy import signal
+    return signal
 
 #: Effect names and their parameter keys, as the diagnosis reports them.
 EFFECT_KEYS: dict[str, tuple[str, ...]] = {
@@ -97,7 +104,7 @@ class FirstOrderLowPass:
         self.zi = np.array([a * float(initial)])
 
     def __call__(self, u: np.ndarray) -> np.ndarray:
-        v, self.zi = signal.lfilter(self.b, self.a, np.asarray(u, dtype=np.float64), zi=self.zi)
+        v, self.zi = _signal().lfilter(self.b, self.a, np.asarray(u, dtype=np.float64), zi=self.zi)
         return v
 
 
@@ -155,7 +162,7 @@ class LongCreep:
 
     def __call__(self, u: np.ndarray) -> np.ndarray:
         u = np.asarray(u, dtype=np.float64)
-        lp, self.zi = signal.lfilter(self.b, self.a, u, zi=self.zi)
+        lp, self.zi = _signal().lfilter(self.b, self.a, u, zi=self.zi)
         return u + self.gain * (lp - u)
 
 
@@ -171,14 +178,14 @@ class SecondOrderDynamics:
         ts = _positive(sample_time, "sample time")
         if wn * ts / (2 * math.pi) >= 0.5:
             raise ModelError(f"resonance_hz {resonance_hz} is at or above the Nyquist frequency {0.5 / ts} Hz")
-        b, a, _ = signal.cont2discrete(([wn**2], [1.0, 2 * zeta * wn, wn**2]), ts, method="zoh")
+        b, a, _ = _signal().cont2discrete(([wn**2], [1.0, 2 * zeta * wn, wn**2]), ts, method="zoh")
         self.b, self.a = np.ravel(b), np.ravel(a)
         self.b = self.b / self.a[0]
         self.a = self.a / self.a[0]
         self.zi = np.zeros(max(len(self.a), len(self.b)) - 1)
 
     def __call__(self, u: np.ndarray) -> np.ndarray:
-        v, self.zi = signal.lfilter(self.b, self.a, np.asarray(u, dtype=np.float64), zi=self.zi)
+        v, self.zi = _signal().lfilter(self.b, self.a, np.asarray(u, dtype=np.float64), zi=self.zi)
         return v
 
 
