@@ -44,7 +44,7 @@ def report(tmp_path_factory):
     write(out / "real.csv", t, [x, y_real, *others])
     write(out / "sim.csv", t, [x, y_sim, *others])
     found = diagnose(out / "real.csv", out / "report", sim=out / "sim.csv", axis="x", figures=False, quiet=True,
-                     jobs=1)
+                     jobs=2)
     # Both sensors give 0.1 V/um: the gain in sensor volts per sensor volt is the one in um/um.
     return found, gain * DEFAULT_AXES["x"].sensor_gain_per_um / DEFAULT_AXES["z"].sensor_gain_per_um
 

@@ -206,7 +206,7 @@ def test_a_perfect_simulation_is_told_nothing_is_missing(tmp_path, seed):
     plant = AxisPlant(params)
     real = write_csv(tmp_path / "real.csv", t, x, plant.sensor(plant.displacement_um(x)))
     sim = write_csv(tmp_path / "sim.csv", t, x, noise_free_output(params, x))
-    report = diagnose(real, tmp_path / "report", sim=sim, figures=False, quiet=True, jobs=1)
+    report = diagnose(real, tmp_path / "report", sim=sim, figures=False, quiet=True, jobs=2)
     print(report["verdict"], [(e["name"], e["nrmse_after"]) for e in report["effects"]])
     assert report["effects"] == [] and report["hysteresis_model"] in (None, {}), report["verdict"]
     assert report["verdict"] == "no significant mismatch"

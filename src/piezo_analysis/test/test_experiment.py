@@ -38,14 +38,17 @@ def test_same_command_same_numbers(tmp_path):
     relative, the ill-conditioned one-database QP (N_t = 1) amplifies it (0.1 % measured in
     one CI run). The uncompensated rows involve no QP and must agree to the bit.
     """
+    # The two processes side by side (one per core).
+    runs = {name: subprocess.Popen([sys.executable, "-m", "piezo_analysis.experiment", "paper", "--out",
+                                    str(tmp_path / name), "--duration", "12", "--configs", "uncompensated",
+                                    "Nk1000_Nt1", "Nk1000_Nt7"],
+                                   stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+            for name in ("first", "second")}
     outputs = []
-    for name in ("first", "second"):
-        out = tmp_path / name
-        run = subprocess.run([sys.executable, "-m", "piezo_analysis.experiment", "paper", "--out", str(out),
-                              "--duration", "12", "--configs", "uncompensated", "Nk1000_Nt1", "Nk1000_Nt7"],
-                             capture_output=True, text=True, timeout=300)
-        assert run.returncode == 0, run.stderr
-        outputs.append(json.loads((out / "results.json").read_text()))
+    for name, run in runs.items():
+        _, stderr = run.communicate(timeout=300)
+        assert run.returncode == 0, stderr
+        outputs.append(json.loads((tmp_path / name / "results.json").read_text()))
     first, second = outputs
     for part in ("set_A", "set_B"):
         for source in (first, second):
