@@ -20,13 +20,13 @@ import json
 import pathlib
 
 from pyinstrument import Profiler
+from workloads import identified_weights, identifier_databases
 
 from piezo_analysis.closed_loop import run_closed_loop
 from piezo_analysis.experiment import default_structure, trajectory
 from piezo_hysteresis import RecursiveIdentifier
-from piezo_hysteresis.compensator import FeedforwardCompensator
-from piezo_hysteresis.stage import Stage
-from workloads import identified_weights, identifier_databases
+from piezo_hysteresis.runtime.compensator import FeedforwardCompensator
+from piezo_hysteresis.sim.stage import Stage
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 INTERVAL_S = 2e-4

@@ -23,19 +23,19 @@ import tempfile
 import time
 
 import numpy as np
+from workloads import identified_weights, identifier_databases
 
 from piezo_analysis.closed_loop import run_closed_loop
 from piezo_analysis.experiment import CONFIGS, default_structure, run_paper, trajectory
 from piezo_hysteresis import RecursiveIdentifier
-from piezo_hysteresis.compensator import FeedforwardCompensator
-from piezo_hysteresis.constraints import kuhnen_constraints
-from piezo_hysteresis.handover import HandoverWriter
-from piezo_hysteresis.operators import creep_step, play_step, superposition_operators
-from piezo_hysteresis.qp import WarmStartedQP
-from piezo_hysteresis.regressor import DatabaseMatrices, regressor
-from piezo_hysteresis.stage import Stage
-from piezo_hysteresis.transform import invert_play_parameters
-from workloads import identified_weights, identifier_databases
+from piezo_hysteresis.identification.constraints import kuhnen_constraints
+from piezo_hysteresis.identification.qp import WarmStartedQP
+from piezo_hysteresis.identification.regressor import DatabaseMatrices, regressor
+from piezo_hysteresis.model.operators import creep_step, play_step, superposition_operators
+from piezo_hysteresis.model.transform import invert_play_parameters
+from piezo_hysteresis.runtime.compensator import FeedforwardCompensator
+from piezo_hysteresis.runtime.handover import HandoverWriter
+from piezo_hysteresis.sim.stage import Stage
 
 HERE = pathlib.Path(__file__).resolve().parent
 
@@ -276,7 +276,7 @@ ROS_RATE_SECONDS = 30.0
 
 def bench_ros(seconds, rates):
     sys.path.insert(0, str(HERE))
-    from chunk_size import measure                       # noqa: E402  (bench helper)
+    from chunk_size import measure  # noqa: E402  (bench helper)
     results = {"real_time": measure(seconds, chunk=10, rate_factor=1.0)}
     highest = None
     for rate in rates:
@@ -287,14 +287,14 @@ def bench_ros(seconds, rates):
         else:
             break
     results["highest_lossless_rate_factor"] = highest
-    from node_profile import measure as profile_nodes    # noqa: E402  (bench helper)
+    from node_profile import measure as profile_nodes  # noqa: E402  (bench helper)
     results["node_profile"] = profile_nodes(5.0)
     return results
 
 
 def run_profiles(structure):
     sys.path.insert(0, str(HERE))
-    import hotspots    # noqa: E402  (bench helper)
+    import hotspots  # noqa: E402  (bench helper)
     out = HERE.parent / "out" / "profile"
     out.mkdir(parents=True, exist_ok=True)
     return {name: hotspots.profile(name, structure, out) for name in hotspots.WORKLOADS}
@@ -418,7 +418,7 @@ def write_markdown(results, path):
 
 def _memory(quick):
     sys.path.insert(0, str(HERE))
-    from memory import measure as measure_memory    # noqa: E402  (bench helper)
+    from memory import measure as measure_memory  # noqa: E402  (bench helper)
     return measure_memory(60.0 if quick else 600.0, 5.0)
 
 

@@ -17,7 +17,7 @@ import pathlib
 import tempfile
 
 from piezo_analysis.experiment import Config, run_config, trajectory
-from piezo_hysteresis.weights_file import load_weights, save_weights
+from piezo_hysteresis.runtime.weights_file import load_weights, save_weights
 
 CONFIGS = {"N_k 1000, N_t 7": Config(1000, 7), "N_k 4000, N_t 7": Config(4000, 7)}
 

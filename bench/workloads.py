@@ -8,8 +8,8 @@ import numpy as np
 from piezo_analysis.closed_loop import run_closed_loop
 from piezo_analysis.experiment import trajectory
 from piezo_hysteresis import RecursiveIdentifier
-from piezo_hysteresis.compensator import FeedforwardCompensator
-from piezo_hysteresis.stage import Stage
+from piezo_hysteresis.runtime.compensator import FeedforwardCompensator
+from piezo_hysteresis.sim.stage import Stage
 
 
 def identified_weights(structure, seed=0):

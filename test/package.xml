@@ -9,6 +9,7 @@
 
   <test_depend>piezo_msgs</test_depend>
   <test_depend>piezo_hysteresis</test_depend>
+  <test_depend>piezo_ros</test_depend>
   <test_depend>piezo_analysis</test_depend>
   <!-- The loop these tests start runs the nodes of every package (and colcon then tests
        them first: the identifier's fuzz test, run beside these loops, once took 24 min). -->

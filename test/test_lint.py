@@ -26,8 +26,11 @@ ROSDEP = {
     "launch_ros": "launch_ros", "ament_index_python": "ament_index_python", "piezo_msgs": "piezo_msgs",
     "piezo_hysteresis": "piezo_hysteresis", "piezo_analysis": "piezo_analysis", "piezo_sim": "piezo_sim",
     "piezo_compensator": "piezo_compensator", "piezo_identifier": "piezo_identifier",
-    "trajectory_planner": "trajectory_planner",
+    "trajectory_planner": "trajectory_planner", "piezo_ros": "piezo_ros",
 }
+#: What the ROS-free core must not import (its nodes' glue lives in piezo_ros).
+ROS_MODULES = {"rclpy", "rcl_interfaces", "diagnostic_msgs", "std_msgs", "builtin_interfaces", "piezo_msgs",
+               "piezo_ros", "launch", "launch_ros", "ament_index_python"}
 #: Imported only by setup.py, or test helpers that live beside the tests.
 NOT_DEPENDENCIES = {"setuptools", "conftest", "loop_fixture"}
 
@@ -103,3 +106,10 @@ def test_the_manifest_declares_every_import(manifest):
         assert not unknown, f"imports with no known rosdep key (add them to ROSDEP here): {unknown}"
         undeclared = sorted(ROSDEP[m] for m in modules if ROSDEP[m] not in allowed)
         assert not undeclared, f"{name}/package.xml lacks <{kind}> for {undeclared}"
+
+
+def test_the_core_is_ros_free():
+    """piezo_hysteresis (maths, runtime, simulation) imports nothing of ROS, not even lazily."""
+    core = ROOT / "src" / "piezo_hysteresis"
+    imported = imported_modules([p for p in core.rglob("*.py") if p.name != "setup.py"])
+    assert not imported & ROS_MODULES, sorted(imported & ROS_MODULES)

@@ -2,14 +2,14 @@
 # SPDX-License-Identifier: Apache-2.0
 """The generated piezo_msgs types carry what the core puts in them."""
 import numpy as np
+from rclpy.serialization import deserialize_message, serialize_message
 
 from piezo_hysteresis import MPIWeights, paper_structure
-from piezo_hysteresis.compensator import Database
-from piezo_hysteresis.identifier import IdentificationResult
-from piezo_hysteresis.messages import database_from_msg, database_to_msg, result_to_weights_msg, weights_from_msg
+from piezo_hysteresis.identification.identifier import IdentificationResult
+from piezo_hysteresis.runtime.compensator import Database
 from piezo_msgs.msg import Database as DatabaseMsg
 from piezo_msgs.msg import Weights as WeightsMsg
-from rclpy.serialization import deserialize_message, serialize_message
+from piezo_ros.messages import database_from_msg, database_to_msg, result_to_weights_msg, weights_from_msg
 
 
 def test_weights_survive_serialisation():

@@ -16,9 +16,9 @@ import rclpy.qos  # noqa: E402
 
 from piezo_analysis import node_process  # noqa: E402
 from piezo_analysis.bagfile import read_loop_bag  # noqa: E402
-from piezo_hysteresis import qos  # noqa: E402
-from piezo_hysteresis.messages import chunk_to_msg  # noqa: E402
 from piezo_msgs.msg import SampleChunk  # noqa: E402
+from piezo_ros import qos  # noqa: E402
+from piezo_ros.messages import chunk_to_msg  # noqa: E402
 
 N_MESSAGES = 300
 
@@ -116,7 +116,7 @@ def test_recorder_reports_counts_and_rates_on_diagnostics(tmp_path):
     from rclpy.parameter import Parameter
 
     from piezo_analysis.recorder_node import RecorderNode
-    from piezo_hysteresis.testing import Capture
+    from piezo_ros.testing import Capture
     rec = RecorderNode(parameter_overrides=[Parameter("output", value=str(tmp_path / "bag")),
                                             Parameter("topics", value=["rec_diag/a:piezo_msgs/msg/SampleChunk"])])
     try:

@@ -4,8 +4,10 @@
 
 Stage: the compensator goes on commanding; the new stage does not answer the command history
 its topic replays (those samples' time has passed, the amplifier held its input) and starts
-at the first live command, relaxed (a simulation's state dies with its process). So one
-block of samples is not measured, none is measured twice, and tracking recovers.
+at the first live command, from the actuator state its predecessor recorded (``state_file``:
+a real actuator keeps its state through a driver restart) with the outage simulated as the
+input held. So one block of samples is not measured, none is measured twice, and tracking
+goes on.
 
 Planner: the new planner reads from the compensator's command history which samples were
 commanded and continues with the next one; the trajectory goes on where it stopped, no
@@ -48,7 +50,8 @@ def test_stage_restart_loses_one_block_of_measurements_and_replays_none(stage_re
     print(f"measured missing: {missing.size} ({missing[:1]}..{missing[-1:]}); duplicates {bag.duplicates}")
     assert missing.size and np.all(np.diff(missing) == 1) and missing[0] >= 6 * N_K
     assert bag.duplicates.get("/x/measured", 0) == 0
-    assert "not simulated" in logs["stage"].split("restarted by run_loop", 1)[1]
+    restarted = logs["stage"].split("restarted by run_loop", 1)[1]
+    assert "not simulated" in restarted and "resuming the actuator's state" in restarted
 
 
 def test_stage_restart_tracking_recovers(stage_restarted):
@@ -57,15 +60,16 @@ def test_stage_restart_tracking_recovers(stage_restarted):
     per_db = report.per_database(report.y)
     resumed_db = int(bag.tracks["/x/measured"].missing[-1]) // N_K + 1
     print(f"per database after the restart (from {resumed_db}): {np.round(per_db[resumed_db:], 4)}")
-    # From two databases after the restart on, still compensating: clearly better than the
-    # same trajectory uncompensated. How fast it recovers varies: in two runs the databases
-    # were back at 0.003-0.03 within two databases, in one they stayed at 0.05-0.36 for the
-    # rest of the run -- the relaxed plant and the compensator's operator memory disagree,
-    # and the identifier's window carries databases started from that memory.
+    # From two databases after the restart on, compensating as before it: at least 5x below the
+    # same trajectory uncompensated, the bar of the uninterrupted loop. (When the restarted
+    # stage started relaxed, the plant and the compensator's operator memory disagreed: the
+    # databases stayed at 0.05-0.36 in one run of three and one reached 6.7 in a CI run.)
     k0 = (resumed_db + 2) * N_K
     measured = np.isfinite(report.y[k0:])
     rms = lambda y: np.sqrt(np.mean((y[k0:][measured] - report.y_desired[k0:][measured]) ** 2))   # noqa: E731
-    assert rms(report.y) < 0.5 * rms(report.y_uncompensated), (rms(report.y), rms(report.y_uncompensated))
+    print(f"after the restart: {rms(report.y):.5f} vs uncompensated {rms(report.y_uncompensated):.5f} "
+          f"(factor {rms(report.y_uncompensated) / rms(report.y):.1f})")
+    assert rms(report.y) < rms(report.y_uncompensated) / 5, (rms(report.y), rms(report.y_uncompensated))
 
 
 def test_planner_restart_resumes_after_the_last_commanded_sample(planner_restarted):

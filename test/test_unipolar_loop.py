@@ -5,11 +5,11 @@ offset; piezo_analysis/config/unipolar.yaml), judged from its bag.
 """
 import numpy as np
 import pytest
-
 from loop_fixture import SETTINGS, run_loop_and_read_bag
+
 from piezo_analysis.experiment import Config, run_config, trajectory
 from piezo_analysis.tracking_report import report_from_bag
-from piezo_hysteresis.weights_file import save_weights
+from piezo_hysteresis.runtime.weights_file import save_weights
 
 N_K = SETTINGS["database_size"]
 

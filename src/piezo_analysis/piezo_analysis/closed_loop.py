@@ -14,10 +14,10 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from piezo_hysteresis import RecursiveIdentifier, nrmse
-from piezo_hysteresis.compensator import FeedforwardCompensator
-from piezo_hysteresis.identifier import IdentificationResult
+from piezo_hysteresis.identification.identifier import IdentificationResult
 from piezo_hysteresis.metrics import nrmse_per_block
-from piezo_hysteresis.stage import AxisPlant
+from piezo_hysteresis.runtime.compensator import FeedforwardCompensator
+from piezo_hysteresis.sim.stage import AxisPlant
 
 
 @dataclass
@@ -69,7 +69,7 @@ def run_closed_loop(y_desired: np.ndarray, plant: AxisPlant, compensator: Feedfo
             record.results.append(result)
             if result.ok:
                 reason = compensator.offer_weights(
-                    result.weights, database.first_sample_index + database.x.shape[0] + weights_delay)
+                    result.weights, compensator.weights_take_effect(database.index, weights_delay))
                 if reason:
                     raise RuntimeError(f"identified weights were refused by the compensator: {reason}")
         if progress is not None:

@@ -26,12 +26,13 @@ import numpy as np
 from tqdm import tqdm
 
 from piezo_hysteresis import RecursiveIdentifier, nrmse
-from piezo_hysteresis.compensator import FeedforwardCompensator
-from piezo_hysteresis.parameters import MODEL, structure_from
-from piezo_hysteresis.stage import Stage
-from piezo_hysteresis.trajectory import PickAndPlace
+from piezo_hysteresis.runtime.compensator import FeedforwardCompensator
+from piezo_hysteresis.runtime.parameters import MODEL, structure_from
+from piezo_hysteresis.runtime.trajectory import PickAndPlace
+from piezo_hysteresis.sim.stage import Stage
 
 from .closed_loop import LoopRecord, run_closed_loop
+from .loop_processes import MODEL_FILE
 from .recording import RecordingError, drive_start, load_csv
 
 SETS = {"A": (-3.0, 0.0, 3.0), "B": (-3.0, -1.0, 0.0, 1.0, 3.0)}   # the paper's, in sensor volts
@@ -60,11 +61,7 @@ class Config:
     def identifier(self, structure) -> RecursiveIdentifier | None:
         if self.database_size is None:
             return None
-        return RecursiveIdentifier(structure, self.window_size, forgetting_factor=self.forgetting_factor,
-                                   weight_change_penalty=self.weight_change_penalty,
-                                   min_excitation=self.min_excitation, ridge=self.ridge,
-                                   validation_gate=self.validation_gate, gate_margin=self.gate_margin,
-                                   gate_history=self.gate_history)
+        return RecursiveIdentifier.from_params(structure, asdict(self))
 
 
 PAPER_CONFIGS = {
@@ -96,20 +93,23 @@ CONFIGS = {**PAPER_CONFIGS, **BEYOND_CONFIGS}
 @dataclass(frozen=True)
 class LoopSetup:
     """The compensator's settings and the model structure of one stage variant, read from
-    the parameter files the nodes read (compensator.yaml, plus config/unipolar.yaml).
+    the parameter files the nodes read (model.yaml, compensator.yaml, plus config/unipolar.yaml).
     """
 
     stage: str
     structure: object
-    nominal_gain: float
-    x_limits: tuple
-    slew_rate: float
-    slope_eps: float
-    rest_input: float
+    params: dict                     # the compensator node's parameters from those files
+
+    @property
+    def nominal_gain(self) -> float:
+        return float(self.params["nominal_gain"])
+
+    @property
+    def x_limits(self) -> tuple:
+        return float(self.params["x_min"]), float(self.params["x_max"])
 
     def compensator(self, database_size: int) -> FeedforwardCompensator:
-        return FeedforwardCompensator(self.structure, self.nominal_gain, self.x_limits, database_size,
-                                      self.slope_eps, self.slew_rate, self.rest_input)
+        return FeedforwardCompensator.from_params(self.structure, {**self.params, "database_size": database_size})
 
 
 def variant_files(stage: str) -> tuple:
@@ -121,11 +121,10 @@ def variant_files(stage: str) -> tuple:
 
 def loop_setup(stage: str = "bipolar") -> LoopSetup:
     from .params_files import read_parameters, with_defaults
-    v = read_parameters("compensator", (("piezo_compensator", "compensator.yaml"), *variant_files(stage)))
+    v = read_parameters("compensator", (MODEL_FILE, ("piezo_compensator", "compensator.yaml"), *variant_files(stage)))
     model = with_defaults(MODEL, v)
     structure = structure_from({**model, "sample_time": float(v.get("sample_time", SAMPLE_TIME))})
-    return LoopSetup(stage, structure, float(v["nominal_gain"]), (float(v["x_min"]), float(v["x_max"])),
-                     float(v["slew_rate"]), float(v["slope_eps"]), float(v.get("rest_input", 0.0)))
+    return LoopSetup(stage, structure, v)
 
 
 def default_structure():
@@ -264,7 +263,8 @@ def run_recording(csv: pathlib.Path, out: pathlib.Path, train_seconds: float | N
     Writes results.json, recording.png and weights.yaml (the identified model).
     """
     from piezo_hysteresis import nrmse
-    from piezo_hysteresis.weights_file import save_weights
+    from piezo_hysteresis.runtime.weights_file import save_weights
+
     from .fit import fit_mpi, fit_plain_play
     rec = load_csv(csv, min_samples=100)
     x, y = rec.x, rec.y

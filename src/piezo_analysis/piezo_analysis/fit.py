@@ -12,12 +12,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from piezo_hysteresis import MPIWeights, ModelStructure, OperatorState, RecursiveIdentifier, range_structure, simulate
+from piezo_hysteresis import ModelStructure, MPIWeights, OperatorState, RecursiveIdentifier, range_structure, simulate
+from piezo_hysteresis.identification.refine import refine_output_error
+from piezo_hysteresis.identification.regressor import DatabaseMatrices, centred_input, regressor
 from piezo_hysteresis.metrics import nrmse_centred
-from piezo_hysteresis.operators import play_batch
-from piezo_hysteresis.refine import refine_output_error
-from piezo_hysteresis.regressor import DatabaseMatrices, centred_input, regressor
-from piezo_hysteresis.thresholds import play_thresholds
+from piezo_hysteresis.model.operators import play_batch
+from piezo_hysteresis.model.thresholds import play_thresholds
 
 #: Samples per piece when a long recording is processed piecewise (memory ~ 30 MB per piece).
 PIECE = 50_000
@@ -169,7 +169,7 @@ def fit_mpi(x: np.ndarray, y: np.ndarray, lead_in: int, train_end: int, *, sampl
     operators start relaxed at x[0]; ``x[:lead_in]`` (e.g. an idle start) only advances
     their state. The training part is one database (Eq. 9 with N_t = 1), its matrices
     summed piece by piece; with ``refine`` the QP's weights are then refined on the
-    output error (:mod:`piezo_hysteresis.refine`), under the same constraints.
+    output error (:mod:`piezo_hysteresis.identification.refine`), under the same constraints.
 
     The identification runs on the drive and the output normalised to the training
     ranges (centre 0, half-span 1), and the weights are mapped back to the recording's

@@ -58,7 +58,14 @@ def handover_path(cfg: LoopConfig, axis: str) -> str:
     return f"{cfg.bag}.{axis}.handover"
 
 
+def stage_state_path(cfg: LoopConfig) -> str:
+    """The simulated stage's state record of this run ('{axis}' for each axis; beside the bag)."""
+    return f"{cfg.bag}.stage.{{axis}}.state"
+
+
 STAGES = ("bipolar", "unipolar")
+#: The model structure compensator and identifier share (read before each one's own file).
+MODEL_FILE = ("piezo_ros", "model.yaml")
 
 
 def loop_processes(cfg: LoopConfig) -> list[Process]:
@@ -84,7 +91,8 @@ def loop_processes(cfg: LoopConfig) -> list[Process]:
     recorder_ready = [f"/{a}/{t}:1" for a in cfg.axes for t in types]
     coupled = (("piezo_sim", "stage_coupled.yaml"),) if cfg.coupling else ()
     stage = Process("stage", "piezo_sim", "stage", (("piezo_sim", "stage.yaml"), *variant, *coupled),
-                    {"axes": list(cfg.axes), "seed": cfg.seed, "ready_when": stage_ready})
+                    {"axes": list(cfg.axes), "seed": cfg.seed, "ready_when": stage_ready,
+                     "state_file": stage_state_path(cfg)})
     # After the final measured chunks the last databases and their weights are still on their
     # way (the identifiers' solves): 2 s of quiet on the loop's topics ends the recording.
     recorder = Process("recorder", "piezo_analysis", "recorder", (("piezo_analysis", "recorder.yaml"),),
@@ -111,9 +119,9 @@ def loop_processes(cfg: LoopConfig) -> list[Process]:
                    "seed": cfg.seed, "start_when": start_when, "start_delay": 0.0}
         per_axis.append([
             Process(f"{a}/identifier", "piezo_identifier", "identifier",
-                    (("piezo_identifier", "identifier.yaml"), *variant), identifier, f"/{a}"),
+                    (MODEL_FILE, ("piezo_identifier", "identifier.yaml"), *variant), identifier, f"/{a}"),
             Process(f"{a}/compensator", "piezo_compensator", "compensator",
-                    (("piezo_compensator", "compensator.yaml"), *variant), compensator, f"/{a}"),
+                    (MODEL_FILE, ("piezo_compensator", "compensator.yaml"), *variant), compensator, f"/{a}"),
             Process(f"{a}/planner", "trajectory_planner", "planner",
                     (("trajectory_planner", "planner.yaml"), ("trajectory_planner", trajectory_file)), planner,
                     f"/{a}")])

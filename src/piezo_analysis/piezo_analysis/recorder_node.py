@@ -24,18 +24,19 @@ import time
 from collections import Counter
 
 import rclpy
+from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
-from diagnostic_msgs.msg import DiagnosticArray
-from rclpy.serialization import deserialize_message
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.serialization import deserialize_message
 from rclpy.signals import SignalHandlerOptions
 from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
 from rosbags.rosbag2 import StoragePlugin, Writer
 
-from piezo_hysteresis import ModelError, qos
-from piezo_hysteresis.node_support import OK, ReadyAnnouncer, publish_diagnostics, status
-from piezo_hysteresis.parameters import READY_WHEN, Spec, declare
+from piezo_hysteresis import ModelError
+from piezo_hysteresis.runtime.parameters import READY_WHEN, Spec
+from piezo_ros import qos
+from piezo_ros.node_support import OK, ReadyAnnouncer, declare, publish_diagnostics, status
 
 from .bagfile import typestore
 
@@ -45,7 +46,7 @@ DEFAULT_TOPICS = [
     "x/weights:piezo_msgs/msg/Weights", "/diagnostics:diagnostic_msgs/msg/DiagnosticArray",
 ]
 LATCHED_TYPES = {"piezo_msgs/msg/Weights"}
-#: Types the loop publishes transient_local (piezo_hysteresis.qos); others are recorded volatile.
+#: Types the loop publishes transient_local (piezo_ros.qos); others are recorded volatile.
 DURABLE_TYPES = {"piezo_msgs/msg/SampleChunk", "piezo_msgs/msg/Database", *LATCHED_TYPES}
 
 SPECS = (
@@ -151,7 +152,7 @@ class RecorderNode(Node):
 
         A transient_local reader does not match a volatile writer, so the durability must
         be the publisher's: by default transient_local for the loop's own stream types
-        (piezo_hysteresis.qos), volatile for everything else.
+        (piezo_ros.qos), volatile for everything else.
         """
         topic, _, rest = item.partition(":")
         msgtype, _, durability = rest.partition(":")

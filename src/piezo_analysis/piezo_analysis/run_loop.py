@@ -23,7 +23,7 @@ import time
 from dataclasses import dataclass
 
 from . import node_process
-from .loop_processes import LoopConfig, handover_path, loop_processes, ros_value
+from .loop_processes import LoopConfig, handover_path, loop_processes, ros_value, stage_state_path
 
 
 def _share(package: str) -> pathlib.Path:
@@ -61,10 +61,11 @@ def run(cfg: LoopConfig, log_dir: pathlib.Path, timeout: float | None = None, qu
         restart: Restart | None = None) -> int:
     """Run the loop; returns 0 when the recorder closed the bag after the final sample."""
     log_dir.mkdir(parents=True, exist_ok=True)
-    # A record left by a compensator killed in an earlier run into the same place is not this
-    # run's: the new compensator must start from the relaxed stage, not resume it.
+    # Records left by a compensator or stage killed in an earlier run into the same place are
+    # not this run's: the new nodes must start relaxed, not resume them.
     for axis in cfg.axes:
         pathlib.Path(handover_path(cfg, axis)).unlink(missing_ok=True)
+        pathlib.Path(stage_state_path(cfg).format(axis=axis)).unlink(missing_ok=True)
     env = dict(os.environ)
     env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     env["PYTHONUNBUFFERED"] = "1"

@@ -10,7 +10,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from piezo_hysteresis import nrmse
-from piezo_hysteresis.stage import AMPLIFIERS, AxisPlant
+from piezo_hysteresis.sim.stage import AMPLIFIERS, AxisPlant
 
 from .bagfile import LoopBag
 

@@ -2,11 +2,11 @@
 # SPDX-License-Identifier: Apache-2.0
 import numpy as np
 
-from piezo_hysteresis import RecursiveIdentifier, paper_structure
-from piezo_hysteresis.compensator import FeedforwardCompensator
-from piezo_hysteresis.stage import Stage
-from piezo_hysteresis.trajectory import PickAndPlace
 from piezo_analysis.closed_loop import run_closed_loop
+from piezo_hysteresis import RecursiveIdentifier, paper_structure
+from piezo_hysteresis.runtime.compensator import FeedforwardCompensator
+from piezo_hysteresis.runtime.trajectory import PickAndPlace
+from piezo_hysteresis.sim.stage import Stage
 
 STRUCTURE = paper_structure(max_abs_input=3.0, y_min=-3.3, y_max=3.3, sample_time=1e-3)
 

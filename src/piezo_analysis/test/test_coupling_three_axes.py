@@ -11,7 +11,7 @@ import pytest
 
 from piezo_analysis.diagnosis.blind import SAMPLE_TIME, drive
 from piezo_analysis.diagnosis.cli import diagnose
-from piezo_hysteresis.stage import DEFAULT_AXES, AxisPlant, noise_free_output
+from piezo_hysteresis.sim.stage import DEFAULT_AXES, AxisPlant, noise_free_output
 
 NOISE = 3e-3                 # sensor noise rms [V]
 RATIO = 2.0                  # the coupling's rms contribution over the noise

@@ -10,9 +10,9 @@ import yaml
 
 from piezo_analysis.diagnosis import localise, statistics
 from piezo_analysis.diagnosis.blind import make_case, write_case
-from piezo_analysis.diagnosis.cli import main
 from piezo_analysis.diagnosis.candidates import KEYS as EFFECT_KEYS
-from piezo_hysteresis.stage import AxisPlant
+from piezo_analysis.diagnosis.cli import main
+from piezo_hysteresis.sim.stage import AxisPlant
 
 
 def write_csv(path, t, x, y, header="t,x,y"):
@@ -128,7 +128,8 @@ def test_sim_params_yaml_switches_the_found_effect_on_in_the_stage(drift_report)
     the accepted effect on with its fitted value.
     """
     import dataclasses
-    from piezo_hysteresis.stage import DEFAULT_AXES
+
+    from piezo_hysteresis.sim.stage import DEFAULT_AXES
     out, report, _ = drift_report
     params = yaml.safe_load((out / "sim_params.yaml").read_text())["stage"]["ros__parameters"]
     fields = params["x"]
@@ -196,7 +197,7 @@ def test_a_perfect_simulation_is_told_nothing_is_missing(tmp_path, seed):
     """
     from piezo_analysis.diagnosis.blind import SAMPLE_TIME, drive
     from piezo_analysis.diagnosis.cli import diagnose
-    from piezo_hysteresis.stage import DEFAULT_AXES, noise_free_output
+    from piezo_hysteresis.sim.stage import DEFAULT_AXES, noise_free_output
 
     rng = np.random.default_rng(seed)
     n = 20_000

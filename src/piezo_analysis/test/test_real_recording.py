@@ -65,7 +65,7 @@ def test_experiment_recording_mode(recording, tmp_path):
     import json
 
     from piezo_analysis.experiment import main
-    from piezo_hysteresis.weights_file import load_weights
+    from piezo_hysteresis.runtime.weights_file import load_weights
     assert main(["recording", "--csv", str(RECORDING), "--out", str(tmp_path), "--unit", "um"]) == 0
     result = json.loads((tmp_path / "results.json").read_text())
     assert result["train"]["t_start"] == pytest.approx(3.2572, abs=1e-3)

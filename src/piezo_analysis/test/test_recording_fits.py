@@ -12,7 +12,7 @@ import pytest
 
 from piezo_analysis.experiment import main
 from piezo_analysis.generators import BoucWenActuator, decaying_sine, sine_with_holds
-from piezo_hysteresis.stage import UNIPOLAR_AXES, AxisPlant
+from piezo_hysteresis.sim.stage import UNIPOLAR_AXES, AxisPlant
 
 
 def write_csv(path, t, x, y):

@@ -2,7 +2,6 @@
 /**/compensator:
   ros__parameters:
     axis: "x"          # quoted: YAML reads a bare y as a boolean
-    sample_time: 0.001          # [s]
     frame_id: stage
     nominal_gain: 1.3333333333333333  # [V/V] before the first weights: 20 V sensor span / 15 V input span
     x_min: -7.5                 # [V] amplifier input range (x20 -> +-150 V)
@@ -22,15 +21,5 @@
     handover_max_age: 10.0      # [s] an older record is not resumed
     handover_wait: 3.0          # [s] first command after a restart waits this long for the stage's held_input report
     max_hold_simulated: 60000   # [samples] a gap in the commands is tracked as the amplifier holding, up to this
-    # Model structure: must equal the identifier's (weights carry it and are checked against it).
-    model:
-      n_play: 11
-      input_min: -3.0           # [V] operating range of the drive: play thresholds
-      input_max: 3.0            #     i/(n+1) * (input_max - input_min)/2 about its centre
-      n_superposition: 11
-      output_min: -3.3          # [output_unit] output range the superposition thresholds cover
-      output_max: 3.3
-      output_unit: V
-      offset: false             # identify an offset weight w_0 (the paper's model has none)
-      n_creep: 11
-      n_eigenvalues: 6
+    # The model structure (model.*) is in piezo_ros config/model.yaml, shared with the
+    # identifier: give that file first.

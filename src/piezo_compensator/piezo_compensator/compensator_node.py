@@ -9,23 +9,33 @@ chunks are paired with the commands sent for the same indices and cut into datab
 from __future__ import annotations
 
 import collections
-import dataclasses
 import sys
 import time
 
-import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.node import Node
 
-from piezo_hysteresis import ModelError, qos, warm_up
-from piezo_hysteresis.handover import Handover, HandoverWriter, read_handover
-from piezo_hysteresis.weights_file import load_weights
-from piezo_hysteresis.compensator import FeedforwardCompensator
-from piezo_hysteresis.messages import chunk_to_msg, chunk_values, database_to_msg, stamp_ns, weights_from_msg
-from piezo_hysteresis.node_support import (OK, WARN, ReadyAnnouncer, accept_live_parameters, axis_topics,
-                                          publish_diagnostics, run_node, status)
-from piezo_hysteresis.parameters import AXIS, FRAME_ID, MODEL, READY_WHEN, SAMPLE_TIME, Spec, declare, structure_from
+from piezo_hysteresis import ModelError, warm_up
+from piezo_hysteresis.runtime.command_history import FOREIGN, CommandHistory
+from piezo_hysteresis.runtime.compensator import FeedforwardCompensator
+from piezo_hysteresis.runtime.handover import Handover, HandoverWriter, read_handover, record_for_stage
+from piezo_hysteresis.runtime.parameters import AXIS, FRAME_ID, MODEL, READY_WHEN, SAMPLE_TIME, Spec, structure_from
+from piezo_hysteresis.runtime.weights_file import load_weights
+from piezo_hysteresis.runtime.weights_wait import WeightsWait
 from piezo_msgs.msg import Database, SampleChunk, Weights
+from piezo_ros import qos
+from piezo_ros.messages import chunk_to_msg, chunk_values, database_to_msg, stamp_ns, weights_from_msg
+from piezo_ros.node_support import (
+    OK,
+    WARN,
+    ReadyAnnouncer,
+    accept_live_parameters,
+    axis_topics,
+    declare,
+    publish_diagnostics,
+    run_node,
+    status,
+)
 
 SPECS = (
     AXIS, SAMPLE_TIME, FRAME_ID, READY_WHEN, *MODEL,
@@ -75,33 +85,19 @@ class CompensatorNode(Node):
         super().__init__("compensator", **node_options)
         warm_up()                       # compile the kernels before subscribing: the first data must not wait
         p = declare(self, SPECS)
-        if not p["x_min"] < p["x_max"]:
-            raise ModelError(f"x_min = {p['x_min']} must be below x_max = {p['x_max']}")
         self.axis, self.sample_time, self.frame_id = p["axis"], p["sample_time"], p["frame_id"]
         self.structure = structure_from(p)
-        self.core = FeedforwardCompensator(self.structure, p["nominal_gain"], (p["x_min"], p["x_max"]),
-                                           p["database_size"], p["slope_eps"], p["slew_rate"], p["rest_input"])
+        self.core = FeedforwardCompensator.from_params(self.structure, p)
         accept_live_parameters(self, SPECS, self._retune)
         self.weights_delay = p["weights_delay"]
-        self.weights_wait = p["weights_wait"]
-        self._held = collections.deque()          # desired chunks waiting for due weights (weights_wait)
-        self._held_since = 0.0
-        self._answered = -1                       # newest database whose weights message arrived
-        self._first_commanded = None              # first sample this node commanded
-        self._released_at = 0.0                   # monotonic time a hold for weights ended
+        self.wait = WeightsWait(p["weights_wait"], p["weights_delay"], p["database_size"])
+        self.history = CommandHistory(p["history_samples"], int(p["causality_tolerance"] * 1e9))
         self._measured_end = None                 # sample after the last measurement recorded
-        self.weights_waits = 0                    # chunks held for weights
-        self.weights_wait_timeouts = 0
         self.measurement_timeout = p["measurement_timeout"]
         self.last_measurement = None      # monotonic time of the last measured chunk
         self.sensor_silences = 0
-        self._history = np.zeros(p["history_samples"])
-        self._history_stamp_ns = np.zeros(p["history_samples"], dtype=np.int64)   # when each command was sent
-        self.causality_tolerance_ns = int(p["causality_tolerance"] * 1e9)
-        self.foreign_measurements = 0
         self.desired_gaps = 0
         self.repeated_chunks = 0
-        self.unpaired_measurements = 0
         self.rejected_measurements = 0
         self.databases_published = 0
         self.rejected_weights = 0
@@ -126,7 +122,7 @@ class CompensatorNode(Node):
         self.create_subscription(SampleChunk, topic("measured"), self.on_measured, qos.stream())
         self.create_subscription(Weights, topic("weights"), self.on_weights, qos.latched())
         self.create_timer(1.0, self.publish_diagnostics)
-        if self.weights_wait > 0:
+        if self.wait.wait_s > 0:
             self.create_timer(0.02, self._release_held)
         self.handover = None
         self._found: Handover | None = None       # a predecessor's record, until the stage says where it stopped
@@ -185,20 +181,10 @@ class CompensatorNode(Node):
     def on_held_input(self, msg: SampleChunk) -> None:
         if self._found is None or len(msg.values) != 1:
             return
-        stage_next = int(msg.first_sample_index) + 1
-        records = [r for r in (self._found, self._found.previous) if r is not None]
-        match = [r for r in records if r.next_sample_index == stage_next]
-        if match:
-            self._resume(match[0], "" if match[0] is self._found else
-                         f"; its last chunk ({stage_next}..{self._found.next_sample_index - 1}) never reached "
-                         "the stage")
-        elif stage_next < records[-1].next_sample_index:
-            return      # a report of an earlier stop (latched): wait for this one's
-        else:
-            self._resume(dataclasses.replace(self._found, last_command=float(msg.values[0])),
-                         f"; the stage reports it was commanded up to {stage_next - 1}, which no record "
-                         "matches: resuming from the newest record with the input the stage holds")
-        self._flush_pending()
+        choice = record_for_stage(self._found, int(msg.first_sample_index) + 1, float(msg.values[0]))
+        if choice is not None:          # None: a latched report of an earlier stop
+            self._resume(*choice)
+            self._flush_pending()
 
     def _resume(self, found: Handover, note: str) -> None:
         """Continue from ``found``: the stage holds its last command and has its operator state."""
@@ -224,7 +210,7 @@ class CompensatorNode(Node):
     # callbacks ----------------------------------------------------------------
     def on_desired(self, msg: SampleChunk) -> None:
         published_ns = stamp_ns(msg.header.stamp)
-        if published_ns and published_ns < self._born_ns - self.causality_tolerance_ns:
+        if published_ns and published_ns < self._born_ns - self.history.tolerance_ns:
             # Published before this node existed (history replayed to a restarted compensator):
             # the time of these samples has passed and the stage held its input through them.
             # Commanding them now would replay the outage as a burst.
@@ -239,48 +225,24 @@ class CompensatorNode(Node):
             # command waits until every subscriber the graph knows has matched.
             self._pending.append(msg)
             self._pending_samples += len(msg.values)
-            while self._pending_samples > self._history.shape[0]:
+            while self._pending_samples > self.history.size:
                 self.dropped_desired += 1
                 self._pending_samples -= len(self._pending.popleft().values)
             self._flush_pending()
             return
         self._submit(msg)
 
-    def _due_database(self, msg: SampleChunk) -> int | None:
-        """The database whose weights are due within this chunk and have not arrived (weights_wait)."""
-        if self.weights_wait <= 0 or self.weights_delay < 0 or self._first_commanded is None:
-            return None
-        first, last = int(msg.first_sample_index), int(msg.first_sample_index) + len(msg.values) - 1
-        n_k = self.core.database_size
-        # Database i's weights are due at (i + 1) N_k + weights_delay; only databases this
-        # node has commanded from their first sample on are its own.
-        i = (last - self.weights_delay) // n_k - 1
-        if i < 0 or i <= self._answered or i * n_k < self._first_commanded:
-            return None
-        return i if first <= (i + 1) * n_k + self.weights_delay <= last else None
-
     def _submit(self, msg: SampleChunk) -> None:
-        if self._held or self._due_database(msg) is not None:
-            if not self._held:
-                self._held_since = time.monotonic()
-                self.weights_waits += 1
-            self._held.append(msg)
-            return
-        self._answer(msg)
+        if not self.wait.hold(int(msg.first_sample_index), len(msg.values), msg, time.monotonic()):
+            self._answer(msg)
 
     def _release_held(self) -> None:
         """Command the held chunks once the weights they wait for are in (or the wait timed out)."""
-        while self._held:
-            due = self._due_database(self._held[0])
-            if due is not None:
-                if time.monotonic() - self._held_since < self.weights_wait:
-                    return
-                self.weights_wait_timeouts += 1
-                self._answered = max(self._answered, due)
-                self.get_logger().warning(f"weights of database {due} not in after {self.weights_wait:g} s: "
+        for msg, timed_out in self.wait.release(time.monotonic()):
+            if timed_out is not None:
+                self.get_logger().warning(f"weights of database {timed_out} not in after {self.wait.wait_s:g} s: "
                                           "commanding on with the weights in effect", throttle_duration_sec=5.0)
-            self._answer(self._held.popleft())
-            self._held_since = self._released_at = time.monotonic()
+            self._answer(msg)
 
     def _flush_pending(self) -> None:
         if self._started or not self._pending:
@@ -300,8 +262,7 @@ class CompensatorNode(Node):
 
     def _answer(self, msg: SampleChunk) -> None:
         first = int(msg.first_sample_index)
-        if self._first_commanded is None:
-            self._first_commanded = first
+        self.wait.commanded(first)
         if first < self.core.next_sample_index:
             self.repeated_chunks += 1   # history replayed to a late-matched reader: already done
             return
@@ -314,9 +275,7 @@ class CompensatorNode(Node):
             self.core.skip_to(first, self.max_hold)
         x = self.core.command(chunk_values(msg))
         now = self.get_clock().now()
-        ring = self._ring(first, x.shape[0])
-        self._history[ring] = x
-        self._history_stamp_ns[ring] = now.nanoseconds
+        self.history.store(first, x, now.nanoseconds)
         out = chunk_to_msg(SampleChunk(), self.axis, first, x, self.sample_time, msg.final)
         out.header.stamp = now.to_msg()
         out.header.frame_id = self.frame_id
@@ -328,43 +287,30 @@ class CompensatorNode(Node):
                                 core.weights_in_effect, core.weights_label)
         self.command_pub.publish(out)
 
-    def _ring(self, first: int, count: int) -> np.ndarray:
-        """Positions of samples first..first+count-1 in the command history (any uint64 index)."""
-        size = self._history.shape[0]
-        return (first % size + np.arange(count)) % size
-
     def on_measured(self, msg: SampleChunk) -> None:
         now = time.monotonic()
         # A pause this node made itself (holding commands for due weights) is not a sensor silence.
-        quiet_since = None if self.last_measurement is None else max(self.last_measurement, self._released_at)
+        quiet_since = None if self.last_measurement is None else max(self.last_measurement, self.wait.released_at)
         if quiet_since is not None and now - quiet_since > self.measurement_timeout:
             dropped = self.core.discard_partial_database()
             if dropped and self._measured_end is not None:
                 # Its weights will never come: nothing waits for them.
-                self._answered = max(self._answered, (self._measured_end - 1) // self.core.database_size)
+                self.wait.answer((self._measured_end - 1) // self.core.database_size)
             self.sensor_silences += 1
             self.get_logger().warning(f"no measurement for {now - self.last_measurement:.2f} s: the partial "
                                       f"database ({dropped} samples) is discarded", throttle_duration_sec=5.0)
         self.last_measurement = now
         first = int(msg.first_sample_index)
         y = chunk_values(msg)
-        newest = self.core.next_sample_index
-        if first + y.shape[0] > newest or first < newest - self._history.shape[0]:
-            self.unpaired_measurements += 1
-            self.get_logger().warning(f"measurement {first}..{first + y.shape[0] - 1} has no command on record",
-                                      throttle_duration_sec=5.0)
-            return
-        ring = self._ring(first, y.shape[0])
-        measured_ns = stamp_ns(msg.header.stamp)
-        if measured_ns and np.max(self._history_stamp_ns[ring]) - measured_ns > self.causality_tolerance_ns:
+        x, refused = self.history.pair(first, y.shape[0], self.core.next_sample_index, stamp_ns(msg.header.stamp))
+        if refused == FOREIGN:
             # Measured before this node's command for these samples was sent: the response to a
-            # predecessor's command (replayed history after a restart). A zero stamp is unset.
-            self.foreign_measurements += 1
+            # predecessor's command (replayed history after a restart).
             self.core.discard_partial_database()
-            self.get_logger().info(f"measurement {first}..{first + y.shape[0] - 1} predates this node's command "
-                                   "for it: not used", throttle_duration_sec=5.0)
+        if refused:
+            self.get_logger().info(f"measurement {first}..{first + y.shape[0] - 1}: {refused}, not used",
+                                   throttle_duration_sec=5.0)
             return
-        x = self._history[ring]
         try:
             databases = self.core.record(first, x, y)
             self._measured_end = first + y.shape[0]
@@ -384,7 +330,7 @@ class CompensatorNode(Node):
             self._on_weights(msg)
         finally:
             # Any answer for a database (taken, held back by the gate, rejected) releases what waits for it.
-            self._answered = max(self._answered, int(msg.database_index))
+            self.wait.answer(int(msg.database_index))
             self._release_held()
 
     def _on_weights(self, msg: Weights) -> None:
@@ -401,12 +347,7 @@ class CompensatorNode(Node):
             self.get_logger().info(f"weights of database {msg.database_index} ignored: those of database "
                                    f"{self.weights_database} are newer", throttle_duration_sec=5.0)
             return
-        apply_at = None
-        if self.weights_delay >= 0 and self.core.next_sample_index > 0:
-            # Weights that arrive before the first command (a compensator started or restarted
-            # after the identifier published) are used from the first sample on.
-            end = self.core.database_end(msg.database_index)
-            apply_at = None if end is None else end + self.weights_delay
+        apply_at = self.core.weights_take_effect(msg.database_index, self.weights_delay)
         try:
             weights = weights_from_msg(msg)
             late_before = self.core.late_weights
@@ -432,7 +373,7 @@ class CompensatorNode(Node):
             problems.append(f"{self.rejected_weights} weight sets rejected")
         if self.core.held_samples:
             problems.append(f"{self.core.held_samples} non-finite y_d held")
-        if self.desired_gaps or self.unpaired_measurements:
+        if self.desired_gaps or self.history.unpaired:
             problems.append("sample gaps")
         if self.dropped_desired:
             problems.append(f"{self.dropped_desired} desired chunks dropped waiting for the stage")
@@ -445,16 +386,16 @@ class CompensatorNode(Node):
             "stale_weights": self.stale_weights, "gated_weights": self.gated_weights,
             "late_weights": self.core.late_weights, "last_rejection": self.last_rejection,
             "clipped_samples": self.core.clipped_samples, "held_samples": self.core.held_samples,
-            "desired_gaps": self.desired_gaps, "unpaired_measurements": self.unpaired_measurements,
+            "desired_gaps": self.desired_gaps, "unpaired_measurements": self.history.unpaired,
             "repeated_chunks": self.repeated_chunks, "databases_published": self.databases_published,
             "sensor_silences": self.sensor_silences,
             "unaligned_samples": self.core.unaligned_samples,   # measured, but before a database boundary
-            "foreign_measurements": self.foreign_measurements,
+            "foreign_measurements": self.history.foreign,
             "resumed_at": self.resumed_at,     # sample the handover continued from; -1 = none
             "waiting_for_stage": not self._started and bool(self._pending),
             "dropped_desired": self.dropped_desired,
             "stale_desired": self.stale_desired,       # published before this node started: skipped
-            "weights_waits": self.weights_waits, "weights_wait_timeouts": self.weights_wait_timeouts,
+            "weights_waits": self.wait.waits, "weights_wait_timeouts": self.wait.timeouts,
         }
         publish_diagnostics(self, self.diagnostics_pub, [status(
             f"piezo_compensator: axis {self.axis}", self.frame_id, WARN if problems else OK, message, values)])

@@ -6,7 +6,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from piezo_hysteresis.testing import Capture, isolate_ros, ros_context
+from piezo_ros.testing import Capture, isolate_ros, ros_context
 
 isolate_ros(65)
 
@@ -14,10 +14,10 @@ from rclpy.parameter import Parameter  # noqa: E402
 
 from piezo_compensator.compensator_node import CompensatorNode  # noqa: E402
 from piezo_hysteresis import MPIWeights  # noqa: E402
-from piezo_hysteresis.identifier import IdentificationResult  # noqa: E402
-from piezo_hysteresis.messages import result_to_weights_msg  # noqa: E402
-from piezo_hysteresis.parameters import MODEL, structure_from  # noqa: E402
+from piezo_hysteresis.identification.identifier import IdentificationResult  # noqa: E402
+from piezo_hysteresis.runtime.parameters import MODEL, structure_from  # noqa: E402
 from piezo_msgs.msg import SampleChunk, Weights  # noqa: E402
+from piezo_ros.messages import result_to_weights_msg  # noqa: E402
 
 FUZZ = settings(max_examples=1000, deadline=None, suppress_health_check=list(HealthCheck))
 anything = st.floats(allow_nan=True, allow_infinity=True, width=64)

@@ -4,19 +4,18 @@
 import numpy as np
 import pytest
 
-from piezo_hysteresis.testing import Capture, isolate_ros, ros_context
+from piezo_ros.testing import Capture, isolate_ros, ros_context
 
 isolate_ros(61)
 
 from rclpy.parameter import Parameter  # noqa: E402
 
 from piezo_compensator.compensator_node import CompensatorNode  # noqa: E402
-from piezo_hysteresis import MPIWeights, ModelError  # noqa: E402
-from piezo_hysteresis.identifier import IdentificationResult  # noqa: E402
-from piezo_hysteresis.messages import chunk_to_msg, result_to_weights_msg  # noqa: E402
-from piezo_hysteresis.parameters import MODEL, structure_from  # noqa: E402
+from piezo_hysteresis import ModelError, MPIWeights  # noqa: E402
+from piezo_hysteresis.identification.identifier import IdentificationResult  # noqa: E402
+from piezo_hysteresis.runtime.parameters import MODEL, structure_from  # noqa: E402
 from piezo_msgs.msg import SampleChunk, Weights  # noqa: E402
-
+from piezo_ros.messages import chunk_to_msg, result_to_weights_msg  # noqa: E402
 
 ros = pytest.fixture(scope="module", autouse=True)(ros_context)
 
@@ -73,7 +72,7 @@ def test_measurements_become_databases_of_n_k_samples(node):
 
 def test_measurement_without_command_is_not_used(node):
     node.on_measured(chunk(0, np.zeros(10)))
-    assert node.unpaired_measurements == 1 and not node.database_pub
+    assert node.history.unpaired == 1 and not node.database_pub
 
 
 def test_valid_weights_are_swapped_in_at_their_sample(node):
@@ -170,7 +169,8 @@ def test_restarted_compensator_gets_the_current_weights_at_once():
     import time as _time
 
     import rclpy
-    from piezo_hysteresis import qos
+
+    from piezo_ros import qos
     publisher_node = rclpy.create_node("weights_source")
     pub = publisher_node.create_publisher(Weights, "x/weights", qos.latched())
     pub.publish(weights_msg(MPIWeights.nominal(default_structure(), 1.0), index=5))
@@ -210,7 +210,7 @@ def test_a_measurement_stamped_before_the_command_sent_for_it_is_not_used(node):
     replayed = chunk(0, np.full(100, 0.49))
     replayed.header.stamp.sec = 1                                 # long before our command
     node.on_measured(replayed)
-    assert node.foreign_measurements == 1 and not node.database_pub
+    assert node.history.foreign == 1 and not node.database_pub
     fresh = chunk(100, np.full(100, 0.49))
     fresh.header.stamp = node.get_clock().now().to_msg()
     node.on_measured(fresh)
@@ -329,7 +329,7 @@ def file_node(path):
 
 
 def test_initial_weights_compensate_from_the_first_sample(tmp_path):
-    from piezo_hysteresis.weights_file import save_weights
+    from piezo_hysteresis.runtime.weights_file import save_weights
     w = MPIWeights.nominal(default_structure(), 1.25)
     n = file_node(save_weights(tmp_path / "w.yaml", w, {"source": "test"}))
     n.command_pub = Capture()
@@ -343,7 +343,7 @@ def test_initial_weights_compensate_from_the_first_sample(tmp_path):
 
 def test_a_weights_file_of_another_structure_or_a_bad_file_is_a_parameter_error(tmp_path):
     from piezo_hysteresis import range_structure
-    from piezo_hysteresis.weights_file import save_weights
+    from piezo_hysteresis.runtime.weights_file import save_weights
     other = MPIWeights.nominal(range_structure((0.0, 6.0), (0.0, 10.0), 1e-3, output_unit="um", offset=True), 2.0)
     with pytest.raises(ModelError, match="initial_weights .*structure does not match"):
         file_node(save_weights(tmp_path / "other.yaml", other))
@@ -371,10 +371,10 @@ def test_weights_wait_holds_the_sample_where_weights_are_due_until_they_arrive()
         for first in range(0, 260, 10):
             n.on_desired(chunk(first, np.full(10, 0.5)))
         # Database 0 (samples 0..99) has its weights due at 100 + weights_delay 100 = 200.
-        assert n.command_pub[-1].first_sample_index == 190 and len(n._held) == 6
+        assert n.command_pub[-1].first_sample_index == 190 and len(n.wait.held) == 6
         n.on_weights(weights_msg(MPIWeights.nominal(default_structure(), 1.0), index=0))
         assert [m.first_sample_index for m in n.command_pub][-6:] == list(range(200, 260, 10))
-        assert not n._held and n.weights_waits == 1 and n.weights_wait_timeouts == 0
+        assert not n.wait.held and n.wait.waits == 1 and n.wait.timeouts == 0
         assert n.core.weights_swaps == 1
     finally:
         n.destroy_node()
@@ -390,9 +390,9 @@ def test_weights_wait_gives_up_after_its_timeout(monkeypatch):
     try:
         for first in range(0, 220, 10):
             n.on_desired(chunk(first, np.full(10, 0.5)))
-        assert len(n._held) == 2
+        assert len(n.wait.held) == 2
         clock[0] += 1.5                             # no weights came (the identifier is down)
         n._release_held()
-        assert not n._held and n.weights_wait_timeouts == 1 and n.command_pub[-1].first_sample_index == 210
+        assert not n.wait.held and n.wait.timeouts == 1 and n.command_pub[-1].first_sample_index == 210
     finally:
         n.destroy_node()

@@ -15,17 +15,22 @@ import os
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 
-from ._checks import ModelError  # noqa: E402
-from ._kernels import warm_up  # noqa: E402
-from .forward import ForwardModel, simulate  # noqa: E402
-from .identifier import IdentificationResult, RecursiveIdentifier  # noqa: E402
-from .inverse import InverseModel, invert  # noqa: E402
-from .metrics import nrmse  # noqa: E402
-from .state import OperatorState  # noqa: E402
-from .structure import ModelStructure  # noqa: E402
-from .thresholds import (creep_eigenvalues, paper_structure, play_thresholds, range_structure,  # noqa: E402
-                         superposition_thresholds)
-from .weights import MPIWeights  # noqa: E402
+from piezo_hysteresis._checks import ModelError  # noqa: E402
+from piezo_hysteresis._kernels import warm_up  # noqa: E402
+from piezo_hysteresis.identification.identifier import IdentificationResult, RecursiveIdentifier  # noqa: E402
+from piezo_hysteresis.metrics import nrmse  # noqa: E402
+from piezo_hysteresis.model.forward import ForwardModel, simulate  # noqa: E402
+from piezo_hysteresis.model.inverse import InverseModel, invert  # noqa: E402
+from piezo_hysteresis.model.state import OperatorState  # noqa: E402
+from piezo_hysteresis.model.structure import ModelStructure  # noqa: E402
+from piezo_hysteresis.model.thresholds import (  # noqa: E402
+                         creep_eigenvalues,
+                         paper_structure,
+                         play_thresholds,
+                         range_structure,
+                         superposition_thresholds,
+)
+from piezo_hysteresis.model.weights import MPIWeights  # noqa: E402
 
 __all__ = [
     "ForwardModel", "IdentificationResult", "InverseModel", "MPIWeights", "ModelError", "ModelStructure",

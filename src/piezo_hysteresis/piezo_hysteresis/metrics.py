@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._checks import ModelError, finite_vector
+from piezo_hysteresis._checks import ModelError, finite_vector
 
 
 def nrmse(desired: np.ndarray, actual: np.ndarray) -> float:

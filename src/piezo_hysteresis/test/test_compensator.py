@@ -2,11 +2,10 @@
 # SPDX-License-Identifier: Apache-2.0
 import numpy as np
 import pytest
-
-from piezo_hysteresis import MPIWeights, ModelError
-from piezo_hysteresis.compensator import FeedforwardCompensator
-
 from conftest import STRUCTURE, random_weights
+
+from piezo_hysteresis import ModelError, MPIWeights
+from piezo_hysteresis.runtime.compensator import FeedforwardCompensator
 
 
 def make(n_k=100, limits=(-5.0, 5.0)):
@@ -96,10 +95,9 @@ def test_bad_construction_and_records():
         make().record(0, np.array([np.nan]), np.array([0.0]))
 
 
+from conftest import seeds, signals  # noqa: E402
 from hypothesis import given, settings  # noqa: E402
 from hypothesis import strategies as st  # noqa: E402
-
-from conftest import seeds, signals  # noqa: E402
 
 
 @settings(max_examples=200, deadline=None)
@@ -126,7 +124,7 @@ def test_databases_carry_the_operator_state_before_their_first_sample(rng):
     """The state the identifier needs to start a database after a gap: the regressor's over
     every command from the start.
     """
-    from piezo_hysteresis.regressor import regressor
+    from piezo_hysteresis.identification.regressor import regressor
     comp = make(n_k=100)
     comp.offer_weights(random_weights(rng))
     y_d = np.sin(np.linspace(0, 12, 450)) * 3

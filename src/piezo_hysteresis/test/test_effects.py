@@ -6,9 +6,10 @@ import dataclasses
 import numpy as np
 import pytest
 
-from piezo_hysteresis import ModelError, effects
-from piezo_hysteresis.stage import DEFAULT_AXES, AxisPlant, noise_free_output
-from piezo_hysteresis.trajectory import PickAndPlace
+from piezo_hysteresis import ModelError
+from piezo_hysteresis.runtime.trajectory import PickAndPlace
+from piezo_hysteresis.sim import effects
+from piezo_hysteresis.sim.stage import DEFAULT_AXES, AxisPlant, noise_free_output
 
 TS = 1e-3
 
@@ -76,7 +77,7 @@ def test_long_creep_keeps_the_static_gain_and_creeps_its_share():
 
 
 def test_rate_dependent_play_is_rate_independent_at_zero_gain_and_wider_when_fast():
-    from piezo_hysteresis.operators import play_batch
+    from piezo_hysteresis.model.operators import play_batch
     r = np.array([0.0, 0.5, 1.0])
     x = drive(2000)
     np.testing.assert_array_equal(effects.RateDependentPlay(r, 0.0, TS)(x), play_batch(x, r))

@@ -5,14 +5,13 @@ predecessor would have, and the record survives a kill in the middle of a write.
 """
 import numpy as np
 import pytest
+from conftest import STRUCTURE, random_weights, segments_signal
 
 from piezo_hysteresis import ModelError, paper_structure
-from piezo_hysteresis.handover import HandoverWriter, read_handover
-from piezo_hysteresis.compensator import FeedforwardCompensator
-from piezo_hysteresis.inverse import InverseModel
-from piezo_hysteresis.operators import creep_step
-
-from conftest import STRUCTURE, random_weights, segments_signal
+from piezo_hysteresis.model.inverse import InverseModel
+from piezo_hysteresis.model.operators import creep_step
+from piezo_hysteresis.runtime.compensator import FeedforwardCompensator
+from piezo_hysteresis.runtime.handover import HandoverWriter, read_handover
 
 LIMITS = (-5.0, 5.0)
 Y_D = segments_signal([(3.0, 200, 50), (-2.5, 300, 80), (1.0, 150, 300), (2.0, 100, 40)])

@@ -2,14 +2,13 @@
 # SPDX-License-Identifier: Apache-2.0
 import numpy as np
 import pytest
+from conftest import random_weights, segments_signal
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from piezo_hysteresis import ModelError, RecursiveIdentifier, invert, nrmse, paper_structure, simulate
-from piezo_hysteresis.constraints import kuhnen_constraints
-from piezo_hysteresis.weights import superposition_partial_sums
-
-from conftest import random_weights, segments_signal
+from piezo_hysteresis.identification.constraints import kuhnen_constraints
+from piezo_hysteresis.model.weights import superposition_partial_sums
 
 # Thresholds matched to the excursion of the data, so every weight is identifiable.
 STRUCTURE = paper_structure(max_abs_input=2.0, y_min=-2.0, y_max=2.0, sample_time=1e-3,
@@ -126,7 +125,7 @@ def test_identifier_rejects_bad_settings():
 
 def test_database_matrices_do_not_depend_on_memory_alignment(plant_data):
     """Same data at another address, same A_i to the bit (OpenBLAS' gram matrix alone is not)."""
-    from piezo_hysteresis.regressor import DatabaseMatrices, regressor
+    from piezo_hysteresis.identification.regressor import DatabaseMatrices, regressor
     _, x, y = plant_data
     phi, _ = regressor(STRUCTURE, x[:1000], y[:1000])
     reference = DatabaseMatrices.from_regressor(phi, x[:1000]).A
@@ -180,7 +179,7 @@ def test_bad_options_raise(option, value):
 
 def test_a_database_after_a_gap_starts_from_the_state_it_carries(plant_data):
     """With the compensator's state at the database start, a gap costs the identifier nothing."""
-    from piezo_hysteresis.regressor import regressor
+    from piezo_hysteresis.identification.regressor import regressor
     _, x, y = plant_data
     seen_all, _ = identify(x, y, 4, window=1)
     _, state_at_3000 = regressor(STRUCTURE, x[:3000], y[:3000])

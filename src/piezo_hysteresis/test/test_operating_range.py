@@ -3,15 +3,23 @@
 """The model on any operating range: unipolar drives, outputs with offsets and in any unit."""
 import numpy as np
 import pytest
+from conftest import random_weights, segments_signal
 from hypothesis import given
 from hypothesis import strategies as st
 
-from piezo_hysteresis import (InverseModel, ModelError, MPIWeights, OperatorState, RecursiveIdentifier, invert,
-                              paper_structure, range_structure, simulate)
-from piezo_hysteresis.constraints import kuhnen_constraints
-from piezo_hysteresis.structure import ModelStructure
-
-from conftest import random_weights, segments_signal
+from piezo_hysteresis import (
+    InverseModel,
+    ModelError,
+    MPIWeights,
+    OperatorState,
+    RecursiveIdentifier,
+    invert,
+    paper_structure,
+    range_structure,
+    simulate,
+)
+from piezo_hysteresis.identification.constraints import kuhnen_constraints
+from piezo_hysteresis.model.structure import ModelStructure
 
 
 def ranged(x_lo, x_span, y_lo, y_span, offset=True, n_play=6, n_sup=7, n_creep=4, m=4, unit="um"):
@@ -59,7 +67,7 @@ def test_a_unipolar_range_uses_every_play_operator():
     x = np.concatenate([np.linspace(0, 6, 500), np.linspace(6, 0, 500), np.linspace(0, 6, 500)])
     w = MPIWeights.nominal(s, 1.0)
     state = OperatorState.relaxed(s, 0.0)
-    from piezo_hysteresis.operators import play_batch
+    from piezo_hysteresis.model.operators import play_batch
     plays = play_batch(x - s.input_centre, s.play_thresholds, state.play)
     assert np.all(np.ptp(plays[500:], axis=0) > 0.5)     # every operator travels on the way back
     assert w.structure is s

@@ -7,8 +7,16 @@ from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
 from piezo_hysteresis import ModelError
-from piezo_hysteresis.operators import (creep_batch, creep_gains, creep_step, dead_zone, play_and_creep_batch,
-                                        play_batch, play_step, superposition_operators)
+from piezo_hysteresis.model.operators import (
+    creep_batch,
+    creep_gains,
+    creep_step,
+    dead_zone,
+    play_and_creep_batch,
+    play_batch,
+    play_step,
+    superposition_operators,
+)
 
 finite = st.floats(-10, 10, allow_nan=False, allow_infinity=False)
 thresholds = arrays(np.float64, st.integers(1, 6), elements=st.floats(0, 3)).map(np.sort)

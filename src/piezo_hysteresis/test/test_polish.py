@@ -9,12 +9,12 @@ import numpy as np
 import pytest
 
 from piezo_hysteresis import MPIWeights, RecursiveIdentifier, paper_structure
-from piezo_hysteresis.constraints import kuhnen_constraints
-from piezo_hysteresis.polish import householder_qr, matvec, min_norm_solve, polish
-from piezo_hysteresis.qp import WarmStartedQP
-from piezo_hysteresis.regressor import DatabaseMatrices, centred_input, regressor
-from piezo_hysteresis.stage import Stage
-from piezo_hysteresis.trajectory import PickAndPlace
+from piezo_hysteresis.identification.constraints import kuhnen_constraints
+from piezo_hysteresis.identification.polish import householder_qr, matvec, min_norm_solve, polish
+from piezo_hysteresis.identification.qp import WarmStartedQP
+from piezo_hysteresis.identification.regressor import DatabaseMatrices, centred_input, regressor
+from piezo_hysteresis.runtime.trajectory import PickAndPlace
+from piezo_hysteresis.sim.stage import Stage
 
 STRUCTURE = paper_structure(3.0, -3.3, 3.3, 1e-3)
 

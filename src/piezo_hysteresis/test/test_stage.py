@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from piezo_hysteresis import ModelError
-from piezo_hysteresis.stage import AXES, DEFAULT_AXES, AxisParameters, AxisPlant, Stage
+from piezo_hysteresis.sim.stage import AXES, DEFAULT_AXES, AxisParameters, AxisPlant, Stage
 
 
 def loop_width_ratio(plant, amplitude, cycles=3, freq=1.0):

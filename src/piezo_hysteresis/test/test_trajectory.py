@@ -6,7 +6,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from piezo_hysteresis import ModelError
-from piezo_hysteresis.trajectory import PickAndPlace, TrajectoryStream
+from piezo_hysteresis.runtime.trajectory import PickAndPlace, TrajectoryStream
 
 SET_B = PickAndPlace((-3.0, -1.0, 0.0, 1.0, 3.0), seed=4)
 

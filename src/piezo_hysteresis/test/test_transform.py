@@ -1,13 +1,16 @@
 # Copyright 2026 The piezo_mpi authors
 # SPDX-License-Identifier: Apache-2.0
 import numpy as np
+from conftest import STRUCTURE, random_weights, seeds
 from hypothesis import given
 
-from piezo_hysteresis.operators import play_batch, superposition_operators
-from piezo_hysteresis.transform import (invert_play_parameters, invert_play_states, invert_superposition_parameters,
-                                        play_state_matrix)
-
-from conftest import STRUCTURE, random_weights, seeds
+from piezo_hysteresis.model.operators import play_batch, superposition_operators
+from piezo_hysteresis.model.transform import (
+    invert_play_parameters,
+    invert_play_states,
+    invert_superposition_parameters,
+    play_state_matrix,
+)
 
 
 @given(seed=seeds)

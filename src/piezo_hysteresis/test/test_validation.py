@@ -3,11 +3,10 @@
 """Bad input raises a clear ModelError at the boundary."""
 import numpy as np
 import pytest
-
-from piezo_hysteresis import MPIWeights, ModelError, ModelStructure, nrmse, paper_structure, simulate
-from piezo_hysteresis.thresholds import creep_eigenvalues, superposition_thresholds
-
 from conftest import STRUCTURE, random_weights
+
+from piezo_hysteresis import ModelError, ModelStructure, MPIWeights, nrmse, paper_structure, simulate
+from piezo_hysteresis.model.thresholds import creep_eigenvalues, superposition_thresholds
 
 GOOD = dict(play_thresholds=[0.0, 1.0, 2.0], superposition_thresholds=[-1.0, 0.0, 1.0],
             creep_thresholds=[0.0, 1.0], creep_eigenvalues=[1000.0, 100.0], sample_time=1e-3)

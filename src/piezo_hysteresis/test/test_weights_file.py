@@ -4,11 +4,10 @@
 import numpy as np
 import pytest
 import yaml
+from conftest import random_weights
 
 from piezo_hysteresis import MPIWeights, range_structure
-from piezo_hysteresis.weights_file import WeightsFileError, load_weights, save_weights
-
-from conftest import random_weights
+from piezo_hysteresis.runtime.weights_file import WeightsFileError, load_weights, save_weights
 
 
 @pytest.fixture

@@ -2,7 +2,6 @@
 /**/identifier:
   ros__parameters:
     axis: "x"          # quoted: YAML reads a bare y as a boolean
-    sample_time: 0.001          # [s]
     frame_id: stage
     # Default: exponential forgetting (lambda = 0.85 over up to 50 databases), which beat the
     # paper's hard window of N_t = 7 on both trajectory sets (docs/results.md, "Beyond the paper").
@@ -21,14 +20,5 @@
     gate_history: 20
     eps_abs: 1.0e-10            # ProxQP absolute tolerance
     max_iter: 10000
-    model:
-      n_play: 11
-      input_min: -3.0
-      input_max: 3.0
-      n_superposition: 11
-      output_min: -3.3
-      output_max: 3.3
-      output_unit: V
-      offset: false
-      n_creep: 11
-      n_eigenvalues: 6
+    # The model structure (model.*) is in piezo_ros config/model.yaml, shared with the
+    # compensator: give that file first.

@@ -16,14 +16,24 @@ import sys
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.node import Node
 
-from piezo_hysteresis import ModelError, RecursiveIdentifier, qos, warm_up
-from piezo_hysteresis.messages import database_from_msg, result_to_weights_msg
-from piezo_hysteresis.qp import GATED
-from piezo_hysteresis.node_support import (OK, WARN, ReadyAnnouncer, accept_live_parameters, axis_topics,
-                                          publish_diagnostics, run_node, status)
-from piezo_hysteresis.parameters import AXIS, FRAME_ID, MODEL, READY_WHEN, SAMPLE_TIME, Spec, declare, structure_from
-from piezo_hysteresis.weights_file import save_weights
+from piezo_hysteresis import ModelError, RecursiveIdentifier, warm_up
+from piezo_hysteresis.identification.qp import GATED
+from piezo_hysteresis.runtime.parameters import AXIS, FRAME_ID, MODEL, READY_WHEN, SAMPLE_TIME, Spec, structure_from
+from piezo_hysteresis.runtime.weights_file import save_weights
 from piezo_msgs.msg import Database, Weights
+from piezo_ros import qos
+from piezo_ros.messages import database_from_msg, result_to_weights_msg
+from piezo_ros.node_support import (
+    OK,
+    WARN,
+    ReadyAnnouncer,
+    accept_live_parameters,
+    axis_topics,
+    declare,
+    publish_diagnostics,
+    run_node,
+    status,
+)
 
 SPECS = (
     AXIS, SAMPLE_TIME, FRAME_ID, READY_WHEN, *MODEL,
@@ -56,12 +66,7 @@ class IdentifierNode(Node):
         p = declare(self, SPECS)
         self.axis, self.frame_id = p["axis"], p["frame_id"]
         self.structure = structure_from(p)
-        self.core = RecursiveIdentifier(self.structure, p["window_size"], slope_eps=p["slope_eps"],
-                                        ridge=p["ridge"], forgetting_factor=p["forgetting_factor"],
-                                        weight_change_penalty=p["weight_change_penalty"],
-                                        min_excitation=p["min_excitation"], validation_gate=p["validation_gate"],
-                                        gate_margin=p["gate_margin"], gate_history=p["gate_history"],
-                                        eps_abs=p["eps_abs"], max_iter=p["max_iter"])
+        self.core = RecursiveIdentifier.from_params(self.structure, p)
         accept_live_parameters(self, SPECS, self._retune)
         self.weights_file, self.save_every = p["weights_file"], p["save_every"]
         if self.weights_file:

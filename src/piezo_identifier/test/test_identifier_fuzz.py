@@ -6,15 +6,15 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from piezo_hysteresis.testing import Capture, isolate_ros, ros_context
+from piezo_ros.testing import Capture, isolate_ros, ros_context
 
 isolate_ros(66)
 
 from rclpy.parameter import Parameter  # noqa: E402
 
-from piezo_hysteresis.messages import weights_from_msg  # noqa: E402
 from piezo_identifier.identifier_node import IdentifierNode  # noqa: E402
 from piezo_msgs.msg import Database  # noqa: E402
+from piezo_ros.messages import weights_from_msg  # noqa: E402
 
 ros = pytest.fixture(scope="module", autouse=True)(ros_context)
 

@@ -4,20 +4,19 @@
 import numpy as np
 import pytest
 
-from piezo_hysteresis.testing import Capture, isolate_ros, ros_context
+from piezo_ros.testing import Capture, isolate_ros, ros_context
 
 isolate_ros(62)
 
 from rclpy.parameter import Parameter  # noqa: E402
 
 from piezo_hysteresis import invert, simulate  # noqa: E402
-from piezo_hysteresis.compensator import Database  # noqa: E402
-from piezo_hysteresis.messages import database_to_msg, weights_from_msg  # noqa: E402
-from piezo_hysteresis.stage import Stage  # noqa: E402
-from piezo_hysteresis.trajectory import PickAndPlace  # noqa: E402
+from piezo_hysteresis.runtime.compensator import Database  # noqa: E402
+from piezo_hysteresis.runtime.trajectory import PickAndPlace  # noqa: E402
+from piezo_hysteresis.sim.stage import Stage  # noqa: E402
 from piezo_identifier.identifier_node import IdentifierNode  # noqa: E402
 from piezo_msgs.msg import Database as DatabaseMsg  # noqa: E402
-
+from piezo_ros.messages import database_to_msg, weights_from_msg  # noqa: E402
 
 ros = pytest.fixture(scope="module", autouse=True)(ros_context)
 
@@ -80,7 +79,7 @@ def test_bad_database_publishes_nothing_and_says_why(node, stage_data, corrupt, 
 
 
 def test_latest_weights_are_written_every_m_databases_and_on_shutdown(stage_data, tmp_path):
-    from piezo_hysteresis.weights_file import load_weights
+    from piezo_hysteresis.runtime.weights_file import load_weights
     x, y = stage_data
     path = tmp_path / "sub" / "weights.yaml"
     n = IdentifierNode(parameter_overrides=[Parameter("window_size", value=3), Parameter("save_every", value=2),

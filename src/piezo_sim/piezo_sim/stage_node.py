@@ -10,8 +10,10 @@ indices is simulated as the amplifier holding its last input for the missing sam
 A stage started again mid-run (after a crash) does not answer the command history the
 compensator's topic replays to it (transient_local): those commands' time has passed and
 the amplifier held its input through them. It starts at the first command sent after it
-started. The simulation's physical state died with its process -- the restarted plant is
-relaxed at the held input -- where a real stage would have kept its own.
+started. A real actuator keeps its hysteresis and creep state through a driver restart; the
+simulated one keeps it in ``state_file`` (a record per axis, rewritten after every chunk,
+as the compensator's handover): a restarted stage resumes from it and simulates the outage
+as the input held. Without it (or with a stale record) the restarted plant is relaxed.
 
 When commands stop mid-run (the compensator died), each axis reports the input its
 amplifier holds on ``<axis>/held_input`` (latched; a one-sample chunk of the command
@@ -28,12 +30,14 @@ import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.node import Node
 
-from piezo_hysteresis import ModelError, qos, warm_up
-from piezo_hysteresis.messages import chunk_to_msg, chunk_values, stamp_ns
-from piezo_hysteresis.node_support import OK, WARN, ReadyAnnouncer, publish_diagnostics, run_node, status
-from piezo_hysteresis.parameters import FRAME_ID, READY_WHEN, Spec, declare
-from piezo_hysteresis.stage import AMPLIFIERS, AXES, AxisPlant, rest_input
+from piezo_hysteresis import ModelError, warm_up
+from piezo_hysteresis.runtime.handover import HandoverWriter, read_handover
+from piezo_hysteresis.runtime.parameters import FRAME_ID, READY_WHEN, Spec
+from piezo_hysteresis.sim.stage import AMPLIFIERS, AXES, AxisPlant, rest_input
 from piezo_msgs.msg import SampleChunk
+from piezo_ros import qos
+from piezo_ros.messages import chunk_to_msg, chunk_values, stamp_ns
+from piezo_ros.node_support import OK, WARN, ReadyAnnouncer, declare, publish_diagnostics, run_node, status
 
 
 def axis_specs(axis: str, amplifier: str = "bipolar"):
@@ -60,12 +64,33 @@ class AxisChannel:
         self._index_at_last_check = 0   # next_index at the previous report_hold
         self._hold_reported = False     # whether the current stop was reported
         self._final = False
+        self._live = False              # whether this process has simulated a command
+        self.state_record = None
+        if node.state_file:
+            self._resume(node.state_file.format(axis=axis), node.state_max_age)
         node.create_subscription(SampleChunk, f"{axis}/command", self.on_command, qos.stream())
+
+    def _resume(self, path: str, max_age: float) -> None:
+        """Continue the actuator's state from a predecessor's record (if it died recently)."""
+        structure = self.plant.weights.structure
+        found, why = read_handover(path, structure, self.axis, max_age)
+        if found is None:
+            self.node.get_logger().info(f"axis {self.axis}: starting relaxed ({why})")
+        else:
+            self.plant.resume(found.state, found.last_command)
+            self.next_index, self.last_command = found.next_sample_index, found.last_command
+            self.node.get_logger().warning(
+                f"axis {self.axis}: resuming the actuator's state from {path} ({found.age_s:.1f} s old): "
+                f"simulated up to sample {found.next_sample_index - 1}, input held at {found.last_command:.4f} V")
+        try:
+            self.state_record = HandoverWriter(path, structure, self.axis)
+        except OSError as exc:
+            raise ModelError(f"state_file {path!r} cannot be written: {exc}") from exc
 
     def on_command(self, msg: SampleChunk) -> None:
         first = int(msg.first_sample_index)
         published_ns = stamp_ns(msg.header.stamp)
-        if self.next_index == 0 and published_ns and published_ns < self.node.born_ns - self.node.stale_tolerance_ns:
+        if not self._live and published_ns and published_ns < self.node.born_ns - self.node.stale_tolerance_ns:
             self.stale += 1
             self.node.get_logger().info(f"axis {self.axis}: command {first}.. was sent before this node started: "
                                         "not simulated (the amplifier held its input)", throttle_duration_sec=5.0)
@@ -85,15 +110,18 @@ class AxisChannel:
                                            "holding the last input", throttle_duration_sec=5.0)
             # The actuator holds its input through the gap; beyond a minute only the first
             # minute is simulated (creep has all but settled, and memory stays bounded).
-            self.plant.run(np.full(min(first - self.next_index, self.node.max_simulated_gap), self.last_command))
+            self.plant.run(np.full(min(first - self.next_index, self.node.max_hold_simulated), self.last_command))
         y_um = self.plant.displacement_um(x, self.coupled_displacement(first, x.shape[0]))
         y = self.plant.sensor(y_um)
         self.last_displacement = (first, y_um)
         self.next_index = first + x.shape[0]
         self._final = bool(msg.final)
         self.samples += x.shape[0]
+        self._live = True
         if x.size:
             self.last_command = float(self.plant.clip_input(x[-1:])[0])
+        if self.state_record is not None:
+            self.state_record.write(self.next_index, self.last_command, self.plant.state, None, -1)
         out = chunk_to_msg(SampleChunk(), self.axis, first, y, msg.sample_time, msg.final)
         out.header.stamp = self.node.get_clock().now().to_msg()
         out.header.frame_id = self.node.frame_id
@@ -140,18 +168,26 @@ class StageNode(Node):
                       "volts about 0) or unipolar (-1 ... 7.5 V, sensor in um with an offset)",
                       choices=tuple(AMPLIFIERS)),
                  Spec("seed", 0, "Offset added to every axis' noise seed", 0, 2**31 - 1),
-                 Spec("max_simulated_gap", 60_000, "Longest command gap simulated as a held input [samples]",
+                 Spec("max_hold_simulated", 60_000, "Longest command gap simulated as a held input [samples]",
                       1, 10_000_000),
                  Spec("stale_tolerance", 0.5, "A command stamped more than this before the node started is history "
-                      "replayed to a restarted stage, not simulated [s]", 0.0, 60.0)]
+                      "replayed to a restarted stage, not simulated [s]", 0.0, 60.0),
+                 Spec("state_file", "", "The simulated actuator's state record, '{axis}' in the name replaced by the "
+                      "axis (memory-mapped, local disk or tmpfs), rewritten after every chunk; a stage started after "
+                      "its predecessor died resumes from it, as a real actuator keeps its state. Empty: none"),
+                 Spec("state_max_age", 10.0, "An older state record is not resumed (the run it belongs to is over) [s]",
+                      0.0, 1e6)]
         p = declare(self, specs)
         axes = list(p["axes"])
         unknown = [a for a in axes if a not in AXES]
         if unknown or not axes:
             raise ModelError(f"parameter axes = {axes}: choose among {list(AXES)}")
         self.frame_id = p["frame_id"]
-        self.max_simulated_gap = p["max_simulated_gap"]
+        self.max_hold_simulated = p["max_hold_simulated"]
         self.stale_tolerance_ns = int(p["stale_tolerance"] * 1e9)
+        self.state_file, self.state_max_age = p["state_file"], p["state_max_age"]
+        if self.state_file and len(axes) > 1 and "{axis}" not in self.state_file:
+            raise ModelError(f"state_file {self.state_file!r} must contain {{axis}} for several axes")
         self.channels = {}
         for axis in axes:
             values = declare(self, list(axis_specs(axis, p["amplifier"])))
@@ -165,6 +201,12 @@ class StageNode(Node):
         self.create_timer(0.2, self.report_holds)
         self.get_logger().info(f"simulated XYZ200M axes {axes}, {p['amplifier']} amplifier: waiting for commands")
         self.readiness = ReadyAnnouncer(self, p["ready_when"])
+
+    def destroy_node(self):
+        for channel in self.channels.values():
+            if channel.state_record is not None:
+                channel.state_record.close()    # ended cleanly: nothing for a successor to resume
+        return super().destroy_node()
 
     def report_holds(self) -> None:
         for channel in self.channels.values():

@@ -6,7 +6,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from piezo_hysteresis.testing import Capture, isolate_ros, ros_context
+from piezo_ros.testing import Capture, isolate_ros, ros_context
 
 isolate_ros(67)
 
@@ -21,7 +21,7 @@ ros = pytest.fixture(scope="module", autouse=True)(ros_context)
 @pytest.fixture(scope="module")
 def channel():
     # A short cap keeps the test fast; the capping itself is what is exercised.
-    node = StageNode(parameter_overrides=[Parameter("axes", value=["x"]), Parameter("max_simulated_gap", value=200)])
+    node = StageNode(parameter_overrides=[Parameter("axes", value=["x"]), Parameter("max_hold_simulated", value=200)])
     ch = node.channels["x"]
     ch.publisher = Capture()
     yield ch

@@ -4,17 +4,16 @@
 import numpy as np
 import pytest
 
-from piezo_hysteresis.testing import Capture, isolate_ros, ros_context
+from piezo_ros.testing import Capture, isolate_ros, ros_context
 
 isolate_ros(63)
 
 from rclpy.parameter import Parameter  # noqa: E402
 
 from piezo_hysteresis import ModelError  # noqa: E402
-from piezo_hysteresis.messages import chunk_to_msg  # noqa: E402
 from piezo_msgs.msg import SampleChunk  # noqa: E402
+from piezo_ros.messages import chunk_to_msg  # noqa: E402
 from piezo_sim.stage_node import StageNode  # noqa: E402
-
 
 ros = pytest.fixture(scope="module", autouse=True)(ros_context)
 
@@ -136,3 +135,51 @@ def test_the_unipolar_variant_from_the_shipped_parameter_file():
     ch.on_command(cmd(10, np.full(10, -5.0)))                  # clipped at -1 V: readings stay positive
     assert min(ch.publisher[1].values) > 0.0
     node.destroy_node()
+
+
+def _pick_and_place(n):
+    t = np.arange(n) * 1e-3
+    return 3.0 * np.sin(2 * np.pi * 1.3 * t) * np.exp(-t)          # reversals of shrinking size: minor loops
+
+
+def test_a_restarted_stage_resumes_the_actuator_state_and_holds_through_the_outage(tmp_path):
+    """With state_file, a stage killed mid-run and started again continues from its predecessor's
+    hysteresis and creep state, as a real actuator does; the outage is simulated as the input held.
+    """
+    state_file = str(tmp_path / "stage.{axis}.state")
+    x = _pick_and_place(3000)
+    killed = make(axes=["x"], state_file=state_file)
+    reference = make(axes=["x"])
+    for first in range(0, 3000, 100):
+        killed.channels["x"].on_command(cmd(first, x[first:first + 100]))
+        reference.channels["x"].on_command(cmd(first, x[first:first + 100]))
+    killed.channels["x"].state_record = None               # SIGKILL: the record is never closed
+    killed.destroy_node()
+    successor = make(axes=["x"], state_file=state_file)
+    ch = successor.channels["x"]
+    assert ch.next_index == 3000 and ch.last_command == pytest.approx(x[-1])
+    # Commands 3000..3499 never came (the stage was down): held by both.
+    ch.on_command(cmd(3500, np.full(100, 1.0)))
+    reference.channels["x"].on_command(cmd(3500, np.full(100, 1.0)))
+    first, y_um = ch.last_displacement
+    ref_first, ref_um = reference.channels["x"].last_displacement
+    assert first == ref_first == 3500 and ch.gaps == 1
+    np.testing.assert_allclose(y_um, ref_um, rtol=0, atol=1e-9)
+    # A relaxed restart (what the stage did before) is off by the loop's memory.
+    relaxed = make(axes=["x"])
+    relaxed.channels["x"].on_command(cmd(3500, np.full(100, 1.0)))
+    assert np.max(np.abs(relaxed.channels["x"].last_displacement[1] - ref_um)) > 0.1
+    for node in (successor, reference, relaxed):
+        node.destroy_node()
+
+
+def test_after_a_clean_shutdown_the_next_stage_starts_relaxed(tmp_path):
+    state_file = str(tmp_path / "stage.{axis}.state")
+    node = make(axes=["x"], state_file=state_file)
+    node.channels["x"].on_command(cmd(0, np.full(100, 2.0)))
+    node.destroy_node()                                     # closes the record: the run ended
+    successor = make(axes=["x"], state_file=state_file)
+    assert successor.channels["x"].next_index == 0
+    successor.destroy_node()
+    with pytest.raises(ModelError, match="axis"):
+        make(axes=["x", "y"], state_file=str(tmp_path / "one.state"))

@@ -4,7 +4,7 @@
 import numpy as np
 import pytest
 
-from piezo_hysteresis.testing import Capture, isolate_ros, ros_context
+from piezo_ros.testing import Capture, isolate_ros, ros_context
 
 isolate_ros(64)
 

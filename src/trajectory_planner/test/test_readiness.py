@@ -7,7 +7,7 @@ import time
 
 import pytest
 
-from piezo_hysteresis.testing import isolate_ros, ros_context
+from piezo_ros.testing import isolate_ros, ros_context
 
 isolate_ros(65)
 
@@ -16,9 +16,10 @@ from rclpy.parameter import Parameter  # noqa: E402
 from std_msgs.msg import String  # noqa: E402
 
 import trajectory_planner.planner_node as planner_node  # noqa: E402
-from piezo_hysteresis import ModelError, qos  # noqa: E402
-from piezo_hysteresis.node_support import READY_TOPIC, ReadyAnnouncer  # noqa: E402
+from piezo_hysteresis import ModelError  # noqa: E402
 from piezo_msgs.msg import SampleChunk  # noqa: E402
+from piezo_ros import qos  # noqa: E402
+from piezo_ros.node_support import READY_TOPIC, ReadyAnnouncer  # noqa: E402
 
 ros = pytest.fixture(scope="module", autouse=True)(ros_context)
 

@@ -8,7 +8,7 @@ import pytest
 import yaml
 
 from piezo_hysteresis import ModelError
-from piezo_hysteresis.trajectory import PickAndPlace, pick_and_place_3d
+from piezo_hysteresis.runtime.trajectory import PickAndPlace, pick_and_place_3d
 
 SET_XYZ = pathlib.Path(__file__).resolve().parents[1] / "config" / "set_xyz.yaml"
 

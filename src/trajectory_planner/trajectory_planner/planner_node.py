@@ -22,13 +22,21 @@ import time
 import rclpy
 from rclpy.node import Node
 
-from piezo_hysteresis import ModelError, qos
-from piezo_hysteresis.messages import chunk_to_msg, chunk_values
-from piezo_hysteresis.node_support import (READY_TOPIC, axis_topics, matched_peers, parse_waits, resolve_node_name,
-                                          run_node)
-from piezo_hysteresis.parameters import AXIS, FRAME_ID, SAMPLE_TIME, Spec, declare
-from piezo_hysteresis.trajectory import PickAndPlace, TrajectoryStream
+from piezo_hysteresis import ModelError
+from piezo_hysteresis.runtime.parameters import AXIS, FRAME_ID, SAMPLE_TIME, Spec
+from piezo_hysteresis.runtime.trajectory import PickAndPlace, TrajectoryStream
 from piezo_msgs.msg import SampleChunk
+from piezo_ros import qos
+from piezo_ros.messages import chunk_to_msg, chunk_values
+from piezo_ros.node_support import (
+    READY_TOPIC,
+    axis_topics,
+    declare,
+    matched_peers,
+    parse_waits,
+    resolve_node_name,
+    run_node,
+)
 
 SPECS = (
     AXIS, SAMPLE_TIME, FRAME_ID,

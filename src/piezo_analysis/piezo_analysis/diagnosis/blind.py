@@ -28,9 +28,9 @@ from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
 
-from piezo_hysteresis.effects import EFFECT_KEYS, STAGE_FIELDS
-from piezo_hysteresis.stage import DEFAULT_AXES, AxisPlant, noise_free_output
-from piezo_hysteresis.trajectory import PickAndPlace
+from piezo_hysteresis.runtime.trajectory import PickAndPlace
+from piezo_hysteresis.sim.effects import EFFECT_KEYS, STAGE_FIELDS
+from piezo_hysteresis.sim.stage import DEFAULT_AXES, AxisPlant, noise_free_output
 
 from .candidates import CANDIDATES
 

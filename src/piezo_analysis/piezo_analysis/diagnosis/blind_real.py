@@ -36,7 +36,7 @@ from concurrent.futures import ProcessPoolExecutor
 import numpy as np
 from scipy import signal
 
-from piezo_hysteresis import effects
+from piezo_hysteresis.sim import effects
 
 from ..recording import load_csv
 from .statistics import noise_floor

@@ -13,7 +13,7 @@ start values. Its *signature* is the change it makes to the nominal prediction:
 - output-side effects (actuator dynamics, long creep, saturation, drift, cross-coupling)
   act on the nominal prediction itself: ``O_theta[y_N] - y_N``.
 
-The stage physics of :mod:`piezo_hysteresis.effects` is the same code the simulated stage
+The stage physics of :mod:`piezo_hysteresis.sim.effects` is the same code the simulated stage
 runs, so a fitted effect written to ``sim_params.yaml`` simulates what was seen.
 """
 from __future__ import annotations
@@ -24,7 +24,7 @@ from typing import Callable
 
 import numpy as np
 
-from piezo_hysteresis import effects
+from piezo_hysteresis.sim import effects
 
 #: What each candidate's parameters are called in report.json (and the blind studies' truth),
 #: and the piezo_sim stage field behind each (effect, key), for sim_params.yaml: the stage's

@@ -2,8 +2,8 @@
 # SPDX-License-Identifier: Apache-2.0
 """The simulated stage as a model with free parameters, fitted to a recording by least squares.
 
-The model *is* the stage physics of :mod:`piezo_hysteresis.stage` (the code the
-``piezo_sim`` node runs): some :class:`~piezo_hysteresis.stage.AxisParameters` fields are
+The model *is* the stage physics of :mod:`piezo_hysteresis.sim.stage` (the code the
+``piezo_sim`` node runs): some :class:`~piezo_hysteresis.sim.stage.AxisParameters` fields are
 set free and fitted on the free-run simulation of the training part. Plain parameter
 mismatch (a stroke or a hysteresis weight a few per cent off) is then re-calibrated, not
 reported as missing physics.
@@ -17,10 +17,16 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import least_squares
 
-from piezo_hysteresis.stage import (AxisParameters, applied_drive, input_chain, noise_free_output, operator_outputs,
-                                    plant_weights)
-from piezo_hysteresis.operators import play_batch
-from piezo_hysteresis import effects
+from piezo_hysteresis.model.operators import play_batch
+from piezo_hysteresis.sim import effects
+from piezo_hysteresis.sim.stage import (
+    AxisParameters,
+    applied_drive,
+    input_chain,
+    noise_free_output,
+    operator_outputs,
+    plant_weights,
+)
 
 #: Fields that change what reaches the play operators: the operator outputs are recomputed.
 INPUT_FIELDS = ("delay_s", "slew_v_per_s", "amplifier_cutoff_hz", "rate_gain_s_per_v")

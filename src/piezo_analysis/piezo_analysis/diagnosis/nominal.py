@@ -22,14 +22,13 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from piezo_hysteresis import OperatorState
+from piezo_hysteresis.identification.refine import _weights_from, operator_outputs
 from piezo_hysteresis.metrics import nrmse_centred
-from piezo_hysteresis.refine import _weights_from, operator_outputs
-from piezo_hysteresis.forward import output_from_operators
-from piezo_hysteresis.weights import superposition_partial_sums
+from piezo_hysteresis.model.forward import output_from_operators
+from piezo_hysteresis.model.weights import superposition_partial_sums
 
 from ..fit import fit_mpi, fit_plain_play
 from ..recording import drive_start
-
 
 #: The shortest creep time constant of a diagnosis nominal [s]. Creep elements of a few
 #: samples act like an input lag, and would absorb the delays, low-passes and rate effects
@@ -118,7 +117,7 @@ class MPINominal:
         """Change of the prediction over the first n samples when the play thresholds widen
         with the drive rate, r_i (1 + c |dx/dt|) (effects.RateDependentPlay).
         """
-        from piezo_hysteresis.effects import RateDependentPlay
+        from piezo_hysteresis.sim.effects import RateDependentPlay
         n = self.x.shape[0] if n is None else n
         s = self.weights.structure
         u = self.x[:n] - s.input_centre
@@ -193,7 +192,8 @@ def stage_base_parameters(axis: str, x: np.ndarray, sample_time: float):
     sensor noise and converter are switched off (a noise-free prediction).
     """
     import dataclasses
-    from piezo_hysteresis.stage import DEFAULT_AXES
+
+    from piezo_hysteresis.sim.stage import DEFAULT_AXES
     base = DEFAULT_AXES.get(axis, DEFAULT_AXES["x"])
     x_max = float(np.max(np.abs(x)))
     lo, hi = base.input_min_v, base.input_max_v
@@ -251,13 +251,14 @@ class StageNominal:
         return jac if rows is None else jac[rows]
 
     def surrogate_difference(self, drive: np.ndarray, n: int | None = None) -> np.ndarray:
-        from piezo_hysteresis.stage import noise_free_output
+        from piezo_hysteresis.sim.stage import noise_free_output
         n = self.x.shape[0] if n is None else n
         return noise_free_output(self.params, drive[:n]) - self.prediction[:n]
 
     def rate_dependent_difference(self, rate_gain: float, n: int | None = None) -> np.ndarray:
         import dataclasses
-        from piezo_hysteresis.stage import noise_free_output
+
+        from piezo_hysteresis.sim.stage import noise_free_output
         n = self.x.shape[0] if n is None else n
         return noise_free_output(dataclasses.replace(self.params, rate_gain_s_per_v=rate_gain),
                                  self.x[:n]) - self.prediction[:n]

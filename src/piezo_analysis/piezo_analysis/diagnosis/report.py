@@ -83,7 +83,7 @@ def write_weights(diag: Diagnosis, path: pathlib.Path) -> pathlib.Path:
     """The free-weight MPI identified on the recording, as a weights file (its structure
     included) for the compensator's ``initial_weights``.
     """
-    from piezo_hysteresis.weights_file import save_weights
+    from piezo_hysteresis.runtime.weights_file import save_weights
     mpi = diag.mpi_nominal_
     held_out = float(diag.nominal_options_[diag.mpi_key_]["nrmse_holdout"])
     return save_weights(path, mpi.weights, {"source": f"diagnose: {mpi.name}", "nrmse_holdout": held_out})

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from piezo_hysteresis.stage import AXES
+from piezo_hysteresis.sim.stage import AXES
 
 from ..recording import Recording, RecordingError, load_csv
 

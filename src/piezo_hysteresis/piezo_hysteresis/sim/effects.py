@@ -1,0 +1,216 @@
+# Copyright 2026 The piezo_mpi authors
+# SPDX-License-Identifier: Apache-2.0
+"""Optional stage physics beyond the MPI + creep model, each off by default.
+
+These are the effects the mismatch diagnosis (``piezo_analysis diagnose``) can name. The
+simulated stage (:mod:`piezo_hysteresis.sim.stage`) switches them on from its parameters and
+the diagnosis fits them with the very same code, so a fitted effect written to
+``sim_params.yaml`` simulates what the diagnosis saw.
+
+Every processor is stateful and chunk-invariant: feeding a signal in pieces (the stage
+node gets 10 samples at a time) gives the same output as feeding it whole (tested).
+
+Where each one acts, in signal order::
+
+    x -> time_delay -> slew_rate_limit -> amplifier_bandwidth -> MPI actuator
+      (play thresholds widened by rate_dependent_hysteresis) -> long_creep
+      -> actuator_dynamics -> saturation -> + cross_coupling -> sensor (+ output_drift)
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from piezo_hysteresis import _kernels
+from piezo_hysteresis._checks import ModelError
+
+
+def _signal():
+    """scipy.signal, imported on first use: it costs about 2 s of start-up on these machines, and
+    a stage without a filtering effect (the default) never needs it.
+    """
+    from scipy import signal
+    return signal
+
+#: Effect names and their parameter keys, as the diagnosis reports them.
+EFFECT_KEYS: dict[str, tuple[str, ...]] = {
+    "time_delay": ("delay_s",),
+    "amplifier_bandwidth": ("cutoff_hz",),
+    "actuator_dynamics": ("resonance_hz", "damping_ratio"),
+    "rate_dependent_hysteresis": ("rate_gain_s_per_v",),
+    "slew_rate_limit": ("slew_v_per_s",),
+    "output_drift": ("drift_per_s",),
+    "long_creep": ("time_constant_s", "gain"),
+    "saturation": ("limit",),
+    "cross_coupling": ("gain",),
+}
+
+#: The :class:`~piezo_hysteresis.sim.stage.AxisParameters` field behind each (effect, key).
+#: A field at 0 switches its effect off.
+STAGE_FIELDS: dict[tuple[str, str], str] = {
+    ("time_delay", "delay_s"): "delay_s",
+    ("amplifier_bandwidth", "cutoff_hz"): "amplifier_cutoff_hz",
+    ("actuator_dynamics", "resonance_hz"): "resonance_hz",
+    ("actuator_dynamics", "damping_ratio"): "damping_ratio",
+    ("rate_dependent_hysteresis", "rate_gain_s_per_v"): "rate_gain_s_per_v",
+    ("slew_rate_limit", "slew_v_per_s"): "slew_v_per_s",
+    ("output_drift", "drift_per_s"): "drift_per_s",
+    ("long_creep", "time_constant_s"): "long_creep_time_constant_s",
+    ("long_creep", "gain"): "long_creep_gain",
+    ("saturation", "limit"): "saturation_limit",
+    ("cross_coupling", "gain"): "coupling_gain",
+}
+
+
+def _positive(value: float, name: str) -> float:
+    value = float(value)
+    if not (math.isfinite(value) and value > 0):
+        raise ModelError(f"{name} must be a finite number > 0, got {value!r}")
+    return value
+
+
+class TimeDelay:
+    """``v(k) = u(k - d / T_s)``, fractional delays by linear interpolation between samples.
+
+    The signal before the first sample is ``initial`` (a stage at rest: 0 V).
+    """
+
+    def __init__(self, delay_s: float, sample_time: float, initial: float = 0.0):
+        d = float(delay_s) / _positive(sample_time, "sample time")
+        if not (math.isfinite(d) and d >= 0):
+            raise ModelError(f"delay_s must be >= 0, got {delay_s!r}")
+        self.whole, self.fraction = int(math.floor(d)), d - math.floor(d)
+        self.history = np.full(self.whole + 1, float(initial))
+
+    def __call__(self, u: np.ndarray) -> np.ndarray:
+        u = np.asarray(u, dtype=np.float64)
+        n, h = u.shape[0], self.history.shape[0]
+        full = np.concatenate([self.history, u])
+        # full[h + k] is u(k); u(k - whole) and u(k - whole - 1) sit whole and whole + 1 earlier.
+        idx = h + np.arange(n) - self.whole
+        v = (1.0 - self.fraction) * full[idx] + self.fraction * full[idx - 1]
+        self.history = full[-h:]
+        return v
+
+
+class FirstOrderLowPass:
+    """``v(k) = a v(k-1) + (1 - a) u(k)``, ``a = exp(-2 pi f_c T_s)``: unity DC gain."""
+
+    def __init__(self, cutoff_hz: float, sample_time: float, initial: float = 0.0):
+        a = math.exp(-2 * math.pi * _positive(cutoff_hz, "cutoff_hz") * _positive(sample_time, "sample time"))
+        self.b, self.a = np.array([1.0 - a]), np.array([1.0, -a])
+        self.zi = np.array([a * float(initial)])
+
+    def __call__(self, u: np.ndarray) -> np.ndarray:
+        v, self.zi = _signal().lfilter(self.b, self.a, np.asarray(u, dtype=np.float64), zi=self.zi)
+        return v
+
+
+class SlewRateLimit:
+    """``v(k) = v(k-1) + clip(u(k) - v(k-1), +-s T_s)``: the amplifier's current limit."""
+
+    def __init__(self, slew_v_per_s: float, sample_time: float, initial: float = 0.0):
+        self.step = _positive(slew_v_per_s, "slew_v_per_s") * _positive(sample_time, "sample time")
+        self.last = float(initial)
+
+    def __call__(self, u: np.ndarray) -> np.ndarray:
+        out, self.last = _kernels.slew_limit(np.ascontiguousarray(u, dtype=np.float64), self.step, self.last)
+        return out
+
+
+class RateDependentPlay:
+    """Play operators whose thresholds widen with the drive rate (rate-dependent hysteresis).
+
+    ``r_i(k) = r_i (1 + c |x(k) - x(k-1)| / T_s)`` in Eq. (1), with ``c`` =
+    ``rate_gain_s_per_v`` [s/V]: the loop grows with speed and is the rate-independent
+    one in dwells. The first operator (r = 0) stays the identity.
+    """
+
+    def __init__(self, thresholds: np.ndarray, rate_gain_s_per_v: float, sample_time: float,
+                 state: np.ndarray | None = None, last_input: float = 0.0):
+        self.r = np.asarray(thresholds, dtype=np.float64)
+        self.c = float(rate_gain_s_per_v) / _positive(sample_time, "sample time")
+        if not (math.isfinite(self.c) and self.c >= 0):
+            raise ModelError(f"rate_gain_s_per_v must be >= 0, got {rate_gain_s_per_v!r}")
+        self.state = np.zeros_like(self.r) if state is None else np.array(state, dtype=np.float64)
+        self.last = float(last_input)
+
+    def __call__(self, x: np.ndarray) -> np.ndarray:
+        x = np.ascontiguousarray(x, dtype=np.float64)
+        out, self.state = _kernels.rate_dependent_play(x, self.r, self.c, self.state, self.last)
+        if x.size:
+            self.last = float(x[-1])
+        return out
+
+
+class LongCreep:
+    """``v = u + g (LP_T[u] - u)``: a further first-order creep with time constant T.
+
+    After a step of size D the output jumps by (1 - g) D and creeps the remaining g D with
+    time constant T; the static gain is unchanged.
+    """
+
+    def __init__(self, time_constant_s: float, gain: float, sample_time: float):
+        a = math.exp(-_positive(sample_time, "sample time") / _positive(time_constant_s, "time_constant_s"))
+        self.gain = float(gain)
+        if not (math.isfinite(self.gain) and -1 < self.gain < 1):
+            raise ModelError(f"long_creep gain must be within (-1, 1), got {gain!r}")
+        self.b, self.a = np.array([1.0 - a]), np.array([1.0, -a])
+        self.zi = np.zeros(1)
+
+    def __call__(self, u: np.ndarray) -> np.ndarray:
+        u = np.asarray(u, dtype=np.float64)
+        lp, self.zi = _signal().lfilter(self.b, self.a, u, zi=self.zi)
+        return u + self.gain * (lp - u)
+
+
+class SecondOrderDynamics:
+    """Actuator mechanics ``w_n^2 / (s^2 + 2 zeta w_n s + w_n^2)``, zero-order-hold discretised.
+
+    Unity DC gain, so the hysteresis sets the static response and this only the transients.
+    """
+
+    def __init__(self, resonance_hz: float, damping_ratio: float, sample_time: float):
+        wn = 2 * math.pi * _positive(resonance_hz, "resonance_hz")
+        zeta = _positive(damping_ratio, "damping_ratio")
+        ts = _positive(sample_time, "sample time")
+        if wn * ts / (2 * math.pi) >= 0.5:
+            raise ModelError(f"resonance_hz {resonance_hz} is at or above the Nyquist frequency {0.5 / ts} Hz")
+        b, a, _ = _signal().cont2discrete(([wn**2], [1.0, 2 * zeta * wn, wn**2]), ts, method="zoh")
+        self.b, self.a = np.ravel(b), np.ravel(a)
+        self.b = self.b / self.a[0]
+        self.a = self.a / self.a[0]
+        self.zi = np.zeros(max(len(self.a), len(self.b)) - 1)
+
+    def __call__(self, u: np.ndarray) -> np.ndarray:
+        v, self.zi = _signal().lfilter(self.b, self.a, np.asarray(u, dtype=np.float64), zi=self.zi)
+        return v
+
+
+@dataclass
+class Saturation:
+    """``v = clip(u, -limit, +limit)``: a mechanical end stop."""
+
+    limit: float
+
+    def __post_init__(self):
+        _positive(self.limit, "saturation limit")
+
+    def __call__(self, u: np.ndarray) -> np.ndarray:
+        return np.clip(u, -self.limit, self.limit)
+
+
+class Drift:
+    """``v(k) = u(k) + drift (k T_s)``: slow additive drift (thermal), independent of the input."""
+
+    def __init__(self, drift_per_s: float, sample_time: float):
+        self.per_sample = float(drift_per_s) * _positive(sample_time, "sample time")
+        self.k = 0
+
+    def __call__(self, u: np.ndarray) -> np.ndarray:
+        u = np.asarray(u, dtype=np.float64)
+        v = u + self.per_sample * (self.k + np.arange(u.shape[0]))
+        self.k += u.shape[0]
+        return v

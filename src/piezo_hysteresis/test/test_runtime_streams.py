@@ -1,0 +1,116 @@
+# Copyright 2026 The piezo_mpi authors
+# SPDX-License-Identifier: Apache-2.0
+"""The compensator's stream logic without ROS: pairing measurements with commands, holding
+samples for due weights, and which handover record a restart resumes from.
+"""
+import numpy as np
+import pytest
+
+from piezo_hysteresis import ModelError
+from piezo_hysteresis.model.state import OperatorState
+from piezo_hysteresis.runtime.command_history import FOREIGN, UNPAIRED, CommandHistory
+from piezo_hysteresis.runtime.handover import Handover, record_for_stage
+from piezo_hysteresis.runtime.weights_wait import WeightsWait
+from piezo_hysteresis.testing import STRUCTURE
+
+MS = 1_000_000
+
+
+# ------------------------------------------------------------------ command history
+def test_a_measurement_is_paired_with_the_commands_of_its_samples():
+    history = CommandHistory(64, tolerance_ns=500 * MS)
+    history.store(1000, np.arange(10.0), sent_ns=5_000 * MS)
+    history.store(1010, np.arange(10.0, 20.0), sent_ns=5_010 * MS)
+    x, why = history.pair(1005, 10, next_command=1020, measured_ns=5_012 * MS)
+    assert why == "" and np.array_equal(x, np.arange(5.0, 15.0))
+
+
+@pytest.mark.parametrize("first, count", [(1015, 10), (1020, 1), (900, 10)])
+def test_samples_not_commanded_yet_or_no_longer_on_record_are_unpaired(first, count):
+    history = CommandHistory(64, tolerance_ns=0)
+    history.store(1000, np.ones(20), sent_ns=1)
+    x, why = history.pair(first, count, next_command=1020, measured_ns=0)
+    assert x is None and why == UNPAIRED and history.unpaired == 1
+
+
+def test_a_measurement_older_than_the_command_answers_another_node():
+    history = CommandHistory(64, tolerance_ns=500 * MS)
+    history.store(0, np.ones(10), sent_ns=10_000 * MS)
+    assert history.pair(0, 10, 10, measured_ns=9_600 * MS)[1] == ""           # within the clock tolerance
+    x, why = history.pair(0, 10, 10, measured_ns=9_000 * MS)
+    assert x is None and why == FOREIGN and history.foreign == 1
+    assert history.pair(0, 10, 10, measured_ns=0)[1] == ""                    # an unset stamp is not checked
+
+
+def test_the_ring_wraps_for_any_sample_index():
+    history = CommandHistory(16, tolerance_ns=0)
+    first = 2**40 + 13
+    history.store(first, np.arange(12.0), sent_ns=1)
+    history.store(first + 12, np.arange(12.0, 20.0), sent_ns=1)
+    x, why = history.pair(first + 8, 12, next_command=first + 20, measured_ns=0)
+    assert why == "" and np.array_equal(x, np.arange(8.0, 20.0))
+
+
+def test_a_history_without_room_is_refused():
+    with pytest.raises(ModelError):
+        CommandHistory(0, 0)
+    with pytest.raises(ModelError):
+        CommandHistory(10, -1)
+
+
+# ------------------------------------------------------------------ weights wait
+def test_in_real_time_nothing_is_held():
+    wait = WeightsWait(0.0, weights_delay=10, database_size=100)
+    wait.commanded(0)
+    assert not wait.hold(110, 10, "chunk", now=0.0)
+
+
+def test_the_chunk_where_weights_are_due_waits_for_them_and_later_chunks_queue_behind():
+    wait = WeightsWait(2.0, weights_delay=10, database_size=100)
+    wait.commanded(0)
+    assert not wait.hold(100, 10, "a", now=0.0)          # database 0's weights are due at sample 110
+    assert wait.hold(110, 10, "b", now=0.0) and wait.hold(120, 10, "c", now=0.1)
+    assert list(wait.release(now=0.5)) == [] and wait.waits == 1
+    wait.answer(0)
+    assert list(wait.release(now=0.6)) == [("b", None), ("c", None)]
+    assert not wait.held and wait.released_at == 0.6 and wait.timeouts == 0
+
+
+def test_a_wait_that_times_out_names_the_database():
+    wait = WeightsWait(2.0, weights_delay=10, database_size=100)
+    wait.commanded(0)
+    wait.hold(210, 10, "late", now=1.0)
+    assert list(wait.release(now=2.9)) == []
+    assert list(wait.release(now=3.0)) == [("late", 1)] and wait.timeouts == 1 and wait.answered == 1
+
+
+def test_a_database_this_node_did_not_command_from_its_start_is_not_waited_for():
+    wait = WeightsWait(2.0, weights_delay=10, database_size=100)
+    wait.commanded(150)                                  # a restart in the middle of database 1
+    assert not wait.hold(210, 10, "x", now=0.0)          # database 1 is not this node's
+    assert wait.hold(310, 10, "y", now=0.0)              # database 2 is
+    wait = WeightsWait(2.0, weights_delay=-1, database_size=100)
+    wait.commanded(0)
+    assert not wait.hold(110, 10, "z", now=0.0)          # weights on arrival: never due
+
+
+# ------------------------------------------------------------------ handover choice
+def _record(next_sample_index, previous=None):
+    structure = STRUCTURE
+    return Handover(next_sample_index=next_sample_index, last_command=1.5, state=OperatorState.relaxed(structure),
+                    weights=None, weights_database=-1, age_s=0.1, previous=previous)
+
+
+def test_the_record_matching_the_stage_report_is_resumed():
+    found = _record(7140, previous=_record(7130))
+    record, note = record_for_stage(found, 7140, 1.5)
+    assert record is found and note == ""
+    record, note = record_for_stage(found, 7130, 1.5)
+    assert record is found.previous and "7130..7139" in note and "never reached the stage" in note
+
+
+def test_an_earlier_stop_report_is_waited_past_and_an_unknown_one_holds_the_stages_input():
+    found = _record(7140, previous=_record(7130))
+    assert record_for_stage(found, 3000, 0.0) is None
+    record, note = record_for_stage(found, 7200, -2.25)
+    assert (record.next_sample_index, record.last_command) == (7140, -2.25) and "no record matches" in note

@@ -1,0 +1,207 @@
+# Copyright 2026 The piezo_mpi authors
+# SPDX-License-Identifier: Apache-2.0
+"""What every node's ROS plumbing shares: the main() life cycle and /diagnostics messages.
+
+rclpy and diagnostic_msgs are imported inside the functions, so the core stays importable
+(and testable) without ROS.
+"""
+from __future__ import annotations
+
+import signal
+import sys
+
+from piezo_hysteresis._checks import ModelError
+
+OK, WARN, ERROR = 0, 1, 2   # diagnostic_msgs/DiagnosticStatus levels
+
+
+def status(name: str, hardware_id: str, level: int, message: str, values: dict):
+    """A DiagnosticStatus with every value as a string."""
+    from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
+    return DiagnosticStatus(level=bytes([level]), name=name, message=message, hardware_id=hardware_id,
+                            values=[KeyValue(key=k, value=str(v)) for k, v in values.items()])
+
+
+def publish_diagnostics(node, publisher, statuses) -> None:
+    """Publish one stamped DiagnosticArray on ``publisher``."""
+    from diagnostic_msgs.msg import DiagnosticArray
+    array = DiagnosticArray(status=list(statuses))
+    array.header.stamp = node.get_clock().now().to_msg()
+    publisher.publish(array)
+
+
+def run_node(factory, name: str, args=None, spin=None) -> int:
+    """``rclpy.init``, build the node, spin, and always clean up (the Jazzy ``main()`` pattern).
+
+    A :class:`ModelError` from the factory (bad parameters) ends with exit code 2 and one
+    line on stderr. ``spin(node)`` replaces ``rclpy.spin`` for nodes with their own loop.
+    """
+    import rclpy
+    from rclpy.executors import ExternalShutdownException
+
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = factory()
+        (spin or rclpy.spin)(node)
+    except ModelError as exc:
+        print(f"{name}: {exc}", file=sys.stderr)
+        return 2
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        # Ctrl-C on `ros2 launch` reaches every node twice, from the terminal and from launch
+        # shutting its children down: a second SIGINT during the clean-up must not interrupt it.
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+def axis_topics(node, axis: str):
+    """The topic naming of a per-axis node: in a namespace (``/x/compensator``, the ROS way:
+    remappable, several axes side by side) its topics are relative (``command`` is
+    ``/x/command``); in the root namespace the axis is their prefix (``x/command``), so a
+    plain ``ros2 run`` uses the same topics. Raises :class:`ModelError` if the namespace
+    names another axis than the ``axis`` parameter.
+    """
+    from piezo_hysteresis.sim.stage import AXES
+    namespace = node.get_namespace()
+    last = namespace.rstrip("/").rsplit("/", 1)[-1]
+    if last in AXES and last != axis:
+        raise ModelError(f"{node.get_fully_qualified_name()} is in the namespace of axis {last} but has "
+                         f"axis = {axis!r}: set axis:={last} or move it")
+    return (lambda name: name) if namespace != "/" else (lambda name: f"{axis}/{name}")
+
+
+def resolve_node_name(node, name: str) -> str:
+    """``name`` as a fully qualified node name, relative ones in ``node``'s namespace (as ROS resolves)."""
+    if name.startswith("/"):
+        return name
+    return node.get_namespace().rstrip("/") + "/" + name
+
+
+#: Latched topic on which each loop node announces, once, that its endpoints are matched.
+READY_TOPIC = "/loop_ready"
+
+
+def parse_waits(items, what: str) -> list[tuple[str, int]]:
+    """``['topic:n', ...]`` as ``[(topic, n), ...]``; a clear error for anything else."""
+    waits = []
+    for item in items:
+        topic, _, count = str(item).rpartition(":")
+        if not topic or not count.isdigit():
+            raise ModelError(f"{what} entry {item!r} must be 'topic:count'")
+        waits.append((topic, int(count)))
+    return waits
+
+
+def matched_peers(node, topic: str) -> int | None:
+    """Peers matched to this node's own publishers and subscriptions on ``topic`` (the DDS
+    matches, not the graph's view); None if the node has no endpoint there.
+    """
+    name = topic if topic.startswith("/") else node.resolve_topic_name(topic)
+    counts = [p.get_subscription_count() for p in node.publishers if p.topic_name == name]
+    counts += [s.get_publisher_count() for s in node.subscriptions if s.topic_name == name]
+    return sum(counts) if counts else None
+
+
+class ReadyAnnouncer:
+    """The loop's readiness handshake, one node's half: once every ``topic:n`` of
+    ``ready_when`` has at least n peers matched to this node's own endpoint on it, the
+    node's name is published on the latched :data:`READY_TOPIC`. The planner starts only
+    after it has heard every node it is told to wait for, so no sample is sent before
+    every reader is matched to its writer in both directions -- by the matches
+    themselves, not by a fixed delay. An empty ``ready_when`` announces at once.
+
+    The announcement is repeated every ``repeat`` seconds: a reader that matched the
+    writer after the first one is not reliably handed the latched history by Fast DDS
+    (eProsima/Fast-DDS#3822), and one loop run here waited forever for it.
+    """
+
+    def __init__(self, node, ready_when, period: float = 0.05, repeat: float = 1.0):
+        from std_msgs.msg import String
+
+        from piezo_ros import qos
+        self.node = node
+        self.waits = parse_waits(ready_when, "ready_when")
+        missing = [t for t, _ in self.waits if matched_peers(node, t) is None]
+        if missing:
+            raise ModelError(f"ready_when names topics this node has no endpoint on: {missing}")
+        self._message = String(data=node.get_fully_qualified_name())
+        self.publisher = node.create_publisher(String, READY_TOPIC, qos.latched())
+        self.ready = False
+        self._repeat = repeat
+        self._timer = node.create_timer(period, self.check)
+        self.check()
+
+    def pending(self) -> list[str]:
+        """The ``topic:n`` entries not met yet, with what is matched now."""
+        matched = {t: matched_peers(self.node, t) for t, _ in self.waits}
+        return [f"{t}:{n} (matched {matched[t]})" for t, n in self.waits if matched[t] < n]
+
+    def check(self) -> bool:
+        if not self.ready and not self.pending():
+            self.ready = True
+            self._timer.cancel()
+            self.publisher.publish(self._message)
+            self._timer = self.node.create_timer(self._repeat, lambda: self.publisher.publish(self._message))
+            self.node.get_logger().info(f"ready: {', '.join(f'{t}>={n}' for t, n in self.waits) or 'no waits'}")
+        return self.ready
+
+
+def declare(node, specs) -> dict:
+    """Declare ``specs`` on an rclpy node with descriptors and ranges; return checked values.
+
+    Raises :class:`ModelError` naming the parameter when a value is out of range.
+    """
+    from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+
+    values = {}
+    for spec in specs:
+        descriptor = ParameterDescriptor(description=spec.description + (" (retunable while running)" if spec.live
+                                                                          else ""), read_only=not spec.live)
+        if spec.choices:
+            descriptor.additional_constraints = "one of: " + ", ".join(map(str, spec.choices))
+        if isinstance(spec.default, float):
+            descriptor.dynamic_typing = True  # accept "3" for 3.0 from YAML; checked below
+            if spec.min is not None:
+                descriptor.floating_point_range = [FloatingPointRange(from_value=float(spec.min),
+                                                                      to_value=float(spec.max))]
+        elif isinstance(spec.default, int) and not isinstance(spec.default, bool) and spec.min is not None:
+            descriptor.integer_range = [IntegerRange(from_value=int(spec.min), to_value=int(spec.max), step=1)]
+        if isinstance(spec.default, (list, tuple)) and not spec.default:
+            # An empty list has no ROS type: declared as a string array, unset means empty.
+            from rclpy.parameter import Parameter
+            value = node.declare_parameter(spec.name, Parameter.Type.STRING_ARRAY, descriptor).value
+            value = [] if value is None else list(value)
+        else:
+            value = node.declare_parameter(spec.name, spec.default, descriptor).value
+        values[spec.name] = spec.check(value)
+    return values
+
+
+def accept_live_parameters(node, specs, apply) -> None:
+    """Let ``ros2 param set`` retune the ``live`` specs of ``node`` (as control_toolbox's PidROS does).
+
+    A request is checked against the specs (range, type, retunable at all), then passed as
+    ``{name: value}`` to ``apply``, which changes the node's core object and returns None, or
+    the reason it refuses (the parameter keeps its value and the caller sees the reason).
+    Call after declaring the parameters.
+    """
+    from rcl_interfaces.msg import SetParametersResult
+
+    from piezo_hysteresis.runtime.parameters import checked_changes
+
+    def on_set(parameters):
+        changes, reason = checked_changes(specs, {prm.name: prm.value for prm in parameters})
+        if reason is None:
+            reason = apply(changes)
+        if reason is None:
+            node.get_logger().info("retuned: " + ", ".join(f"{k} = {v!r}" for k, v in changes.items()))
+        else:
+            node.get_logger().warning(f"parameter change refused: {reason}")
+        return SetParametersResult(successful=reason is None, reason=reason or "")
+
+    node.add_on_set_parameters_callback(on_set)
