@@ -135,7 +135,7 @@ def check_launch(axes: str, work: pathlib.Path) -> tuple[bool, str]:
 
 def check_restart_tests(work: pathlib.Path) -> tuple[bool, str]:
     tests = ["test_compensator_restart.py", "test_identifier_restart.py", "test_stage_planner_restart.py",
-             "test_live_parameters.py"]
+             "test_live_parameters.py", "test_lifecycle.py"]
     run = subprocess.run([sys.executable, "-m", "pytest", "-q", "-rf", "-p", "no:cacheprovider", *tests],
                          cwd=ROOT / "test", capture_output=True, text=True)
     (work / "restart_tests.log").write_text(run.stdout + run.stderr)

@@ -121,7 +121,7 @@ def variant_files(stage: str) -> tuple:
 
 def loop_setup(stage: str = "bipolar") -> LoopSetup:
     from .params_files import read_parameters, with_defaults
-    v = read_parameters("compensator", (MODEL_FILE, ("piezo_compensator", "compensator.yaml"), *variant_files(stage)))
+    v = read_parameters("compensator", (("piezo_compensator", "compensator.yaml"), MODEL_FILE, *variant_files(stage)))
     model = with_defaults(MODEL, v)
     structure = structure_from({**model, "sample_time": float(v.get("sample_time", SAMPLE_TIME))})
     return LoopSetup(stage, structure, v)

@@ -64,7 +64,10 @@ def stage_state_path(cfg: LoopConfig) -> str:
 
 
 STAGES = ("bipolar", "unipolar")
-#: The model structure compensator and identifier share (read before each one's own file).
+#: The model structure compensator and identifier share. Given *after* each node's own file:
+#: rcl applies a file's node sections in the order their keys first appear, so a `/**` section
+#: given first (this one) would put every later `/**` value -- the stage variant's, the run's
+#: `-p` overrides -- under the node's own `/**/compensator` defaults.
 MODEL_FILE = ("piezo_ros", "model.yaml")
 
 
@@ -119,9 +122,9 @@ def loop_processes(cfg: LoopConfig) -> list[Process]:
                    "seed": cfg.seed, "start_when": start_when, "start_delay": 0.0}
         per_axis.append([
             Process(f"{a}/identifier", "piezo_identifier", "identifier",
-                    (MODEL_FILE, ("piezo_identifier", "identifier.yaml"), *variant), identifier, f"/{a}"),
+                    (("piezo_identifier", "identifier.yaml"), MODEL_FILE, *variant), identifier, f"/{a}"),
             Process(f"{a}/compensator", "piezo_compensator", "compensator",
-                    (MODEL_FILE, ("piezo_compensator", "compensator.yaml"), *variant), compensator, f"/{a}"),
+                    (("piezo_compensator", "compensator.yaml"), MODEL_FILE, *variant), compensator, f"/{a}"),
             Process(f"{a}/planner", "trajectory_planner", "planner",
                     (("trajectory_planner", "planner.yaml"), ("trajectory_planner", trajectory_file)), planner,
                     f"/{a}")])

@@ -22,4 +22,4 @@
     handover_wait: 3.0          # [s] first command after a restart waits this long for the stage's held_input report
     max_hold_simulated: 60000   # [samples] a gap in the commands is tracked as the amplifier holding, up to this
     # The model structure (model.*) is in piezo_ros config/model.yaml, shared with the
-    # identifier: give that file first.
+    # identifier: give that file after this one.

@@ -13,7 +13,6 @@ import sys
 import time
 
 from diagnostic_msgs.msg import DiagnosticArray
-from rclpy.node import Node
 
 from piezo_hysteresis import ModelError, warm_up
 from piezo_hysteresis.runtime.command_history import FOREIGN, CommandHistory
@@ -24,6 +23,7 @@ from piezo_hysteresis.runtime.weights_file import load_weights
 from piezo_hysteresis.runtime.weights_wait import WeightsWait
 from piezo_msgs.msg import Database, SampleChunk, Weights
 from piezo_ros import qos
+from piezo_ros.lifecycle import ManagedNode
 from piezo_ros.messages import chunk_to_msg, chunk_values, database_to_msg, stamp_ns, weights_from_msg
 from piezo_ros.node_support import (
     OK,
@@ -80,9 +80,13 @@ SPECS = (
 FILE_WEIGHTS_LABEL = -2
 
 
-class CompensatorNode(Node):
+class CompensatorNode(ManagedNode):
+    HOLDS = "desired samples are not commanded (the amplifier holds its input)"
+
     def __init__(self, **node_options):
         super().__init__("compensator", **node_options)
+
+    def configure(self) -> None:
         warm_up()                       # compile the kernels before subscribing: the first data must not wait
         p = declare(self, SPECS)
         self.axis, self.sample_time, self.frame_id = p["axis"], p["sample_time"], p["frame_id"]
@@ -112,6 +116,7 @@ class CompensatorNode(Node):
         self._pending_samples = 0
         self.dropped_desired = 0
         self.stale_desired = 0
+        self.inactive_desired = 0       # desired chunks that came while deactivated: not commanded
         self._born_ns = self.get_clock().now().nanoseconds
         self._topic = topic = axis_topics(self, self.axis)
         self.command_pub = self.create_publisher(SampleChunk, topic("command"), qos.stream())
@@ -203,12 +208,15 @@ class CompensatorNode(Node):
             + ("" if reason is None else f" refused: {reason}") + note)
 
     def destroy_node(self):
-        if self.handover is not None:
+        if getattr(self, "handover", None) is not None:     # None too if never configured
             self.handover.close()       # ended cleanly: nothing for a successor to resume
         return super().destroy_node()
 
     # callbacks ----------------------------------------------------------------
     def on_desired(self, msg: SampleChunk) -> None:
+        if not self.active:
+            self.inactive_desired += 1
+            return
         published_ns = stamp_ns(msg.header.stamp)
         if published_ns and published_ns < self._born_ns - self.history.tolerance_ns:
             # Published before this node existed (history replayed to a restarted compensator):
@@ -395,6 +403,7 @@ class CompensatorNode(Node):
             "waiting_for_stage": not self._started and bool(self._pending),
             "dropped_desired": self.dropped_desired,
             "stale_desired": self.stale_desired,       # published before this node started: skipped
+            "inactive_desired": self.inactive_desired, "lifecycle_state": self.lifecycle_state,
             "weights_waits": self.wait.waits, "weights_wait_timeouts": self.wait.timeouts,
         }
         publish_diagnostics(self, self.diagnostics_pub, [status(

@@ -396,3 +396,47 @@ def test_weights_wait_gives_up_after_its_timeout(monkeypatch):
         assert not n.wait.held and n.wait.timeouts == 1 and n.command_pub[-1].first_sample_index == 210
     finally:
         n.destroy_node()
+
+
+# ------------------------------------------------------------------ lifecycle
+def test_a_deactivated_compensator_commands_nothing_and_resumes_with_the_hold(node):
+    from rclpy.lifecycle import TransitionCallbackReturn
+    node.on_desired(chunk(0, np.full(10, 0.5)))
+    assert node.trigger_deactivate() == TransitionCallbackReturn.SUCCESS and node.lifecycle_state == "inactive"
+    node.on_desired(chunk(10, np.full(10, 0.8)))          # the amplifier holds its input
+    assert len(node.command_pub) == 1 and node.inactive_desired == 1
+    assert node.trigger_activate() == TransitionCallbackReturn.SUCCESS
+    node.on_desired(chunk(20, np.full(10, 0.8)))
+    assert [m.first_sample_index for m in node.command_pub] == [0, 20] and node.desired_gaps == 1
+
+
+def test_without_autostart_the_node_waits_for_configure_and_activate():
+    from rclpy.lifecycle import TransitionCallbackReturn
+    n = CompensatorNode(parameter_overrides=[Parameter("autostart", value=False)])
+    try:
+        assert n.lifecycle_state == "unconfigured" and not hasattr(n, "core")
+        assert n.trigger_configure() == TransitionCallbackReturn.SUCCESS and n.lifecycle_state == "inactive"
+        n.command_pub = Capture()
+        n.on_desired(chunk(0, np.full(10, 0.5)))
+        assert not n.command_pub
+        assert n.trigger_activate() == TransitionCallbackReturn.SUCCESS
+        n.on_desired(chunk(10, np.full(10, 0.5)))
+        assert [m.first_sample_index for m in n.command_pub] == [10]
+        n.trigger_deactivate()
+        assert n.trigger_cleanup() == TransitionCallbackReturn.FAILURE     # refused: restart the node instead
+        assert n.lifecycle_state == "inactive"
+    finally:
+        n.destroy_node()
+
+
+def test_a_bad_parameter_fails_configure_with_its_reason():
+    from rclpy.lifecycle import TransitionCallbackReturn
+    with pytest.raises(ModelError, match="x_min"):                          # autostart: exit code 2, as before
+        CompensatorNode(parameter_overrides=[Parameter("x_min", value=3.0), Parameter("x_max", value=2.0)])
+    n = CompensatorNode(parameter_overrides=[Parameter("autostart", value=False), Parameter("x_min", value=3.0),
+                                             Parameter("x_max", value=2.0)])
+    try:
+        assert n.trigger_configure() == TransitionCallbackReturn.FAILURE and n.lifecycle_state == "unconfigured"
+        assert "x_min" in str(n._failure)
+    finally:
+        n.destroy_node()

@@ -21,4 +21,4 @@
     eps_abs: 1.0e-10            # ProxQP absolute tolerance
     max_iter: 10000
     # The model structure (model.*) is in piezo_ros config/model.yaml, shared with the
-    # compensator: give that file first.
+    # compensator: give that file after this one.

@@ -14,7 +14,6 @@ import pathlib
 import sys
 
 from diagnostic_msgs.msg import DiagnosticArray
-from rclpy.node import Node
 
 from piezo_hysteresis import ModelError, RecursiveIdentifier, warm_up
 from piezo_hysteresis.identification.qp import GATED
@@ -22,6 +21,7 @@ from piezo_hysteresis.runtime.parameters import AXIS, FRAME_ID, MODEL, READY_WHE
 from piezo_hysteresis.runtime.weights_file import save_weights
 from piezo_msgs.msg import Database, Weights
 from piezo_ros import qos
+from piezo_ros.lifecycle import ManagedNode
 from piezo_ros.messages import database_from_msg, result_to_weights_msg
 from piezo_ros.node_support import (
     OK,
@@ -59,9 +59,13 @@ SPECS = (
 )
 
 
-class IdentifierNode(Node):
+class IdentifierNode(ManagedNode):
+    HOLDS = "databases are not identified (the weights in effect stay)"
+
     def __init__(self, **node_options):
         super().__init__("identifier", **node_options)
+
+    def configure(self) -> None:
         warm_up()                       # compile the kernels before subscribing: the first data must not wait
         p = declare(self, SPECS)
         self.axis, self.frame_id = p["axis"], p["frame_id"]
@@ -82,6 +86,7 @@ class IdentifierNode(Node):
         self.gated = 0
         self.failures = 0
         self.rejected_databases = 0
+        self.inactive_databases = 0      # databases that came while deactivated: not identified
         self.last_result = None
         self.last_database = None
         self.last_problem = ""
@@ -103,6 +108,9 @@ class IdentifierNode(Node):
         return None
 
     def on_database(self, msg: Database) -> None:
+        if not self.active:
+            self.inactive_databases += 1
+            return
         if self.last_database is not None and msg.database_index <= self.last_database:
             return  # replayed history (transient_local) of a database already used
         self.last_database = int(msg.database_index)
@@ -156,7 +164,8 @@ class IdentifierNode(Node):
             self.get_logger().error(f"weights_file {self.weights_file}: {exc}")
 
     def destroy_node(self):
-        self.save_weights()
+        if self._configured:
+            self.save_weights()
         return super().destroy_node()
 
     def publish_diagnostics(self) -> None:
@@ -167,6 +176,7 @@ class IdentifierNode(Node):
         values = {
             "databases": self.core.n_databases_, "weights_published": self.published,
             "failed_solves": self.failures, "rejected_databases": self.rejected_databases,
+            "inactive_databases": self.inactive_databases, "lifecycle_state": self.lifecycle_state,
             "last_problem": self.last_problem,
             "last_solve_time_ms": "" if r is None else f"{r.solve_time * 1e3:.3f}",
             "last_cost": "" if r is None else f"{r.cost:.6g}",

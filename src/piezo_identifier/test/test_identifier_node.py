@@ -127,3 +127,14 @@ def test_retunable_options_change_the_core_and_bad_or_fixed_ones_are_refused_wit
     assert not fixed.successful and node.get_parameter("eps_abs").value == 1e-10
     wrong_type, = node.set_parameters([Parameter("validation_gate", value="yes")])
     assert not wrong_type.successful and node.core.validation_gate is False
+
+
+def test_a_deactivated_identifier_identifies_nothing_and_the_weights_in_effect_stay(node, stage_data):
+    x, y = stage_data
+    node.on_database(db_msg(x[:1000], y[:1000], 0, 0))
+    node.trigger_deactivate()
+    node.on_database(db_msg(x[1000:2000], y[1000:2000], 1, 1000))
+    assert [m.database_index for m in node.weights_pub] == [0] and node.inactive_databases == 1
+    node.trigger_activate()
+    node.on_database(db_msg(x[2000:3000], y[2000:3000], 2, 2000))
+    assert [m.database_index for m in node.weights_pub] == [0, 2]

@@ -1,12 +1,15 @@
 # The MPI model structure (paper Eq. 5, docs/model.md), one home for the compensator and the
 # identifier: the weights carry their structure and the compensator refuses weights of
-# another, so both nodes read this one file before their own:
+# another, so both nodes read this one file after their own:
 #   ros2 run piezo_identifier identifier --ros-args \
-#       --params-file $(ros2 pkg prefix piezo_ros)/share/piezo_ros/config/model.yaml \
-#       --params-file $(ros2 pkg prefix piezo_identifier)/share/piezo_identifier/config/identifier.yaml
+#       --params-file $(ros2 pkg prefix piezo_identifier)/share/piezo_identifier/config/identifier.yaml \
+#       --params-file $(ros2 pkg prefix piezo_ros)/share/piezo_ros/config/model.yaml
 # (run_loop and the launch file do this). "/**": nodes that declare no model.* ignore it.
 # The values are the defaults of piezo_hysteresis/runtime/parameters.py (MODEL), written out
 # to be edited; a stage variant's file (piezo_analysis config/unipolar.yaml) comes after it.
+# After, not before, the node's own file: rcl applies node sections in the order their keys first
+# appear, and this "/**" before "/**/identifier" would put every later "/**" value under the
+# node file's.
 /**:
   ros__parameters:
     sample_time: 0.001          # [s] T_s: the creep eigenvalues a_j = 1/(10^(j-1) T_s) follow it

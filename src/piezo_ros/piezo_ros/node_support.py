@@ -160,6 +160,11 @@ def declare(node, specs) -> dict:
 
     values = {}
     for spec in specs:
+        if node.has_parameter(spec.name):
+            # Declared by an earlier configure that failed (a lifecycle node tried again): re-check.
+            value = node.get_parameter(spec.name).value
+            values[spec.name] = spec.check([] if value is None and isinstance(spec.default, list) else value)
+            continue
         descriptor = ParameterDescriptor(description=spec.description + (" (retunable while running)" if spec.live
                                                                           else ""), read_only=not spec.live)
         if spec.choices:

@@ -28,7 +28,6 @@ import sys
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray
-from rclpy.node import Node
 
 from piezo_hysteresis import ModelError, warm_up
 from piezo_hysteresis.runtime.handover import HandoverWriter, read_handover
@@ -36,6 +35,7 @@ from piezo_hysteresis.runtime.parameters import FRAME_ID, READY_WHEN, Spec
 from piezo_hysteresis.sim.stage import AMPLIFIERS, AXES, AxisPlant, rest_input
 from piezo_msgs.msg import SampleChunk
 from piezo_ros import qos
+from piezo_ros.lifecycle import ManagedNode
 from piezo_ros.messages import chunk_to_msg, chunk_values, stamp_ns
 from piezo_ros.node_support import OK, WARN, ReadyAnnouncer, declare, publish_diagnostics, run_node, status
 
@@ -56,6 +56,7 @@ class AxisChannel:
         self.repeats = 0
         self.rejected = 0
         self.stale = 0                  # replayed history chunks not simulated (a restarted stage)
+        self.inactive = 0               # chunks that came while the node was deactivated: not simulated
         self.last_command = rest_input(plant.params)   # the amplifier input at rest
         self.samples = 0
         self.last_displacement = (0, np.zeros(0))   # (first sample index, displacement [um])
@@ -88,6 +89,9 @@ class AxisChannel:
             raise ModelError(f"state_file {path!r} cannot be written: {exc}") from exc
 
     def on_command(self, msg: SampleChunk) -> None:
+        if not self.node.active:
+            self.inactive += 1
+            return
         first = int(msg.first_sample_index)
         published_ns = stamp_ns(msg.header.stamp)
         if not self._live and published_ns and published_ns < self.node.born_ns - self.node.stale_tolerance_ns:
@@ -157,9 +161,13 @@ class AxisChannel:
         return src_y[idx]
 
 
-class StageNode(Node):
+class StageNode(ManagedNode):
+    HOLDS = "commands are not simulated (the amplifier holds its input)"
+
     def __init__(self, **node_options):
         super().__init__("stage", **node_options)
+
+    def configure(self) -> None:
         warm_up()                       # compile the kernels before subscribing: the first data must not wait
         # Commands stamped before this node could subscribe are replayed history (a restart).
         self.born_ns = self.get_clock().now().nanoseconds
@@ -203,7 +211,7 @@ class StageNode(Node):
         self.readiness = ReadyAnnouncer(self, p["ready_when"])
 
     def destroy_node(self):
-        for channel in self.channels.values():
+        for channel in getattr(self, "channels", {}).values():     # none if never configured
             if channel.state_record is not None:
                 channel.state_record.close()    # ended cleanly: nothing for a successor to resume
         return super().destroy_node()
@@ -219,7 +227,8 @@ class StageNode(Node):
             statuses.append(status(f"piezo_sim: axis {axis}", self.frame_id, WARN if bad else OK,
                                    "command gaps or rejected commands" if bad else "ok",
                                    {"samples": ch.samples, "gaps": ch.gaps, "repeats": ch.repeats,
-                                    "stale_commands": ch.stale, "non_finite_commands": ch.rejected}))
+                                    "stale_commands": ch.stale, "non_finite_commands": ch.rejected,
+                                    "inactive_commands": ch.inactive, "lifecycle_state": self.lifecycle_state}))
         publish_diagnostics(self, self.diagnostics_pub, statuses)
 
 

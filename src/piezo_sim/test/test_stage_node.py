@@ -183,3 +183,16 @@ def test_after_a_clean_shutdown_the_next_stage_starts_relaxed(tmp_path):
     successor.destroy_node()
     with pytest.raises(ModelError, match="axis"):
         make(axes=["x", "y"], state_file=str(tmp_path / "one.state"))
+
+
+def test_a_deactivated_stage_holds_its_input_and_simulates_the_hold_on_activation():
+    node = make(axes=["x"])
+    ch = node.channels["x"]
+    ch.on_command(cmd(0, np.full(10, 1.0)))
+    node.trigger_deactivate()
+    ch.on_command(cmd(10, np.full(10, 2.0)))               # not simulated: the amplifier holds 1 V
+    assert ch.inactive == 1 and ch.next_index == 10 and len(ch.publisher) == 1
+    node.trigger_activate()
+    ch.on_command(cmd(20, np.full(10, 2.0)))
+    assert ch.gaps == 1 and [m.first_sample_index for m in ch.publisher] == [0, 20]
+    node.destroy_node()
