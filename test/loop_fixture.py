@@ -3,6 +3,10 @@
 """Shared set-up of the system tests: the five-process loop on its own ROS domain, and its bag."""
 import os
 import pathlib
+import re
+import subprocess
+import threading
+import time
 
 from piezo_analysis.bagfile import LoopBag, read_loop_bag
 from piezo_analysis.loop_processes import LoopConfig
@@ -30,3 +34,41 @@ def run_loop_and_read_bag(out: pathlib.Path, domain_id: int, restart: Restart | 
     restarted = restart is None or restart.state == "restarted"
     assert rc == 0 and restarted, "\n".join(f"--- {name}\n{text[-2000:]}" for name, text in logs.items())
     return read_loop_bag(out / "bag", "x"), logs
+
+
+class LoopInThread:
+    """The loop run in a thread, for tests that act on it while it runs (`ros2 param set`,
+    `ros2 lifecycle set`): :meth:`wait_for` a line in a node's log, act, then :meth:`finish`.
+    """
+
+    def __init__(self, out: pathlib.Path, domain_id: int, **changes):
+        self.out, self.domain_id, self._result = out, domain_id, {}
+        self._thread = threading.Thread(target=lambda: self._result.update(
+            run=run_loop_and_read_bag(out, domain_id=domain_id, **changes)))
+        self._thread.start()
+
+    @property
+    def running(self) -> bool:
+        return self._thread.is_alive()
+
+    def wait_for(self, node: str, pattern: str, timeout: float = 120.0) -> None:
+        """Block until ``node``'s log (e.g. "x/compensator") matches ``pattern``; fail if the loop ended first."""
+        log = self.out / "logs" / f"{node}.log"
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline and self.running:
+            if log.exists() and re.search(pattern, log.read_text()):
+                return
+            time.sleep(0.1)
+        raise AssertionError(f"the loop ended or {timeout:.0f} s passed before {pattern!r} in {log}")
+
+    def ros2(self, *args: str) -> str:
+        """The `ros2` on PATH (ros2cli, or the pip stand-in) on this loop's domain; its output."""
+        env = {**os.environ, "ROS_DOMAIN_ID": str(self.domain_id), "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"}
+        done = subprocess.run(["ros2", *args], env=env, text=True, capture_output=True, timeout=60)
+        return done.stdout + done.stderr
+
+    def finish(self) -> tuple[LoopBag, dict[str, str]]:
+        assert self.running, "the loop ended before the test had acted on it"
+        self._thread.join()
+        assert "run" in self._result, "the loop did not finish (see the assertion above in the thread's output)"
+        return self._result["run"]

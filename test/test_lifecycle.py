@@ -8,53 +8,42 @@ holds its input; activated again, it continues at the live sample from the held 
 loop runs in a thread; this process calls the `ros2` on PATH (ros2lifecycle, or the pip
 stand-in that calls the same lifecycle services).
 """
-import os
-import re
-import subprocess
-import threading
 import time
 
 import numpy as np
 import pytest
 
-from loop_fixture import SETTINGS, run_loop_and_read_bag
+from loop_fixture import SETTINGS, LoopInThread
 
 DOMAIN_ID = 84
-DURATION = 40.0                       # simulated s (20 s at rate 2): the four calls take 5-10 s while inactive
+DURATION = 40.0                       # simulated s (20 s at rate 2): the calls took 14 s, most of it inactive
 SLEW_STEP = 1.0                       # compensator.yaml: 1000 V/s at T_s = 1 ms
 
 
-def lifecycle(*args: str) -> str:
-    env = {**os.environ, "ROS_DOMAIN_ID": str(DOMAIN_ID), "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"}
-    done = subprocess.run(["ros2", "lifecycle", *args], env=env, text=True, capture_output=True, timeout=60)
-    return done.stdout + done.stderr
+def lifecycle(loop: LoopInThread, *args: str) -> str:
+    """``ros2 lifecycle VERB --spin-time 5 ARGS``: 5 s for discovery instead of ros2cli's 0.5 s (a
+    CI run beside the loop once took longer than 2 s to see the node), tried again on a miss.
+    """
+    verb, rest = args[0], args[1:]
+    for _ in range(3):
+        out = loop.ros2("lifecycle", verb, "--spin-time", "5", *rest)
+        if "Node not found" not in out:
+            break
+    return out
 
 
 @pytest.fixture(scope="module")
 def paused_run(tmp_path_factory):
-    out = tmp_path_factory.mktemp("lifecycle")
-    result = {}
-    loop = threading.Thread(target=lambda: result.update(run=run_loop_and_read_bag(out, domain_id=DOMAIN_ID,
-                                                                                    duration=DURATION)))
-    loop.start()
-    log = out / "logs" / "x" / "compensator.log"
-    deadline = time.monotonic() + 120
-    while time.monotonic() < deadline and loop.is_alive():
-        if log.exists() and re.search(r"weights of database 3 \(window", log.read_text()):
-            break
-        time.sleep(0.1)
-    assert loop.is_alive(), f"the loop ended before the weights of database 3 were in {log}"
+    loop = LoopInThread(tmp_path_factory.mktemp("lifecycle"), DOMAIN_ID, duration=DURATION)
+    loop.wait_for("x/compensator", r"weights of database 3 \(window")
     started = time.monotonic()
-    answers = {"state": lifecycle("get", "/x/compensator"), "deactivate": lifecycle("set", "/x/compensator",
-                                                                                      "deactivate")}
-    answers["inactive"] = lifecycle("get", "/x/compensator")
-    answers["cleanup"] = lifecycle("set", "/x/compensator", "cleanup")
-    answers["activate"] = lifecycle("set", "/x/compensator", "activate")
-    print(f"four lifecycle calls in {time.monotonic() - started:.1f} s")
-    assert loop.is_alive(), "the loop ended before the compensator was active again"
-    loop.join()
-    assert "run" in result, "the loop did not finish (see the assertion above in the thread's output)"
-    bag, logs = result["run"]
+    answers = {"state": lifecycle(loop, "get", "/x/compensator"),
+               "deactivate": lifecycle(loop, "set", "/x/compensator", "deactivate"),
+               "inactive": lifecycle(loop, "get", "/x/compensator"),
+               "cleanup": lifecycle(loop, "set", "/x/compensator", "cleanup"),
+               "activate": lifecycle(loop, "set", "/x/compensator", "activate")}
+    print(f"five lifecycle calls in {time.monotonic() - started:.1f} s")
+    bag, logs = loop.finish()
     return bag, logs, answers
 
 

@@ -7,33 +7,26 @@ stand-in that calls the same SetParameters service) once the identifier has publ
 weights. The new slew limit must hold for every command from the sample the compensator
 says it took effect at, and must have been exceeded before (so the test can fail).
 """
-import os
 import re
-import subprocess
-import threading
-import time
 
 import numpy as np
 import pytest
 
-from loop_fixture import SETTINGS, run_loop_and_read_bag
+from loop_fixture import SETTINGS, LoopInThread
 
 DOMAIN_ID = 77
 SLEW = 20.0                                    # V/s: 0.02 V per sample at 1 kHz (shipped: 1000)
 
 
-def param_set(node: str, name: str, value: str) -> str:
+def param_set(loop: LoopInThread, node: str, name: str, value: str) -> str:
     """``ros2 param set NODE NAME VALUE``; its output.
 
     ros2param gives its new participant 5 s to discover the node's parameter services; on
     two cores busy with the loop that was once not enough (with four calls at once), so a
     timed-out discovery is tried again, at most three times -- what a user would do.
     """
-    env = {**os.environ, "ROS_DOMAIN_ID": str(DOMAIN_ID), "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"}
     for _ in range(3):
-        done = subprocess.run(["ros2", "param", "set", "--timeout", "10", node, name, value], env=env, text=True,
-                              capture_output=True, timeout=60)
-        out = done.stdout + done.stderr
+        out = loop.ros2("param", "set", "--timeout", "10", node, name, value)
         if "Wait for service timed out" not in out:
             break
     return out
@@ -41,26 +34,13 @@ def param_set(node: str, name: str, value: str) -> str:
 
 @pytest.fixture(scope="module")
 def retuned_run(tmp_path_factory):
-    out = tmp_path_factory.mktemp("live-parameters")
-    result = {}
-    loop = threading.Thread(target=lambda: result.update(run=run_loop_and_read_bag(out, domain_id=DOMAIN_ID,
-                                                                                    duration=40.0)))
-    loop.start()
-    log = out / "logs" / "x" / "compensator.log"
-    deadline = time.monotonic() + 120
-    while time.monotonic() < deadline and loop.is_alive():
-        if log.exists() and re.search(r"weights of database 3 \(window", log.read_text()):
-            break
-        time.sleep(0.1)
-    assert loop.is_alive(), f"the loop ended before the weights of database 3 were in {log}"
-    answers = {"slew": param_set("/x/compensator", "slew_rate", str(SLEW)),
-               "bad_slew": param_set("/x/compensator", "slew_rate", "-5.0"),
-               "fixed": param_set("/x/compensator", "x_max", "9.0"),
-               "forgetting": param_set("/x/identifier", "forgetting_factor", "0.95")}
-    assert loop.is_alive(), "the loop ended before every parameter call was answered"
-    loop.join()
-    assert "run" in result, "the loop did not finish (see the assertion above in the thread's output)"
-    bag, logs = result["run"]
+    loop = LoopInThread(tmp_path_factory.mktemp("live-parameters"), DOMAIN_ID, duration=40.0)
+    loop.wait_for("x/compensator", r"weights of database 3 \(window")
+    answers = {"slew": param_set(loop, "/x/compensator", "slew_rate", str(SLEW)),
+               "bad_slew": param_set(loop, "/x/compensator", "slew_rate", "-5.0"),
+               "fixed": param_set(loop, "/x/compensator", "x_max", "9.0"),
+               "forgetting": param_set(loop, "/x/identifier", "forgetting_factor", "0.95")}
+    bag, logs = loop.finish()
     return bag, logs, answers
 
 
