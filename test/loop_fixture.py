@@ -5,6 +5,7 @@ import os
 import pathlib
 import re
 import subprocess
+import tempfile
 import threading
 import time
 
@@ -64,8 +65,12 @@ class LoopInThread:
     def ros2(self, *args: str) -> str:
         """The `ros2` on PATH (ros2cli, or the pip stand-in) on this loop's domain; its output."""
         env = {**os.environ, "ROS_DOMAIN_ID": str(self.domain_id), "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"}
-        done = subprocess.run(["ros2", *args], env=env, text=True, capture_output=True, timeout=60)
-        return done.stdout + done.stderr
+        # Into a file, not a pipe: ros2cli's first call spawns its daemon, which inherits the
+        # pipe and keeps it open, so reading a pipe to its end waited until the timeout.
+        with tempfile.TemporaryFile("w+") as out:
+            subprocess.run(["ros2", *args], env=env, stdout=out, stderr=subprocess.STDOUT, timeout=60)
+            out.seek(0)
+            return out.read()
 
     def finish(self) -> tuple[LoopBag, dict[str, str]]:
         assert self.running, "the loop ended before the test had acted on it"

@@ -16,17 +16,18 @@ import pytest
 from loop_fixture import SETTINGS, LoopInThread
 
 DOMAIN_ID = 84
-DURATION = 40.0                       # simulated s (20 s at rate 2): the calls took 14 s, most of it inactive
+DURATION = 60.0                       # simulated s (30 s at rate 2): the calls took 9-14 s with the pip
+#                                       stand-in, 30 s with ros2cli; a final chunk while inactive would end no run
 SLEW_STEP = 1.0                       # compensator.yaml: 1000 V/s at T_s = 1 ms
 
 
 def lifecycle(loop: LoopInThread, *args: str) -> str:
-    """``ros2 lifecycle VERB --spin-time 5 ARGS``: 5 s for discovery instead of ros2cli's 0.5 s (a
-    CI run beside the loop once took longer than 2 s to see the node), tried again on a miss.
+    """``ros2 lifecycle VERB --spin-time 2 ARGS``: 2 s for discovery instead of ros2cli's 0.5 s (a
+    CI run beside the loop once took longer than that to see the node), tried again on a miss.
     """
     verb, rest = args[0], args[1:]
     for _ in range(3):
-        out = loop.ros2("lifecycle", verb, "--spin-time", "5", *rest)
+        out = loop.ros2("lifecycle", verb, "--spin-time", "2", *rest)
         if "Node not found" not in out:
             break
     return out
