@@ -79,11 +79,15 @@ def test_planner_restart_resumes_after_the_last_commanded_sample(planner_restart
     assert bag.duplicates.get("/x/command", 0) == 0 and bag.duplicates.get("/x/measured", 0) == 0
     restarted = logs["x/planner"].split("restarted by run_loop", 1)[1]
     assert "resuming at sample" in restarted, restarted[:2000]
-    # The database being filled when the planner died is discarded (no database mixes data
-    # from before and after a silence of the sensor: on a real stage creep goes on while
-    # the input is held); every other one is there, numbered by its first sample.
+    # The database being filled when the planner died is discarded if the compensator saw the
+    # sensor fall silent (no database mixes data from before and after a silence: on a real
+    # stage creep goes on while the input is held); faster than real time the compensator may
+    # still have held chunks to command while the planner is down (it had waited for weights),
+    # and then the stream has no silence and the database is whole. Every other one is there,
+    # numbered by its first sample.
     resumed = int(restarted.split("resuming at sample ", 1)[1].split()[0])
-    expected = [k for k in range(0, N_SAMPLES, N_K) if k != resumed // N_K * N_K]
+    silence = "the partial database" in logs["x/compensator"]
+    expected = [k for k in range(0, N_SAMPLES, N_K) if not (silence and k == resumed // N_K * N_K)]
     assert [first for _, first, _ in bag.databases] == expected, (resumed, bag.databases)
 
 

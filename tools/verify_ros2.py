@@ -40,6 +40,7 @@ def real_tools() -> str | None:
         return f"ros2 is the minimal stand-in ({ros2})"
     try:
         import launch_ros  # noqa: F401
+        import ros2lifecycle  # noqa: F401  (test_lifecycle.py calls ros2 lifecycle)
         import ros2run  # noqa: F401
     except ImportError as exc:
         return f"{exc.name} is not importable"
