@@ -32,7 +32,6 @@ class ManagedNode(LifecycleNode):
 
     def __init__(self, node_name: str, **node_options):
         super().__init__(node_name, **node_options)
-        self.active = False
         self._configured = False
         self._failure: ModelError | None = None
         if declare(self, [AUTOSTART])["autostart"]:
@@ -57,12 +56,10 @@ class ManagedNode(LifecycleNode):
         return TransitionCallbackReturn.SUCCESS
 
     def on_activate(self, state) -> TransitionCallbackReturn:
-        self.active = True
         self.get_logger().info("active")
         return super().on_activate(state)
 
     def on_deactivate(self, state) -> TransitionCallbackReturn:
-        self.active = False
         self.get_logger().info(f"inactive: {self.HOLDS}")
         return super().on_deactivate(state)
 
@@ -70,9 +67,10 @@ class ManagedNode(LifecycleNode):
         self.get_logger().error("cleanup is not supported: shut the node down and start it again")
         return TransitionCallbackReturn.FAILURE
 
-    def on_shutdown(self, state) -> TransitionCallbackReturn:
-        self.active = False
-        return TransitionCallbackReturn.SUCCESS
+    @property
+    def active(self) -> bool:
+        """Whether the node is in the active state (its input callbacks act on what they get)."""
+        return self.lifecycle_state == "active"
 
     @property
     def lifecycle_state(self) -> str:
