@@ -6,13 +6,13 @@ Stage: the compensator goes on commanding; the new stage does not answer the com
 its topic replays (those samples' time has passed, the amplifier held its input) and starts
 at the first live command, from the actuator state its predecessor recorded (``state_file``:
 a real actuator keeps its state through a driver restart) with the outage simulated as the
-input held. So one block of samples is not measured, none is measured twice, and tracking
-goes on.
+input held, which it reports (held_input) so that the compensator's operator memory follows.
+So one block of samples is not measured, none is measured twice, and tracking goes on.
 
 Planner: the new planner reads from the compensator's command history which samples were
 commanded and continues with the next one; the trajectory goes on where it stopped, no
-sample is lost or repeated on any stream, the one database the pause cut is discarded,
-and the loop stays compensated.
+sample is lost or repeated on any stream, every database is whole (the simulated plant's
+time stood still), and the loop stays compensated.
 """
 import numpy as np
 import pytest
@@ -60,16 +60,19 @@ def test_stage_restart_tracking_recovers(stage_restarted):
     per_db = report.per_database(report.y)
     resumed_db = int(bag.tracks["/x/measured"].missing[-1]) // N_K + 1
     print(f"per database after the restart (from {resumed_db}): {np.round(per_db[resumed_db:], 4)}")
-    # From two databases after the restart on, compensating as before it: at least 5x below the
-    # same trajectory uncompensated, the bar of the uninterrupted loop. (When the restarted
-    # stage started relaxed, the plant and the compensator's operator memory disagreed: the
-    # databases stayed at 0.05-0.36 in one run of three and one reached 6.7 in a CI run.)
+    # From two databases after the restart on, compensating as before it: at least 15x below
+    # the same trajectory uncompensated (measured 67-126x in four runs, 2026-12-17). Two
+    # things made it so: the restarted stage keeps the actuator's state (state_file; relaxed,
+    # the databases stayed at 0.05-0.36 in one run of three and one reached 6.7 in a CI run),
+    # and the compensator's operator memory follows the input held through the outage (the
+    # stage's held_input report; without it 2.4-22x in five runs: the inverse remembered
+    # excursions the actuator never made, and the identifier started databases from them).
     k0 = (resumed_db + 2) * N_K
     measured = np.isfinite(report.y[k0:])
     rms = lambda y: np.sqrt(np.mean((y[k0:][measured] - report.y_desired[k0:][measured]) ** 2))   # noqa: E731
     print(f"after the restart: {rms(report.y):.5f} vs uncompensated {rms(report.y_uncompensated):.5f} "
           f"(factor {rms(report.y_uncompensated) / rms(report.y):.1f})")
-    assert rms(report.y) < rms(report.y_uncompensated) / 5, (rms(report.y), rms(report.y_uncompensated))
+    assert rms(report.y) < rms(report.y_uncompensated) / 15, (rms(report.y), rms(report.y_uncompensated))
 
 
 def test_planner_restart_resumes_after_the_last_commanded_sample(planner_restarted):
@@ -79,15 +82,13 @@ def test_planner_restart_resumes_after_the_last_commanded_sample(planner_restart
     assert bag.duplicates.get("/x/command", 0) == 0 and bag.duplicates.get("/x/measured", 0) == 0
     restarted = logs["x/planner"].split("restarted by run_loop", 1)[1]
     assert "resuming at sample" in restarted, restarted[:2000]
-    # The database being filled when the planner died is discarded if the compensator saw the
-    # sensor fall silent (no database mixes data from before and after a silence: on a real
-    # stage creep goes on while the input is held); faster than real time the compensator may
-    # still have held chunks to command while the planner is down (it had waited for weights),
-    # and then the stream has no silence and the database is whole. Every other one is there,
-    # numbered by its first sample.
+    # The database being filled when the planner died is whole: the simulated plant's time
+    # advances only with its commands, so nothing happened to it in the outage, and run_loop
+    # turns the compensator's wall-time silence rule off (on a real stage the input is held
+    # and creep goes on; there the default discards it). Every database is there, numbered by
+    # its first sample.
     resumed = int(restarted.split("resuming at sample ", 1)[1].split()[0])
-    silence = "the partial database" in logs["x/compensator"]
-    expected = [k for k in range(0, N_SAMPLES, N_K) if not (silence and k == resumed // N_K * N_K)]
+    expected = list(range(0, N_SAMPLES, N_K))
     assert [first for _, first, _ in bag.databases] == expected, (resumed, bag.databases)
 
 

@@ -106,7 +106,13 @@ def loop_processes(cfg: LoopConfig) -> list[Process]:
     for a in cfg.axes:
         compensator = {"axis": a, "database_size": cfg.database_size, "handover_file": handover_path(cfg, a),
                        "ready_when": [f"/{a}/desired:1", f"/{a}/measured:1", f"/{a}/command:2", f"/{a}/database:2",
-                                      f"/{a}/weights:1"]}
+                                      f"/{a}/weights:1"],
+                       # The simulated stage's time advances only with its commands: a pause in wall
+                       # time (a loaded machine) is no pause for its plant, and the sample indices
+                       # alone say what was lost. On a real stage the input is held meanwhile and
+                       # creep goes on, so the node's default ends the database at such a silence;
+                       # here that rule discarded whole databases in CI runs on 2026-12-16.
+                       "measurement_timeout": 0.0}
         if cfg.rate_factor > 1:
             # Faster than real time is a simulation: the compensator holds the sample at which a
             # database's weights are due until they are in, so the run is the offline computation

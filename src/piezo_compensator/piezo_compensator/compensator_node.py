@@ -12,6 +12,7 @@ import collections
 import sys
 import time
 
+import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray
 
 from piezo_hysteresis import ModelError, warm_up
@@ -19,6 +20,7 @@ from piezo_hysteresis.runtime.command_history import FOREIGN, CommandHistory
 from piezo_hysteresis.runtime.compensator import FeedforwardCompensator
 from piezo_hysteresis.runtime.handover import Handover, HandoverWriter, read_handover, record_for_stage
 from piezo_hysteresis.runtime.parameters import AXIS, FRAME_ID, MODEL, READY_WHEN, SAMPLE_TIME, Spec, structure_from
+from piezo_hysteresis.runtime.stage_holds import StageHolds
 from piezo_hysteresis.runtime.weights_file import load_weights
 from piezo_hysteresis.runtime.weights_wait import WeightsWait
 from piezo_msgs.msg import Database, SampleChunk, Weights
@@ -56,7 +58,9 @@ SPECS = (
          "arrived, at most this long [s, wall time]; 0 = never hold (real time). With it a ROS run is the "
          "offline computation whatever the machine's speed (run_loop sets it for rate factors > 1)", 0.0, 60.0),
     Spec("measurement_timeout", 0.5, "Measurements missing longer than this [s, wall time] end the "
-         "database being filled: no database mixes data from before and after a sensor silence", 1e-3, 1e6),
+         "database being filled: no database mixes data from before and after a sensor silence (on a real "
+         "stage the input is held and creep goes on meanwhile). 0 = off, for a stage whose time advances "
+         "only with its commands (the simulated one): there the sample indices alone say what was lost", 0.0, 1e6),
     Spec("history_samples", 65536, "Commands kept for pairing with late measurements", 1024, 10_000_000),
     Spec("causality_tolerance", 0.5, "A measurement stamped more than this before the command this node sent "
          "for its samples answers another command (a predecessor's, replayed after a restart) and goes into no "
@@ -97,6 +101,7 @@ class CompensatorNode(ManagedNode):
         self.wait = WeightsWait(p["weights_wait"], p["weights_delay"], p["database_size"])
         self.history = CommandHistory(p["history_samples"], int(p["causality_tolerance"] * 1e9))
         self._measured_end = None                 # sample after the last measurement recorded
+        self.holds = StageHolds()                 # the stage held its input through our commands
         self.measurement_timeout = p["measurement_timeout"]
         self.last_measurement = None      # monotonic time of the last measured chunk
         self.sensor_silences = 0
@@ -132,6 +137,9 @@ class CompensatorNode(ManagedNode):
         self.handover = None
         self._found: Handover | None = None       # a predecessor's record, until the stage says where it stopped
         self._found_deadline = 0.0
+        # The input the stage's amplifier holds: where a predecessor stopped (a restart of this
+        # node), or samples it held through instead of our commands (a restart of the stage).
+        self.create_subscription(SampleChunk, topic("held_input"), self.on_held_input, qos.latched())
         if p["handover_file"]:
             self._take_over(p["handover_file"], p["handover_max_age"], p["handover_wait"])
         if p["initial_weights"] and (self._found is None or self._found.weights is None):
@@ -177,19 +185,43 @@ class CompensatorNode(ManagedNode):
         else:
             self._found = found
             self._found_deadline = time.monotonic() + wait
-            self.create_subscription(SampleChunk, self._topic("held_input"), self.on_held_input, qos.latched())
         try:
             self.handover = HandoverWriter(path, self.structure, self.axis)
         except OSError as exc:
             raise ModelError(f"handover_file {path!r} cannot be written: {exc}") from exc
 
     def on_held_input(self, msg: SampleChunk) -> None:
-        if self._found is None or len(msg.values) != 1:
+        if len(msg.values) != 1 or not np.isfinite(msg.values[0]):
+            return
+        if self._found is None:
+            self.holds.reported(int(msg.first_sample_index), float(msg.values[0]))
+            self._follow_hold()
             return
         choice = record_for_stage(self._found, int(msg.first_sample_index) + 1, float(msg.values[0]))
         if choice is not None:          # None: a latched report of an earlier stop
             self._resume(*choice)
             self._flush_pending()
+
+    def _follow_hold(self) -> None:
+        """Once a held-input report and a gap in the measurements belong together: the inverse's
+        operator memory follows what the actuator received (FeedforwardCompensator.follow_hold).
+        """
+        due = self.holds.due()
+        if due is None:
+            return
+        held_from, value, resumed_at = due
+        next_command = self.core.next_sample_index
+        try:
+            reason = self.core.follow_hold(held_from, value, resumed_at,
+                                           lambda first, n: self.history.commands(first, n, next_command),
+                                           self.max_hold)
+        except ModelError as exc:
+            reason = str(exc)
+        what = f"the stage held {value:.4f} V over samples {held_from}..{resumed_at - 1} instead of our commands"
+        if reason is None:
+            self.get_logger().warning(f"{what}: the inverse's operator memory now follows the actuator's")
+        else:
+            self.get_logger().error(f"{what}; the inverse cannot follow: {reason}")
 
     def _resume(self, found: Handover, note: str) -> None:
         """Continue from ``found``: the stage holds its last command and has its operator state."""
@@ -299,16 +331,20 @@ class CompensatorNode(ManagedNode):
         now = time.monotonic()
         # A pause this node made itself (holding commands for due weights) is not a sensor silence.
         quiet_since = None if self.last_measurement is None else max(self.last_measurement, self.wait.released_at)
-        if quiet_since is not None and now - quiet_since > self.measurement_timeout:
+        if self.measurement_timeout and quiet_since is not None and now - quiet_since > self.measurement_timeout:
             dropped = self.core.discard_partial_database()
-            if dropped and self._measured_end is not None:
-                # Its weights will never come: nothing waits for them.
-                self.wait.answer((self._measured_end - 1) // self.core.database_size)
+            filling = None if self._measured_end is None else (self._measured_end - 1) // self.core.database_size
+            if dropped and filling is not None:
+                self.wait.answer(filling)       # its weights will never come: nothing waits for them
             self.sensor_silences += 1
             self.get_logger().warning(f"no measurement for {now - self.last_measurement:.2f} s: the partial "
-                                      f"database ({dropped} samples) is discarded", throttle_duration_sec=5.0)
+                                      f"database {filling} ({dropped} samples) is discarded",
+                                      throttle_duration_sec=5.0)
         self.last_measurement = now
         first = int(msg.first_sample_index)
+        if self._measured_end is not None and first > self._measured_end:
+            self.holds.measured_gap(self._measured_end, first)
+            self._follow_hold()
         y = chunk_values(msg)
         x, refused = self.history.pair(first, y.shape[0], self.core.next_sample_index, stamp_ns(msg.header.stamp))
         if refused == FOREIGN:
@@ -396,7 +432,7 @@ class CompensatorNode(ManagedNode):
             "clipped_samples": self.core.clipped_samples, "held_samples": self.core.held_samples,
             "desired_gaps": self.desired_gaps, "unpaired_measurements": self.history.unpaired,
             "repeated_chunks": self.repeated_chunks, "databases_published": self.databases_published,
-            "sensor_silences": self.sensor_silences,
+            "sensor_silences": self.sensor_silences, "holds_followed": self.holds.followed,
             "unaligned_samples": self.core.unaligned_samples,   # measured, but before a database boundary
             "foreign_measurements": self.history.foreign,
             "resumed_at": self.resumed_at,     # sample the handover continued from; -1 = none

@@ -162,6 +162,43 @@ def test_sensor_silence_discards_the_partial_database(node, monkeypatch):
     assert len(node.command_pub) == 26                                     # commands went on
 
 
+def test_a_stage_hold_through_our_commands_is_followed(node):
+    """The stage restarted: it reports the input it held since sample 39 and resumes measuring at
+    120; the compensator's operator memory follows what the actuator received (held 40..119).
+    """
+    for first in range(0, 200, 10):
+        node.on_desired(chunk(first, np.linspace(0.0, 1.5, 10) * (1 if first < 100 else -1)))
+    for first in range(0, 40, 10):
+        node.on_measured(chunk(first, np.full(10, 0.1)))
+    held = float(node.command_pub[3].values[-1])
+    node.on_held_input(chunk(39, [held]))
+    assert node.holds.followed == 0                      # the gap is not seen yet
+    before = node.core.operator_state
+    node.on_measured(chunk(120, np.full(10, 0.1)))
+    assert node.holds.followed == 1
+    assert np.max(np.abs(node.core.operator_state.creep - before.creep)) > 1e-6
+    assert node.core.last_command == node.command_pub[-1].values[-1]
+
+
+def test_without_a_measurement_timeout_a_pause_keeps_the_database(monkeypatch):
+    """measurement_timeout 0 (a stage whose time runs with its commands): a pause in wall time
+    with contiguous sample indices loses nothing.
+    """
+    import piezo_compensator.compensator_node as module
+    now = [100.0]
+    monkeypatch.setattr(module.time, "monotonic", lambda: now[0])
+    n = CompensatorNode(parameter_overrides=[Parameter("database_size", value=100),
+                                             Parameter("measurement_timeout", value=0.0)])
+    n.command_pub, n.database_pub, n.diagnostics_pub = Capture(), Capture(), Capture()
+    for first in range(0, 200, 10):
+        n.on_desired(chunk(first, np.full(10, 0.5)))
+        n.on_measured(chunk(first, np.full(10, 0.49)))
+        now[0] += 5.0 if first == 50 else 0.01
+    assert n.sensor_silences == 0
+    assert [d.first_sample_index for d in n.database_pub] == [0, 100]
+    n.destroy_node()
+
+
 def test_restarted_compensator_gets_the_current_weights_at_once():
     """Weights are latched (transient_local): a compensator started after the identifier
     published gets them without waiting for the next database.

@@ -195,3 +195,54 @@ def test_the_record_keeps_the_write_before_the_last(rng, tmp_path):
     assert handover.next_sample_index == 210 and handover.previous.next_sample_index == 200
     assert handover.previous.last_command == before[0]
     np.testing.assert_array_equal(handover.previous.state.play, before[1])
+
+
+def _commanded_through_a_stage_outage(rng, held_from, resumed_at):
+    """A compensator commands Y_D; the stage held its input over held_from .. resumed_at - 1."""
+    from piezo_hysteresis.runtime.command_history import CommandHistory
+    comp = make()
+    comp.offer_weights(random_weights(rng))
+    history = CommandHistory(4096, tolerance_ns=0)
+    for first in range(0, Y_D.shape[0], 10):             # chunks of 10, as the node commands
+        history.store(first, comp.command(Y_D[first:first + 10]), sent_ns=1)
+    sent = history.commands(0, Y_D.shape[0], comp.next_sample_index)
+    received = np.concatenate([sent[:held_from], np.full(resumed_at - held_from, sent[held_from - 1]),
+                               sent[resumed_at:]])
+    return comp, history, received
+
+
+def test_after_a_stage_hold_the_inverse_has_the_actuators_memory(rng):
+    """The stage restarted (its amplifier held the input through samples 613..899) while the
+    compensator went on commanding: after follow_hold its operator state is the one of the
+    input the actuator received, to rounding.
+    """
+    from piezo_hysteresis.model.forward import simulate
+    from piezo_hysteresis.model.state import OperatorState
+    held_from, resumed_at = 613, 900
+    comp, history, received = _commanded_through_a_stage_outage(rng, held_from, resumed_at)
+    unfollowed = comp.operator_state
+    reason = comp.follow_hold(held_from, received[held_from], resumed_at,
+                              lambda first, n: history.commands(first, n, comp.next_sample_index))
+    assert reason is None
+    _, actuator = simulate(comp.nominal, received, OperatorState.relaxed(STRUCTURE, 0.0))
+    np.testing.assert_allclose(comp.operator_state.play, actuator.play, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(comp.operator_state.creep, actuator.creep, rtol=0, atol=1e-9)
+    assert comp.last_command == received[-1]
+    assert np.max(np.abs(unfollowed.creep - actuator.creep)) > 1e-3       # what following buys
+    # A database after the hold starts from the actuator's state there (the identifier uses it).
+    [database] = comp.record(1000, received[1000:1100], np.zeros(100))
+    _, at_1000 = simulate(comp.nominal, received[:1000], OperatorState.relaxed(STRUCTURE, 0.0))
+    np.testing.assert_allclose(database.initial_state.creep, at_1000.creep, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(database.initial_state.play, at_1000.play, rtol=0, atol=1e-9)
+
+
+def test_a_hold_that_cannot_be_followed_says_why(rng):
+    comp, history, received = _commanded_through_a_stage_outage(rng, 613, 900)
+    commands = lambda first, n: history.commands(first, n, comp.next_sample_index)   # noqa: E731
+    before = comp.operator_state
+    assert "outside the commanded samples" in comp.follow_hold(613, 0.1, 5000, commands)
+    assert "no longer on record" in comp.follow_hold(613, 0.1, 900, lambda first, n: None)
+    assert comp.follow_hold(700, 0.1, 700, commands) is None                      # nothing was held
+    np.testing.assert_array_equal(comp.operator_state.play, before.play)          # and nothing changed
+    with pytest.raises(ModelError):
+        comp.follow_hold(613, float("nan"), 900, commands)

@@ -114,3 +114,36 @@ def test_an_earlier_stop_report_is_waited_past_and_an_unknown_one_holds_the_stag
     assert record_for_stage(found, 3000, 0.0) is None
     record, note = record_for_stage(found, 7200, -2.25)
     assert (record.next_sample_index, record.last_command) == (7140, -2.25) and "no record matches" in note
+
+
+# ------------------------------------------------------------------ stage holds
+def test_the_commands_on_record_are_returned_and_others_are_not():
+    history = CommandHistory(64, tolerance_ns=0)
+    history.store(1000, np.arange(20.0), sent_ns=1)
+    assert np.array_equal(history.commands(1005, 3, next_command=1020), [5.0, 6.0, 7.0])
+    assert history.commands(1015, 10, next_command=1020) is None        # not commanded yet
+    assert history.commands(900, 10, next_command=1020) is None         # overwritten in the ring
+
+
+@pytest.mark.parametrize("report_first", [True, False])
+def test_a_hold_report_and_the_gap_where_measurements_resume_make_one_hold(report_first):
+    from piezo_hysteresis.runtime.stage_holds import StageHolds
+    holds = StageHolds()
+    events = [lambda: holds.reported(3749, 0.25), lambda: holds.measured_gap(3740, 5210)]
+    for event in events if report_first else events[::-1]:
+        assert holds.due() is None
+        event()
+    assert holds.due() == (3750, 0.25, 5210) and holds.followed == 1
+    assert holds.due() is None                                          # once
+
+
+def test_a_report_of_an_earlier_stop_or_a_gap_without_a_hold_is_not_followed():
+    from piezo_hysteresis.runtime.stage_holds import StageHolds
+    holds = StageHolds()
+    holds.reported(3739, 0.25)          # the planner stopped; commands went on at 3740
+    holds.measured_gap(6000, 6100)      # measurements lost later
+    assert holds.due() is None
+    holds.reported(7999, 0.5)           # a hold after that gap: the gap had none
+    assert holds.due() is None
+    holds.measured_gap(8000, 8500)
+    assert holds.due() == (8000, 0.5, 8500)

@@ -15,11 +15,13 @@ simulated one keeps it in ``state_file`` (a record per axis, rewritten after eve
 as the compensator's handover): a restarted stage resumes from it and simulates the outage
 as the input held. Without it (or with a stale record) the restarted plant is relaxed.
 
-When commands stop mid-run (the compensator died), each axis reports the input its
-amplifier holds on ``<axis>/held_input`` (latched; a one-sample chunk of the command
-signal: the last sample it was commanded and its value). A restarted compensator reads it
-to know which of its predecessor's commands reached the stage: a chunk published just
-before a SIGKILL may never have left the process.
+Whenever its amplifier holds the input through samples it was not commanded for -- the
+commands stop mid-run (the compensator died), a gap in them, a restart from the state
+record -- an axis reports it on ``<axis>/held_input`` (latched; a one-sample chunk of the
+command signal: the last sample it was commanded and its value). A restarted compensator
+reads it to know which of its predecessor's commands reached the stage (a chunk published
+just before a SIGKILL may never have left the process); a running one, to make its
+operator memory follow the actuator's through the samples held.
 """
 from __future__ import annotations
 
@@ -64,6 +66,7 @@ class AxisChannel:
         self.held_publisher = node.create_publisher(SampleChunk, f"{axis}/held_input", qos.latched())
         self._index_at_last_check = 0   # next_index at the previous report_hold
         self._hold_reported = False     # whether the current stop was reported
+        self.held_reports = 0           # reports on held_input (stops, gaps, a resumed state)
         self._final = False
         self._live = False              # whether this process has simulated a command
         self.state_record = None
@@ -80,6 +83,9 @@ class AxisChannel:
         else:
             self.plant.resume(found.state, found.last_command)
             self.next_index, self.last_command = found.next_sample_index, found.last_command
+            # The amplifier held this input since: the compensator, which went on commanding,
+            # makes its operator memory follow (it pairs this with the gap in the measurements).
+            self.publish_held()
             self.node.get_logger().warning(
                 f"axis {self.axis}: resuming the actuator's state from {path} ({found.age_s:.1f} s old): "
                 f"simulated up to sample {found.next_sample_index - 1}, input held at {found.last_command:.4f} V")
@@ -112,6 +118,8 @@ class AxisChannel:
             self.gaps += 1
             self.node.get_logger().warning(f"axis {self.axis}: commands {self.next_index}..{first - 1} missing; "
                                            "holding the last input", throttle_duration_sec=5.0)
+            if self.next_index:
+                self.publish_held()
             # The actuator holds its input through the gap; beyond a minute only the first
             # minute is simulated (creep has all but settled, and memory stays bounded).
             self.plant.run(np.full(min(first - self.next_index, self.node.max_hold_simulated), self.last_command))
@@ -138,12 +146,17 @@ class AxisChannel:
         if not stopped:
             self._hold_reported = False
         elif self.next_index and not self._final and not self._hold_reported:
-            out = chunk_to_msg(SampleChunk(), self.axis, self.next_index - 1, np.array([self.last_command]),
-                               self.plant.params.sample_time_s, False)
-            out.header.stamp = self.node.get_clock().now().to_msg()
-            out.header.frame_id = self.node.frame_id
-            self.held_publisher.publish(out)
+            self.publish_held()
             self._hold_reported = True
+
+    def publish_held(self) -> None:
+        """Report on held_input: the last sample commanded (next_index - 1) and the input held since."""
+        out = chunk_to_msg(SampleChunk(), self.axis, self.next_index - 1, np.array([self.last_command]),
+                           self.plant.params.sample_time_s, False)
+        out.header.stamp = self.node.get_clock().now().to_msg()
+        out.header.frame_id = self.node.frame_id
+        self.held_publisher.publish(out)
+        self.held_reports += 1
 
     def coupled_displacement(self, first: int, count: int) -> np.ndarray | None:
         """The coupling axis' displacement over samples first..first+count-1 (cross_coupling).
@@ -228,7 +241,8 @@ class StageNode(ManagedNode):
                                    "command gaps or rejected commands" if bad else "ok",
                                    {"samples": ch.samples, "gaps": ch.gaps, "repeats": ch.repeats,
                                     "stale_commands": ch.stale, "non_finite_commands": ch.rejected,
-                                    "inactive_commands": ch.inactive, "lifecycle_state": self.lifecycle_state}))
+                                    "held_reports": ch.held_reports, "inactive_commands": ch.inactive,
+                                    "lifecycle_state": self.lifecycle_state}))
         publish_diagnostics(self, self.diagnostics_pub, statuses)
 
 

@@ -47,11 +47,14 @@ def test_measurements_answer_commands_with_the_same_indices():
 def test_gap_is_simulated_as_held_input_and_counted():
     node = make(axes=["x"])
     ch = node.channels["x"]
+    ch.held_publisher = Capture()
     ch.on_command(cmd(0, np.full(10, 1.0)))
     ch.on_command(cmd(50, np.full(10, 1.0)))
     ch.on_command(cmd(50, np.full(10, 1.0)))
     assert ch.gaps == 1 and ch.repeats == 1 and ch.next_index == 60
     assert [m.first_sample_index for m in ch.publisher] == [0, 50]
+    # The hold is reported (last sample commanded, input held): the compensator follows it.
+    assert [(m.first_sample_index, list(m.values)) for m in ch.held_publisher] == [(9, [1.0])]
     node.destroy_node()
 
 
@@ -158,6 +161,7 @@ def test_a_restarted_stage_resumes_the_actuator_state_and_holds_through_the_outa
     successor = make(axes=["x"], state_file=state_file)
     ch = successor.channels["x"]
     assert ch.next_index == 3000 and ch.last_command == pytest.approx(x[-1])
+    assert ch.held_reports == 1                             # "held since sample 2999" for the compensator
     # Commands 3000..3499 never came (the stage was down): held by both.
     ch.on_command(cmd(3500, np.full(100, 1.0)))
     reference.channels["x"].on_command(cmd(3500, np.full(100, 1.0)))

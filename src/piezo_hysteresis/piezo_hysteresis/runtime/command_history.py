@@ -53,6 +53,16 @@ class CommandHistory:
         self.values[ring] = x
         self.sent_ns[ring] = int(sent_ns)
 
+    def commands(self, first: int, count: int, next_command: int) -> np.ndarray | None:
+        """The commands sent for samples first .. first + count - 1, shape (count,); None if not all on record.
+
+        ``next_command`` is the sample this node commands next (later ones have no command yet).
+        """
+        first, count = int(first), int(count)
+        if count < 0 or first < max(0, next_command - self.size) or first + count > next_command:
+            return None
+        return self.values[self._positions(first, count)].copy()
+
     def pair(self, first: int, count: int, next_command: int, measured_ns: int) -> tuple[np.ndarray | None, str]:
         """The commands for a measurement of samples first .. first + count - 1, or why there are none.
 

@@ -8,6 +8,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from piezo_hysteresis._checks import ModelError, finite_scalar, finite_vector
+from piezo_hysteresis.model.forward import simulate
 from piezo_hysteresis.model.inverse import InverseModel
 from piezo_hysteresis.model.state import OperatorState
 from piezo_hysteresis.model.structure import ModelStructure
@@ -277,6 +278,60 @@ class FeedforwardCompensator:
         # already seen. Paired with anything, they would make a database of another input.
         self._next_record = index
         return None if weights is None else self.offer_weights(weights, label=weights_label)
+
+    def follow_hold(self, held_from: int, held_input: float, resumed_at: int, commands, max_hold: int = 60_000
+                    ) -> str | None:
+        """The actuator held ``held_input`` over samples held_from .. resumed_at - 1 instead of
+        this compensator's commands for them (the stage restarted, or the commands were lost):
+        bring the inverse's operator memory to the actuator's. Returns the reason if it cannot.
+
+        The forward state (weight-independent) is replayed from the last database boundary at
+        or before ``held_from``: the commands the actuator received up to ``held_from - 1``,
+        the held input (at most ``max_hold`` samples, as :meth:`skip_to`), then the commands
+        sent from ``resumed_at`` on, which the stage simulated. Without this the inverse keeps
+        the memory of excursions the actuator never made, and compensates wrongly until the
+        trajectory wipes them out (the tracking error stayed 2-10x higher for several
+        databases after a stage restart).
+
+        Parameters
+        ----------
+        commands : callable
+            ``commands(first, count)`` -> the commands sent for those samples, shape (count,),
+            or None if they are not on record (a :class:`CommandHistory`'s, bound to the next
+            sample index).
+        """
+        held_from, resumed_at = int(held_from), int(resumed_at)
+        value = finite_scalar(held_input, "held input")
+        if held_from == resumed_at:
+            return None                         # nothing was held
+        if not 0 <= held_from <= resumed_at <= self._next_command:
+            return (f"a hold over samples {held_from}..{resumed_at - 1} is outside the commanded samples "
+                    f"0..{self._next_command - 1}")
+        boundaries = [i for i in self._boundary_states if i * self.database_size <= held_from]
+        if not boundaries:
+            return f"no operator state on record at or before sample {held_from}"
+        start = max(boundaries) * self.database_size
+        before = commands(start, held_from - start)
+        after = commands(resumed_at, self._next_command - resumed_at)
+        if before is None or after is None:
+            return f"the commands from sample {start} on are no longer on record"
+        held = min(resumed_at - held_from, int(max_hold))
+        received = np.concatenate([before, np.full(held, value), after])
+        # Sample index of each received value (the hold's beyond max_hold are not simulated).
+        index = np.concatenate([np.arange(start, held_from), np.arange(held_from, held_from + held),
+                                np.arange(resumed_at, self._next_command)])
+        state = self._boundary_states[max(boundaries)]
+        # Databases starting after the hold get the state the actuator had there: the
+        # identifier starts their operators from it.
+        n_k = self.database_size
+        cuts = [0, *(int(i) for i in np.flatnonzero((index % n_k == 0) & (index >= resumed_at))), received.size]
+        for begin, end in zip(cuts[:-1], cuts[1:]):
+            if begin and index[begin] // n_k in self._boundary_states:
+                self._boundary_states[index[begin] // n_k] = state
+            _, state = simulate(self.nominal, received[begin:end], state)
+        last = float(received[-1]) if received.size else self.inverse.last_command
+        self.inverse.resume(state, last)
+        return None
 
     # databases ----------------------------------------------------------------
     def record(self, first_sample_index: int, x: np.ndarray, y: np.ndarray) -> list[Database]:
