@@ -72,7 +72,7 @@ def test_measurements_become_databases_of_n_k_samples(node):
 
 def test_measurement_without_command_is_not_used(node):
     node.on_measured(chunk(0, np.zeros(10)))
-    assert node.history.unpaired == 1 and not node.database_pub
+    assert node.streams.history.unpaired == 1 and not node.database_pub
 
 
 def test_valid_weights_are_swapped_in_at_their_sample(node):
@@ -82,7 +82,7 @@ def test_valid_weights_are_swapped_in_at_their_sample(node):
     node.on_weights(weights_msg(w))
     assert node.core.queued_weights_at == 200 and not node.core.compensating
     node.on_desired(chunk(150, np.full(51, 1.5)))
-    assert node.core.compensating and node.rejected_weights == 0
+    assert node.core.compensating and node.streams.rejected_weights == 0
     values = node.command_pub[-1].values
     assert values[49] == pytest.approx(1.5 / (4.0 / 3.0)) and values[50] == pytest.approx(1.5)
 
@@ -97,8 +97,8 @@ def test_bad_weights_are_rejected_and_the_old_ones_kept(node, corrupt, reason):
     msg = weights_msg(MPIWeights.nominal(default_structure(), 1.0))
     corrupt(msg)
     node.on_weights(msg)
-    assert not node.core.compensating and node.rejected_weights == 1
-    assert reason in node.last_rejection
+    assert not node.core.compensating and node.streams.rejected_weights == 1
+    assert reason in node.streams.last_rejection
     node.publish_diagnostics()
     status = node.diagnostics_pub[-1].status[0]
     assert status.level == status.WARN and "rejected" in status.message
@@ -115,7 +115,7 @@ def test_replayed_chunks_are_ignored(node):
     node.on_desired(chunk(0, [0.1] * 10))
     node.on_desired(chunk(10, [0.2] * 10))
     node.on_desired(chunk(0, [9.9] * 10))          # history replayed by transient_local
-    assert len(node.command_pub) == 2 and node.repeated_chunks == 1 and node.desired_gaps == 0
+    assert len(node.command_pub) == 2 and node.streams.repeated_chunks == 1 and node.streams.desired_gaps == 0
 
 
 def test_slew_rate_is_retunable_while_running(node):
@@ -156,7 +156,7 @@ def test_sensor_silence_discards_the_partial_database(node, monkeypatch):
     for first in range(60, 260, 10):
         node.on_measured(chunk(first, np.full(10, 0.49)))
         now[0] += 0.01
-    assert node.sensor_silences == 1
+    assert node.streams.sensor_silences == 1
     # 0..59 dropped, never mixed with later samples; the next database starts at 100 (N_k = 100)
     assert [d.first_sample_index for d in node.database_pub] == [100]
     assert len(node.command_pub) == 26                                     # commands went on
@@ -172,10 +172,10 @@ def test_a_stage_hold_through_our_commands_is_followed(node):
         node.on_measured(chunk(first, np.full(10, 0.1)))
     held = float(node.command_pub[3].values[-1])
     node.on_held_input(chunk(39, [held]))
-    assert node.holds.followed == 0                      # the gap is not seen yet
+    assert node.streams.holds.followed == 0                      # the gap is not seen yet
     before = node.core.operator_state
     node.on_measured(chunk(120, np.full(10, 0.1)))
-    assert node.holds.followed == 1
+    assert node.streams.holds.followed == 1
     assert np.max(np.abs(node.core.operator_state.creep - before.creep)) > 1e-6
     assert node.core.last_command == node.command_pub[-1].values[-1]
 
@@ -194,7 +194,7 @@ def test_without_a_measurement_timeout_a_pause_keeps_the_database(monkeypatch):
         n.on_desired(chunk(first, np.full(10, 0.5)))
         n.on_measured(chunk(first, np.full(10, 0.49)))
         now[0] += 5.0 if first == 50 else 0.01
-    assert n.sensor_silences == 0
+    assert n.streams.sensor_silences == 0
     assert [d.first_sample_index for d in n.database_pub] == [0, 100]
     n.destroy_node()
 
@@ -220,7 +220,7 @@ def test_restarted_compensator_gets_the_current_weights_at_once():
         executor.spin_once(timeout_sec=0.1)
     executor.shutdown()
     # Before its first command: in effect from the first sample on, not at database 5's point.
-    assert late.weights_database == 5 and late.core.queued_weights_at is None
+    assert late.streams.weights_database == 5 and late.core.queued_weights_at is None
     assert late.core.compensating and late.core.weights_swaps == 1
     late.destroy_node()
     publisher_node.destroy_node()
@@ -234,11 +234,11 @@ def test_weights_of_older_databases_are_ignored(node):
     node.on_weights(weights_msg(newer, index=5))
     for index in (0, 3, 5):
         node.on_weights(weights_msg(older, index=index))
-    assert node.stale_weights == 3 and node.rejected_weights == 0
+    assert node.streams.stale_weights == 3 and node.streams.rejected_weights == 0
     node.on_desired(chunk(700, [1.5]))
     assert node.command_pub[-1].values[0] == pytest.approx(1.5)     # still the gain-1 weights
     node.on_weights(weights_msg(older, index=6))
-    assert node.weights_database == 6
+    assert node.streams.weights_database == 6
 
 
 def test_a_measurement_stamped_before_the_command_sent_for_it_is_not_used(node):
@@ -247,7 +247,7 @@ def test_a_measurement_stamped_before_the_command_sent_for_it_is_not_used(node):
     replayed = chunk(0, np.full(100, 0.49))
     replayed.header.stamp.sec = 1                                 # long before our command
     node.on_measured(replayed)
-    assert node.history.foreign == 1 and not node.database_pub
+    assert node.streams.history.foreign == 1 and not node.database_pub
     fresh = chunk(100, np.full(100, 0.49))
     fresh.header.stamp = node.get_clock().now().to_msg()
     node.on_measured(fresh)
@@ -279,15 +279,15 @@ def test_a_compensator_killed_mid_run_is_resumed_by_its_successor(tmp_path):
     successor = handover_node(path)
     assert successor.resumed_at == -1                          # until the stage says where it stopped
     successor.on_held_input(chunk(399, [killed.core.last_command]))
-    assert successor.resumed_at == 400 and successor.weights_database == 2
+    assert successor.resumed_at == 400 and successor.streams.weights_database == 2
     assert successor.core.compensating and successor.core.weights_label == 2
     successor.on_weights(weights_msg(weights, index=2))        # the identifier's latched set: not newer
-    assert successor.stale_weights == 1
+    assert successor.streams.stale_weights == 1
     successor.on_desired(chunk(300, y_d[300:400]))             # replayed history: already commanded
     # 400..449 never arrived: the stage held its input through them, in both timelines.
     successor.on_desired(chunk(450, y_d[450:]))
     reference.on_desired(chunk(450, y_d[450:]))
-    assert successor.repeated_chunks == 1 and successor.desired_gaps == 1
+    assert successor.streams.repeated_chunks == 1 and successor.streams.desired_gaps == 1
     np.testing.assert_allclose(successor.command_pub[-1].values, reference.command_pub[-1].values, atol=1e-12)
     successor.publish_diagnostics()
     values = {v.key: v.value for v in successor.diagnostics_pub[-1].status[0].values}
@@ -323,7 +323,7 @@ def test_without_the_stage_s_report_the_record_is_trusted_after_handover_wait(tm
     killed.on_desired(chunk(0, np.full(200, 0.5)))
     successor = handover_node(path, handover_wait=0.0)
     successor.on_desired(chunk(250, np.full(10, 0.5)))
-    assert successor.resumed_at == 200 and successor.desired_gaps == 1
+    assert successor.resumed_at == 200 and successor.streams.desired_gaps == 1
     assert [m.first_sample_index for m in successor.command_pub] == [250]
     for n in (killed, successor):
         n.destroy_node()
@@ -371,7 +371,7 @@ def test_initial_weights_compensate_from_the_first_sample(tmp_path):
     n = file_node(save_weights(tmp_path / "w.yaml", w, {"source": "test"}))
     n.command_pub = Capture()
     try:
-        assert n.core.compensating and n.weights_database == -1      # identified weights (database >= 0) win
+        assert n.core.compensating and n.streams.weights_database == -1      # identified weights (database >= 0) win
         n.on_desired(chunk(0, [0.5, 1.0]))
         np.testing.assert_allclose(n.command_pub[0].values, np.array([0.5, 1.0]) / 1.25)
     finally:
@@ -396,7 +396,7 @@ def test_weights_held_back_by_the_gate_change_nothing(node):
     msg = weights_msg(w, index=3)
     msg.status = msg.STATUS_GATED
     node.on_weights(msg)
-    assert node.gated_weights == 1 and node.rejected_weights == 0 and not node.core.compensating
+    assert node.streams.gated_weights == 1 and node.streams.rejected_weights == 0 and not node.core.compensating
 
 
 def test_weights_wait_holds_the_sample_where_weights_are_due_until_they_arrive():
@@ -408,10 +408,10 @@ def test_weights_wait_holds_the_sample_where_weights_are_due_until_they_arrive()
         for first in range(0, 260, 10):
             n.on_desired(chunk(first, np.full(10, 0.5)))
         # Database 0 (samples 0..99) has its weights due at 100 + weights_delay 100 = 200.
-        assert n.command_pub[-1].first_sample_index == 190 and len(n.wait.held) == 6
+        assert n.command_pub[-1].first_sample_index == 190 and len(n.streams.wait.held) == 6
         n.on_weights(weights_msg(MPIWeights.nominal(default_structure(), 1.0), index=0))
         assert [m.first_sample_index for m in n.command_pub][-6:] == list(range(200, 260, 10))
-        assert not n.wait.held and n.wait.waits == 1 and n.wait.timeouts == 0
+        assert not n.streams.wait.held and n.streams.wait.waits == 1 and n.streams.wait.timeouts == 0
         assert n.core.weights_swaps == 1
     finally:
         n.destroy_node()
@@ -427,10 +427,10 @@ def test_weights_wait_gives_up_after_its_timeout(monkeypatch):
     try:
         for first in range(0, 220, 10):
             n.on_desired(chunk(first, np.full(10, 0.5)))
-        assert len(n.wait.held) == 2
+        assert len(n.streams.wait.held) == 2
         clock[0] += 1.5                             # no weights came (the identifier is down)
         n._release_held()
-        assert not n.wait.held and n.wait.timeouts == 1 and n.command_pub[-1].first_sample_index == 210
+        assert not n.streams.wait.held and n.streams.wait.timeouts == 1 and n.command_pub[-1].first_sample_index == 210
     finally:
         n.destroy_node()
 
@@ -444,7 +444,7 @@ def test_a_deactivated_compensator_commands_nothing_and_resumes_with_the_hold(no
     assert len(node.command_pub) == 1 and node.inactive_desired == 1
     assert node.trigger_activate() == TransitionCallbackReturn.SUCCESS
     node.on_desired(chunk(20, np.full(10, 0.8)))
-    assert [m.first_sample_index for m in node.command_pub] == [0, 20] and node.desired_gaps == 1
+    assert [m.first_sample_index for m in node.command_pub] == [0, 20] and node.streams.desired_gaps == 1
 
 
 def test_without_autostart_the_node_waits_for_configure_and_activate():

@@ -147,3 +147,64 @@ def test_a_report_of_an_earlier_stop_or_a_gap_without_a_hold_is_not_followed():
     assert holds.due() is None
     holds.measured_gap(8000, 8500)
     assert holds.due() == (8000, 0.5, 8500)
+
+
+# ------------------------------------------------------------------ the compensator on its streams
+def _streams(**options):
+    from piezo_hysteresis.runtime.compensator import FeedforwardCompensator
+    from piezo_hysteresis.runtime.compensator_streams import CompensatorStreams
+    notes = []
+    core = FeedforwardCompensator(STRUCTURE, 2.0, (-5.0, 5.0), 100)
+    return CompensatorStreams(core, log=lambda level, key, text: notes.append((level, key, text)), **options), notes
+
+
+def test_measurements_become_databases_of_the_commands_sent_for_them():
+    streams, _ = _streams()
+    x = [streams.command(first, np.full(10, 1.0), sent_ns=1) for first in range(0, 200, 10)]
+    assert streams.command(50, np.full(10, 1.0), sent_ns=1) is None and streams.repeated_chunks == 1
+    done = [d for first in range(0, 200, 25) for d in streams.measured(first, np.full(25, 0.9), 0, now_s=first * 1e-3)]
+    assert [d.index for d in done] == [0, 1] and streams.databases == 2
+    np.testing.assert_array_equal(done[1].x, np.concatenate(x)[100:200])
+
+
+@pytest.mark.parametrize("timeout, kept", [(0.5, [100]), (0.0, [0, 100])])
+def test_a_silence_ends_the_database_unless_the_rule_is_off(timeout, kept):
+    streams, notes = _streams(measurement_timeout_s=timeout)
+    for first in range(0, 200, 10):
+        streams.command(first, np.full(10, 1.0), sent_ns=1)
+    now = 0.0
+    done = []
+    for first in range(0, 200, 10):
+        now += 2.0 if first == 60 else 0.01
+        done += streams.measured(first, np.full(10, 0.9), 0, now)
+    assert [d.first_sample_index for d in done] == kept
+    assert streams.sensor_silences == (1 if timeout else 0) and (("silence" in {n[1] for n in notes}) == bool(timeout))
+
+
+def test_weights_are_taken_once_and_stale_gated_or_invalid_ones_are_not():
+    from piezo_hysteresis.testing import random_weights
+    streams, notes = _streams(weights_delay=10)
+    weights = random_weights(np.random.default_rng(0))
+    streams.command(0, np.zeros(10), sent_ns=1)
+    streams.weights(1, weights)
+    assert streams.weights_database == 1 and streams.core.queued_weights_at == 210
+    streams.weights(0, weights)                          # older: a restarted identifier republishing
+    streams.weights(2, None, gated=True)
+    streams.weights(3, None, invalid="play_weights: 2 values, expected 5")
+    assert (streams.stale_weights, streams.gated_weights, streams.rejected_weights) == (1, 1, 1)
+    assert streams.weights_database == 1 and "expected 5" in streams.last_rejection
+    assert streams.wait.answered == 3 and "1 weight sets rejected" in streams.problems()
+    assert [n[1] for n in notes] == ["accepted 1", "stale weights", "gated", "rejected 3"]
+
+
+def test_a_held_input_report_and_a_measurement_gap_make_the_inverse_follow():
+    streams, notes = _streams()
+    for first in range(0, 300, 10):
+        streams.command(first, np.linspace(-2.0, 2.0, 10), sent_ns=1)
+    streams.measured(0, np.zeros(50), 0, now_s=0.0)
+    streams.held_input(49, streams.history.commands(49, 1, 300)[0])
+    before = streams.core.operator_state
+    streams.measured(250, np.zeros(10), 0, now_s=0.01)
+    assert streams.holds.followed == 1 and streams.counters()["holds_followed"] == 1
+    assert np.max(np.abs(streams.core.operator_state.creep - before.creep)) > 1e-9
+    assert notes[-1][0] == "warning" and "50..249" in notes[-1][2]

@@ -30,6 +30,33 @@ def publish_diagnostics(node, publisher, statuses) -> None:
     publisher.publish(array)
 
 
+class KeyedLog:
+    """A core object's ``log(level, key, text)`` on a node's logger, throttled per key.
+
+    rclpy throttles by call site; reports from a core object all come through one, so here
+    each key (a kind of event: "desired gap", "silence") has its own ``period`` [s].
+    Errors are never throttled.
+    """
+
+    def __init__(self, node, period: float = 5.0):
+        import time
+        self._logger, self._period, self._clock = node.get_logger(), float(period), time.monotonic
+        self._last: dict[str, float] = {}
+
+    def __call__(self, level: str, key: str, text: str) -> None:
+        now = self._clock()
+        if level != "error" and now - self._last.get(key, -1e18) < self._period:
+            return
+        self._last[key] = now
+        # One call per severity: rclpy refuses a call site whose severity changes.
+        if level == "info":
+            self._logger.info(text)
+        elif level == "warning":
+            self._logger.warning(text)
+        else:
+            self._logger.error(text)
+
+
 def run_node(factory, name: str, args=None, spin=None) -> int:
     """``rclpy.init``, build the node, spin, and always clean up (the Jazzy ``main()`` pattern).
 
