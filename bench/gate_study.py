@@ -22,6 +22,7 @@ import sys
 import numpy as np
 
 from piezo_analysis.experiment import Config, run_config, trajectory
+from piezo_hysteresis.identification.qp import Status
 
 VARIANTS = {
     "paper N_t = 7": Config(1000, 7),
@@ -60,7 +61,7 @@ def study(seeds) -> dict:
                 rows.append({"set": set_name, "seed": seed, "variant": name, "max_rmse_v": float(late.max()),
                              "above_3x_median": int(bad.sum()), "first_visits": int((bad & late_first).sum()),
                              "regressions": int((bad & ~late_first).sum()), "nrmse": rec.nrmse(),
-                             "gated": sum(r.status == "gated" for r in rec.results)})
+                             "gated": sum(r.status == Status.GATED for r in rec.results)})
                 print(f"set {set_name} seed {seed} {name:34s} max {rows[-1]['max_rmse_v']:.4f} V, above 3x median "
                       f"{rows[-1]['above_3x_median']} ({rows[-1]['first_visits']} first visits), NRMSE "
                       f"{rows[-1]['nrmse']:.4f}, gated {rows[-1]['gated']}", flush=True)

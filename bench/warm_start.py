@@ -17,13 +17,14 @@ import pathlib
 import tempfile
 
 from piezo_analysis.experiment import Config, run_config, trajectory
+from piezo_hysteresis.identification.qp import Status
 from piezo_hysteresis.runtime.weights_file import load_weights, save_weights
 
 CONFIGS = {"N_k 1000, N_t 7": Config(1000, 7), "N_k 4000, N_t 7": Config(4000, 7)}
 
 
 def last_weights(record):
-    solved = [r.weights for r in record.results if r.weights is not None and r.status == "solved"]
+    solved = [r.weights for r in record.results if r.weights is not None and r.status == Status.SOLVED]
     if not solved:
         raise RuntimeError("the donor run identified no weights")
     return solved[-1]

@@ -4,6 +4,7 @@
 import numpy as np
 from rclpy.serialization import deserialize_message, serialize_message
 
+from piezo_hysteresis.identification.qp import Status
 from piezo_hysteresis import MPIWeights, paper_structure
 from piezo_hysteresis.identification.identifier import IdentificationResult
 from piezo_hysteresis.runtime.compensator import Database
@@ -15,7 +16,8 @@ from piezo_ros.messages import database_from_msg, database_to_msg, result_to_wei
 def test_weights_survive_serialisation():
     structure = paper_structure(3.0, -3.3, 3.3, 1e-3)
     w = MPIWeights.nominal(structure, 1.25)
-    msg = result_to_weights_msg(IdentificationResult(2, 7, "solved", w, 1e-4, 3e-4, 5), structure, WeightsMsg(), "x")
+    result = IdentificationResult(2, 7, Status.SOLVED, w, 1e-4, 3e-4, 5)
+    msg = result_to_weights_msg(result, structure, WeightsMsg(), "x")
     assert WeightsMsg.STATUS_SOLVED == msg.status == 0
     back = weights_from_msg(deserialize_message(serialize_message(msg), WeightsMsg))
     assert back.structure == structure and back.max_abs_difference(w) == 0.0

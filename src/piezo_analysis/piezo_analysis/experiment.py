@@ -26,7 +26,8 @@ import numpy as np
 from tqdm import tqdm
 
 from piezo_hysteresis import RecursiveIdentifier, nrmse
-from piezo_hysteresis.runtime.compensator import FeedforwardCompensator
+from piezo_hysteresis.identification.qp import Status
+from piezo_hysteresis.runtime.compensator import FROM_FILE, FeedforwardCompensator
 from piezo_hysteresis.runtime.parameters import MODEL, structure_from
 from piezo_hysteresis.runtime.trajectory import PickAndPlace
 from piezo_hysteresis.sim.stage import Stage
@@ -152,7 +153,7 @@ def run_config(config: Config, y_desired: np.ndarray, seed: int, progress=None, 
     setup = loop_setup(stage)
     compensator = setup.compensator(config.database_size or 1000)
     if initial_weights is not None and config.database_size is not None:
-        reason = compensator.offer_weights(initial_weights, label=-2)
+        reason = compensator.offer_weights(initial_weights, database=FROM_FILE)
         if reason:
             raise ValueError(f"initial weights refused: {reason}")
     return run_closed_loop(y_desired, Stage(seed=seed, amplifier=stage)["x"], compensator,
@@ -177,9 +178,9 @@ def summarise(config: Config, record: LoopRecord) -> RunSummary:
         nrmse=record.nrmse(),
         nrmse_from_second_database=nrmse(record.y_desired[n_k:], record.y[n_k:]),
         nrmse_per_database=[None if not np.isfinite(v) else float(v) for v in per_1000],
-        failed_solves=sum(r.status not in ("solved", "skipped", "gated") for r in record.results),
-        gated=sum(r.status == "gated" for r in record.results),
-        skipped_databases=sum(r.status == "skipped" for r in record.results),
+        failed_solves=sum(r.status not in (Status.SOLVED, Status.SKIPPED, Status.GATED) for r in record.results),
+        gated=sum(r.status == Status.GATED for r in record.results),
+        skipped_databases=sum(r.status == Status.SKIPPED for r in record.results),
         weights=[None if r.weights is None else [float(v) for v in r.weights.vector] for r in record.results],
     )
 

@@ -16,7 +16,7 @@ from diagnostic_msgs.msg import DiagnosticArray
 
 from piezo_compensator.parameters import SPECS
 from piezo_hysteresis import ModelError, warm_up
-from piezo_hysteresis.runtime.compensator import FeedforwardCompensator
+from piezo_hysteresis.runtime.compensator import FROM_FILE, FeedforwardCompensator
 from piezo_hysteresis.runtime.compensator_streams import CompensatorStreams
 from piezo_hysteresis.runtime.handover import Handover, HandoverWriter, read_handover, record_for_stage
 from piezo_hysteresis.runtime.parameters import structure_from
@@ -37,10 +37,6 @@ from piezo_ros.node_support import (
     run_node,
     status,
 )
-
-#: weights_label of weights loaded from a file (identified weights carry their database index >= 0).
-FILE_WEIGHTS_LABEL = -2
-
 
 class CompensatorNode(ManagedNode):
     HOLDS = "desired samples are not commanded (the amplifier holds its input)"
@@ -104,7 +100,7 @@ class CompensatorNode(ManagedNode):
     def _load_initial_weights(self, path: str) -> None:
         """Compensate from the first sample with the weights of a file (a parameter error if unusable)."""
         weights, meta = load_weights(path)
-        reason = self.core.offer_weights(weights, label=FILE_WEIGHTS_LABEL)
+        reason = self.core.offer_weights(weights, database=FROM_FILE)
         if reason is not None:
             raise ModelError(f"initial_weights {path}: {reason}")
         self.get_logger().info(f"initial weights from {path} ({meta.get('source', 'no source recorded')})")
@@ -146,11 +142,11 @@ class CompensatorNode(ManagedNode):
         """Continue from ``found``: the stage holds its last command and has its operator state."""
         self._found = None
         # Weights that arrived meanwhile (latched) are at least as new as the record's.
-        weights = found.weights if found.weights_database > self.streams.weights_database else None
+        weights = found.weights if found.weights_database > self.streams.accepted_database else None
         reason = self.core.resume(found.next_sample_index, found.state, found.last_command, weights,
                                   found.weights_database)
         if reason is None and weights is not None:
-            self.streams.weights_database = found.weights_database
+            self.streams.accepted_database = found.weights_database
         self.resumed_at = found.next_sample_index
         self.get_logger().warning(
             f"resuming from {self._handover_path} ({found.age_s:.1f} s old): the predecessor commanded samples up "
@@ -234,7 +230,7 @@ class CompensatorNode(ManagedNode):
             # ahead of the stage (its previous slot then matches the stage's report), never behind.
             core = self.core
             self.handover.write(core.next_sample_index, core.last_command, core.peek_state(),
-                                core.weights_in_effect, core.weights_label)
+                                core.weights_in_effect, core.weights_database)
         self.command_pub.publish(out)
 
     def on_measured(self, msg: SampleChunk) -> None:

@@ -15,6 +15,7 @@ from rclpy.parameter import Parameter  # noqa: E402
 from piezo_compensator.compensator_node import CompensatorNode  # noqa: E402
 from piezo_hysteresis import MPIWeights  # noqa: E402
 from piezo_hysteresis.identification.identifier import IdentificationResult  # noqa: E402
+from piezo_hysteresis.identification.qp import Status  # noqa: E402
 from piezo_hysteresis.runtime.parameters import MODEL, structure_from  # noqa: E402
 from piezo_msgs.msg import SampleChunk, Weights  # noqa: E402
 from piezo_ros.messages import result_to_weights_msg  # noqa: E402
@@ -61,8 +62,8 @@ def test_measured_chunks(node, first, vals):
 
 
 STRUCTURE = structure_from({**{s.name: s.default for s in MODEL}, "sample_time": 1e-3})
-VALID = result_to_weights_msg(IdentificationResult(0, 1, "solved", MPIWeights.nominal(STRUCTURE, 1.2), 0.0, 0.0, 1),
-                              STRUCTURE, Weights(), "x")
+NOMINAL = IdentificationResult(0, 1, Status.SOLVED, MPIWeights.nominal(STRUCTURE, 1.2), 0.0, 0.0, 1)
+VALID = result_to_weights_msg(NOMINAL, STRUCTURE, Weights(), "x")
 FIELDS = ["play_thresholds", "superposition_thresholds", "creep_thresholds", "creep_eigenvalues",
           "play_weights", "superposition_weights", "creep_weights"]
 

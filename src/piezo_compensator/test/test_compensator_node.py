@@ -13,6 +13,7 @@ from rclpy.parameter import Parameter  # noqa: E402
 from piezo_compensator.compensator_node import CompensatorNode  # noqa: E402
 from piezo_hysteresis import ModelError, MPIWeights  # noqa: E402
 from piezo_hysteresis.identification.identifier import IdentificationResult  # noqa: E402
+from piezo_hysteresis.identification.qp import Status  # noqa: E402
 from piezo_hysteresis.runtime.parameters import MODEL, structure_from  # noqa: E402
 from piezo_msgs.msg import SampleChunk, Weights  # noqa: E402
 from piezo_ros.messages import chunk_to_msg, result_to_weights_msg  # noqa: E402
@@ -38,7 +39,7 @@ def default_structure():
 
 
 def weights_msg(weights, index=0):
-    return result_to_weights_msg(IdentificationResult(index, 1, "solved", weights, 0.0, 0.0, 1),
+    return result_to_weights_msg(IdentificationResult(index, 1, Status.SOLVED, weights, 0.0, 0.0, 1),
                                  weights.structure, Weights(), "x")
 
 
@@ -220,7 +221,7 @@ def test_restarted_compensator_gets_the_current_weights_at_once():
         executor.spin_once(timeout_sec=0.1)
     executor.shutdown()
     # Before its first command: in effect from the first sample on, not at database 5's point.
-    assert late.streams.weights_database == 5 and late.core.queued_weights_at is None
+    assert late.streams.accepted_database == 5 and late.core.queued_weights_at is None
     assert late.core.compensating and late.core.weights_swaps == 1
     late.destroy_node()
     publisher_node.destroy_node()
@@ -238,7 +239,7 @@ def test_weights_of_older_databases_are_ignored(node):
     node.on_desired(chunk(700, [1.5]))
     assert node.command_pub[-1].values[0] == pytest.approx(1.5)     # still the gain-1 weights
     node.on_weights(weights_msg(older, index=6))
-    assert node.streams.weights_database == 6
+    assert node.streams.accepted_database == 6
 
 
 def test_a_measurement_stamped_before_the_command_sent_for_it_is_not_used(node):
@@ -279,8 +280,8 @@ def test_a_compensator_killed_mid_run_is_resumed_by_its_successor(tmp_path):
     successor = handover_node(path)
     assert successor.resumed_at == -1                          # until the stage says where it stopped
     successor.on_held_input(chunk(399, [killed.core.last_command]))
-    assert successor.resumed_at == 400 and successor.streams.weights_database == 2
-    assert successor.core.compensating and successor.core.weights_label == 2
+    assert successor.resumed_at == 400 and successor.streams.accepted_database == 2
+    assert successor.core.compensating and successor.core.weights_database == 2
     successor.on_weights(weights_msg(weights, index=2))        # the identifier's latched set: not newer
     assert successor.streams.stale_weights == 1
     successor.on_desired(chunk(300, y_d[300:400]))             # replayed history: already commanded
@@ -371,7 +372,7 @@ def test_initial_weights_compensate_from_the_first_sample(tmp_path):
     n = file_node(save_weights(tmp_path / "w.yaml", w, {"source": "test"}))
     n.command_pub = Capture()
     try:
-        assert n.core.compensating and n.streams.weights_database == -1      # identified weights (database >= 0) win
+        assert n.core.compensating and n.streams.accepted_database == -1      # identified weights (database >= 0) win
         n.on_desired(chunk(0, [0.5, 1.0]))
         np.testing.assert_allclose(n.command_pub[0].values, np.array([0.5, 1.0]) / 1.25)
     finally:

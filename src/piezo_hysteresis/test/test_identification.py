@@ -8,6 +8,7 @@ from hypothesis import strategies as st
 
 from piezo_hysteresis import ModelError, RecursiveIdentifier, invert, nrmse, paper_structure, simulate
 from piezo_hysteresis.identification.constraints import kuhnen_constraints
+from piezo_hysteresis.identification.qp import Status
 from piezo_hysteresis.model.weights import superposition_partial_sums
 
 # Thresholds matched to the excursion of the data, so every weight is identifiable.
@@ -166,7 +167,7 @@ def test_low_excitation_database_is_skipped(plant_data):
     before = ident.weights_
     flat = np.full(1000, 0.2)
     result = ident.add_database(flat, y[1000:2000], 1000)
-    assert result.status == "skipped" and "too little excitation" in result.message
+    assert result.status == Status.SKIPPED and "too little excitation" in result.message
     assert ident.weights_ is before and ident.window_matrices().n_samples == 1000
 
 

@@ -104,3 +104,15 @@ def test_superposition_centre_is_identity():
     np.testing.assert_array_equal(s[:, 0], [-1.0, 0.0, 0.0, 0.0])
     np.testing.assert_array_equal(s[:, 3], [0.0, 0.0, 0.0, 0.5])
     np.testing.assert_array_equal(superposition_operators(0.7, r), s[2])
+
+
+@given(x=st.floats(-10, 10), r=thresholds, seed=st.integers(0, 1000))
+def test_the_in_place_creep_step_is_the_dead_zone_definition_bit_for_bit(x, r, seed):
+    """creep_step (and Γ⁻¹'s in-place path through it) computes ERRATA item 3's
+    ``y + g DZ_r(x - y)`` with DZ_r(u) = max(u - r, min(u + r, 0)) exactly.
+    """
+    rng = np.random.default_rng(seed)
+    gains = creep_gains(np.geomspace(1000.0, 0.01, 5), 1e-3)
+    state = rng.uniform(-3, 3, (r.shape[0], 5))
+    expected = state + gains[None, :] * dead_zone(x - state, r[:, None])
+    np.testing.assert_array_equal(creep_step(x, state, r, gains), expected)

@@ -11,7 +11,7 @@ import pytest
 from piezo_hysteresis import MPIWeights, RecursiveIdentifier, paper_structure
 from piezo_hysteresis.identification.constraints import kuhnen_constraints
 from piezo_hysteresis.identification.polish import householder_qr, matvec, min_norm_solve, polish
-from piezo_hysteresis.identification.qp import WarmStartedQP
+from piezo_hysteresis.identification.qp import Status, WarmStartedQP
 from piezo_hysteresis.identification.regressor import DatabaseMatrices, centred_input, regressor
 from piezo_hysteresis.runtime.trajectory import PickAndPlace
 from piezo_hysteresis.sim.stage import Stage
@@ -131,7 +131,7 @@ def test_a_gated_result_keeps_the_weights_in_effect():
     before = ident.weights_
     plant_x = np.full(1000, x[5999])                          # a dwell: one operating point only
     result = ident.add_database(plant_x, np.full(1000, y[5999]) + 0.05, 6000)
-    assert result.status == "gated" and result.weights is not None
+    assert result.status == Status.GATED and result.weights is not None
     assert ident.weights_ is before and "validation gate" in result.message
     assert result.gate.candidate_cost > result.gate.in_effect_cost
 
@@ -152,11 +152,11 @@ def test_a_qp_with_matrices_no_recording_gives_is_refused_at_once(scale, message
     C, lower = kuhnen_constraints(STRUCTURE, 1e-3)
     n = STRUCTURE.n_parameters
     solution = WarmStartedQP(C, lower).solve(np.eye(n) * scale, np.ones(n))
-    assert solution.x is None and solution.status == "error" and message in solution.message
+    assert solution.x is None and solution.status == Status.ERROR and message in solution.message
 
 
 def test_a_qp_whose_linear_term_no_recording_gives_is_refused_at_once():
     C, lower = kuhnen_constraints(STRUCTURE, 1e-3)
     n = STRUCTURE.n_parameters
     solution = WarmStartedQP(C, lower).solve(np.eye(n), np.full(n, 1e150))
-    assert solution.x is None and solution.status == "error" and "linear term is out of range" in solution.message
+    assert solution.x is None and solution.status == Status.ERROR and "linear term is out of range" in solution.message

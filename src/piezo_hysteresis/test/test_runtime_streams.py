@@ -187,12 +187,12 @@ def test_weights_are_taken_once_and_stale_gated_or_invalid_ones_are_not():
     weights = random_weights(np.random.default_rng(0))
     streams.command(0, np.zeros(10), sent_ns=1)
     streams.weights(1, weights)
-    assert streams.weights_database == 1 and streams.core.queued_weights_at == 210
+    assert streams.accepted_database == 1 and streams.core.queued_weights_at == 210
     streams.weights(0, weights)                          # older: a restarted identifier republishing
     streams.weights(2, None, gated=True)
     streams.weights(3, None, invalid="play_weights: 2 values, expected 5")
     assert (streams.stale_weights, streams.gated_weights, streams.rejected_weights) == (1, 1, 1)
-    assert streams.weights_database == 1 and "expected 5" in streams.last_rejection
+    assert streams.accepted_database == 1 and "expected 5" in streams.last_rejection
     assert streams.wait.answered == 3 and "1 weight sets rejected" in streams.problems()
     assert [n[1] for n in notes] == ["accepted 1", "stale weights", "gated", "rejected 3"]
 

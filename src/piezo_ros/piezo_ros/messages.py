@@ -12,14 +12,12 @@ import numpy as np
 
 from piezo_hysteresis._checks import ModelError
 from piezo_hysteresis.identification.identifier import IdentificationResult
-from piezo_hysteresis.identification.qp import ERROR, GATED, INFEASIBLE, MAX_ITER, REJECTED, SKIPPED, SOLVED
+from piezo_hysteresis.identification.qp import Status
 from piezo_hysteresis.model.state import OperatorState
 from piezo_hysteresis.model.structure import ModelStructure
 from piezo_hysteresis.model.weights import MPIWeights
 from piezo_hysteresis.runtime.compensator import Database
 
-# piezo_msgs/Weights STATUS_* constants
-STATUS_CODES = {SOLVED: 0, MAX_ITER: 1, INFEASIBLE: 2, REJECTED: 3, ERROR: 4, SKIPPED: 5, GATED: 6}
 
 
 def _floats(values) -> list[float]:
@@ -63,7 +61,7 @@ def result_to_weights_msg(result: IdentificationResult, structure: ModelStructur
     msg.superposition_weights = _floats(w.superposition) if w is not None else []
     msg.creep_weights = _floats(w.creep) if w is not None else []
     msg.offset_weight = float(w.offset) if w is not None else 0.0
-    msg.status = STATUS_CODES[result.status]
+    msg.status = int(Status(result.status))       # the enum's values are the message's codes
     msg.status_message = result.message
     msg.cost = float(result.cost) if np.isfinite(result.cost) else 0.0
     msg.solve_time = float(result.solve_time)
@@ -86,7 +84,7 @@ def weights_from_msg(msg) -> MPIWeights:
     Checks the status, the structure (increasing thresholds, ...), lengths and finiteness;
     Kuhnen's constraints are left to the receiver (:meth:`MPIWeights.violations`).
     """
-    if int(msg.status) != STATUS_CODES[SOLVED]:
+    if int(msg.status) != Status.SOLVED:
         raise ModelError(f"weights message has status {int(msg.status)} ({msg.status_message or 'no reason given'})")
     structure = structure_from_msg(msg)
     return MPIWeights(structure, np.asarray(msg.play_weights, dtype=np.float64),

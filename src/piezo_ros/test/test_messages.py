@@ -8,6 +8,7 @@ import pytest
 
 from piezo_hysteresis import ModelError
 from piezo_hysteresis.identification.identifier import IdentificationResult
+from piezo_hysteresis.identification.qp import Status
 from piezo_hysteresis.runtime.compensator import Database
 from piezo_hysteresis.testing import STRUCTURE, random_weights
 from piezo_ros.messages import database_from_msg, database_to_msg, result_to_weights_msg, weights_from_msg
@@ -15,7 +16,7 @@ from piezo_ros.messages import database_from_msg, database_to_msg, result_to_wei
 
 def test_weights_round_trip(rng):
     w = random_weights(rng)
-    result = IdentificationResult(4, 7, "solved", w, 1e-3, 2e-4, 3)
+    result = IdentificationResult(4, 7, Status.SOLVED, w, 1e-3, 2e-4, 3)
     msg = result_to_weights_msg(result, STRUCTURE, SimpleNamespace(), "x")
     assert msg.status == 0 and msg.database_index == 4 and msg.window_size == 7
     back = weights_from_msg(msg)
@@ -24,7 +25,7 @@ def test_weights_round_trip(rng):
 
 
 def test_failed_result_is_not_usable_as_weights():
-    result = IdentificationResult(1, 1, "max_iter", None, float("nan"), 1e-3, 10000, "iteration limit")
+    result = IdentificationResult(1, 1, Status.MAX_ITER, None, float("nan"), 1e-3, 10000, "iteration limit")
     msg = result_to_weights_msg(result, STRUCTURE, SimpleNamespace(), "x")
     assert msg.status == 1 and msg.play_weights == [] and msg.cost == 0.0
     with pytest.raises(ModelError, match="status 1 \\(iteration limit\\)"):
@@ -33,7 +34,8 @@ def test_failed_result_is_not_usable_as_weights():
 
 def test_corrupt_weights_message_is_rejected(rng):
     w = random_weights(rng)
-    msg = result_to_weights_msg(IdentificationResult(0, 1, "solved", w, 0.0, 0.0, 1), STRUCTURE, SimpleNamespace(), "x")
+    result = IdentificationResult(0, 1, Status.SOLVED, w, 0.0, 0.0, 1)
+    msg = result_to_weights_msg(result, STRUCTURE, SimpleNamespace(), "x")
     msg.creep_weights = msg.creep_weights[:-1]
     with pytest.raises(ModelError, match="creep weights"):
         weights_from_msg(msg)
@@ -75,3 +77,10 @@ def test_database_initial_state_round_trip_and_size_check():
     msg.initial_creep_state = [float("nan")] * (S.n_creep * S.n_eigenvalues)
     with pytest.raises(ModelError, match="not finite"):
         database_from_msg(msg, S)
+
+
+def test_the_status_codes_are_the_weights_messages_constants():
+    """Status's values are written into Weights.status as they are: they must be its STATUS_*."""
+    from piezo_msgs.msg import Weights
+    assert {s.name: int(s) for s in Status} == {name[len("STATUS_"):]: getattr(Weights, name)
+                                                for name in dir(Weights) if name.startswith("STATUS_")}

@@ -10,7 +10,7 @@ import numpy as np
 
 from piezo_hysteresis._checks import ModelError, finite_vector
 from piezo_hysteresis.identification.constraints import kuhnen_constraints
-from piezo_hysteresis.identification.qp import GATED, REJECTED, SKIPPED, SOLVED, WarmStartedQP
+from piezo_hysteresis.identification.qp import GATED, REJECTED, SKIPPED, SOLVED, Status, WarmStartedQP
 from piezo_hysteresis.identification.regressor import DatabaseMatrices, centred_input, regressor
 from piezo_hysteresis.model.state import OperatorState
 from piezo_hysteresis.model.structure import ModelStructure
@@ -58,7 +58,7 @@ class IdentificationResult:
 
     database_index: int
     window_size: int
-    status: str
+    status: Status
     weights: MPIWeights | None
     cost: float          # 1/2 sum E^2 over the window, per sample [V^2]
     solve_time: float    # [s]

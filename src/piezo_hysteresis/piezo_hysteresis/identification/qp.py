@@ -3,6 +3,7 @@
 """The identification QP solved by ProxQP (proxsuite), warm-started between solves."""
 from __future__ import annotations
 
+import enum
 import time
 from dataclasses import dataclass
 
@@ -11,9 +12,24 @@ from proxsuite import proxqp
 
 from piezo_hysteresis.identification.polish import matvec, polish
 
-SOLVED, MAX_ITER, INFEASIBLE, REJECTED, ERROR = "solved", "max_iter", "infeasible", "rejected", "error"
-SKIPPED = "skipped"   # the identifier chose not to solve (too little excitation)
-GATED = "gated"       # solved, but held back by the validation gate (worse than the weights in effect)
+
+class Status(enum.IntEnum):
+    """How an identification step ended; the values are piezo_msgs/Weights' STATUS_* codes."""
+
+    SOLVED = 0        # QP solved to tolerance; weights valid
+    MAX_ITER = 1      # iteration limit reached
+    INFEASIBLE = 2    # primal or dual infeasible
+    REJECTED = 3      # data or solution rejected before or after the solve
+    ERROR = 4         # the solver raised
+    SKIPPED = 5       # the identifier chose not to solve (too little excitation)
+    GATED = 6         # solved, but held back by the validation gate (worse than the weights in effect)
+
+    def __str__(self) -> str:
+        return self.name.lower()
+
+
+SOLVED, MAX_ITER, INFEASIBLE, REJECTED = Status.SOLVED, Status.MAX_ITER, Status.INFEASIBLE, Status.REJECTED
+ERROR, SKIPPED, GATED = Status.ERROR, Status.SKIPPED, Status.GATED
 
 _STATUS = {
     proxqp.QPSolverOutput.PROXQP_SOLVED: SOLVED,
@@ -27,7 +43,7 @@ _STATUS = {
 @dataclass(frozen=True)
 class QPSolution:
     x: np.ndarray | None
-    status: str
+    status: Status
     iterations: int
     solve_time: float  # [s], wall time around the solver call (polish included)
     message: str = ""

@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 
 from piezo_hysteresis._checks import ModelError, finite_scalar, finite_vector
-from piezo_hysteresis.model.operators import clip_ufunc, superposition_operators
+from piezo_hysteresis.model.operators import clip_ufunc, creep_advance, superposition_operators
 from piezo_hysteresis.model.state import OperatorState
 from piezo_hysteresis.model.transform import play_state_matrix
 from piezo_hysteresis.model.weights import MPIWeights
@@ -205,14 +205,9 @@ class InverseModel:
         return self._t_matrix @ np.maximum(u - r, np.minimum(u + r, play))
 
     def _advance_creep(self, x: float) -> None:
-        """Creep elements one sample on with input u = x - x_c (ERRATA item 3; DZ_r(u) = u - clip(u, -r, r))."""
-        # In place, five ufunc calls (the same arithmetic as operators.creep_step, bit for bit).
-        u, clipped, creep = self._creep_u, self._creep_clipped, self._creep
-        np.subtract(x, creep, u)
-        clip_ufunc(u, self._creep_lower, self._creep_r, clipped)
-        np.subtract(u, clipped, u)
-        np.multiply(u, self._creep_g, u)
-        np.add(creep, u, creep)
+        """Creep elements one sample on with input u = x - x_c (ERRATA item 3), in place."""
+        creep_advance(x, self._creep, self._creep_lower, self._creep_r, self._creep_g, self._creep_u,
+                      self._creep_clipped)
 
     def limit(self, x: float) -> float:
         """``x`` moved into the command range and within ``max_step`` of the last command."""

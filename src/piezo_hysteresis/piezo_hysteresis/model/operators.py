@@ -130,7 +130,25 @@ def creep_step(x: float, state: np.ndarray, thresholds: np.ndarray, gains: np.nd
     ndarray, shape (n_K, m)
         Element outputs y(k+1).
     """
-    return state + gains[None, :] * dead_zone(x - state, thresholds[:, None])
+    new = np.array(state, dtype=np.float64)
+    r = np.asarray(thresholds, dtype=np.float64)[:, None]
+    creep_advance(x, new, -r, r, np.asarray(gains, dtype=np.float64)[None, :], np.empty_like(new), np.empty_like(new))
+    return new
+
+
+def creep_advance(x: float, state: np.ndarray, lower: np.ndarray, upper: np.ndarray, gains: np.ndarray,
+                  u: np.ndarray, clipped: np.ndarray) -> None:
+    """:func:`creep_step` in place, allocating nothing (the per-sample path of Γ⁻¹).
+
+    ``state += gains * DZ_r(x - state)`` with ``DZ_r(u) = u - clip(u, -r, r)``, which equals
+    ``max(u - r, min(u + r, 0))`` bit for bit. ``lower`` = -r and ``upper`` = r and ``gains``
+    broadcast against ``state``; ``u`` and ``clipped`` are scratch arrays shaped like it.
+    """
+    np.subtract(x, state, u)
+    clip_ufunc(u, lower, upper, clipped)
+    np.subtract(u, clipped, u)
+    np.multiply(u, gains, u)
+    np.add(state, u, state)
 
 
 def creep_batch(x: np.ndarray, thresholds: np.ndarray, gains: np.ndarray,

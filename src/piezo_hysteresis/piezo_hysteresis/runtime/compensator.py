@@ -15,6 +15,10 @@ from piezo_hysteresis.model.structure import ModelStructure
 from piezo_hysteresis.model.weights import MPIWeights
 
 
+#: ``weights_database`` while the nominal gain commands, and of weights loaded from a file.
+NOMINAL_GAIN, FROM_FILE = -1, -2
+
+
 @dataclass(frozen=True)
 class Database:
     """N_k consecutive samples of drive and measurement (what the Database message carries)."""
@@ -71,8 +75,8 @@ class FeedforwardCompensator:
         self.held_samples = 0
         self.late_weights = 0
         self.repeated_samples = 0
-        self._queued: tuple[int, MPIWeights, int] | None = None
-        self.weights_label = -1          # label of the weights in effect (-1: nominal gain)
+        self._queued: tuple[int, MPIWeights, int] | None = None   # (apply at, weights, database)
+        self.weights_database = NOMINAL_GAIN   # the database the weights in effect were identified on
         self.unaligned_samples = 0
         self._next_command = 0          # sample index of the next command
         self._db_x = np.empty(self.database_size)
@@ -116,7 +120,8 @@ class FeedforwardCompensator:
             raise ModelError(f"slew rate must be > 0, got {rate!r}")
         self.inverse.max_step = rate * self.structure.sample_time
 
-    def offer_weights(self, weights: MPIWeights, apply_at: int | None = None, label: int = -1) -> str | None:
+    def offer_weights(self, weights: MPIWeights, apply_at: int | None = None, database: int = NOMINAL_GAIN
+                      ) -> str | None:
         """Queue ``weights`` for the sample ``apply_at`` (or the next sample); returns the reason if refused.
 
         Checked now: structure equal to this compensator's, every value finite (done on
@@ -124,9 +129,9 @@ class FeedforwardCompensator:
         the current ones in place. Accepted weights take effect exactly at sample
         ``apply_at`` -- a fixed point in the sample stream, so that a run does not depend on
         how long the weights took to arrive -- or at the next sample when that has passed
-        (counted in ``late_weights``). A newer offer replaces a queued one. ``label`` (the
-        node passes the database index) is reported by :attr:`weights_label` while they are
-        in effect.
+        (counted in ``late_weights``). A newer offer replaces a queued one. ``database`` (the
+        index of the database they were identified on; :data:`FROM_FILE` for a weights file)
+        is reported by :attr:`weights_database` while they are in effect.
         """
         problem = weights.structure.mismatch(self.structure)
         if problem is not None:
@@ -137,14 +142,14 @@ class FeedforwardCompensator:
         if apply_at is None or apply_at <= self._next_command:
             if apply_at is not None and apply_at < self._next_command:
                 self.late_weights += 1
-            self._swap(weights, label)
+            self._swap(weights, database)
         else:
-            self._queued = (int(apply_at), weights, int(label))
+            self._queued = (int(apply_at), weights, int(database))
         return None
 
-    def _swap(self, weights: MPIWeights, label: int) -> None:
+    def _swap(self, weights: MPIWeights, database: int) -> None:
         self.inverse.set_weights(weights)
-        self.weights_label = label
+        self.weights_database = database
         self.compensating = True
         self.weights_swaps += 1
         self._queued = None
@@ -255,7 +260,7 @@ class FeedforwardCompensator:
         return self.inverse.peek_state()
 
     def resume(self, next_sample_index: int, state: OperatorState, last_command: float,
-               weights: MPIWeights | None = None, weights_label: int = -1) -> str | None:
+               weights: MPIWeights | None = None, weights_database: int = NOMINAL_GAIN) -> str | None:
         """Take over from a predecessor that commanded samples up to ``next_sample_index - 1``.
 
         Only before this compensator's first command; measurements of samples before
@@ -277,7 +282,7 @@ class FeedforwardCompensator:
         # after the match) answer commands this node never sent: record() skips them as
         # already seen. Paired with anything, they would make a database of another input.
         self._next_record = index
-        return None if weights is None else self.offer_weights(weights, label=weights_label)
+        return None if weights is None else self.offer_weights(weights, database=weights_database)
 
     def follow_hold(self, held_from: int, held_input: float, resumed_at: int, commands, max_hold: int = 60_000
                     ) -> str | None:

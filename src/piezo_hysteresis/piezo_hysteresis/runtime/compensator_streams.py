@@ -64,7 +64,7 @@ class CompensatorStreams:
         self.measurement_timeout_s = float(measurement_timeout_s)
         self.max_hold = int(max_hold)
         self.log = log or _no_log
-        self.weights_database = -1      # database index of the newest weights accepted
+        self.accepted_database = -1      # database index of the newest weights accepted
         self.last_rejection = ""
         self.desired_gaps = self.repeated_chunks = 0
         self.sensor_silences = self.rejected_measurements = self.databases = 0
@@ -198,17 +198,17 @@ class CompensatorStreams:
             self.gated_weights += 1
             self.log("info", "gated", f"weights of database {index} held back by the identifier's validation gate")
             return
-        if index <= self.weights_database:
+        if index <= self.accepted_database:
             self.stale_weights += 1
             self.log("info", "stale weights", f"weights of database {index} ignored: those of database "
-                     f"{self.weights_database} are newer")
+                     f"{self.accepted_database} are newer")
             return
         apply_at = core.weights_take_effect(index, self.weights_delay)
         late_before = core.late_weights
         reason = invalid or None
         if reason is None:
             try:
-                reason = core.offer_weights(weights, apply_at, label=index)
+                reason = core.offer_weights(weights, apply_at, database=index)
             except ModelError as exc:
                 reason = str(exc)
         if reason is not None:
@@ -216,7 +216,7 @@ class CompensatorStreams:
             self.last_rejection = reason
             self.log("warning", f"rejected {index}", f"weights of database {index} rejected: {reason}")
             return
-        self.weights_database = index
+        self.accepted_database = index
         late = core.late_weights > late_before
         when = (f"at sample {apply_at}" if apply_at is not None and not late
                 else f"now, before sample {core.next_sample_index}" + (" (late)" if late else ""))

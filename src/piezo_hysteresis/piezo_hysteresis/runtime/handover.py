@@ -63,7 +63,7 @@ class Handover:
     last_command: float
     state: OperatorState
     weights: MPIWeights | None      # the weights in effect (None: still the nominal gain)
-    weights_database: int           # their label: database index, or negative (from a weights file; -1 with None)
+    weights_database: int           # the database they were identified on; -2 from a weights file, -1 with None
     age_s: float                    # wall seconds since the record was written
     #: The record written one chunk earlier (None: none). The compensator writes a record
     #: before it publishes the chunk, and the chunk may never leave a process killed in

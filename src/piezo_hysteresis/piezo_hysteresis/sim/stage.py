@@ -25,7 +25,7 @@ Where the default numbers come from (see also docs/stage.md):
 
 Beyond MPI + creep, every effect of :mod:`piezo_hysteresis.sim.effects` can be switched on
 through its field below (0 = off); the mismatch diagnosis fits them with
-:func:`noise_free_output`, the same code the streaming :class:`AxisPlant` runs.
+:func:`noise_free_output`, which runs the streaming :class:`AxisPlant`'s stages once.
 """
 from __future__ import annotations
 
@@ -34,8 +34,8 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from piezo_hysteresis._checks import ModelError, finite_scalar, finite_vector
-from piezo_hysteresis.model.forward import output_from_operators, simulate
-from piezo_hysteresis.model.operators import creep_batch, play_batch
+from piezo_hysteresis.model.forward import output_from_operators
+from piezo_hysteresis.model.operators import creep_batch, play_and_creep_batch
 from piezo_hysteresis.model.state import OperatorState
 from piezo_hysteresis.model.structure import ModelStructure
 from piezo_hysteresis.model.thresholds import creep_eigenvalues, superposition_thresholds
@@ -221,46 +221,31 @@ def output_chain(p: AxisParameters) -> list:
 
 def applied_drive(p: AxisParameters, x: np.ndarray) -> np.ndarray:
     """What reaches the actuator for the command x, from rest: clipped, then the input chain."""
-    u = np.clip(finite_vector(x, "drive x"), p.input_min_v, p.input_max_v)
-    for stage in input_chain(p):
-        u = stage(u)
-    return u
+    return AxisPlant(p, weights=_NO_WEIGHTS).drive(x)
 
 
 def operator_outputs(p: AxisParameters, weights: MPIWeights, drive: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Play and creep operator outputs for the applied drive, from rest; shapes (N, n_H), (N, n_K)."""
-    s = weights.structure
-    u = np.asarray(drive, dtype=np.float64) - s.input_centre
-    rest = OperatorState.relaxed(s, rest_input(p))
-    if p.rate_gain_s_per_v > 0:
-        plays = effects.RateDependentPlay(s.play_thresholds, p.rate_gain_s_per_v, p.sample_time_s, rest.play,
-                                          rest_input(p) - s.input_centre)(u)
-    else:
-        plays = play_batch(u, s.play_thresholds, rest.play)
-    creeps, _ = creep_batch(u, s.creep_thresholds, s.creep_gains, rest.creep)
-    return plays, creeps
+    return AxisPlant(p, weights).operators(drive)
 
 
 def noise_free_output(p: AxisParameters, x: np.ndarray, operators=None, coupled_um: np.ndarray | None = None,
                       weights: MPIWeights | None = None, fast: bool = False) -> np.ndarray:
     """Sensor reading [V] without noise and converter for the command x, from rest; shape (N,).
 
-    ``operators`` (from :func:`operator_outputs`) may be passed to skip their computation when
-    only the weights or the output-side effects change (the diagnosis' fits do that);
-    ``fast`` is passed to :func:`~piezo_hysteresis.model.forward.output_from_operators`.
+    The streaming :class:`AxisPlant`'s stages run once over the whole signal. ``operators``
+    (from :func:`operator_outputs`) may be passed to skip their computation when only the
+    weights or the output-side effects change (the diagnosis' fits do that); ``fast`` is
+    passed to :func:`~piezo_hysteresis.model.forward.output_from_operators`.
     """
-    weights = plant_weights(p) if weights is None else weights
+    plant = AxisPlant(p, weights)
     if operators is None:
-        operators = operator_outputs(p, weights, applied_drive(p, x))
-    y_um = output_from_operators(weights, *operators, fast=fast)
-    for stage in output_chain(p):
-        y_um = stage(y_um)
-    if p.coupling_gain and coupled_um is not None:
-        y_um = y_um + p.coupling_gain * finite_vector(coupled_um, "coupled displacement", length=y_um.shape[0])
-    v = y_um * p.sensor_gain_per_um + p.sensor_offset
-    if p.drift_per_s:
-        v = effects.Drift(p.drift_per_s, p.sample_time_s)(v)
-    return v
+        operators = plant.operators(plant.drive(x))
+    return plant.reading(plant.mechanics(*operators, coupled_um=coupled_um, fast=fast))
+
+
+#: AxisPlant(weights=_NO_WEIGHTS) builds no weights (for the drive stage alone).
+_NO_WEIGHTS = object()
 
 
 class AxisPlant:
@@ -269,17 +254,28 @@ class AxisPlant:
     ``run(x)`` advances the axis by ``len(x)`` samples and returns the position [m] and
     the sensor reading [output unit]; the noise generator is seeded, so equal inputs from equal
     seeds give equal outputs. The optional effects of ``params`` are applied in the order
-    of :mod:`piezo_hysteresis.sim.effects`, with their state carried across calls.
+    of :mod:`piezo_hysteresis.sim.effects`, with their state carried across calls. The
+    stages -- :meth:`drive`, :meth:`operators`, :meth:`mechanics`, :meth:`reading` -- are
+    also what the batch functions (:func:`noise_free_output`) run: one pipeline.
+
+    Parameters
+    ----------
+    params : AxisParameters
+    weights : MPIWeights, optional
+        The actuator's weights; :func:`plant_weights` of ``params`` if omitted (the
+        diagnosis passes fitted ones).
     """
 
-    def __init__(self, params: AxisParameters = AxisParameters()):
+    def __init__(self, params: AxisParameters = AxisParameters(), weights: MPIWeights | None = None):
         self.params = params
-        self.weights = plant_weights(params)
+        self._inputs = input_chain(params)
+        if weights is _NO_WEIGHTS:
+            return
+        self.weights = plant_weights(params) if weights is None else weights
         s = self.weights.structure
         self.state = OperatorState.relaxed(s, rest_input(params))
         self._rng = np.random.default_rng(params.seed)
         self.quantum = (params.adc_max - params.adc_min) / 2**int(params.adc_bits)
-        self._inputs = input_chain(params)
         self._outputs = output_chain(params)
         self._rate_play = (effects.RateDependentPlay(s.play_thresholds, params.rate_gain_s_per_v, params.sample_time_s,
                                                      self.state.play, rest_input(params) - s.input_centre)
@@ -309,24 +305,39 @@ class AxisPlant:
     def clip_input(self, x: np.ndarray) -> np.ndarray:
         return np.clip(x, self.params.input_min_v, self.params.input_max_v)
 
-    def displacement_um(self, x: np.ndarray, coupled_um: np.ndarray | None = None) -> np.ndarray:
-        """Noise-free displacement for the drive x; advances the plant state.
+    # the pipeline, stage by stage ----------------------------------------------------
+    def drive(self, x: np.ndarray) -> np.ndarray:
+        """What reaches the actuator for the commands x [V]: clipped, then the input chain; shape (N,)."""
+        u = self.clip_input(finite_vector(x, "drive x"))
+        for stage in self._inputs:
+            u = stage(u)
+        return u
+
+    def operators(self, drive: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Play and creep operator outputs for the drive (Eq. 1, 4); shapes (N, n_H), (N, n_K).
+
+        Advances the operator state.
+        """
+        s = self.weights.structure
+        u = np.asarray(drive, dtype=np.float64) - s.input_centre
+        if self._rate_play is None:
+            plays, creeps, play_state, creep_state = play_and_creep_batch(
+                u, s.play_thresholds, s.creep_thresholds, s.creep_gains, self.state.play, self.state.creep)
+        else:
+            plays = self._rate_play(u)
+            creeps, creep_state = creep_batch(u, s.creep_thresholds, s.creep_gains, self.state.creep)
+            play_state = self._rate_play.state.copy()
+        self.state = OperatorState(play_state, creep_state)
+        return plays, creeps
+
+    def mechanics(self, plays: np.ndarray, creeps: np.ndarray, coupled_um: np.ndarray | None = None,
+                  fast: bool = False) -> np.ndarray:
+        """Displacement [um] from the operator outputs: Eq. (5), then the output chain and coupling.
 
         ``coupled_um`` is the displacement of ``coupling_axis`` over the same samples (used
         only when ``coupling_gain`` is set).
         """
-        u = self.clip_input(finite_vector(x, "drive x"))
-        for stage in self._inputs:
-            u = stage(u)
-        if self._rate_play is None:
-            y_um, self.state = simulate(self.weights, u, self.state)
-        else:
-            s = self.weights.structure
-            centred = u - s.input_centre
-            plays = self._rate_play(centred)
-            creeps, creep_state = creep_batch(centred, s.creep_thresholds, s.creep_gains, self.state.creep)
-            y_um = output_from_operators(self.weights, plays, creeps)
-            self.state = OperatorState(self._rate_play.state.copy(), creep_state)
+        y_um = output_from_operators(self.weights, plays, creeps, fast=fast)
         for stage in self._outputs:
             y_um = stage(y_um)
         if self.params.coupling_gain and coupled_um is not None:
@@ -334,15 +345,22 @@ class AxisPlant:
                                                                     length=y_um.shape[0])
         return y_um
 
+    def reading(self, y_um: np.ndarray) -> np.ndarray:
+        """Noise-free sensor reading [output unit]: gain, offset, drift."""
+        p = self.params
+        v = y_um * p.sensor_gain_per_um + p.sensor_offset
+        return v if self._drift is None else self._drift(v)
+
+    def displacement_um(self, x: np.ndarray, coupled_um: np.ndarray | None = None) -> np.ndarray:
+        """Noise-free displacement for the drive x; advances the plant state."""
+        return self.mechanics(*self.operators(self.drive(x)), coupled_um=coupled_um)
+
     def sensor(self, y_um: np.ndarray) -> np.ndarray:
-        """Sensor reading [output unit]: gain, offset, drift, white noise, converter range and
+        """Sensor reading [output unit]: :meth:`reading`, white noise, converter range and
         quantisation (levels at multiples of the converter step).
         """
         p = self.params
-        v = y_um * p.sensor_gain_per_um + p.sensor_offset
-        if self._drift is not None:
-            v = self._drift(v)
-        v = v + p.sensor_noise * self._rng.standard_normal(y_um.shape)
+        v = self.reading(y_um) + p.sensor_noise * self._rng.standard_normal(y_um.shape)
         v = np.clip(v, p.adc_min, p.adc_max - self.quantum)
         return np.round(v / self.quantum) * self.quantum
 
