@@ -22,6 +22,7 @@ from piezo_hysteresis.runtime.handover import Handover, HandoverWriter, read_han
 from piezo_hysteresis.runtime.parameters import structure_from
 from piezo_hysteresis.runtime.weights_file import load_weights
 from piezo_msgs.msg import Database, SampleChunk, Weights
+from rclpy.event_handler import PublisherEventCallbacks
 from piezo_ros import qos
 from piezo_ros.lifecycle import ManagedNode
 from piezo_ros.messages import chunk_to_msg, chunk_values, database_to_msg, stamp_ns, weights_from_msg
@@ -61,7 +62,10 @@ class CompensatorNode(ManagedNode):
         self.inactive_desired = 0       # desired chunks that came while deactivated: not commanded
         self._born_ns = self.get_clock().now().nanoseconds
         self._topic = topic = axis_topics(self, self.axis)
-        self.command_pub = self.create_publisher(SampleChunk, topic("command"), qos.stream())
+        # Each new match may be the one the first command waits for (_flush_pending).
+        self.command_pub = self.create_publisher(
+            SampleChunk, topic("command"), qos.stream(),
+            event_callbacks=PublisherEventCallbacks(matched=self.on_command_matched))
         self.database_pub = self.create_publisher(Database, topic("database"),
                                                   qos.stream(qos.DATABASE_DEPTH))
         self.diagnostics_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
@@ -122,6 +126,7 @@ class CompensatorNode(ManagedNode):
         else:
             self._found = found
             self._found_deadline = time.monotonic() + wait
+            self._deadline_timer = self.create_timer(wait, self._on_handover_deadline)
         try:
             self.handover = HandoverWriter(path, self.structure, self.axis)
         except OSError as exc:
@@ -200,6 +205,14 @@ class CompensatorNode(ManagedNode):
                                           "commanding on with the weights in effect", throttle_duration_sec=5.0)
             self._answer(msg)
 
+    def on_command_matched(self, _info) -> None:
+        self._flush_pending()
+
+    def _on_handover_deadline(self) -> None:
+        self.destroy_timer(self._deadline_timer)
+        self._found_deadline = 0.0      # passed: without the stage's report, resume from the record
+        self._flush_pending()
+
     def _flush_pending(self) -> None:
         if self._started or not self._pending:
             return
@@ -254,7 +267,6 @@ class CompensatorNode(ManagedNode):
         self._release_held()
 
     def publish_diagnostics(self) -> None:
-        self._flush_pending()           # the stage may have matched after the planner's last chunk
         problems = self.streams.problems()
         if self.dropped_desired:
             problems.append(f"{self.dropped_desired} desired chunks dropped waiting for the stage")

@@ -339,7 +339,7 @@ def test_no_command_before_the_stage_listens(node):
     values = {v.key: v.value for v in node.diagnostics_pub[-1].status[0].values}
     assert values["waiting_for_stage"] == "True"
     node.command_pub.subscribers = 1
-    node.publish_diagnostics()                                  # the timer flushes what waited
+    node.on_command_matched(None)                               # the matched event flushes what waited
     assert [m.first_sample_index for m in node.command_pub] == [0, 2]
     node.on_desired(chunk(3, [0.4]))
     assert [m.first_sample_index for m in node.command_pub] == [0, 2, 3]

@@ -20,6 +20,7 @@ import sys
 import time
 
 import rclpy
+from rclpy.duration import Duration
 from rclpy.node import Node
 
 from piezo_hysteresis import ModelError
@@ -150,8 +151,9 @@ class PlannerNode(Node):
 def _spin_until_done(node: PlannerNode) -> None:
     while rclpy.ok() and not (node.done and node.exit_when_done):
         rclpy.spin_once(node, timeout_sec=0.1)
-    if node.done:
-        time.sleep(0.5)  # let reliable delivery of the last chunks finish before the writer goes
+    if node.done and not node.publisher.wait_for_all_acked(Duration(seconds=5.0)):
+        # Reliable delivery of the last chunks did not finish: a subscriber is gone or stuck.
+        node.get_logger().warning("not every subscriber acknowledged the last chunks within 5 s")
 
 
 def main(args=None):
