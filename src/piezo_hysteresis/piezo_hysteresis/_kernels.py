@@ -189,6 +189,25 @@ def lagged_dead_zone_pass(x, thresholds, gains, initial):
     return history
 
 
+@njit(**_JIT)
+def element_means(history, first_column, n_rows, n_k, m):
+    """Mean over the m creep elements of each threshold, rows 0 .. n_rows - 1 of ``history``
+    from column ``first_column`` on (elements by threshold, then eigenvalue); shape (n_rows, n_k).
+
+    Summed in element order and divided by m, the arithmetic of numpy's column-by-column sum
+    (same bits); a numpy version cost 4x the dead-zone pass itself in the diagnosis' fits.
+    """
+    out = np.empty((n_rows, n_k))
+    for k in range(n_rows):
+        for i in range(n_k):
+            c = first_column + i * m
+            total = history[k, c]
+            for j in range(1, m):
+                total += history[k, c + j]
+            out[k, i] = total / m
+    return out
+
+
 def warm_up() -> None:
     """Compile (or load from the cache) every kernel now, on tiny inputs: a node calls this
     before it subscribes, so the first database does not wait for the compiler.
@@ -203,6 +222,7 @@ def warm_up() -> None:
     pivoted_cholesky(a @ a.T, 1e-12)
     cholesky(a @ a.T)
     lagged_dead_zone_pass(v, v, v, v)
+    element_means(np.ones((2, 2)), 0, 1, 1, 2)
     play_pass(v, v, v)
     slew_limit(v, 1.0, 0.0)
     rate_dependent_play(v, v, 1.0, v, 0.0)

@@ -183,7 +183,7 @@ def creep_batch(x: np.ndarray, thresholds: np.ndarray, gains: np.ndarray,
     if x.shape[0] == 0 or g.shape[0] == 0:
         return np.zeros((x.shape[0], r.shape[0])), state
     history = _lagged_dead_zone_pass(x, np.repeat(r, g.shape[0]), np.tile(g, r.shape[0]), state.ravel())
-    return _creep_means(history[:-1], r.shape[0], g.shape[0]), history[-1].reshape(state.shape).copy()
+    return _creep_means(history, 0, r.shape[0], g.shape[0]), history[-1].reshape(state.shape).copy()
 
 
 def play_and_creep_batch(x: np.ndarray, play_thresholds: np.ndarray, creep_thresholds: np.ndarray,
@@ -233,7 +233,7 @@ def play_and_creep_batch(x: np.ndarray, play_thresholds: np.ndarray, creep_thres
     history = _lagged_dead_zone_pass(x, np.concatenate([rp, np.repeat(rc, m)]),
                                      np.concatenate([np.ones(n_h), np.tile(g, n_k)]),
                                      np.concatenate([play0, creep0.ravel()]))
-    creeps = _creep_means(history[:-1, n_h:], n_k, m) if m else np.zeros((x.shape[0], n_k))
+    creeps = _creep_means(history, n_h, n_k, m) if m else np.zeros((x.shape[0], n_k))
     return history[1:, :n_h].copy(), creeps, history[-1, :n_h].copy(), history[-1, n_h:].reshape(n_k, m).copy()
 
 
@@ -258,15 +258,9 @@ def _lagged_dead_zone_pass(x, thresholds, gains, initial):
                                           np.ascontiguousarray(initial, dtype=np.float64))
 
 
-def _creep_means(elements, n_k, m):
-    """Mean over the m elements of each threshold, (N, n_K * m) -> (N, n_K).
-
-    Summed column by column: half the cost of ``mean(axis=2)`` on this short axis, and for
-    m < 8 (a sequential sum there) the same bits.
+def _creep_means(history, first_column, n_k, m):
+    """Mean over the m elements of each threshold in the history rows before each sample:
+    (N+1, first_column + n_K * m) -> (N, n_K); compiled (_kernels.element_means), the bits of
+    a sequential sum over the m elements divided by m.
     """
-    elements = elements.reshape(elements.shape[0], n_k, m)
-    outputs = elements[:, :, 0].copy()
-    for j in range(1, m):
-        outputs += elements[:, :, j]
-    outputs /= m
-    return outputs
+    return _kernels.element_means(history, first_column, history.shape[0] - 1, n_k, m)
