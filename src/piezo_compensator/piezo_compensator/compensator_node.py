@@ -8,7 +8,6 @@ chunks are paired with the commands sent for the same indices and cut into datab
 """
 from __future__ import annotations
 
-import collections
 import sys
 import time
 
@@ -18,7 +17,8 @@ from piezo_compensator.parameters import SPECS
 from piezo_hysteresis import ModelError, warm_up
 from piezo_hysteresis.runtime.compensator import FROM_FILE, FeedforwardCompensator
 from piezo_hysteresis.runtime.compensator_streams import CompensatorStreams
-from piezo_hysteresis.runtime.handover import Handover, HandoverWriter, read_handover, record_for_stage
+from piezo_hysteresis.runtime.handover import Handover, HandoverWriter, Takeover, read_handover
+from piezo_hysteresis.runtime.start_gate import StartGate
 from piezo_hysteresis.runtime.parameters import structure_from
 from piezo_hysteresis.runtime.weights_file import load_weights
 from piezo_msgs.msg import Database, SampleChunk, Weights
@@ -53,11 +53,7 @@ class CompensatorNode(ManagedNode):
         self.core = FeedforwardCompensator.from_params(self.structure, p)
         accept_live_parameters(self, SPECS, self._retune)
         self.streams = CompensatorStreams.from_params(self.core, p, KeyedLog(self))
-        self.resumed_at = -1            # sample index the handover continued from (-1: none)
-        self._started = False           # whether this node has sent a command
-        self._pending = collections.deque()   # desired chunks held until the stage listens
-        self._pending_samples = 0
-        self.dropped_desired = 0
+        self.gate = StartGate(p["history_samples"])   # desired chunks held until the stage listens
         self.stale_desired = 0
         self.inactive_desired = 0       # desired chunks that came while deactivated: not commanded
         self._born_ns = self.get_clock().now().nanoseconds
@@ -76,14 +72,13 @@ class CompensatorNode(ManagedNode):
         if self.streams.wait.wait_s > 0:
             self.create_timer(0.02, self._release_held)
         self.handover = None
-        self._found: Handover | None = None       # a predecessor's record, until the stage says where it stopped
-        self._found_deadline = 0.0
+        self.takeover: Takeover | None = None     # a predecessor's record, until the stage says where it stopped
         # The input the stage's amplifier holds: where a predecessor stopped (a restart of this
         # node), or samples it held through instead of our commands (a restart of the stage).
         self.create_subscription(SampleChunk, topic("held_input"), self.on_held_input, qos.latched())
         if p["handover_file"]:
             self._take_over(p["handover_file"], p["handover_max_age"], p["handover_wait"])
-        if p["initial_weights"] and (self._found is None or self._found.weights is None):
+        if p["initial_weights"] and (self.takeover is None or self.takeover.found.weights is None):
             self._load_initial_weights(p["initial_weights"])
         self.get_logger().info(
             f"axis {self.axis}: N_k = {self.core.database_size}, x in [{p['x_min']}, {p['x_max']}] V, "
@@ -110,22 +105,15 @@ class CompensatorNode(ManagedNode):
         self.get_logger().info(f"initial weights from {path} ({meta.get('source', 'no source recorded')})")
 
     def _take_over(self, path: str, max_age: float, wait: float) -> None:
-        """Find a predecessor's handover record (if it died recently); resume once the stage says where it stopped.
-
-        The record is rewritten before every chunk is published; a SIGKILL before the
-        middleware sent that chunk leaves a record one chunk ahead of the stage (never
-        behind). The stage reports the input it holds when commands stop
-        (``<axis>/held_input``), and the record keeps the write before the last: the first
-        command waits (at most ``wait`` seconds) for that report and resumes from the
-        record that matches it.
+        """Find a predecessor's handover record (if it died recently): resume once the stage says
+        where it stopped, or after ``wait`` s (handover.Takeover).
         """
         self._handover_path = path
         found, why = read_handover(path, self.structure, self.axis, max_age)
         if found is None:
             self.get_logger().info(f"no handover: {why}")
         else:
-            self._found = found
-            self._found_deadline = time.monotonic() + wait
+            self.takeover = Takeover(found, wait, time.monotonic())
             self._deadline_timer = self.create_timer(wait, self._on_handover_deadline)
         try:
             self.handover = HandoverWriter(path, self.structure, self.axis)
@@ -135,24 +123,19 @@ class CompensatorNode(ManagedNode):
     def on_held_input(self, msg: SampleChunk) -> None:
         if len(msg.values) != 1:
             return
-        if self._found is None:         # running: the stage held its input through our commands?
-            self.streams.held_input(int(msg.first_sample_index), float(msg.values[0]))
+        last_commanded, value = int(msg.first_sample_index), float(msg.values[0])
+        if self.takeover is None:       # running: the stage held its input through our commands?
+            self.streams.held_input(last_commanded, value)
             return
-        choice = record_for_stage(self._found, int(msg.first_sample_index) + 1, float(msg.values[0]))
-        if choice is not None:          # None: a latched report of an earlier stop
+        choice = self.takeover.stage_reported(last_commanded, value)
+        if choice is not None:
             self._resume(*choice)
             self._flush_pending()
 
     def _resume(self, found: Handover, note: str) -> None:
         """Continue from ``found``: the stage holds its last command and has its operator state."""
-        self._found = None
-        # Weights that arrived meanwhile (latched) are at least as new as the record's.
-        weights = found.weights if found.weights_database > self.streams.accepted_database else None
-        reason = self.core.resume(found.next_sample_index, found.state, found.last_command, weights,
-                                  found.weights_database)
-        if reason is None and weights is not None:
-            self.streams.accepted_database = found.weights_database
-        self.resumed_at = found.next_sample_index
+        self.takeover = None
+        reason = self.streams.take_over(found)
         self.get_logger().warning(
             f"resuming from {self._handover_path} ({found.age_s:.1f} s old): the predecessor commanded samples up "
             f"to {found.next_sample_index - 1}; the amplifier holds {found.last_command:.4f} V; weights of "
@@ -178,16 +161,8 @@ class CompensatorNode(ManagedNode):
             self.get_logger().info(f"desired {msg.first_sample_index}.. was published before this node started: "
                                    "not commanded", throttle_duration_sec=5.0)
             return
-        if not self._started:
-            # Commands sent before the stage's reader has matched this publisher are not
-            # reliably delivered to it later (late-joiner history, eProsima/Fast-DDS#3822),
-            # and a stage that misses them holds its input through them. So the first
-            # command waits until every subscriber the graph knows has matched.
-            self._pending.append(msg)
-            self._pending_samples += len(msg.values)
-            while self._pending_samples > self.streams.history.size:
-                self.dropped_desired += 1
-                self._pending_samples -= len(self._pending.popleft().values)
+        if not self.gate.opened:        # the first command waits for the stage (start_gate)
+            self.gate.hold(msg, len(msg.values))
             self._flush_pending()
             return
         self._submit(msg)
@@ -210,24 +185,21 @@ class CompensatorNode(ManagedNode):
 
     def _on_handover_deadline(self) -> None:
         self.destroy_timer(self._deadline_timer)
-        self._found_deadline = 0.0      # passed: without the stage's report, resume from the record
         self._flush_pending()
 
     def _flush_pending(self) -> None:
-        if self._started or not self._pending:
+        if not self.gate.waiting:
             return
-        if self._found is not None:
-            if time.monotonic() < self._found_deadline:
+        if self.takeover is not None:
+            choice = self.takeover.expired(time.monotonic())
+            if choice is None:
                 return                  # the stage's report of its held input decides where to resume
-            self._resume(self._found, f"; the stage did not report the input it holds within "
-                                      f"{self.get_parameter('handover_wait').value:g} s: trusting the record")
+            self._resume(*choice)
         matched = self.command_pub.get_subscription_count()
         if matched == 0 or matched < self.count_subscribers(self.command_pub.topic_name):
             return
-        self._started = True
-        while self._pending:
-            self._answer(self._pending.popleft())
-        self._pending_samples = 0
+        for msg in self.gate.open():
+            self._answer(msg)
 
     def _answer(self, msg: SampleChunk) -> None:
         now = self.get_clock().now()
@@ -268,14 +240,12 @@ class CompensatorNode(ManagedNode):
 
     def publish_diagnostics(self) -> None:
         problems = self.streams.problems()
-        if self.dropped_desired:
-            problems.append(f"{self.dropped_desired} desired chunks dropped waiting for the stage")
+        if self.gate.dropped:
+            problems.append(f"{self.gate.dropped} desired chunks dropped waiting for the stage")
         message = "; ".join(problems) or ("compensating" if self.core.compensating else "nominal gain")
         values = {
             **self.streams.counters(),
-            "resumed_at": self.resumed_at,     # sample the handover continued from; -1 = none
-            "waiting_for_stage": not self._started and bool(self._pending),
-            "dropped_desired": self.dropped_desired,
+            "waiting_for_stage": self.gate.waiting, "dropped_desired": self.gate.dropped,
             "stale_desired": self.stale_desired,       # published before this node started: skipped
             "inactive_desired": self.inactive_desired, "lifecycle_state": self.lifecycle_state,
         }

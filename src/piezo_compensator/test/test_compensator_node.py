@@ -278,9 +278,9 @@ def test_a_compensator_killed_mid_run_is_resumed_by_its_successor(tmp_path):
         n.on_weights(weights_msg(weights, index=2))
         n.on_desired(chunk(0, y_d[:400]))
     successor = handover_node(path)
-    assert successor.resumed_at == -1                          # until the stage says where it stopped
+    assert successor.streams.resumed_at == -1                          # until the stage says where it stopped
     successor.on_held_input(chunk(399, [killed.core.last_command]))
-    assert successor.resumed_at == 400 and successor.streams.accepted_database == 2
+    assert successor.streams.resumed_at == 400 and successor.streams.accepted_database == 2
     assert successor.core.compensating and successor.core.weights_database == 2
     successor.on_weights(weights_msg(weights, index=2))        # the identifier's latched set: not newer
     assert successor.streams.stale_weights == 1
@@ -295,7 +295,7 @@ def test_a_compensator_killed_mid_run_is_resumed_by_its_successor(tmp_path):
     assert values["resumed_at"] == "400"
     for n in (killed, reference, successor):
         n.destroy_node()
-    assert handover_node(path).resumed_at == -1                 # the successor ended cleanly
+    assert handover_node(path).streams.resumed_at == -1                 # the successor ended cleanly
 
 
 def test_a_last_chunk_that_never_reached_the_stage_is_not_taken_as_commanded(tmp_path):
@@ -308,9 +308,9 @@ def test_a_last_chunk_that_never_reached_the_stage_is_not_taken_as_commanded(tmp
     reference.on_desired(chunk(0, y_d[:300]))
     successor = handover_node(path)
     successor.on_held_input(chunk(99, [0.0]))                  # latched report of an earlier stop
-    assert successor.resumed_at == -1
+    assert successor.streams.resumed_at == -1
     successor.on_held_input(chunk(299, [reference.core.last_command]))
-    assert successor.resumed_at == 300
+    assert successor.streams.resumed_at == 300
     successor.on_desired(chunk(450, y_d[450:]))
     reference.on_desired(chunk(450, y_d[450:]))
     np.testing.assert_allclose(successor.command_pub[-1].values, reference.command_pub[-1].values, atol=1e-12)
@@ -324,7 +324,7 @@ def test_without_the_stage_s_report_the_record_is_trusted_after_handover_wait(tm
     killed.on_desired(chunk(0, np.full(200, 0.5)))
     successor = handover_node(path, handover_wait=0.0)
     successor.on_desired(chunk(250, np.full(10, 0.5)))
-    assert successor.resumed_at == 200 and successor.streams.desired_gaps == 1
+    assert successor.streams.resumed_at == 200 and successor.streams.desired_gaps == 1
     assert [m.first_sample_index for m in successor.command_pub] == [250]
     for n in (killed, successor):
         n.destroy_node()

@@ -116,6 +116,30 @@ def test_an_earlier_stop_report_is_waited_past_and_an_unknown_one_holds_the_stag
     assert (record.next_sample_index, record.last_command) == (7140, -2.25) and "no record matches" in note
 
 
+def test_a_takeover_decides_once_by_the_stages_report_or_after_the_wait():
+    from piezo_hysteresis.runtime.handover import Takeover
+    found = _record(7140, previous=_record(7130))
+    takeover = Takeover(found, wait_s=3.0, now_s=100.0)
+    assert takeover.stage_reported(2999, 0.0) is None                  # an earlier stop's report: wait on
+    assert takeover.expired(102.9) is None
+    record, _ = takeover.stage_reported(7129, 1.5)
+    assert record is found.previous and takeover.expired(1e9) is None   # decided
+    late = Takeover(found, wait_s=3.0, now_s=100.0)
+    record, note = late.expired(103.0)
+    assert record is found and "within 3 s" in note and late.stage_reported(7139, 1.5) is None
+
+
+# ------------------------------------------------------------------ start gate
+def test_the_start_gate_holds_until_opened_and_drops_the_oldest_beyond_its_capacity():
+    from piezo_hysteresis.runtime.start_gate import StartGate
+    gate = StartGate(capacity=25)
+    assert not gate.waiting
+    for first in range(0, 40, 10):
+        gate.hold(first, 10)
+    assert gate.waiting and gate.dropped == 2
+    assert gate.open() == [20, 30] and gate.opened and not gate.waiting
+
+
 # ------------------------------------------------------------------ stage holds
 def test_the_commands_on_record_are_returned_and_others_are_not():
     history = CommandHistory(64, tolerance_ns=0)

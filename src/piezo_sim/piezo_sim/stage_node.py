@@ -3,25 +3,10 @@
 """`ros2 run piezo_sim stage`: the simulated XYZ200M, driven by arriving command chunks.
 
 Each axis answers every command chunk with a measured chunk of the same sample indices
-(strain-gauge volts), so the loop can run faster than real time. A gap in the command
-indices is simulated as the amplifier holding its last input for the missing samples
-(time passes on a real stage too) and is counted on /diagnostics.
-
-A stage started again mid-run (after a crash) does not answer the command history the
-compensator's topic replays to it (transient_local): those commands' time has passed and
-the amplifier held its input through them. It starts at the first command sent after it
-started. A real actuator keeps its hysteresis and creep state through a driver restart; the
-simulated one keeps it in ``state_file`` (a record per axis, rewritten after every chunk,
-as the compensator's handover): a restarted stage resumes from it and simulates the outage
-as the input held. Without it (or with a stale record) the restarted plant is relaxed.
-
-Whenever its amplifier holds the input through samples it was not commanded for -- the
-commands stop mid-run (the compensator died), a gap in them, a restart from the state
-record -- an axis reports it on ``<axis>/held_input`` (latched; a one-sample chunk of the
-command signal: the last sample it was commanded and its value). A restarted compensator
-reads it to know which of its predecessor's commands reached the stage (a chunk published
-just before a SIGKILL may never have left the process); a running one, to make its
-operator memory follow the actuator's through the samples held.
+(strain-gauge volts), so the loop can run faster than real time. The per-axis logic --
+gaps held, replayed history not simulated, the actuator state kept across restarts
+(``state_file``), the reports on ``<axis>/held_input`` -- is
+:class:`piezo_hysteresis.sim.stage_axis.StageAxis`; this node converts its messages.
 """
 from __future__ import annotations
 
@@ -32,138 +17,57 @@ import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray
 
 from piezo_hysteresis import ModelError, warm_up
-from piezo_hysteresis.runtime.handover import HandoverWriter, read_handover
-from piezo_hysteresis.sim.stage import AMPLIFIERS, AXES, AxisPlant, rest_input
+from piezo_hysteresis.sim.stage import AMPLIFIERS, AXES, AxisPlant
+from piezo_hysteresis.sim.stage_axis import StageAxis
 from piezo_msgs.msg import SampleChunk
 from piezo_sim.parameters import SPECS, axis_specs
 from piezo_ros import qos
 from piezo_ros.lifecycle import ManagedNode
 from piezo_ros.messages import chunk_to_msg, chunk_values, stamp_ns
-from piezo_ros.node_support import OK, WARN, ReadyAnnouncer, declare, publish_diagnostics, run_node, status
+from piezo_ros.node_support import OK, WARN, KeyedLog, ReadyAnnouncer, declare, publish_diagnostics, run_node, status
 
 
 class AxisChannel:
+    """One axis' topics around its core (piezo_hysteresis.sim.stage_axis.StageAxis)."""
+
     def __init__(self, node: "StageNode", axis: str, plant: AxisPlant):
-        self.node, self.axis, self.plant = node, axis, plant
-        self.next_index = 0
-        self.gaps = 0
-        self.repeats = 0
-        self.rejected = 0
-        self.stale = 0                  # replayed history chunks not simulated (a restarted stage)
+        self.node, self.axis = node, axis
         self.inactive = 0               # chunks that came while the node was deactivated: not simulated
-        self.last_command = rest_input(plant.params)   # the amplifier input at rest
-        self.samples = 0
-        self.last_displacement = (0, np.zeros(0))   # (first sample index, displacement [um])
         self.publisher = node.create_publisher(SampleChunk, f"{axis}/measured", qos.stream())
         self.held_publisher = node.create_publisher(SampleChunk, f"{axis}/held_input", qos.latched())
-        self._index_at_last_check = 0   # next_index at the previous report_hold
-        self._hold_reported = False     # whether the current stop was reported
-        self.held_reports = 0           # reports on held_input (stops, gaps, a resumed state)
-        self._final = False
-        self._live = False              # whether this process has simulated a command
-        self.state_record = None
+        self.core = StageAxis(axis, plant, self.publish_held, KeyedLog(node), node.born_ns,
+                              node.stale_tolerance_ns, node.max_hold_simulated, coupled=self.coupled_displacement)
         if node.state_file:
-            self._resume(node.state_file.format(axis=axis), node.state_max_age)
+            self.core.keep_state(node.state_file.format(axis=axis), node.state_max_age)
         node.create_subscription(SampleChunk, f"{axis}/command", self.on_command, qos.stream())
-
-    def _resume(self, path: str, max_age: float) -> None:
-        """Continue the actuator's state from a predecessor's record (if it died recently)."""
-        structure = self.plant.weights.structure
-        found, why = read_handover(path, structure, self.axis, max_age)
-        if found is None:
-            self.node.get_logger().info(f"axis {self.axis}: starting relaxed ({why})")
-        else:
-            self.plant.resume(found.state, found.last_command)
-            self.next_index, self.last_command = found.next_sample_index, found.last_command
-            # The amplifier held this input since: the compensator, which went on commanding,
-            # makes its operator memory follow (it pairs this with the gap in the measurements).
-            self.publish_held()
-            self.node.get_logger().warning(
-                f"axis {self.axis}: resuming the actuator's state from {path} ({found.age_s:.1f} s old): "
-                f"simulated up to sample {found.next_sample_index - 1}, input held at {found.last_command:.4f} V")
-        try:
-            self.state_record = HandoverWriter(path, structure, self.axis)
-        except OSError as exc:
-            raise ModelError(f"state_file {path!r} cannot be written: {exc}") from exc
 
     def on_command(self, msg: SampleChunk) -> None:
         if not self.node.active:
             self.inactive += 1
             return
         first = int(msg.first_sample_index)
-        published_ns = stamp_ns(msg.header.stamp)
-        if not self._live and published_ns and published_ns < self.node.born_ns - self.node.stale_tolerance_ns:
-            self.stale += 1
-            self.node.get_logger().info(f"axis {self.axis}: command {first}.. was sent before this node started: "
-                                        "not simulated (the amplifier held its input)", throttle_duration_sec=5.0)
+        y = self.core.command(first, chunk_values(msg), stamp_ns(msg.header.stamp), msg.final)
+        if y is None:
             return
-        x = chunk_values(msg)
-        if not np.all(np.isfinite(x)):
-            self.rejected += 1
-            self.node.get_logger().error(f"axis {self.axis}: non-finite command at {first} ignored; "
-                                         "the amplifier holds its input", throttle_duration_sec=5.0)
-            x = np.where(np.isfinite(x), x, self.last_command)
-        if first < self.next_index:
-            self.repeats += 1
-            return
-        if first > self.next_index:
-            self.gaps += 1
-            self.node.get_logger().warning(f"axis {self.axis}: commands {self.next_index}..{first - 1} missing; "
-                                           "holding the last input", throttle_duration_sec=5.0)
-            if self.next_index:
-                self.publish_held()
-            # The actuator holds its input through the gap; beyond a minute only the first
-            # minute is simulated (creep has all but settled, and memory stays bounded).
-            self.plant.run(np.full(min(first - self.next_index, self.node.max_hold_simulated), self.last_command))
-        y_um = self.plant.displacement_um(x, self.coupled_displacement(first, x.shape[0]))
-        y = self.plant.sensor(y_um)
-        self.last_displacement = (first, y_um)
-        self.next_index = first + x.shape[0]
-        self._final = bool(msg.final)
-        self.samples += x.shape[0]
-        self._live = True
-        if x.size:
-            self.last_command = float(self.plant.clip_input(x[-1:])[0])
-        if self.state_record is not None:
-            self.state_record.write(self.next_index, self.last_command, self.plant.state, None, -1)
         out = chunk_to_msg(SampleChunk(), self.axis, first, y, msg.sample_time, msg.final)
         out.header.stamp = self.node.get_clock().now().to_msg()
         out.header.frame_id = self.node.frame_id
         self.publisher.publish(out)
 
-    def report_hold(self) -> None:
-        """Called periodically: report the held input once when the commands have stopped mid-run."""
-        stopped = self.next_index == self._index_at_last_check
-        self._index_at_last_check = self.next_index
-        if not stopped:
-            self._hold_reported = False
-        elif self.next_index and not self._final and not self._hold_reported:
-            self.publish_held()
-            self._hold_reported = True
-
-    def publish_held(self) -> None:
-        """Report on held_input: the last sample commanded (next_index - 1) and the input held since."""
-        out = chunk_to_msg(SampleChunk(), self.axis, self.next_index - 1, np.array([self.last_command]),
-                           self.plant.params.sample_time_s, False)
+    def publish_held(self, last_commanded: int, value: float) -> None:
+        """On held_input: the last sample commanded and the input the amplifier holds since."""
+        out = chunk_to_msg(SampleChunk(), self.axis, last_commanded, np.array([value]),
+                           self.core.plant.params.sample_time_s, False)
         out.header.stamp = self.node.get_clock().now().to_msg()
         out.header.frame_id = self.node.frame_id
         self.held_publisher.publish(out)
-        self.held_reports += 1
 
     def coupled_displacement(self, first: int, count: int) -> np.ndarray | None:
-        """The coupling axis' displacement over samples first..first+count-1 (cross_coupling).
-
-        Chunks of different axes arrive separately; samples the coupling axis has not
-        simulated yet take its latest displacement (held), so the coupled axis never waits.
-        """
-        source = self.plant.params.coupling_axis
-        if not self.plant.params.coupling_gain or source not in self.node.channels:
+        """The coupling axis' displacement over samples first..first+count-1 (cross_coupling)."""
+        source = self.core.plant.params.coupling_axis
+        if not self.core.plant.params.coupling_gain or source not in self.node.channels:
             return None
-        src_first, src_y = self.node.channels[source].last_displacement
-        if src_y.size == 0:
-            return np.zeros(count)
-        idx = np.clip(np.arange(first, first + count) - src_first, 0, src_y.size - 1)
-        return src_y[idx]
+        return self.node.channels[source].core.displacement_over(first, count)
 
 
 class StageNode(ManagedNode):
@@ -203,23 +107,23 @@ class StageNode(ManagedNode):
 
     def destroy_node(self):
         for channel in getattr(self, "channels", {}).values():     # none if never configured
-            if channel.state_record is not None:
-                channel.state_record.close()    # ended cleanly: nothing for a successor to resume
+            channel.core.close()        # ended cleanly: nothing for a successor to resume
         return super().destroy_node()
 
     def report_holds(self) -> None:
         for channel in self.channels.values():
-            channel.report_hold()
+            channel.core.check_stopped()
 
     def publish_diagnostics(self) -> None:
         statuses = []
-        for axis, ch in self.channels.items():
+        for axis, channel in self.channels.items():
+            ch = channel.core
             bad = ch.gaps or ch.repeats or ch.rejected
             statuses.append(status(f"piezo_sim: axis {axis}", self.frame_id, WARN if bad else OK,
                                    "command gaps or rejected commands" if bad else "ok",
                                    {"samples": ch.samples, "gaps": ch.gaps, "repeats": ch.repeats,
                                     "stale_commands": ch.stale, "non_finite_commands": ch.rejected,
-                                    "held_reports": ch.held_reports, "inactive_commands": ch.inactive,
+                                    "held_reports": ch.held_reports, "inactive_commands": channel.inactive,
                                     "lifecycle_state": self.lifecycle_state}))
         publish_diagnostics(self, self.diagnostics_pub, statuses)
 

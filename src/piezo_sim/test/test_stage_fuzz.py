@@ -37,7 +37,7 @@ small = st.integers(-50, 50)
                      max_size=30))
 def test_command_chunks(channel, step, vals):
     msg = SampleChunk()
-    msg.axis, msg.first_sample_index, msg.sample_time = "x", max(channel.next_index + step, 0), 1e-3
+    msg.axis, msg.first_sample_index, msg.sample_time = "x", max(channel.core.next_index + step, 0), 1e-3
     msg.values = vals
     channel.publisher.clear()
     channel.on_command(msg)

@@ -65,6 +65,7 @@ class CompensatorStreams:
         self.max_hold = int(max_hold)
         self.log = log or _no_log
         self.accepted_database = -1      # database index of the newest weights accepted
+        self.resumed_at = -1            # sample index a handover continued from (-1: none)
         self.last_rejection = ""
         self.desired_gaps = self.repeated_chunks = 0
         self.sensor_silences = self.rejected_measurements = self.databases = 0
@@ -80,6 +81,19 @@ class CompensatorStreams:
                    causality_tolerance_s=params["causality_tolerance"], weights_wait_s=params["weights_wait"],
                    weights_delay=params["weights_delay"], measurement_timeout_s=params["measurement_timeout"],
                    max_hold=params["max_hold_simulated"], log=log)
+
+    def take_over(self, found) -> str | None:
+        """Continue from a predecessor's handover record ``found`` (runtime.handover.Handover):
+        its operator state, last command and, unless newer ones arrived meanwhile (latched),
+        its weights. Returns the reason if those weights were refused (the state is taken).
+        """
+        weights = found.weights if found.weights_database > self.accepted_database else None
+        reason = self.core.resume(found.next_sample_index, found.state, found.last_command, weights,
+                                  found.weights_database)
+        if reason is None and weights is not None:
+            self.accepted_database = found.weights_database
+        self.resumed_at = found.next_sample_index
+        return reason
 
     # desired -> commands ------------------------------------------------------------
     def command(self, first: int, y_desired: np.ndarray, sent_ns: int) -> np.ndarray | None:
@@ -253,4 +267,5 @@ class CompensatorStreams:
             "unaligned_samples": core.unaligned_samples,    # measured, but before a database boundary
             "foreign_measurements": self.history.foreign,
             "weights_waits": self.wait.waits, "weights_wait_timeouts": self.wait.timeouts,
+            "resumed_at": self.resumed_at,      # sample a handover continued from; -1 = none
         }

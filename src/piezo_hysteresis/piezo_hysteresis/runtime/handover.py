@@ -233,3 +233,35 @@ def _slot(slot, structure: ModelStructure, path: pathlib.Path) -> tuple[Handover
         return None, f"{path}: unusable record (last command {last})"
     return Handover(int(slot["next_sample_index"]), last, state, weights,
                     int(slot["weights_database"]) if weights is not None else -1, age), "resumed"
+
+
+class Takeover:
+    """A restarted compensator deciding where to resume: its predecessor's record and the stage's report.
+
+    The record is rewritten before every chunk is published, so a SIGKILL before the
+    middleware sent that chunk leaves it one chunk ahead of the stage (never behind). The
+    stage reports the input it holds when commands stop (``<axis>/held_input``), and the
+    record keeps the write before the last: the first command waits, at most ``wait_s``,
+    for that report and resumes from the record that matches it (:func:`record_for_stage`);
+    without a report it trusts the record as written.
+    """
+
+    def __init__(self, found: Handover, wait_s: float, now_s: float):
+        self.found, self.wait_s, self.deadline = found, float(wait_s), float(now_s) + float(wait_s)
+        self.decided = False
+
+    def stage_reported(self, last_commanded: int, held_input: float) -> tuple[Handover, str] | None:
+        """The record to resume from given the stage's report, or None (a latched report of an earlier stop)."""
+        if self.decided:
+            return None
+        choice = record_for_stage(self.found, int(last_commanded) + 1, float(held_input))
+        self.decided = choice is not None
+        return choice
+
+    def expired(self, now_s: float) -> tuple[Handover, str] | None:
+        """The record as written once the wait is over (None before, or when already decided)."""
+        if self.decided or now_s < self.deadline:
+            return None
+        self.decided = True
+        return self.found, (f"; the stage did not report the input it holds within {self.wait_s:g} s: "
+                            "trusting the record")
