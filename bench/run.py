@@ -80,16 +80,61 @@ class NaiveInverse:
         return x
 
 
+def compiled_c_step(tmp: pathlib.Path):
+    """bench/inverse_step.c built with gcc -O3 -march=native (the limit row); None without a compiler."""
+    import ctypes
+    import shutil
+    import subprocess
+    if shutil.which("gcc") is None:
+        return None
+    lib = tmp / "inverse_step.so"
+    subprocess.run(["gcc", "-O3", "-march=native", "-shared", "-fPIC", "-o", str(lib), str(HERE / "inverse_step.c"),
+                    "-lm"], check=True)
+    fn = ctypes.CDLL(str(lib)).inverse_steps
+    fn.restype = None
+    return fn
+
+
+def bench_c_step(fn, weights, y_d, n_samples):
+    """µs per sample of the C recursion over the whole signal, and its largest difference from ours."""
+    import ctypes
+    from piezo_hysteresis.model.inverse import InverseModel
+    inv = InverseModel(weights, x_limits=(-7.5, 7.5))
+    z = np.ascontiguousarray(inv.superposed(y_d[:n_samples]))
+    q, creep = inv._q.copy(), inv._creep.copy()
+    dbl = ctypes.POINTER(ctypes.c_double)
+    arr = lambda a: np.ascontiguousarray(a, dtype=np.float64).ctypes.data_as(dbl)   # noqa: E731
+    keep = [np.ascontiguousarray(a, dtype=np.float64) for a in
+            (inv._w_inv, inv._r_inv, inv._w_creep, inv._t_matrix, weights.structure.play_thresholds,
+             inv._creep_r, inv._creep_g)]
+    x = np.empty(n_samples)
+    last = ctypes.c_double(inv.last_command)
+    t0 = time.perf_counter_ns()
+    fn(ctypes.c_int(n_samples), arr(z), ctypes.c_int(q.size), arr(q), ctypes.c_int(creep.size), arr(creep),
+       *(arr(a) for a in keep), ctypes.c_double(inv._x_c), ctypes.c_double(-7.5), ctypes.c_double(7.5),
+       ctypes.c_double(np.inf), ctypes.byref(last), arr(x))
+    per_sample = (time.perf_counter_ns() - t0) / n_samples / 1e3
+    ours, _, _ = InverseModel(weights, x_limits=(-7.5, 7.5)).steps_superposed(z)
+    return per_sample, float(np.max(np.abs(ours - x)))
+
+
 def bench_compensator(weights, repeats, n_samples):
     y_d = trajectory("B", 1, n_samples / 1000.0)
     out = {"ours_us": [], "ours_p99_us": [], "baseline_us": [], "ratio": [], "handover_us_per_chunk": [],
-           "handover_vs_chunk": []}
+           "handover_vs_chunk": [], "c_us": [], "ours_vs_c": []}
     with tempfile.TemporaryDirectory() as tmp:
+        c_step = compiled_c_step(pathlib.Path(tmp))
         writer = HandoverWriter(pathlib.Path(tmp) / "x.handover", weights.structure, "x")
+        c_difference = None
         for _ in range(repeats):
             _bench_compensator_once(weights, y_d, n_samples, writer, out)
+            if c_step is not None:
+                c_us, c_difference = bench_c_step(c_step, weights, y_d, n_samples)
+                out["c_us"].append(c_us)
+                out["ours_vs_c"].append(out["ours_us"][-1] / c_us)
         writer.close()
-    return {k: spread(v) for k, v in out.items()} | {"target_us": 10.0}
+    return ({k: spread(v) for k, v in out.items() if v} | {"target_us": 2.0, "target_vs_c": 10.0}
+            | ({"c_max_difference": c_difference} if c_difference is not None else {}))
 
 
 def _bench_compensator_once(weights, y_d, n_samples, writer, out):
@@ -323,7 +368,13 @@ def write_markdown(results, path):
                  f"| ratio handover write / the chunk's commands | {c['handover_vs_chunk']['min']:.2f} | "
                  f"{c['handover_vs_chunk']['median']:.2f} | {c['handover_vs_chunk']['max']:.2f} |"]
                 if "handover_us_per_chunk" in c else []),
-              "", f"Target: at most {c['target_us']:g} µs per sample.", ""]
+              *([f"| limit: the same recursion in C (gcc -O3 -march=native), whole signal [µs] | "
+                 f"{c['c_us']['min']:.3f} | {c['c_us']['median']:.3f} | {c['c_us']['max']:.3f} |",
+                 f"| ratio ours / C | {c['ours_vs_c']['min']:.1f} | {c['ours_vs_c']['median']:.1f} | "
+                 f"{c['ours_vs_c']['max']:.1f} |"] if "c_us" in c else []),
+              "", f"Target: at most {c['target_us']:g} µs per sample"
+              + (f" and {c['target_vs_c']:g}x the C recursion (largest difference of its commands from ours: "
+                 f"{c['c_max_difference']:.1e} V)" if "c_us" in c else "") + ".", ""]
     lines += ["## 2. Regressor Φ and A_i for one database", "",
               "| N_k | ours [ms] min / median / max | per-sample loop [ms] (median) | ratio (min / median / max) |",
               "|---|---|---|---|"]

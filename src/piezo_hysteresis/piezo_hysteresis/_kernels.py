@@ -208,6 +208,101 @@ def element_means(history, first_column, n_rows, n_k, m):
     return out
 
 
+@njit(**_JIT)
+def _follow(t, q, u, play_r):
+    """z' after the actuator received u (centred) from z' = q: T clip(T^-1 q, u - r, u + r)."""
+    play = back_substitution(t, q)
+    n = q.shape[0]
+    for i in range(n):
+        play[i] = max(u - play_r[i], min(u + play_r[i], play[i]))
+    out = np.empty(n)
+    for i in range(n):
+        total = 0.0
+        for j in range(i, n):           # T is upper-triangular
+            total += t[i, j] * play[j]
+        out[i] = total
+    return out
+
+
+@njit(**_JIT)
+def inverse_steps(z, finite, q, creep, w_inv, r_inv, w_creep, t, play_r, creep_r, creep_g, x_c,
+                  lo, hi, max_step, last):
+    """Γ⁻¹ over a chunk (Eq. 6): the per-sample recursion of InverseModel.step_superposed and
+    hold, compiled. ``z`` = S⁻¹[y_d] - w_0 per sample, shape (n,); ``finite[k]`` False holds
+    the last command. ``q`` (inverse-play states z') and ``creep`` (elements, flat) are
+    updated in place; ``lo``/``hi`` the command range (+-inf: none), ``max_step`` the slew
+    limit per sample (inf: none), ``last`` the previous command. Returns (x, clipped, held,
+    last).
+    """
+    n = z.shape[0]
+    m = q.shape[0]
+    x = np.empty(n)
+    clipped = 0
+    held = 0
+    qn = np.empty(m)
+    for k in range(n):
+        if finite[k]:
+            v = z[k]
+            for i in range(creep.shape[0]):
+                v -= w_creep[i] * creep[i]
+            xv = x_c
+            for i in range(m):
+                qn[i] = min(max(q[i], v - r_inv[i]), v + r_inv[i])
+                xv += w_inv[i] * qn[i]
+            c = min(max(xv, last - max_step), last + max_step)
+            c = min(max(c, lo), hi)
+            if c != xv:
+                clipped += 1
+                xv = c
+                q[:] = _follow(t, q, xv - x_c, play_r)
+            else:
+                q[:] = qn
+        else:
+            xv = last
+            q[:] = _follow(t, q, xv - x_c, play_r)
+            held += 1
+        u_in = xv - x_c
+        for i in range(creep.shape[0]):     # creep_advance: y += g (u - clip(u, -r, r)), u = x - y
+            u = u_in - creep[i]
+            creep[i] += (u - min(max(u, -creep_r[i]), creep_r[i])) * creep_g[i]
+        last = xv
+        x[k] = xv
+    return x, clipped, held, last
+
+
+@njit(**_JIT)
+def superposed(y, finite, y_c, r_s, w_sup, w_offset):
+    """``S⁻¹[y - y_c] - w_0`` per sample (Sec. 2.2, ERRATA item 1), summed in operator order.
+
+    0 where ``finite`` is False. Shape (n,).
+    """
+    z = np.zeros(y.shape[0])
+    for k in range(y.shape[0]):
+        if not finite[k]:
+            continue
+        v = y[k] - y_c
+        total = 0.0
+        for j in range(r_s.shape[0]):
+            d = v - r_s[j]
+            if r_s[j] > 0.0:
+                d = max(d, 0.0)
+            elif r_s[j] < 0.0:
+                d = min(d, 0.0)
+            total += w_sup[j] * d
+        z[k] = total - w_offset
+    return z
+
+
+@njit(**_JIT)
+def inverse_chunk(y, y_c, r_s, w_sup, w_offset, q, creep, w_inv, r_inv, w_creep, t, play_r, creep_r,
+                  creep_g, x_c, lo, hi, max_step, last):
+    """Γ⁻¹ for desired samples y (non-finite: hold): :func:`superposed`, then :func:`inverse_steps`."""
+    finite = np.isfinite(y)
+    z = superposed(y, finite, y_c, r_s, w_sup, w_offset)
+    return inverse_steps(z, finite, q, creep, w_inv, r_inv, w_creep, t, play_r, creep_r, creep_g, x_c,
+                         lo, hi, max_step, last)
+
+
 def warm_up() -> None:
     """Compile (or load from the cache) every kernel now, on tiny inputs: a node calls this
     before it subscribes, so the first database does not wait for the compiler.
@@ -223,6 +318,8 @@ def warm_up() -> None:
     cholesky(a @ a.T)
     lagged_dead_zone_pass(v, v, v, v)
     element_means(np.ones((2, 2)), 0, 1, 1, 2)
+    inverse_steps(v, np.ones(3, dtype=np.bool_), v.copy(), v.copy(), v, v, v, a, v, v, v, 0.0, -1.0, 1.0, np.inf, 0.0)
+    inverse_chunk(v, 0.0, v, v, 0.0, v.copy(), v.copy(), v, v, v, a, v, v, v, 0.0, -1.0, 1.0, np.inf, 0.0)
     play_pass(v, v, v)
     slew_limit(v, 1.0, 0.0)
     rate_dependent_play(v, v, 1.0, v, 0.0)

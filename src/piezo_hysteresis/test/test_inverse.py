@@ -34,7 +34,9 @@ def test_forward_step_equals_batch(seed, y_d):
 def test_swapping_equal_weights_changes_nothing(rng):
     w = random_weights(rng)
     y_d = 3 * np.sin(np.linspace(0, 12, 2000))
-    reference = invert(w, y_d)
+    unswapped = InverseModel(w)
+    reference = np.array([unswapped.step(v) for v in y_d])          # the same per-sample path
+    np.testing.assert_allclose(reference, invert(w, y_d), rtol=0, atol=1e-12)   # the compiled one
     inv = InverseModel(w)
     x = []
     for k, v in enumerate(y_d):
@@ -96,3 +98,26 @@ def test_inverse_rejects_bad_input(rng):
         InverseModel(w).set_weights(other)
     with pytest.raises(ModelError, match="operator state"):
         InverseModel(w, OperatorState(np.zeros(2), np.zeros((1, 1))))
+
+
+@given(seed=seeds)
+def test_the_compiled_chunk_path_is_the_per_sample_recursion(seed):
+    """steps_superposed (the compensator's path, compiled) commands what step_superposed and
+    hold do sample by sample, within 1e-12, through range and slew clipping and held samples,
+    and leaves the same operator state.
+    """
+    rng = np.random.default_rng(seed)
+    weights = random_weights(rng)
+    per_sample = InverseModel(weights, x_limits=(-2.0, 2.0), max_step=0.05)
+    chunked = InverseModel(weights, x_limits=(-2.0, 2.0), max_step=0.05)
+    y_d = np.cumsum(rng.normal(0.0, 0.05, 3000))
+    finite = rng.random(3000) > 0.01
+    z = np.zeros(3000)
+    z[finite] = per_sample.superposed(y_d[finite])
+    expected = np.array([per_sample.step_superposed(zk) if ok else per_sample.hold()
+                         for zk, ok in zip(z.tolist(), finite.tolist())])
+    got = np.concatenate([chunked.steps_superposed(z[k:k + 10], finite[k:k + 10])[0] for k in range(0, 3000, 10)])
+    np.testing.assert_allclose(got, expected, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(chunked.state.play, per_sample.state.play, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(chunked.state.creep, per_sample.state.creep, rtol=0, atol=1e-12)
+    assert chunked.last_command == got[-1]

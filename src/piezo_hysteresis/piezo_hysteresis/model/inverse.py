@@ -5,8 +5,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from piezo_hysteresis import _kernels
 from piezo_hysteresis._checks import ModelError, finite_scalar, finite_vector
-from piezo_hysteresis.model.operators import clip_ufunc, creep_advance, superposition_operators
+from piezo_hysteresis.model.operators import clip_ufunc, creep_advance
 from piezo_hysteresis.model.state import OperatorState
 from piezo_hysteresis.model.transform import play_state_matrix
 from piezo_hysteresis.model.weights import MPIWeights
@@ -88,7 +89,10 @@ class InverseModel:
         self._t_inverse = None            # T⁻¹, made when first asked for (peek_state)
         self._w_inv, self._r_inv = w_inv, r_inv
         self._w_sup = np.array(weights.superposition)
+        self._r_sup = np.ascontiguousarray(self.structure.superposition_thresholds, dtype=np.float64)
+        self._play_r = np.ascontiguousarray(self.structure.play_thresholds, dtype=np.float64)
         self._w_offset = weights.offset
+        self._chunk_constants = (float(self.structure.output_centre), self._r_sup, self._w_sup, float(self._w_offset))
         self._w_creep = np.repeat(np.asarray(weights.creep) * self._creep_scale, self.structure.n_eigenvalues)
         if play_state is not None:
             self._q = t_matrix @ play_state
@@ -166,15 +170,28 @@ class InverseModel:
     def superposed(self, y_desired) -> np.ndarray:
         """S⁻¹[y_d - y_c] - w_0 for one value or a whole chunk (stateless, so it can be done ahead).
 
-        A row-wise numpy sum rather than a BLAS matrix-vector product: its rounding does not
-        depend on how many samples are evaluated together, so chunks of 10 (ROS) and of
-        1000 (offline) give the same commands to the bit.
+        Summed sample by sample in operator order (_kernels.superposed): the rounding does not
+        depend on how many samples are evaluated together, so chunks of 10 (ROS) and of 1000
+        (offline) give the same commands to the bit.
         """
-        y_c = self.structure.output_centre
-        ops = superposition_operators(np.asarray(y_desired, dtype=np.float64) - y_c if y_c else y_desired,
-                                      self.structure.superposition_thresholds)
-        z = (ops * self._w_sup).sum(axis=-1)
-        return z - self._w_offset if self._w_offset else z
+        y = np.asarray(y_desired, dtype=np.float64)
+        flat = np.ascontiguousarray(y.reshape(-1))
+        z = _kernels.superposed(flat, np.ones(flat.shape[0], dtype=np.bool_), self.structure.output_centre,
+                                self._r_sup, self._w_sup, self._w_offset)
+        return float(z[0]) if y.ndim == 0 else z.reshape(y.shape)
+
+    def command_chunk(self, y_desired: np.ndarray) -> tuple[np.ndarray, int, int]:
+        """Commands for desired samples y_d, shape (n,) -> (n,); a non-finite y_d(k) holds the last
+        command. :meth:`superposed` and :meth:`steps_superposed` in one compiled call
+        (_kernels.inverse_chunk). Returns (x, samples clipped, samples held).
+        """
+        y = np.ascontiguousarray(y_desired, dtype=np.float64)
+        lo, hi = self.x_limits if self.x_limits is not None else (-np.inf, np.inf)
+        step = np.inf if self.max_step is None else self.max_step
+        x, clipped, held, self.last_command = _kernels.inverse_chunk(
+            y, *self._chunk_constants, self._q, self._creep, self._w_inv, self._r_inv, self._w_creep,
+            self._t_matrix, self._play_r, self._creep_r, self._creep_g, self._x_c, lo, hi, step, self.last_command)
+        return x, clipped, held
 
     def step_superposed(self, z: float) -> float:
         """Command for S⁻¹[y_d(k)] = z; advances the state."""
@@ -192,6 +209,23 @@ class InverseModel:
         self._advance_creep(x - self._x_c)
         self.last_command = x
         return x
+
+    def steps_superposed(self, z: np.ndarray, finite: np.ndarray | None = None) -> tuple[np.ndarray, int, int]:
+        """Commands for S⁻¹[y_d(k)] = z(k) over a chunk, shape (n,) -> (n,); advances the state.
+
+        The recursion of :meth:`step_superposed` compiled (_kernels.inverse_steps; equal to it
+        within 1e-12); where ``finite[k]`` is False the last command is held (:meth:`hold`).
+        Returns (x, samples clipped to the range or slew limit, samples held).
+        """
+        z = np.ascontiguousarray(z, dtype=np.float64)
+        finite = np.ones(z.shape[0], dtype=np.bool_) if finite is None else np.ascontiguousarray(finite, np.bool_)
+        lo, hi = self.x_limits if self.x_limits is not None else (-np.inf, np.inf)
+        step = np.inf if self.max_step is None else self.max_step
+        x, clipped, held, self.last_command = _kernels.inverse_steps(
+            z, finite, self._q, self._creep, self._w_inv, self._r_inv, self._w_creep, self._t_matrix,
+            self.structure.play_thresholds, self._creep_r, self._creep_g, self._x_c, lo, hi, step,
+            self.last_command)
+        return x, clipped, held
 
     def _follow(self, x: float, q_before: np.ndarray) -> np.ndarray:
         """z' after applying the command ``x`` (not the one the inverse chose) from ``q_before``.
@@ -230,8 +264,7 @@ class InverseModel:
 
     def run(self, y_desired: np.ndarray) -> np.ndarray:
         """Commands for a whole desired signal, shape (N,) -> (N,)."""
-        y_desired = finite_vector(y_desired, "y_d")
-        return np.array([self.step_superposed(z) for z in self.superposed(y_desired).tolist()])
+        return self.command_chunk(finite_vector(y_desired, "y_d"))[0]
 
 
 def invert(weights: MPIWeights, y_desired: np.ndarray, state: OperatorState | None = None) -> np.ndarray:

@@ -192,11 +192,18 @@ class FeedforwardCompensator:
         y_desired = np.asarray(y_desired, dtype=np.float64)
         if y_desired.ndim != 1:
             raise ModelError(f"y_d must be 1-D, got shape {y_desired.shape}")
+        n_k, k = self.database_size, self._next_command
+        if self._queued is None and k % n_k and k % n_k + y_desired.shape[0] <= n_k:
+            # The common chunk: inside one database, no swap due -- one compiled call.
+            x, clipped, held = self.inverse.command_chunk(y_desired)
+            self.clipped_samples += clipped
+            self.held_samples += held
+            self._next_command += x.shape[0]
+            return x
         x = np.empty_like(y_desired)
-        finite = np.isfinite(y_desired)
         start = 0
         while start < x.shape[0]:
-            # S⁻¹[y_d] is stateless: evaluate it at once up to the next weight swap or database start.
+            # One compiled call up to the next weight swap or database start.
             k = self._next_command + start
             if k % self.database_size == 0:
                 # Database k / N_k starts here: keep the state the identifier will start it from.
@@ -210,15 +217,9 @@ class FeedforwardCompensator:
                 else:
                     end = min(end, self._queued[0] - self._next_command)
             part = slice(start, end)
-            z = np.zeros(end - start)
-            z[finite[part]] = self.inverse.superposed(y_desired[part][finite[part]])
-            for i, (zi, ok) in enumerate(zip(z.tolist(), finite[part].tolist()), start=start):
-                if ok:
-                    x[i] = self.inverse.step_superposed(zi)
-                    self.clipped_samples += self.inverse.clipped
-                else:
-                    x[i] = self.inverse.hold()
-                    self.held_samples += 1
+            x[part], clipped, held = self.inverse.command_chunk(y_desired[part])
+            self.clipped_samples += clipped
+            self.held_samples += held
             start = end
         self._next_command += x.shape[0]
         return x
