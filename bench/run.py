@@ -205,9 +205,9 @@ def recorded_qps(structure, n_k, seconds=40.0):
     problems = []
     original = WarmStartedQP.solve
 
-    def spy(self, H, g):
+    def spy(self, H, g, reference=None):
         problems.append((H.copy(), g.copy()))
-        return original(self, H, g)
+        return original(self, H, g, reference)
 
     WarmStartedQP.solve = spy
     try:
