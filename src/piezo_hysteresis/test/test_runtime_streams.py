@@ -217,8 +217,10 @@ def test_weights_are_taken_once_and_stale_gated_or_invalid_ones_are_not():
     streams.weights(3, None, invalid="play_weights: 2 values, expected 5")
     assert (streams.stale_weights, streams.gated_weights, streams.rejected_weights) == (1, 1, 1)
     assert streams.accepted_database == 1 and "expected 5" in streams.last_rejection
-    assert streams.wait.answered == 3 and "1 weight sets rejected" in streams.problems()
-    assert [n[1] for n in notes] == ["accepted 1", "stale weights", "gated", "rejected 3"]
+    streams.weights(4, None)                             # an answer without weights: refused, said why
+    assert streams.rejected_weights == 2 and streams.last_rejection == "the answer carries no weights"
+    assert streams.wait.answered == 4 and "2 weight sets rejected" in streams.problems()
+    assert [n[1] for n in notes] == ["accepted 1", "stale weights", "gated", "rejected 3", "rejected 4"]
 
 
 def test_a_held_input_report_and_a_measurement_gap_make_the_inverse_follow():

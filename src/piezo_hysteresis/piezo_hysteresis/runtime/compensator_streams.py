@@ -219,7 +219,7 @@ class CompensatorStreams:
             return
         apply_at = core.weights_take_effect(index, self.weights_delay)
         late_before = core.late_weights
-        reason = invalid or None
+        reason = invalid or (None if weights is not None else "the answer carries no weights")
         if reason is None:
             try:
                 reason = core.offer_weights(weights, apply_at, database=index)

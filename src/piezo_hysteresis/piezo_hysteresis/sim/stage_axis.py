@@ -12,16 +12,12 @@ memory follow, or, restarted itself, learns where its predecessor stopped.
 """
 from __future__ import annotations
 
-from typing import Callable
-
 import numpy as np
 
 from piezo_hysteresis._checks import ModelError
+from piezo_hysteresis.runtime.compensator_streams import Log
 from piezo_hysteresis.runtime.handover import HandoverWriter, read_handover
 from piezo_hysteresis.sim.stage import AxisPlant, rest_input
-
-#: ``log(level, key, text)`` as in :mod:`piezo_hysteresis.runtime.compensator_streams`.
-Log = Callable[[str, str, str], None]
 
 
 class StageAxis:
