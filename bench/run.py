@@ -114,7 +114,7 @@ def bench_c_step(fn, weights, y_d, n_samples):
        *(arr(a) for a in keep), ctypes.c_double(inv._x_c), ctypes.c_double(-7.5), ctypes.c_double(7.5),
        ctypes.c_double(np.inf), ctypes.byref(last), arr(x))
     per_sample = (time.perf_counter_ns() - t0) / n_samples / 1e3
-    ours, _, _ = InverseModel(weights, x_limits=(-7.5, 7.5)).steps_superposed(z)
+    ours, _, _ = InverseModel(weights, x_limits=(-7.5, 7.5)).command_chunk(y_d[:n_samples])
     return per_sample, float(np.max(np.abs(ours - x)))
 
 

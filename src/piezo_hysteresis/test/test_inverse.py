@@ -102,7 +102,7 @@ def test_inverse_rejects_bad_input(rng):
 
 @given(seed=seeds)
 def test_the_compiled_chunk_path_is_the_per_sample_recursion(seed):
-    """steps_superposed (the compensator's path, compiled) commands what step_superposed and
+    """command_chunk (the compensator's path, compiled) commands what step_superposed and
     hold do sample by sample, within 1e-12, through range and slew clipping and held samples,
     and leaves the same operator state.
     """
@@ -112,11 +112,12 @@ def test_the_compiled_chunk_path_is_the_per_sample_recursion(seed):
     chunked = InverseModel(weights, x_limits=(-2.0, 2.0), max_step=0.05)
     y_d = np.cumsum(rng.normal(0.0, 0.05, 3000))
     finite = rng.random(3000) > 0.01
+    y_d[~finite] = np.nan
     z = np.zeros(3000)
     z[finite] = per_sample.superposed(y_d[finite])
     expected = np.array([per_sample.step_superposed(zk) if ok else per_sample.hold()
                          for zk, ok in zip(z.tolist(), finite.tolist())])
-    got = np.concatenate([chunked.steps_superposed(z[k:k + 10], finite[k:k + 10])[0] for k in range(0, 3000, 10)])
+    got = np.concatenate([chunked.command_chunk(y_d[k:k + 10])[0] for k in range(0, 3000, 10)])
     np.testing.assert_allclose(got, expected, rtol=0, atol=1e-12)
     np.testing.assert_allclose(chunked.state.play, per_sample.state.play, rtol=0, atol=1e-12)
     np.testing.assert_allclose(chunked.state.creep, per_sample.state.creep, rtol=0, atol=1e-12)

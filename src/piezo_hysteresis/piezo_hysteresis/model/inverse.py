@@ -182,8 +182,9 @@ class InverseModel:
 
     def command_chunk(self, y_desired: np.ndarray) -> tuple[np.ndarray, int, int]:
         """Commands for desired samples y_d, shape (n,) -> (n,); a non-finite y_d(k) holds the last
-        command. :meth:`superposed` and :meth:`steps_superposed` in one compiled call
-        (_kernels.inverse_chunk). Returns (x, samples clipped, samples held).
+        command. :meth:`superposed` and the recursion of :meth:`step_superposed` (:meth:`hold` for
+        non-finite samples) in one compiled call (_kernels.inverse_chunk; equal to the per-sample
+        methods within 1e-12). Returns (x, samples clipped, samples held).
         """
         y = np.ascontiguousarray(y_desired, dtype=np.float64)
         lo, hi = self.x_limits if self.x_limits is not None else (-np.inf, np.inf)
@@ -209,23 +210,6 @@ class InverseModel:
         self._advance_creep(x - self._x_c)
         self.last_command = x
         return x
-
-    def steps_superposed(self, z: np.ndarray, finite: np.ndarray | None = None) -> tuple[np.ndarray, int, int]:
-        """Commands for S⁻¹[y_d(k)] = z(k) over a chunk, shape (n,) -> (n,); advances the state.
-
-        The recursion of :meth:`step_superposed` compiled (_kernels.inverse_steps; equal to it
-        within 1e-12); where ``finite[k]`` is False the last command is held (:meth:`hold`).
-        Returns (x, samples clipped to the range or slew limit, samples held).
-        """
-        z = np.ascontiguousarray(z, dtype=np.float64)
-        finite = np.ones(z.shape[0], dtype=np.bool_) if finite is None else np.ascontiguousarray(finite, np.bool_)
-        lo, hi = self.x_limits if self.x_limits is not None else (-np.inf, np.inf)
-        step = np.inf if self.max_step is None else self.max_step
-        x, clipped, held, self.last_command = _kernels.inverse_steps(
-            z, finite, self._q, self._creep, self._w_inv, self._r_inv, self._w_creep, self._t_matrix,
-            self.structure.play_thresholds, self._creep_r, self._creep_g, self._x_c, lo, hi, step,
-            self.last_command)
-        return x, clipped, held
 
     def _follow(self, x: float, q_before: np.ndarray) -> np.ndarray:
         """z' after applying the command ``x`` (not the one the inverse chose) from ``q_before``.

@@ -335,8 +335,7 @@ class FeedforwardCompensator:
             if begin and index[begin] // n_k in self._boundary_states:
                 self._boundary_states[index[begin] // n_k] = state
             _, state = simulate(self.nominal, received[begin:end], state)
-        last = float(received[-1]) if received.size else self.inverse.last_command
-        self.inverse.resume(state, last)
+        self.inverse.resume(state, float(received[-1]))     # never empty: something was held
         return None
 
     # databases ----------------------------------------------------------------

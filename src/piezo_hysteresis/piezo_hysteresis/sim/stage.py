@@ -221,7 +221,14 @@ def output_chain(p: AxisParameters) -> list:
 
 def applied_drive(p: AxisParameters, x: np.ndarray) -> np.ndarray:
     """What reaches the actuator for the command x, from rest: clipped, then the input chain."""
-    return AxisPlant(p, weights=_NO_WEIGHTS).drive(x)
+    return _through(input_chain(p), np.clip(finite_vector(x, "drive x"), p.input_min_v, p.input_max_v))
+
+
+def _through(chain: list, u: np.ndarray) -> np.ndarray:
+    """``u`` through the processors of a chain, in order."""
+    for stage in chain:
+        u = stage(u)
+    return u
 
 
 def operator_outputs(p: AxisParameters, weights: MPIWeights, drive: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -242,10 +249,6 @@ def noise_free_output(p: AxisParameters, x: np.ndarray, operators=None, coupled_
     if operators is None:
         operators = plant.operators(plant.drive(x))
     return plant.reading(plant.mechanics(*operators, coupled_um=coupled_um, fast=fast))
-
-
-#: AxisPlant(weights=_NO_WEIGHTS) builds no weights (for the drive stage alone).
-_NO_WEIGHTS = object()
 
 
 class AxisPlant:
@@ -269,8 +272,6 @@ class AxisPlant:
     def __init__(self, params: AxisParameters = AxisParameters(), weights: MPIWeights | None = None):
         self.params = params
         self._inputs = input_chain(params)
-        if weights is _NO_WEIGHTS:
-            return
         self.weights = plant_weights(params) if weights is None else weights
         s = self.weights.structure
         self.state = OperatorState.relaxed(s, rest_input(params))
@@ -308,10 +309,7 @@ class AxisPlant:
     # the pipeline, stage by stage ----------------------------------------------------
     def drive(self, x: np.ndarray) -> np.ndarray:
         """What reaches the actuator for the commands x [V]: clipped, then the input chain; shape (N,)."""
-        u = self.clip_input(finite_vector(x, "drive x"))
-        for stage in self._inputs:
-            u = stage(u)
-        return u
+        return _through(self._inputs, self.clip_input(finite_vector(x, "drive x")))
 
     def operators(self, drive: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Play and creep operator outputs for the drive (Eq. 1, 4); shapes (N, n_H), (N, n_K).
@@ -337,9 +335,7 @@ class AxisPlant:
         ``coupled_um`` is the displacement of ``coupling_axis`` over the same samples (used
         only when ``coupling_gain`` is set).
         """
-        y_um = output_from_operators(self.weights, plays, creeps, fast=fast)
-        for stage in self._outputs:
-            y_um = stage(y_um)
+        y_um = _through(self._outputs, output_from_operators(self.weights, plays, creeps, fast=fast))
         if self.params.coupling_gain and coupled_um is not None:
             y_um = y_um + self.params.coupling_gain * finite_vector(coupled_um, "coupled displacement",
                                                                     length=y_um.shape[0])
