@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import csv
 import pathlib
+import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -31,6 +32,31 @@ class Recording:
         return self.t.shape[0]
 
 
+def _numbers(fh, cols: list[int]) -> np.ndarray | None:
+    """The rest of the file as numbers in ``cols`` (numpy's C parser), or None if a row is not."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", UserWarning)          # "input contained no data"
+        try:
+            return np.loadtxt(fh, delimiter=",", usecols=cols, ndmin=2, dtype=np.float64)
+        except ValueError:
+            return None
+
+
+def _rows(p: pathlib.Path, reader, cols: list[int], extra_names: list[str]) -> list[list[float]]:
+    """Row by row after the header, raising with the first line that is not numbers."""
+    next(reader, None)
+    rows = []
+    for line_no, row in enumerate(reader, start=2):
+        if not row or all(not c.strip() for c in row):
+            continue
+        try:
+            rows.append([float(row[c]) for c in cols])
+        except (IndexError, ValueError):
+            raise RecordingError(f"{p}: line {line_no} is not numbers in {','.join(['t', 'x', 'y'] + extra_names)}: "
+                                 f"{','.join(row)[:60]}")
+    return rows
+
+
 def load_csv(path, min_samples: int = 2) -> Recording:
     """Read a ``t,x,y`` CSV; raises :class:`RecordingError` for anything unusable.
 
@@ -43,8 +69,8 @@ def load_csv(path, min_samples: int = 2) -> Recording:
         raise RecordingError(f"{p}: no such file")
     try:
         with p.open(newline="") as fh:
-            reader = csv.reader(fh)
-            header = next(reader, None)
+            first = fh.readline()
+            header = next(csv.reader([first]), None) if first else None
             if header is None:
                 raise RecordingError(f"{p}: empty file")
             names = [h.strip().lower() for h in header]
@@ -54,19 +80,14 @@ def load_csv(path, min_samples: int = 2) -> Recording:
                                      "expected t,x,y")
             extra_names = [n for n in names if n[:2] in ("x_", "y_") and len(n) > 2]
             cols = [names.index(c) for c in ("t", "x", "y")] + [names.index(n) for n in extra_names]
-            rows = []
-            for line_no, row in enumerate(reader, start=2):
-                if not row or all(not c.strip() for c in row):
-                    continue
-                try:
-                    rows.append([float(row[c]) for c in cols])
-                except (IndexError, ValueError):
-                    raise RecordingError(f"{p}: line {line_no} is not numbers in "
-                                         f"{','.join(['t', 'x', 'y'] + extra_names)}: "
-                                         f"{','.join(row)[:60]}")
+            data = _numbers(fh, cols)
+            if data is None:                     # not all numbers: find the line, row by row
+                fh.seek(0)
+                rows = _rows(p, csv.reader(fh), cols, extra_names)
+                data = np.array(rows, dtype=np.float64)
     except UnicodeDecodeError:
         raise RecordingError(f"{p}: not a text CSV file") from None
-    data = np.array(rows, dtype=np.float64).reshape(-1, 3 + len(extra_names))
+    data = data.reshape(-1, 3 + len(extra_names))
     if data.shape[0] < min_samples:
         raise RecordingError(f"{p}: {data.shape[0]} samples, need at least {min_samples}")
     bad = ~np.all(np.isfinite(data), axis=1)
