@@ -76,10 +76,12 @@ class MPINominal:
     def operators(self, drive: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         return operator_outputs(self.weights.structure, drive, self.start_state)
 
-    def predict(self, drive: np.ndarray | None = None, weights=None) -> np.ndarray:
-        """Output for ``drive`` (the recorded one if None) with ``weights`` (the nominal ones)."""
+    def predict(self, drive: np.ndarray | None = None, weights=None, fast: bool = False) -> np.ndarray:
+        """Output for ``drive`` (the recorded one if None) with ``weights`` (the nominal ones);
+        ``fast``: BLAS and interpolation, equal to rounding (for the candidates' fits).
+        """
         plays, creeps = self.operators(self.x if drive is None else drive)
-        return output_from_operators(weights or self.weights, plays, creeps)
+        return output_from_operators(weights or self.weights, plays, creeps, fast=fast)
 
     def jacobian(self, rows: slice | None = None) -> np.ndarray:
         """d prediction / d weights by central differences on the refinement's parameters;
@@ -111,7 +113,7 @@ class MPINominal:
         (those n samples) instead of the recorded one; shape (n,).
         """
         n = self.x.shape[0] if n is None else n
-        return self.predict(drive[:n]) - self.prediction[:n]
+        return self.predict(drive[:n], fast=True) - self.prediction[:n]
 
     def rate_dependent_difference(self, rate_gain: float, n: int | None = None) -> np.ndarray:
         """Change of the prediction over the first n samples when the play thresholds widen
@@ -124,7 +126,7 @@ class MPINominal:
         plays = RateDependentPlay(s.play_thresholds, rate_gain, s.sample_time, self.start_state.play,
                                   float(u[0]))(u)
         _, creeps = self.operators(self.x[:n])
-        return output_from_operators(self.weights, plays, creeps) - self.prediction[:n]
+        return output_from_operators(self.weights, plays, creeps, fast=True) - self.prediction[:n]
 
 
 @dataclass
@@ -253,7 +255,7 @@ class StageNominal:
     def surrogate_difference(self, drive: np.ndarray, n: int | None = None) -> np.ndarray:
         from piezo_hysteresis.sim.stage import noise_free_output
         n = self.x.shape[0] if n is None else n
-        return noise_free_output(self.params, drive[:n]) - self.prediction[:n]
+        return noise_free_output(self.params, drive[:n], fast=True) - self.prediction[:n]
 
     def rate_dependent_difference(self, rate_gain: float, n: int | None = None) -> np.ndarray:
         import dataclasses
@@ -261,7 +263,7 @@ class StageNominal:
         from piezo_hysteresis.sim.stage import noise_free_output
         n = self.x.shape[0] if n is None else n
         return noise_free_output(dataclasses.replace(self.params, rate_gain_s_per_v=rate_gain),
-                                 self.x[:n]) - self.prediction[:n]
+                                 self.x[:n], fast=True) - self.prediction[:n]
 
     @property
     def output_offset(self) -> float:
