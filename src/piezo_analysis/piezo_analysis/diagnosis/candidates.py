@@ -26,6 +26,8 @@ import numpy as np
 
 from piezo_hysteresis.sim import effects
 
+from .nominal import MIN_CREEP_TIME_CONSTANT
+
 #: What each candidate's parameters are called in report.json (and the blind studies' truth),
 #: and the piezo_sim stage field behind each (effect, key), for sim_params.yaml: the stage's
 #: own tables, so the diagnosis and the simulator cannot name an effect differently.
@@ -178,7 +180,10 @@ CANDIDATES: tuple[Candidate, ...] = (
               lambda c: _grid(resonance_hz=np.array([0.01, 0.04, 0.15]) / c.sample_time, damping_ratio=[0.1, 0.5]),
               _resonance, key="resonance_hz"),
     Candidate("long_creep", "output",
-              lambda c: [Param("time_constant_s", 10 * c.sample_time, 3 * c.duration, log=True),
+              # Slower than the nominal's fastest creep element: a faster "creep" is a lag, for
+              # the delay, low-pass and resonance candidates to name.
+              lambda c: [Param("time_constant_s", max(10 * c.sample_time, MIN_CREEP_TIME_CONSTANT), 3 * c.duration,
+                               log=True),
                          Param("gain", -0.3, 0.3)],
               lambda c: _grid(time_constant_s=[0.01 * c.duration, 0.1 * c.duration, 0.5 * c.duration],
                               gain=[-0.003, 0.003]),
