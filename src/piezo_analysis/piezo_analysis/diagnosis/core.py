@@ -42,6 +42,10 @@ from .signals import Signals
 from .statistics import improvement_p_value, improvement_p_value_blocks, ljung_box_p, noise_floor
 
 HUBER_K = 1.345
+#: What would decide an unconfirmed candidate (see ``Diagnosis._unconfirmed``).
+UNCONFIRMED_DRIVE = ("a recording whose held-out part has what its training part had (steps, a second frequency, "
+                     "other amplitudes), or a longer record: the training part supports this effect, the held-out "
+                     "drive cannot tell it from the hysteresis loop")
 #: Singular values of the nominal's (column-normalised) directions below this fraction of the
 #: largest are not re-fitted by the profile.
 PROFILE_RCOND = 1e-6
@@ -73,6 +77,7 @@ class Trial:
     p_value: float = 1.0
     block_p: float = 1.0
     delta_bic: float = float("nan")
+    train_score: float = 0.0                  # relative fall of the training NRMSE (fitted rows)
     passed: bool = False
     reason: str = ""
 
@@ -142,6 +147,12 @@ class Diagnosis:
     # ------------------------------------------------------------------ helpers
     def _holdout_nrmse(self, prediction: np.ndarray) -> float:
         return nrmse_centred(self.y_[self.holdout_], prediction[self.holdout_])
+
+    def _train_score(self, before: np.ndarray, after: np.ndarray) -> float:
+        """Relative fall of the NRMSE on the fitted training rows."""
+        rows = self.profile_.rows
+        b = nrmse_centred(self.y_[rows], before[rows])
+        return 1.0 - nrmse_centred(self.y_[rows], after[rows]) / b if b > 0 else 0.0
 
     def _compare(self, before: np.ndarray, after: np.ndarray, sse_before: float, sse_after: float,
                  extra_params: int) -> tuple[float, float, float, float]:
@@ -270,6 +281,7 @@ class Diagnosis:
         tr.nrmse_before, tr.nrmse_after, tr.p_value, tr.delta_bic = self._compare(
             self.current_prediction_, prediction, self.current_sse_, sse, k)
         tr.block_p = self._last_block_p
+        tr.train_score = self._train_score(self.current_prediction_, prediction)
         return self._decide(tr, at_bound)
 
     # ------------------------------------------------------------------ nominal
@@ -406,9 +418,34 @@ class Diagnosis:
                 break
         self.accepted_ = accepted
         self.final_prediction_ = self.current_prediction_
+        self.unconfirmed_ = self._unconfirmed()
         self._conclude()
         self.elapsed_s_ = time.perf_counter() - t0
         return self
+
+    def _unconfirmed(self) -> list[dict]:
+        """Candidates the training part supports as strongly as an accepted effect must (its
+        NRMSE falls by the margin, the BIC agrees, no parameter at a bound) while the held-out
+        part neither confirms nor refutes them (its NRMSE moves by less than the margin).
+
+        Typical of a drive whose only informative event lies in the training part: under a
+        steady one-tone sine a lag (delay, low-pass, resonance) is a wider loop, and only the
+        switch-on transient tells them apart. They are reported as possible, never as found,
+        strongest training evidence first, with the drive that would decide.
+        """
+        cfg = self.config
+        taken = {tr.candidate.name for tr in self.accepted_}
+        out = []
+        for name, tr in self.trials_.items():
+            if name in taken or tr.passed or tr.prediction is None or tr.reason.startswith(("not ", "fit failed")):
+                continue
+            if tr.train_score >= cfg.min_improvement and tr.delta_bic <= -cfg.bic_margin \
+                    and abs(tr.score) < cfg.min_improvement:
+                out.append(tr)
+        out.sort(key=lambda tr: tr.delta_bic)
+        return [{"name": tr.candidate.name, "params": self._report_params(tr.candidate.name, tr.values),
+                 "train_nrmse_fall": tr.train_score, "delta_bic": tr.delta_bic, "heldout_nrmse_fall": tr.score,
+                 "deciding_drive": UNCONFIRMED_DRIVE} for tr in out]
 
     def _choose_coupling_axis(self, sig: Signals, e0: np.ndarray) -> Signals:
         """The other axis whose output explains most of the training residual beyond the
@@ -516,6 +553,13 @@ class Diagnosis:
             parts.append("structured residual that no candidate explains" if structured else "no significant mismatch")
         elif structured:
             parts.append("structure remains that no candidate explains")
+        if self.unconfirmed_:
+            top = self.unconfirmed_[0]
+            params = ", ".join(f"{k} {v:.4g}" for k, v in top["params"].items() if not isinstance(v, str))
+            parts.append(f"possible, not confirmed: {top['name']} ({params}) explains the training part "
+                         f"({100 * top['train_nrmse_fall']:.1f} % lower) but the held-out part cannot tell it apart"
+                         + (f" (nor {', '.join(u['name'] for u in self.unconfirmed_[1:])})"
+                            if len(self.unconfirmed_) > 1 else ""))
         self.verdict_ = "; ".join(parts)
 
     def _localise(self, residual: np.ndarray, rate: np.ndarray) -> dict:
@@ -547,6 +591,7 @@ class Diagnosis:
             "effects": self.effects_,
             "hysteresis_model": self.hysteresis_model_,
             "withheld_effects": self.withheld_,
+            "unconfirmed": self.unconfirmed_,
             "candidates": sorted(
                 ({"name": name, "score": tr.score, "accepted": tr.reason == "accepted", "reason": tr.reason,
                   "p_value": tr.p_value, "block_p": tr.block_p, "nrmse_before": tr.nrmse_before,

@@ -130,6 +130,16 @@ def write_markdown(diag: Diagnosis, summary: dict, figures: dict, path: pathlib.
                          f"{_fmt(e['p_value'], 2)} | {eq} |")
     else:
         lines.append("None.")
+    if s.get("unconfirmed"):
+        lines += ["", "## Possible, not confirmed", "",
+                  "Supported by the training part as strongly as an accepted effect must be, but the held-out part "
+                  "neither confirms nor refutes them: " + s["unconfirmed"][0]["deciding_drive"] + ".", "",
+                  "| candidate | parameters | training NRMSE fall | training BIC change | held-out NRMSE fall |",
+                  "|---|---|---|---|---|"]
+        for u in s["unconfirmed"]:
+            params = ", ".join(f"{k} = {_fmt(v) if not isinstance(v, str) else v}" for k, v in u["params"].items())
+            lines.append(f"| {u['name']} | {params} | {100 * u['train_nrmse_fall']:.2f} % | {_fmt(u['delta_bic'], 4)} "
+                         f"| {100 * u['heldout_nrmse_fall']:.2f} % |")
     lines += ["", "## Candidates", "", "| candidate | score (held-out NRMSE fall) | p-value | BIC change | decision |",
               "|---|---|---|---|---|"]
     for c in s["candidates"]:
