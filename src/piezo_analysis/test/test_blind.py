@@ -60,7 +60,7 @@ def test_effects_concealed_in_the_real_recording(tmp_path):
     from concurrent.futures import ProcessPoolExecutor
 
     from piezo_analysis.diagnosis.blind_real import make_cases, markdown, run_case, score
-    cases = [c for c in make_cases(RECORDING, 11, seed=0) if c["index"] in (0, 6, 8)]
+    cases = make_cases(RECORDING, 11, seed=0, only=(6, 8))
     with ProcessPoolExecutor(max_workers=2) as pool:
         results = list(pool.map(run_case, [(c, tmp_path) for c in cases]))
     summary = score(results)

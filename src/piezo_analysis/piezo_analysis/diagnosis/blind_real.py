@@ -14,7 +14,19 @@ recording's noise floor, and the diagnosis sees only that copy (``--real`` alone
   is what the actuator saw: the recording's own drive);
 - ``output_drift``: y + d t;
 - ``saturation``: y clipped at a level below its largest value;
-- ``actuator_dynamics``: y through a second-order resonance (unity gain, rest at y(0)).
+- ``actuator_dynamics``: the actuator's motion through a second-order resonance (unity gain,
+  rest at y(0)). The sensor's noise comes after the resonance, so it must not be filtered
+  with the motion: the resonance acts on the motion as a free-weight MPI identified on the
+  untouched recording describes it, y' = y + (R[M[x]] - M[x]), and the recording's noise
+  (and whatever M misses) is kept as it was.
+
+Each effect's size is the rms change it makes to the output. For the drive low-pass that
+change is not in the recording (the actuator's output is the recording's own): it is
+measured through a free-weight MPI identified on the untouched recording, as the output for
+the recorded drive minus the output for the drive without the low-pass, M[x] - M[LP^-1 x].
+(The recorded drive's own steps, one at the switch-on, become spikes in LP^-1 x; measured
+on the drive itself, they made every low-pass look large.) M is the same model that carries
+the resonance; it serves to size and to shape, never as the recording's output.
 
 Rate-dependent hysteresis is not concealed: it cannot be written into a recording without
 a model of the actuator, which would make the study a simulation again.
@@ -22,7 +34,8 @@ a model of the actuator, which would make the study a simulation again.
 Scoring: the injected effect must be named, with its key parameter within 20 % (a delay
 within one sample) of the injected value -- for an effect the untouched recording already
 shows (its own lag), of the injected value on top of it. An effect named on a copy that is
-not injected and not in the baseline is a false alarm.
+not injected, and not in the baseline with the baseline's parameter, is a false alarm.
+Candidates the report lists as possible but not confirmed are scored apart (``score``).
 """
 from __future__ import annotations
 
@@ -39,6 +52,8 @@ from scipy import signal
 from piezo_hysteresis.sim import effects
 
 from ..recording import load_csv
+from .candidates import BY_NAME
+from .nominal import MPINominal
 from .statistics import noise_floor
 
 EFFECTS = ("time_delay", "amplifier_bandwidth", "output_drift", "saturation", "actuator_dynamics")
@@ -53,8 +68,10 @@ def drive_frequency(x: np.ndarray, sample_time: float) -> float:
     return float(f[1 + int(np.argmax(p[1:]))])
 
 
-def conceal(name: str, t, x, y, strength: float, sample_time: float, f_drive: float):
-    """(x', y', parameters) with the effect of the given strength (its own scale, 0..1)."""
+def conceal(name: str, t, x, y, strength: float, sample_time: float, f_drive: float, motion=None):
+    """(x', y', parameters) with the effect of the given strength (its own scale); ``motion``
+    is the actuator's noise-free output M[x] (for the resonance).
+    """
     if name == "time_delay":
         k = max(1, int(round(strength)))
         return x, np.concatenate([np.full(k, y[0]), y[:-k]]), {"delay_s": k * sample_time}
@@ -72,51 +89,62 @@ def conceal(name: str, t, x, y, strength: float, sample_time: float, f_drive: fl
     if name == "actuator_dynamics":
         fr, zeta = strength, 0.3
         dyn = effects.SecondOrderDynamics(fr, zeta, sample_time)
-        return x, dyn(y - y[0]) + y[0], {"resonance_hz": fr, "damping_ratio": zeta}
+        return x, y + dyn(motion - motion[0]) + motion[0] - motion, {"resonance_hz": fr, "damping_ratio": zeta}
     raise ValueError(name)
 
 
-def _strength_for_ratio(name, target_rms, t, x, y, ts, f_drive):
-    """The strength whose change of y (or, for the drive, its effect) has rms ``target_rms``."""
+def _strength_for_ratio(name, target_rms, t, x, y, ts, f_drive, actuator=None):
+    """The strength whose change of y (or, for the drive, its effect) has rms ``target_rms``, and
+    the size it makes (a delay: the first whole number of samples at least that large).
+    """
+    recorded = actuator.predict(x) if actuator is not None else None
+
     def size(s):
-        x2, y2, _ = conceal(name, t, x, y, s, ts, f_drive)
+        x2, y2, _ = conceal(name, t, x, y, s, ts, f_drive, recorded)
         if name == "amplifier_bandwidth":
-            # The actuator's output is unchanged; the mismatch is what the recorded drive
-            # would have given without the low-pass: the effect's size is the drive change
-            # through the recording's own gain.
-            gain = float(np.ptp(y) / np.ptp(x))
-            return float(np.sqrt(np.mean((x2 - x) ** 2))) * gain
+            # The actuator's output is unchanged; the mismatch is what the drive without the
+            # low-pass would have given, through the untouched recording's own MPI.
+            return float(np.sqrt(np.mean((recorded - actuator.predict(x2)) ** 2)))
         return float(np.sqrt(np.mean((y2 - y) ** 2)))
     if name == "time_delay":
-        for k in range(1, 400):
-            if size(k) >= target_rms:
-                return float(k)
-        return 400.0
+        k = next((k for k in range(1, 400) if size(k) >= target_rms), 400)
+        return float(k), size(k)
     # Monotone in the strength: bisection on a log scale.
-    lo, hi = {"amplifier_bandwidth": (200.0, 1.5), "output_drift": (1e-9 * np.ptp(y), 0.5 * np.ptp(y) / t[-1]),
+    lo, hi = {"amplifier_bandwidth": (0.4 / (ts * f_drive), 1.5),
+              "output_drift": (1e-9 * np.ptp(y), 0.5 * np.ptp(y) / t[-1]),
               "saturation": (1e-9 * np.ptp(y), 0.3 * np.ptp(y)),
-              "actuator_dynamics": (50 * f_drive, 1.5 * f_drive)}[name]
+              "actuator_dynamics": (0.1 / ts, 1.5 * f_drive)}[name]
     for _ in range(40):
         mid = math.sqrt(lo * hi)
         if size(mid) < target_rms:
             lo = mid
         else:
             hi = mid
-    return math.sqrt(lo * hi)
+    return math.sqrt(lo * hi), size(math.sqrt(lo * hi))
 
 
-def make_cases(path: pathlib.Path, n_cases: int, seed: int) -> list[dict]:
+def make_cases(path: pathlib.Path, n_cases: int, seed: int, only=None) -> list[dict]:
+    """The untouched recording (index 0) and ``n_cases - 1`` concealed cases (or those of
+    them whose index is in ``only``).
+    """
     rec = load_csv(path)
     t, x, y, ts = rec.t - rec.t[0], rec.x, rec.y, rec.sample_time
     noise = noise_floor(y)
     f_drive = drive_frequency(x, ts)
     rng = np.random.default_rng(seed)
+    actuator = motion = None
     cases = [{"index": 0, "effect": None, "x": x, "y": y, "t": t, "params": {}, "ratio": 0.0}]
     for i in range(1, n_cases):
         name = EFFECTS[(i - 1) % len(EFFECTS)]
         ratio = float(math.exp(rng.uniform(math.log(RATIO_RANGE[0]), math.log(RATIO_RANGE[1]))))
-        strength = _strength_for_ratio(name, ratio * noise, t, x, y, ts, f_drive)
-        x2, y2, params = conceal(name, t, x, y, strength, ts, f_drive)
+        if only is not None and i not in only:
+            continue                      # the same draws as the whole study
+        if actuator is None and name in ("amplifier_bandwidth", "actuator_dynamics"):
+            actuator = MPINominal.fit(x, y, slice(0, x.shape[0]), ts)
+            motion = actuator.predict(x)
+        strength, size = _strength_for_ratio(name, ratio * noise, t, x, y, ts, f_drive, actuator)
+        ratio = size / noise              # as made (a delay is a whole number of samples; bounds)
+        x2, y2, params = conceal(name, t, x, y, strength, ts, f_drive, motion)
         cases.append({"index": i, "effect": name, "x": x2, "y": y2, "t": t, "params": params, "ratio": ratio})
     return cases
 
@@ -134,65 +162,98 @@ def run_case(args) -> dict:
             "sample_time": float(case["t"][1] - case["t"][0]), "y_max": float(np.max(case["y"])),
             "named": [e["name"] for e in report["effects"]],
             "found": {e["name"]: e["params"] for e in report["effects"]},
+            "unconfirmed": [u["name"] for u in report["unconfirmed"]],
+            "unconfirmed_params": {u["name"]: u["params"] for u in report["unconfirmed"]},
             "verdict": report["verdict"], "elapsed_s": report["elapsed_s"],
             "nrmse_final": report["final"]["nrmse_holdout"],
             "nrmse_plain": report["baseline"]["plain_play_nrmse_holdout"]}
 
 
+def _param_error(name: str, found: dict, r: dict, own: dict) -> tuple[float, bool]:
+    """The key parameter's error and whether it is within the study's tolerance."""
+    key = KEY[name]
+    found_v, truth = found[key], r["params"][key]
+    if name == "time_delay":
+        found_v -= own.get(name, {}).get(key, 0.0)              # on top of the recording's own lag
+        err = abs(found_v - truth) / r["sample_time"]            # in samples
+        return err, err <= 1.0
+    if name == "saturation":                                     # the clipped depth below the maximum
+        err = abs((r["y_max"] - found_v) - (r["y_max"] - truth)) / (r["y_max"] - truth)
+    else:
+        err = abs(found_v - truth) / abs(truth)
+    return err, err <= 0.2
+
+
+def _moved(name: str, found: dict, own: dict, r: dict) -> bool:
+    """An effect the untouched recording shows too, named with a key parameter that moved beyond
+    the tolerance: the injected effect under a wrong name, a false alarm.
+    """
+    key = BY_NAME[name].key
+    if key not in found or key not in own:
+        return False
+    if name == "time_delay":
+        return abs(found[key] - own[key]) / r["sample_time"] > 1.0
+    return abs(found[key] - own[key]) > 0.2 * abs(own[key])
+
+
 def score(results: list[dict]) -> dict:
-    """Each concealed case against the untouched recording's baseline."""
+    """Each concealed case against the untouched recording's baseline.
+
+    Named: the report's accepted effects contain the concealed one. Named as possible: it is
+    not accepted but among the report's unconfirmed candidates (supported by the training
+    part, not decided by the held-out part) with its key parameter right; scored apart, never
+    as named. The recording's own effects (accepted or unconfirmed in the untouched
+    recording) are the baseline an injected effect is measured on top of, and are no false
+    alarm.
+    """
     base = next(r for r in results if r["effect"] is None)
-    own = base["found"]
+    own = {**base["unconfirmed_params"], **base["found"]}
     rows = []
     for r in results:
         if r["effect"] is None:
             continue
-        name, key = r["effect"], KEY[r["effect"]]
+        name = r["effect"]
         named = name in r["named"]
-        ok, err = False, None
+        err, ok = (None, False)
         if named:
-            found, truth = r["found"][name][key], r["params"][key]
-            if name == "time_delay":
-                found -= own.get(name, {}).get(key, 0.0)            # on top of the recording's own lag
-                err = abs(found - truth) / r["sample_time"]          # in samples
-                ok = err <= 1.0
-            elif name == "saturation":                               # the clipped depth below the maximum
-                err = abs((r["y_max"] - found) - (r["y_max"] - truth)) / (r["y_max"] - truth)
-                ok = err <= 0.2
-            else:
-                err = abs(found - truth) / abs(truth)
-                ok = err <= 0.2
-        extra = [n for n in r["named"] if n != name and n not in own]
-        rows.append({**r, "named_right": named, "false_alarm": bool(extra), "extra": extra,
-                     "param_error": err, "param_ok": ok})
+            err, ok = _param_error(name, r["found"][name], r, own)
+        elif name in r["unconfirmed"]:
+            err, ok = _param_error(name, r["unconfirmed_params"][name], r, own)
+        possible = not named and name in r["unconfirmed"] and ok
+        extra = [n for n in r["named"] if n != name and (n not in own or _moved(n, r["found"][n], own[n], r))]
+        rows.append({**r, "named_right": named, "named_possible": possible, "false_alarm": bool(extra),
+                     "extra": extra, "param_error": err, "param_ok": ok})
     judged = [c for c in rows if c["ratio"] >= 3.0]
     return {"baseline": {"named": base["named"], "found": own, "verdict": base["verdict"]},
             "names_right": sum(c["named_right"] for c in rows), "cases": len(rows),
             "names_right_ge_3": sum(c["named_right"] for c in judged), "judged_ge_3": len(judged),
             "params_right": sum(c["param_ok"] for c in rows if c["named_right"]),
+            "named_possible": sum(c["named_possible"] for c in rows),
             "false_alarms": sum(c["false_alarm"] for c in rows),
             "rows": rows}
 
 
 def markdown(summary: dict) -> str:
     lines = [f"Untouched recording: {summary['baseline']['verdict']}", "",
-             "| case | concealed | size (x noise) | named | key parameter: injected -> found (error) | other effects |",
-             "|---|---|---|---|---|---|"]
+             "| case | concealed | size (x noise) | named | possible (unconfirmed) | "
+             "key parameter: injected -> found (error) | other effects |",
+             "|---|---|---|---|---|---|---|"]
     for c in summary["rows"]:
         key = KEY[c["effect"]]
-        if c["named_right"]:
-            found = c["found"][c["effect"]][key]
+        if c["param_error"] is not None:
+            found = (c["found"] if c["named_right"] else c["unconfirmed_params"])[c["effect"]][key]
             unit = " samples" if c["effect"] == "time_delay" else ""
             err = f"{c['param_error']:.2f}{unit}" if c["effect"] == "time_delay" else f"{100 * c['param_error']:.1f} %"
             param = f"{c['params'][key]:.4g} -> {found:.4g} ({err}{'' if c['param_ok'] else ' ✗'})"
         else:
             param = "-"
         lines.append(f"| {c['index']} | {c['effect']} | {c['ratio']:.1f} | {', '.join(c['named']) or 'none'} | "
-                     f"{param} | {', '.join(c['extra']) or '-'} |")
+                     f"{', '.join(c['unconfirmed']) or '-'} | {param} | {', '.join(c['extra']) or '-'} |")
     lines += ["", f"Names right: {summary['names_right']}/{summary['cases']} (size >= 3 x noise: "
               f"{summary['names_right_ge_3']}/{summary['judged_ge_3']}); key parameter within 20 % (delay: 1 sample) "
               f"for {summary['params_right']} of those named; false alarms "
-              f"{summary['false_alarms']}/{summary['cases']}."]
+              f"{summary['false_alarms']}/{summary['cases']}. Not named but among the possible (unconfirmed) "
+              f"candidates with the key parameter right: {summary['named_possible']}."]
     return "\n".join(lines) + "\n"
 
 
