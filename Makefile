@@ -67,7 +67,7 @@ REAL_CSV ?= ../shared/data/smarthysteresis_150V_1Hz/piezo_150V_1Hz.csv
 
 # Blind studies of the mismatch diagnosis (docs/diagnosis.md): the project's own stage
 # family as the simulation, another simulator (Bouc-Wen fitted to the drive), and effects
-# concealed in the real recording (needs ../shared/data). About 5, 5 and 4 min on 2 cores.
+# concealed in the real recording (needs ../shared/data). About 7, 5 and 2.5 min on 2 cores.
 BLIND_CASES ?= 72
 blind: build
 	$(IN_ENV) ros2 run piezo_analysis blind --cases $(BLIND_CASES) --seed 0 --out out/blind
