@@ -136,7 +136,8 @@ class Diagnosis:
     Fitted attributes (scikit-learn style): ``nominal_`` (the model the effects are judged
     against), ``hysteresis_model_`` (dict or None), ``effects_`` (list of dict), ``trials_``
     (last Trial per candidate), ``noise_rms_``, ``phases_``, ``localisation_``,
-    ``holdout_`` (slice), ``verdict_``, ``final_prediction_``, ``plain_prediction_``.
+    ``holdout_`` (slice), ``verdict_``, ``final_prediction_``, ``plain_prediction_``,
+    ``unconfirmed_`` (list of dict: possible, not confirmed).
     """
 
     def __init__(self, config: DiagnosisConfig = DiagnosisConfig(), progress=None, jobs: int = 1):
@@ -558,7 +559,7 @@ class Diagnosis:
             params = ", ".join(f"{k} {v:.4g}" for k, v in top["params"].items() if not isinstance(v, str))
             parts.append(f"possible, not confirmed: {top['name']} ({params}) explains the training part "
                          f"({100 * top['train_nrmse_fall']:.1f} % lower) but the held-out part cannot tell it apart"
-                         + (f" (nor {', '.join(u['name'] for u in self.unconfirmed_[1:])})"
+                         + (f"; likewise {', '.join(u['name'] for u in self.unconfirmed_[1:])}"
                             if len(self.unconfirmed_) > 1 else ""))
         self.verdict_ = "; ".join(parts)
 
