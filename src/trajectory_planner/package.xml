@@ -12,6 +12,7 @@
   <exec_depend>piezo_hysteresis</exec_depend>
   <exec_depend>piezo_ros</exec_depend>
   <exec_depend>std_msgs</exec_depend>
+  <exec_depend>diagnostic_msgs</exec_depend>
   <test_depend>python3-pytest</test_depend>
   <test_depend>python3-numpy</test_depend>
   <test_depend>python3-yaml</test_depend>

@@ -8,10 +8,13 @@ the wall clock (times the rate factor) and not yet sent. Sample indices are ther
 consecutive whatever the timer does, and a rate factor > 1 runs faster than real time.
 
 A planner started again mid-run (after a crash) resumes instead of starting over: the
-compensator's ``<axis>/command`` history (transient_local) says which samples it has
-commanded, and the planner continues with the next one, its clock re-anchored there. The
-trajectory goes on where it stopped, delayed by the outage; the data-driven compensator
-and stage waited for it with the amplifier holding its input.
+compensator's ``<axis>/command`` history (transient_local) and its live ``/diagnostics``
+(the ``samples`` it has commanded, once a second) say which samples it has commanded, and
+the planner continues with the next one, its clock re-anchored there. The diagnostics are
+needed because Fast DDS does not reliably hand a late reader a topic's history
+(eProsima/Fast-DDS#3822): a CI run's restarted planner heard none of it in 3.8 s and
+started over at sample 0. The trajectory goes on where it stopped, delayed by the outage;
+the data-driven compensator and stage waited for it with the amplifier holding its input.
 """
 from __future__ import annotations
 
@@ -73,9 +76,14 @@ class PlannerNode(Node):
         self.next_index = 0
         self.commanded_up_to = -1          # the last sample the compensator commanded (its topic's history)
         self._own_subscription = None
+        self.resume_timeout = p["resume_timeout"] if p["resume"] else 0.0
+        self.heard_compensator = False
         if p["resume"]:
+            from diagnostic_msgs.msg import DiagnosticArray
             sub = self.create_subscription(SampleChunk, topic("command"), self._on_command, qos.stream())
             self._own_subscription = sub.topic_name
+            self._compensator_status = f"piezo_compensator: axis {self.axis}"
+            self.create_subscription(DiagnosticArray, "/diagnostics", self._on_diagnostics, 10)
         self.t_start = None
         self.done = False
         period = self.chunk_size * self.sample_time / self.rate_factor
@@ -89,6 +97,21 @@ class PlannerNode(Node):
     def _on_command(self, msg: SampleChunk) -> None:
         if self.t_start is None:
             self.commanded_up_to = max(self.commanded_up_to, int(msg.first_sample_index) + len(chunk_values(msg)) - 1)
+
+    def _on_diagnostics(self, msg) -> None:
+        """The compensator's status of this axis: ``samples`` = the next sample it will command."""
+        if self.t_start is not None:
+            return
+        for st in msg.status:
+            if st.name != self._compensator_status:
+                continue
+            values = {kv.key: kv.value for kv in st.values}
+            try:
+                samples = int(values["samples"])
+            except (KeyError, ValueError):
+                continue
+            self.commanded_up_to = max(self.commanded_up_to, samples - 1)
+            self.heard_compensator = True
 
     def _matched(self, topic: str) -> int:
         if topic == self._desired_name:
@@ -116,8 +139,12 @@ class PlannerNode(Node):
                 if not self._ready():
                     return
                 self.ready_at = time.monotonic()
-            if time.monotonic() < self.ready_at + self.start_delay:
+            now = time.monotonic()
+            if now < self.ready_at + self.start_delay:
                 return
+            if self.resume_timeout and not self.heard_compensator \
+                    and now < self.ready_at + self.start_delay + self.resume_timeout:
+                return                   # the compensator's first status since this node started
             first = self.commanded_up_to + 1
             if first > 0:
                 first = int(min(first, self.total))
