@@ -60,13 +60,18 @@ def test_effects_concealed_in_the_real_recording(tmp_path):
     from concurrent.futures import ProcessPoolExecutor
 
     from piezo_analysis.diagnosis.blind_real import make_cases, markdown, run_case, score
-    cases = make_cases(RECORDING, 11, seed=0, only=(6, 8))
+    cases = make_cases(RECORDING, 11, seed=0, only=(1, 6, 8))
     with ProcessPoolExecutor(max_workers=2) as pool:
         results = list(pool.map(run_case, [(c, tmp_path) for c in cases]))
     summary = score(results)
     print(markdown(summary))
     untouched = next(r for r in results if r["effect"] is None)
     assert untouched["named"] == [] and untouched["nrmse_final"] < untouched["nrmse_plain"]
-    # The two largest concealed effects of this draw: a 22-sample delay (7.7x the noise) and a
+    rows = {r["index"]: r for r in summary["rows"]}
+    # The two largest concealed effects of this draw: a 22-sample delay (8x the noise) and a
     # drift (4.4x); both are named, neither brings an effect the recording does not have.
-    assert all(c["named_right"] and not c["false_alarm"] for c in summary["rows"])
+    assert all(rows[i]["named_right"] and not rows[i]["false_alarm"] for i in (6, 8))
+    # A 7-sample delay (3.9x) that the steady sine cannot confirm: listed as possible, with
+    # its value on top of the recording's own lag within a sample (a long creep is also
+    # accepted there, one of the study's false alarms: docs/diagnosis.md).
+    assert rows[1]["named_possible"] and rows[1]["param_ok"], rows[1]["unconfirmed_params"]
