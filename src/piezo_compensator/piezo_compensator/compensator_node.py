@@ -33,6 +33,7 @@ from piezo_ros.node_support import (
     ReadyAnnouncer,
     accept_live_parameters,
     axis_topics,
+    compensator_status_name,
     declare,
     publish_diagnostics,
     run_node,
@@ -250,7 +251,7 @@ class CompensatorNode(ManagedNode):
             "inactive_desired": self.inactive_desired, "lifecycle_state": self.lifecycle_state,
         }
         publish_diagnostics(self, self.diagnostics_pub, [status(
-            f"piezo_compensator: axis {self.axis}", self.frame_id, WARN if problems else OK, message, values)])
+            compensator_status_name(self.axis), self.frame_id, WARN if problems else OK, message, values)])
 
 
 def main(args=None):

@@ -22,6 +22,13 @@ def status(name: str, hardware_id: str, level: int, message: str, values: dict):
                             values=[KeyValue(key=k, value=str(v)) for k, v in values.items()])
 
 
+def compensator_status_name(axis: str) -> str:
+    """The compensator's DiagnosticStatus name for ``axis``: what it publishes under and what a
+    restarted planner looks for (its ``samples`` value: the next sample it will command).
+    """
+    return f"piezo_compensator: axis {axis}"
+
+
 def publish_diagnostics(node, publisher, statuses) -> None:
     """Publish one stamped DiagnosticArray on ``publisher``."""
     from diagnostic_msgs.msg import DiagnosticArray

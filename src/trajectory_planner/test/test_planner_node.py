@@ -87,3 +87,39 @@ def test_bad_parameters_raise(clock):
         make(move_time_min=2.0, move_time_max=1.0)
     with pytest.raises(ModelError, match="topic:count"):
         make(start_when=["desired"])
+
+
+def _compensator_status(axis, samples):
+    from diagnostic_msgs.msg import DiagnosticArray
+    from piezo_ros.node_support import OK, compensator_status_name, status
+    return DiagnosticArray(status=[status("something else", "", OK, "", {"samples": 999}),
+                                   status(compensator_status_name(axis), "", OK, "", {"samples": samples})])
+
+
+def test_a_restarted_planner_resumes_where_the_compensators_status_says(clock):
+    # No command history reaches it (Fast DDS does not always hand a late reader the
+    # history): the compensator's live /diagnostics say it has commanded samples 0..249.
+    node = make(resume=True, resume_wait=0.0)
+    node._tick()
+    assert not node.publisher                        # waits for the compensator's status
+    node._on_diagnostics(_compensator_status("x", 250))
+    clock.now += 0.05
+    node._tick()                                     # starts, its clock anchored at sample 250
+    clock.now += 0.02
+    node._tick()
+    assert node.publisher and node.publisher[0].first_sample_index == 250
+    node.destroy_node()
+
+
+def test_without_the_compensators_status_the_planner_starts_at_0_after_the_timeout(clock):
+    node = make(resume=True, resume_wait=0.0, resume_timeout=3.0)
+    node._tick()
+    clock.now += 2.9
+    node._tick()
+    assert not node.publisher
+    clock.now += 0.2
+    node._tick()
+    clock.now += 0.02
+    node._tick()
+    assert node.publisher and node.publisher[0].first_sample_index == 0
+    node.destroy_node()

@@ -34,6 +34,7 @@ from piezo_ros.messages import chunk_to_msg, chunk_values
 from piezo_ros.node_support import (
     READY_TOPIC,
     axis_topics,
+    compensator_status_name,
     declare,
     matched_peers,
     parse_waits,
@@ -82,7 +83,7 @@ class PlannerNode(Node):
             from diagnostic_msgs.msg import DiagnosticArray
             sub = self.create_subscription(SampleChunk, topic("command"), self._on_command, qos.stream())
             self._own_subscription = sub.topic_name
-            self._compensator_status = f"piezo_compensator: axis {self.axis}"
+            self._compensator_status = compensator_status_name(self.axis)
             self.create_subscription(DiagnosticArray, "/diagnostics", self._on_diagnostics, 10)
         self.t_start = None
         self.done = False
