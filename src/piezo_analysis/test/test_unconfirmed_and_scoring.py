@@ -10,8 +10,9 @@ from piezo_analysis.diagnosis.candidates import BY_NAME
 from piezo_analysis.diagnosis.core import Diagnosis, Trial
 
 
-def _trial(name, values, train_score, delta_bic, heldout_score, reason="held-out NRMSE falls by only ..."):
-    tr = Trial(BY_NAME[name], values, prediction=np.zeros(3), delta_bic=delta_bic, reason=reason)
+def _trial(name, values, train_score, delta_bic, heldout_score, reason="held-out NRMSE falls by only ...",
+           at_bound=""):
+    tr = Trial(BY_NAME[name], values, prediction=np.zeros(3), delta_bic=delta_bic, reason=reason, at_bound=at_bound)
     tr.train_score = train_score
     tr.nrmse_before, tr.nrmse_after = 1.0, 1.0 - heldout_score
     return tr
@@ -37,9 +38,11 @@ def test_refuted_weak_accepted_or_unphysical_candidates_are_not_possible():
     confirmed = _trial("amplifier_bandwidth", {"cutoff_hz": 70.0}, 0.30, -8000.0, 0.05)  # held-out clearly better
     weak = _trial("output_drift", {"drift_per_s": 0.01}, 0.002, -50.0, 0.0)       # training barely moves
     no_bic = _trial("long_creep", {"time_constant_s": 1.0, "gain": 0.01}, 0.05, -5.0, 0.0)
-    at_bound = _trial("slew_rate_limit", {"slew_v_per_s": 10.0}, 0.3, -900.0, 0.0, reason="not physical: at bound")
+    at_bound = _trial("slew_rate_limit", {"slew_v_per_s": 10.0}, 0.3, -900.0, 0.0,
+                      reason="not physical: slew_v_per_s at its bound", at_bound="slew_v_per_s at its bound")
+    no_fit = Trial(BY_NAME["saturation"], reason="fit failed from every start")      # no prediction
     taken = _trial("actuator_dynamics", {"resonance_hz": 50.0, "damping_ratio": 0.3}, 0.3, -900.0, 0.0)
-    d = _diagnosis([refuted, confirmed, weak, no_bic, at_bound, taken], accepted=[taken])
+    d = _diagnosis([refuted, confirmed, weak, no_bic, at_bound, no_fit, taken], accepted=[taken])
     assert d._unconfirmed() == []
 
 

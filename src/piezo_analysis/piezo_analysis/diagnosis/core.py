@@ -78,6 +78,7 @@ class Trial:
     block_p: float = 1.0
     delta_bic: float = float("nan")
     train_score: float = 0.0                  # relative fall of the training NRMSE (fitted rows)
+    at_bound: str = ""                        # a parameter at its bound (not physical), or ""
     passed: bool = False
     reason: str = ""
 
@@ -283,6 +284,7 @@ class Diagnosis:
             self.current_prediction_, prediction, self.current_sse_, sse, k)
         tr.block_p = self._last_block_p
         tr.train_score = self._train_score(self.current_prediction_, prediction)
+        tr.at_bound = at_bound
         return self._decide(tr, at_bound)
 
     # ------------------------------------------------------------------ nominal
@@ -438,8 +440,8 @@ class Diagnosis:
         taken = {tr.candidate.name for tr in self.accepted_}
         out = []
         for name, tr in self.trials_.items():
-            if name in taken or tr.passed or tr.prediction is None or tr.reason.startswith(("not ", "fit failed")):
-                continue
+            if name in taken or tr.passed or tr.prediction is None or tr.at_bound:
+                continue                 # (no prediction: not applicable, or the fit failed)
             if tr.train_score >= cfg.min_improvement and tr.delta_bic <= -cfg.bic_margin \
                     and abs(tr.score) < cfg.min_improvement:
                 out.append(tr)
