@@ -93,11 +93,11 @@ def conceal(name: str, t, x, y, strength: float, sample_time: float, f_drive: fl
     raise ValueError(name)
 
 
-def _strength_for_ratio(name, target_rms, t, x, y, ts, f_drive, actuator=None):
+def _strength_for_ratio(name, target_rms, t, x, y, ts, f_drive, actuator=None, recorded=None):
     """The strength whose change of y (or, for the drive, its effect) has rms ``target_rms``, and
     the size it makes (a delay: the first whole number of samples at least that large).
+    ``actuator`` is the untouched recording's MPI and ``recorded`` its output M[x].
     """
-    recorded = actuator.predict(x) if actuator is not None else None
 
     def size(s):
         x2, y2, _ = conceal(name, t, x, y, s, ts, f_drive, recorded)
@@ -142,7 +142,7 @@ def make_cases(path: pathlib.Path, n_cases: int, seed: int, only=None) -> list[d
         if actuator is None and name in ("amplifier_bandwidth", "actuator_dynamics"):
             actuator = MPINominal.fit(x, y, slice(0, x.shape[0]), ts)
             motion = actuator.predict(x)
-        strength, size = _strength_for_ratio(name, ratio * noise, t, x, y, ts, f_drive, actuator)
+        strength, size = _strength_for_ratio(name, ratio * noise, t, x, y, ts, f_drive, actuator, motion)
         ratio = size / noise              # as made (a delay is a whole number of samples; bounds)
         x2, y2, params = conceal(name, t, x, y, strength, ts, f_drive, motion)
         cases.append({"index": i, "effect": name, "x": x2, "y": y2, "t": t, "params": params, "ratio": ratio})
