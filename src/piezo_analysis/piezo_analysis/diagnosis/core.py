@@ -325,7 +325,8 @@ class Diagnosis:
         tr = Trial(Candidate("hysteresis_model", "model", lambda c: [], lambda c: [], None), {}, challenger.prediction,
                    nrmse_before=before, nrmse_after=after, p_value=p, block_p=self._last_block_p, delta_bic=dbic)
         if best == reference:
-            tr.reason = f"the {base.name.split(' (')[0]} predicts the held-out part best"
+            name = base.name.split(" (")[0]
+            tr.reason = f"{name if name.startswith('the ') else 'the ' + name} predicts the held-out part best"
             self.hysteresis_trial_ = tr
             return base, None
         self._decide(tr)
