@@ -21,6 +21,7 @@ ROSDEP = {
     "proxsuite": "python3-proxsuite-pip", "qpsolvers": "python3-qpsolvers-pip", "matplotlib": "python3-matplotlib",
     "statsmodels": "python3-statsmodels", "tqdm": "python3-tqdm", "rosbags": "python3-rosbags-pip",
     "psutil": "python3-psutil", "pytest": "python3-pytest", "hypothesis": "python3-hypothesis",
+    "dask": "python3-dask", "distributed": "python3-distributed",
     "rclpy": "rclpy", "rcl_interfaces": "rcl_interfaces", "diagnostic_msgs": "diagnostic_msgs",
     "std_msgs": "std_msgs", "builtin_interfaces": "builtin_interfaces", "lifecycle_msgs": "lifecycle_msgs",
     "launch": "launch",

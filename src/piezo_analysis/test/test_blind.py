@@ -57,15 +57,10 @@ def test_another_simulator_subset(tmp_path):
 def test_effects_concealed_in_the_real_recording(tmp_path):
     if not RECORDING.is_file():
         pytest.skip(f"real recording not present at {RECORDING} (it lives in the workplace's shared/data)")
-    from concurrent.futures import ProcessPoolExecutor
-
-    from piezo_analysis.diagnosis.blind_real import make_cases, markdown, run_case, score
-    cases = make_cases(RECORDING, 11, seed=0, only=(1, 6, 8))
-    with ProcessPoolExecutor(max_workers=2) as pool:
-        results = list(pool.map(run_case, [(c, tmp_path) for c in cases]))
-    summary = score(results)
-    print(markdown(summary))
-    untouched = next(r for r in results if r["effect"] is None)
+    from piezo_analysis.diagnosis import blind_real
+    summary = blind_real.run_study(RECORDING, tmp_path, 11, seed=0, only=(1, 6, 8), progress=False)
+    print(blind_real.markdown(summary))
+    untouched = summary["baseline"]
     assert untouched["named"] == [] and untouched["nrmse_final"] < untouched["nrmse_plain"]
     rows = {r["index"]: r for r in summary["rows"]}
     # The two largest concealed effects of this draw: a 22-sample delay (8x the noise) and a

@@ -2,7 +2,7 @@
 # SPDX-License-Identifier: Apache-2.0
 """Prove the diagnosis blind: hidden effects, concealed under noise and parameter mismatch.
 
-    blind --cases 72 --out DIR [--seed 0] [--jobs 2]
+    blind --cases 72 --out DIR [--seed 0] [--jobs 2 | --scheduler tcp://host:8786]
 
 For each case the generator draws a hidden effect (or none, or a mixture of two) with
 random parameters, applies it to a stage whose nominal parameters are a few per cent off
@@ -24,7 +24,6 @@ import json
 import math
 import pathlib
 import sys
-from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
 
@@ -32,6 +31,7 @@ from piezo_hysteresis.runtime.trajectory import PickAndPlace
 from piezo_hysteresis.sim.effects import EFFECT_KEYS, STAGE_FIELDS
 from piezo_hysteresis.sim.stage import DEFAULT_AXES, AxisPlant, noise_free_output
 
+from .. import scale_out
 from .candidates import CANDIDATES
 
 SAMPLE_TIME = 1e-3
@@ -356,15 +356,13 @@ def summary_markdown(summary: dict, results: list[dict]) -> str:
 
 
 def run_study(out: pathlib.Path, cases, seed: int = 0, duration: float = 30.0, jobs: int = 2, progress=True,
-              simulator: str = "own") -> dict:
-    from tqdm import tqdm
+              simulator: str = "own", scheduler: str | None = None) -> dict:
+    """Generate, diagnose and score the cases on ``jobs`` local Dask workers (0: in this process) or
+    on the cluster at ``scheduler``; writes ``out/results.json`` and ``out/summary.md``.
+    """
     out.mkdir(parents=True, exist_ok=True)
     work = [(i, seed, out, duration, simulator) for i in cases]
-    results = []
-    with ProcessPoolExecutor(max_workers=jobs) as pool:
-        for r in tqdm(pool.map(run_case, work), total=len(work), desc="blind cases",
-                      disable=None if progress else True):
-            results.append(r)
+    results = scale_out.map_in_order(run_case, work, jobs, scheduler, desc="blind cases", progress=progress)
     failed = [r for r in results if "generator_failed" in r]
     results = [r for r in results if "generator_failed" not in r]
     summary = summarise(results)
@@ -382,13 +380,14 @@ def main(argv=None) -> int:
     ap.add_argument("--first", type=int, default=0, help="first case index")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--duration", type=float, default=30.0, help="seconds per recording (default 30)")
-    ap.add_argument("--jobs", type=int, default=2)
+    scale_out.add_arguments(ap)
     ap.add_argument("--simulator", default="own", choices=("own", "other"),
                     help="own: the stage a few per cent off; other: a Bouc-Wen actuator fitted to the same drive")
     ap.add_argument("--out", type=pathlib.Path, required=True)
     args = ap.parse_args(argv)
+    scale_out.check_arguments(ap, args)
     s = run_study(args.out, range(args.first, args.first + args.cases), args.seed, args.duration, args.jobs,
-                  simulator=args.simulator)
+                  simulator=args.simulator, scheduler=args.scheduler)
     print(json.dumps({k: v for k, v in s.items() if k != "confusion"}, indent=2))
     return 1 if s["failures"] else 0
 

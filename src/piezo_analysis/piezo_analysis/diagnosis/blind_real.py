@@ -2,7 +2,7 @@
 # SPDX-License-Identifier: Apache-2.0
 """Prove the diagnosis on a real recording: effects concealed in it, found blind.
 
-    blind-real --recording REAL.csv --out DIR [--cases 16] [--seed 0] [--jobs 2]
+    blind-real --recording REAL.csv --out DIR [--cases 16] [--seed 0] [--jobs 2 | --scheduler tcp://host:8786]
 
 The untouched recording is diagnosed first: what it reports (its own lag, say) is its
 baseline. Then each case conceals one effect in a copy of it, at 0.5-10 times the
@@ -44,13 +44,13 @@ import json
 import math
 import pathlib
 import sys
-from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
 from scipy import signal
 
 from piezo_hysteresis.sim import effects
 
+from .. import scale_out
 from ..recording import load_csv
 from .candidates import BY_NAME
 from .nominal import MPINominal
@@ -224,7 +224,8 @@ def score(results: list[dict]) -> dict:
         rows.append({**r, "named_right": named, "named_possible": possible, "false_alarm": bool(extra),
                      "extra": extra, "param_error": err, "param_ok": ok})
     judged = [c for c in rows if c["ratio"] >= 3.0]
-    return {"baseline": {"named": base["named"], "found": own, "verdict": base["verdict"]},
+    return {"baseline": {"named": base["named"], "found": own, "verdict": base["verdict"],
+                         "nrmse_final": base["nrmse_final"], "nrmse_plain": base["nrmse_plain"]},
             "names_right": sum(c["named_right"] for c in rows), "cases": len(rows),
             "names_right_ge_3": sum(c["named_right"] for c in judged), "judged_ge_3": len(judged),
             "params_right": sum(c["param_ok"] for c in rows if c["named_right"]),
@@ -257,21 +258,31 @@ def markdown(summary: dict) -> str:
     return "\n".join(lines) + "\n"
 
 
+def run_study(recording, out: pathlib.Path, cases: int, seed: int = 0, jobs: int = 2, scheduler: str | None = None,
+              only=None, progress: bool = True) -> dict:
+    """Conceal, diagnose and score ``cases`` cases (``make_cases``) on ``jobs`` local Dask workers (0: in
+    this process) or the cluster at ``scheduler``; writes ``out/results.json`` and ``out/summary.md``.
+    """
+    work = make_cases(recording, cases, seed, only=only)
+    out.mkdir(parents=True, exist_ok=True)
+    results = scale_out.map_in_order(run_case, [(c, out) for c in work], jobs, scheduler, desc="semi-real cases",
+                                     progress=progress)
+    summary = score(results)
+    (out / "results.json").write_text(json.dumps(summary, indent=2, default=float) + "\n")
+    (out / "summary.md").write_text(markdown(summary))
+    return summary
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="blind-real", description=__doc__.splitlines()[0])
     ap.add_argument("--recording", type=pathlib.Path, required=True)
     ap.add_argument("--cases", type=int, default=16, help="cases including the untouched recording")
     ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--jobs", type=int, default=2)
+    scale_out.add_arguments(ap)
     ap.add_argument("--out", type=pathlib.Path, required=True)
     args = ap.parse_args(argv)
-    cases = make_cases(args.recording, args.cases, args.seed)
-    args.out.mkdir(parents=True, exist_ok=True)
-    with ProcessPoolExecutor(max_workers=args.jobs) as pool:
-        results = list(pool.map(run_case, [(c, args.out) for c in cases]))
-    summary = score(results)
-    (args.out / "results.json").write_text(json.dumps(summary, indent=2, default=float) + "\n")
-    (args.out / "summary.md").write_text(markdown(summary))
+    scale_out.check_arguments(ap, args)
+    summary = run_study(args.recording, args.out, args.cases, args.seed, args.jobs, args.scheduler)
     print(markdown(summary))
     return 0
 
