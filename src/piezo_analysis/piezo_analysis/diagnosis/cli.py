@@ -3,10 +3,14 @@
 """`ros2 run piezo_analysis diagnose`: locate a sim/real mismatch, name the missing physics, fit it.
 
     diagnose --real REAL [--sim SIM] [--axis x] --out DIR
+    diagnose --batch FOLDER [--axis x] --out DIR [--jobs 2 | --scheduler tcp://host:8786]
 
 REAL and SIM are CSV files (t,x,y) or rosbag2 recordings of the project (the axis'
 command and measured topics). Writes DIR/report.json, DIR/report.md with figures and
-DIR/sim_params.yaml. Exit code 2 with one line for unusable input.
+DIR/sim_params.yaml. Exit code 2 with one line for unusable input. ``--batch`` diagnoses
+every recording in FOLDER on Dask workers (``batch.py``: which files count, how a
+simulation is paired) and writes a table across them, DIR/summary.md; exit code 2 if
+one of them was unusable.
 """
 from __future__ import annotations
 
@@ -17,8 +21,10 @@ import time
 
 from piezo_hysteresis import ModelError
 
+from .. import scale_out
 from ..recording import RecordingError
 from . import report
+from .batch import run_batch
 from .core import Diagnosis
 from .signals import load, prepare
 
@@ -49,19 +55,44 @@ def diagnose(real, out, sim=None, axis: str = "x", figures: bool = True, quiet: 
     return summary
 
 
+def _batch(args) -> int:
+    try:
+        rows = run_batch(args.batch, args.out, args.axis, not args.no_figures, args.jobs, args.scheduler,
+                         progress=not args.quiet)
+    except RecordingError as exc:
+        print(f"diagnose: {exc}", file=sys.stderr)
+        return 2
+    failed = [r for r in rows if "error" in r]
+    for r in failed:
+        print(f"diagnose: {r['recording']}: {r['error']}", file=sys.stderr)
+    print(f"{len(rows) - len(failed)} of {len(rows)} recordings diagnosed; table in {args.out}/summary.md")
+    return 2 if failed else 0
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="diagnose", description=__doc__.splitlines()[0])
-    ap.add_argument("--real", type=pathlib.Path, required=True, help="the real recording (CSV t,x,y or rosbag2)")
+    source = ap.add_mutually_exclusive_group(required=True)
+    source.add_argument("--real", type=pathlib.Path, help="the real recording (CSV t,x,y or rosbag2)")
+    source.add_argument("--batch", type=pathlib.Path, metavar="FOLDER",
+                        help="diagnose every recording in FOLDER (and its sub-folders), one report each and a "
+                             "summary table; --jobs/--scheduler then spread the recordings over Dask workers")
     ap.add_argument("--sim", type=pathlib.Path, help="the simulation of the same drive (CSV or rosbag2): the nominal "
                     "model; without it a free-weight MPI identified on REAL stands in")
     ap.add_argument("--axis", default="x", help="stage axis (picks the bag topics and the nominal model; default x)")
     ap.add_argument("--out", type=pathlib.Path, required=True, help="output directory")
     ap.add_argument("--no-figures", action="store_true", help="only report.json and sim_params.yaml")
     ap.add_argument("--quiet", action="store_true")
-    ap.add_argument("--jobs", type=int, default=2, help="processes for the candidate fits (default 2)")
+    scale_out.add_arguments(ap, jobs_help="; for one recording (--real), processes for its candidate fits")
     args = ap.parse_args(argv)
+    scale_out.check_arguments(ap, args)
+    if args.batch is not None:
+        if args.sim is not None:
+            ap.error("--sim with --batch: put each simulation beside its recording (sim.csv beside real.csv, "
+                     "NAME.sim.csv beside NAME.csv)")
+        return _batch(args)
     try:
-        summary = diagnose(args.real, args.out, args.sim, args.axis, not args.no_figures, args.quiet, args.jobs)
+        summary = diagnose(args.real, args.out, args.sim, args.axis, not args.no_figures, args.quiet,
+                           max(1, args.jobs))
     except (RecordingError, ModelError) as exc:
         print(f"diagnose: {exc}", file=sys.stderr)
         return 2

@@ -75,7 +75,8 @@ def write_sim_params(diag: Diagnosis, axis: str, path: pathlib.Path) -> None:
     path.write_text(header + dump_ros_yaml(sim_params(diag, axis)))
 
 
-def _fmt(v, digits=4):
+def fmt(v, digits=4) -> str:
+    """A number to ``digits`` significant digits, "n/a" for None, NaN and inf."""
     return "n/a" if v is None or (isinstance(v, float) and not math.isfinite(v)) else f"{v:.{digits}g}"
 
 
@@ -95,20 +96,20 @@ def write_markdown(diag: Diagnosis, summary: dict, figures: dict, path: pathlib.
     lines += [f"- real recording: `{sources['real']}`" + (f"; simulation: `{sources['sim']}`" if sources.get('sim')
                                                        else "; no simulation given"),
               f"- nominal model: {s['nominal']['name']}"
-              + (f" (surrogate of the simulator: NRMSE {_fmt(s['nominal']['surrogate_nrmse'])} against it)"
+              + (f" (surrogate of the simulator: NRMSE {fmt(s['nominal']['surrogate_nrmse'])} against it)"
                  if 'surrogate_nrmse' in s['nominal'] else ""),
               f"- held-out part (no fit sees it): t = {s['holdout']['t_start']:.3f} .. {s['holdout']['t_end']:.3f} s; "
-              f"noise floor {_fmt(s['noise_rms'])} (output units, rms)",
-              f"- held-out NRMSE (about the mean): nominal {_fmt(s['nominal']['nrmse_holdout'])}, plain play-operator "
-              f"fit {_fmt(s['baseline']['plain_play_nrmse_holdout'])}, final {_fmt(s['final']['nrmse_holdout'])}"
-              + (f"; the simulation as given {_fmt(s['sim_as_given']['nrmse_holdout'])}"
+              f"noise floor {fmt(s['noise_rms'])} (output units, rms)",
+              f"- held-out NRMSE (about the mean): nominal {fmt(s['nominal']['nrmse_holdout'])}, plain play-operator "
+              f"fit {fmt(s['baseline']['plain_play_nrmse_holdout'])}, final {fmt(s['final']['nrmse_holdout'])}"
+              + (f"; the simulation as given {fmt(s['sim_as_given']['nrmse_holdout'])}"
                  if 'sim_as_given' in s else ""),
-              f"- remaining held-out residual: {_fmt(s['final']['residual_rms_over_noise'], 3)} x the noise floor "
-              f"(Ljung-Box p = {_fmt(s['final']['ljung_box_p'], 2)})", ""]
+              f"- remaining held-out residual: {fmt(s['final']['residual_rms_over_noise'], 3)} x the noise floor "
+              f"(Ljung-Box p = {fmt(s['final']['ljung_box_p'], 2)})", ""]
     if s.get("hysteresis_model"):
         h = s["hysteresis_model"]
-        lines += ["## The hysteresis model", "", f"{h['explanation']}: held-out NRMSE {_fmt(h['nrmse_before'])} -> "
-                  f"{_fmt(h['nrmse_after'])} (p = {_fmt(h['p_value'], 2)}). The effects below are judged against "
+        lines += ["## The hysteresis model", "", f"{h['explanation']}: held-out NRMSE {fmt(h['nrmse_before'])} -> "
+                  f"{fmt(h['nrmse_after'])} (p = {fmt(h['p_value'], 2)}). The effects below are judged against "
                   "that model. `weights.yaml` holds it.", ""]
     lines += ["## How to read this", "",
               "Each candidate effect is added to the nominal model and fitted on the training part, with the "
@@ -122,12 +123,12 @@ def write_markdown(diag: Diagnosis, summary: dict, figures: dict, path: pathlib.
         lines += ["| effect | parameters | held-out NRMSE before | after | p-value | equivalent |",
                   "|---|---|---|---|---|---|"]
         for e in s["effects"]:
-            params = ", ".join(f"{k} = {_fmt(v) if not isinstance(v, str) else v}" for k, v in e["params"].items())
+            params = ", ".join(f"{k} = {fmt(v) if not isinstance(v, str) else v}" for k, v in e["params"].items())
             eq = "; ".join(f"{q['name']} "
-                f"({', '.join(f'{k} = {_fmt(v)}' for k, v in q['params'].items() if not isinstance(v, str))}): "
+                f"({', '.join(f'{k} = {fmt(v)}' for k, v in q['params'].items() if not isinstance(v, str))}): "
                            f"{q['separating_drive']}" for q in e["equivalent"]) or "-"
-            lines.append(f"| {e['name']} | {params} | {_fmt(e['nrmse_before'])} | {_fmt(e['nrmse_after'])} | "
-                         f"{_fmt(e['p_value'], 2)} | {eq} |")
+            lines.append(f"| {e['name']} | {params} | {fmt(e['nrmse_before'])} | {fmt(e['nrmse_after'])} | "
+                         f"{fmt(e['p_value'], 2)} | {eq} |")
     else:
         lines.append("None.")
     if s.get("unconfirmed"):
@@ -137,14 +138,14 @@ def write_markdown(diag: Diagnosis, summary: dict, figures: dict, path: pathlib.
                   "| candidate | parameters | training NRMSE fall | training BIC change | held-out NRMSE fall |",
                   "|---|---|---|---|---|"]
         for u in s["unconfirmed"]:
-            params = ", ".join(f"{k} = {_fmt(v) if not isinstance(v, str) else v}" for k, v in u["params"].items())
-            lines.append(f"| {u['name']} | {params} | {100 * u['train_nrmse_fall']:.2f} % | {_fmt(u['delta_bic'], 4)} "
+            params = ", ".join(f"{k} = {fmt(v) if not isinstance(v, str) else v}" for k, v in u["params"].items())
+            lines.append(f"| {u['name']} | {params} | {100 * u['train_nrmse_fall']:.2f} % | {fmt(u['delta_bic'], 4)} "
                          f"| {100 * u['heldout_nrmse_fall']:.2f} % |")
     lines += ["", "## Candidates", "", "| candidate | score (held-out NRMSE fall) | p-value | BIC change | decision |",
               "|---|---|---|---|---|"]
     for c in s["candidates"]:
-        lines.append(f"| {c['name']} | {100 * (c['score'] or 0):.2f} % | {_fmt(c['p_value'], 2)} | "
-                     f"{_fmt(c['delta_bic'], 4)} | {c['reason']} |")
+        lines.append(f"| {c['name']} | {100 * (c['score'] or 0):.2f} % | {fmt(c['p_value'], 2)} | "
+                     f"{fmt(c['delta_bic'], 4)} | {c['reason']} |")
     lines += ["", "## Where the mismatch sits", ""]
     for key, caption in figures.items():
         lines += [f"![{caption}]({key})", "", f"*{caption}*", ""]
@@ -152,7 +153,7 @@ def write_markdown(diag: Diagnosis, summary: dict, figures: dict, path: pathlib.
     lines += [f"{len(flagged)} of {len(s['segments'])} segments have a residual above 3 x the noise floor."]
     by_phase = diag.localisation_["by_phase"]
     lines += ["", "| phase | residual rms | samples |", "|---|---|---|"]
-    lines += [f"| {p} | {_fmt(v['residual_rms'])} | {v['samples']} |" for p, v in by_phase.items()]
+    lines += [f"| {p} | {fmt(v['residual_rms'])} | {v['samples']} |" for p, v in by_phase.items()]
     lines += ["", "`sim_params.yaml` switches the accepted effects on in the simulated stage "
               "(`ros2 run piezo_sim stage --ros-args --params-file sim_params.yaml`); `weights.yaml` is the nominal "
               "MPI for the compensator's `initial_weights`.", ""]
