@@ -11,7 +11,7 @@ BUILD_STAMP := build/.piezo-built
 SOURCES     := $(shell find src test -type f \( -name '*.py' -o -name '*.msg' -o -name 'package.xml' \
                  -o -name 'CMakeLists.txt' -o -name 'setup.cfg' -o -name '*.yaml' \) 2>/dev/null)
 
-.PHONY: all venv build test demo bench load three-axes blind blind-other blind-real diagnose-real verify-ros2 lock clean distclean
+.PHONY: all venv build test demo bench load three-axes scale-out blind blind-other blind-real diagnose-real verify-ros2 lock clean distclean
 all: build
 
 venv: $(VENV_STAMP)
@@ -48,6 +48,7 @@ bench: build $(BENCH_STAMP)
 	$(IN_ENV) python bench/run.py
 	$(IN_ENV) python bench/load.py
 	$(IN_ENV) python bench/three_axes.py
+	$(IN_ENV) python bench/scale_out.py
 
 # Three axes at once: loss per axis, latency, CPU per process, the highest lossless rate
 # factor (part of make bench; about 3 min).
@@ -68,13 +69,24 @@ REAL_CSV ?= ../shared/data/smarthysteresis_150V_1Hz/piezo_150V_1Hz.csv
 # Blind studies of the mismatch diagnosis (docs/diagnosis.md): the project's own stage
 # family as the simulation, another simulator (Bouc-Wen fitted to the drive), and effects
 # concealed in the real recording (needs ../shared/data). About 7, 5 and 2.5 min on 2 cores.
+# They run on Dask distributed: JOBS local workers, or the running scheduler SCHEDULER names
+# (make blind SCHEDULER=tcp://host:8786; docs/diagnosis.md, "Scale-out").
 BLIND_CASES ?= 72
+JOBS        ?= 2
+SCHEDULER   ?=
+SCALE_OUT   := $(if $(SCHEDULER),--scheduler $(SCHEDULER),--jobs $(JOBS))
 blind: build
-	$(IN_ENV) ros2 run piezo_analysis blind --cases $(BLIND_CASES) --seed 0 --out out/blind
+	$(IN_ENV) ros2 run piezo_analysis blind --cases $(BLIND_CASES) --seed 0 $(SCALE_OUT) --out out/blind
 blind-other: build
-	$(IN_ENV) ros2 run piezo_analysis blind --cases 36 --seed 0 --simulator other --out out/blind-other
+	$(IN_ENV) ros2 run piezo_analysis blind --cases 36 --seed 0 --simulator other $(SCALE_OUT) --out out/blind-other
 blind-real: build
-	$(IN_ENV) ros2 run piezo_analysis blind_real --recording $(REAL_CSV) --cases 21 --seed 0 --out out/blind-real
+	$(IN_ENV) ros2 run piezo_analysis blind_real --recording $(REAL_CSV) --cases 21 --seed 0 $(SCALE_OUT) \
+	    --out out/blind-real
+
+# The blind study serially, on one and on two local Dask workers: same results? speed-up?
+# (part of make bench; about 5 min)
+scale-out: build
+	$(IN_ENV) python bench/scale_out.py
 
 # The diagnosis of the real recording (needs ../shared/data beside the clone): out/diagnose_real.
 diagnose-real: build
