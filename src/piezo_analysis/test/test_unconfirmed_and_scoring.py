@@ -50,7 +50,7 @@ def _row(index, effect, params, named=(), found=None, unconfirmed=None):
     unconfirmed = unconfirmed or {}
     return {"index": index, "effect": effect, "params": params, "ratio": 4.0, "sample_time": 1e-3, "y_max": 10.0,
             "named": list(named), "found": found or {}, "unconfirmed": list(unconfirmed),
-            "unconfirmed_params": unconfirmed, "verdict": ""}
+            "unconfirmed_params": unconfirmed, "verdict": "", "nrmse_final": 0.01, "nrmse_plain": 0.02}
 
 
 def test_semi_real_scorer_measures_on_top_of_the_recordings_own_lag():
