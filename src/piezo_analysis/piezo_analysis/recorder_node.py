@@ -36,7 +36,7 @@ from rosbags.rosbag2 import StoragePlugin, Writer
 from piezo_hysteresis import ModelError
 from piezo_hysteresis.runtime.parameters import READY_WHEN, Spec
 from piezo_ros import qos
-from piezo_ros.node_support import OK, ReadyAnnouncer, declare, publish_diagnostics, status
+from piezo_ros.node_support import OK, ReadyAnnouncer, declare, make_executor, publish_diagnostics, status
 
 from .bagfile import typestore
 
@@ -195,14 +195,18 @@ def main(args=None):
     signal.signal(signal.SIGINT, request_stop)
     signal.signal(signal.SIGTERM, request_stop)
     try:
+        # One executor for the node's life: rclpy.spin_once(node) adds and removes the node (and
+        # rebuilds its wait set) at every wake-up, and the recorder wakes for every message.
+        executor = make_executor()
         node = RecorderNode()
+        executor.add_node(node)
         while stop["signal"] is None and not node.stop_requested:
-            rclpy.spin_once(node, timeout_sec=0.05)
+            executor.spin_once(timeout_sec=0.05)
         # Drain: take what is already on its way before closing.
         node.last_message = time.monotonic()
         deadline = time.monotonic() + 30.0
         while time.monotonic() - node.last_message < node.drain_time and time.monotonic() < deadline:
-            rclpy.spin_once(node, timeout_sec=0.02)
+            executor.spin_once(timeout_sec=0.02)
     except ModelError as exc:
         print(f"recorder: {exc}", file=sys.stderr)
         return 2

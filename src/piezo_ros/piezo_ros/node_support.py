@@ -64,11 +64,32 @@ class KeyedLog:
             self._logger.error(text)
 
 
+#: Environment variable choosing the nodes' executor: ``single`` (default, rclpy's
+#: SingleThreadedExecutor) or ``events`` (rclpy.experimental.EventsExecutor, Jazzy's
+#: experimental C++ executor); measured side by side in docs/benchmarks.md.
+EXECUTOR_VARIABLE = "PIEZO_EXECUTOR"
+
+
+def make_executor():
+    """The executor ``PIEZO_EXECUTOR`` names (a :class:`ModelError` for an unknown one)."""
+    import os
+
+    kind = os.environ.get(EXECUTOR_VARIABLE, "single")
+    if kind == "single":
+        from rclpy.executors import SingleThreadedExecutor
+        return SingleThreadedExecutor()
+    if kind == "events":
+        from rclpy.experimental import EventsExecutor
+        return EventsExecutor()
+    raise ModelError(f"{EXECUTOR_VARIABLE}={kind!r}: choose single or events")
+
+
 def run_node(factory, name: str, args=None, spin=None) -> int:
     """``rclpy.init``, build the node, spin, and always clean up (the Jazzy ``main()`` pattern).
 
     A :class:`ModelError` from the factory (bad parameters) ends with exit code 2 and one
-    line on stderr. ``spin(node)`` replaces ``rclpy.spin`` for nodes with their own loop.
+    line on stderr. The node spins on one executor (:func:`make_executor`) for its life;
+    ``spin(node, executor)`` replaces ``executor.spin()`` for nodes with their own loop.
     """
     import rclpy
     from rclpy.executors import ExternalShutdownException
@@ -76,8 +97,13 @@ def run_node(factory, name: str, args=None, spin=None) -> int:
     rclpy.init(args=args)
     node = None
     try:
+        executor = make_executor()
         node = factory()
-        (spin or rclpy.spin)(node)
+        executor.add_node(node)
+        if spin is None:
+            executor.spin()
+        else:
+            spin(node, executor)
     except ModelError as exc:
         print(f"{name}: {exc}", file=sys.stderr)
         return 2

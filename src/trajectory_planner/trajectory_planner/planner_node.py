@@ -176,9 +176,11 @@ class PlannerNode(Node):
                 break
 
 
-def _spin_until_done(node: PlannerNode) -> None:
+def _spin_until_done(node: PlannerNode, executor) -> None:
+    # One executor for the node's life: rclpy.spin_once(node) would add and remove the node
+    # (and rebuild its wait set) at every wake-up, one per chunk.
     while rclpy.ok() and not (node.done and node.exit_when_done):
-        rclpy.spin_once(node, timeout_sec=0.1)
+        executor.spin_once(timeout_sec=0.1)
     if node.done and not node.publisher.wait_for_all_acked(Duration(seconds=5.0)):
         # Reliable delivery of the last chunks did not finish: a subscriber is gone or stuck.
         node.get_logger().warning("not every subscriber acknowledged the last chunks within 5 s")
