@@ -11,7 +11,7 @@ BUILD_STAMP := build/.piezo-built
 SOURCES     := $(shell find src test -type f \( -name '*.py' -o -name '*.msg' -o -name 'package.xml' \
                  -o -name 'CMakeLists.txt' -o -name 'setup.cfg' -o -name '*.yaml' \) 2>/dev/null)
 
-.PHONY: all venv build test demo bench load three-axes scale-out blind blind-other blind-real diagnose-real verify-ros2 lock clean distclean
+.PHONY: all venv build test demo bench load three-axes scale-out ten-khz blind blind-other blind-real diagnose-real verify-ros2 lock clean distclean
 all: build
 
 venv: $(VENV_STAMP)
@@ -49,6 +49,12 @@ bench: build $(BENCH_STAMP)
 	$(IN_ENV) python bench/load.py
 	$(IN_ENV) python bench/three_axes.py
 	$(IN_ENV) python bench/scale_out.py
+	$(IN_ENV) python bench/ten_khz.py
+
+# The loop at 10 kHz in real time, 60 s, chunks of 100 and 200, beside a 1 kHz baseline
+# (part of make bench; about 4 min).
+ten-khz: build
+	$(IN_ENV) python bench/ten_khz.py
 
 # Three axes at once: loss per axis, latency, CPU per process, the highest lossless rate
 # factor (part of make bench; about 3 min).

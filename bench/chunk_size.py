@@ -20,21 +20,26 @@ from loop_probe import NODES, LoopProbe, latency_ms
 from piezo_analysis.bagfile import read_loop_bag
 from piezo_analysis.loop_processes import LoopConfig
 
-def measure(seconds, chunk=10, rate_factor=1.0):
-    """One run of the loop; returns rc, missing samples, latencies [ms] and CPU [% of a core]."""
+def measure(seconds, chunk=10, rate_factor=1.0, sample_time=1e-3, database_size=1000, on_bag=None):
+    """One run of the loop; returns rc, missing samples, latencies [ms] and CPU [% of a core].
+
+    ``on_bag(bag)``, if given, adds its dict of figures (read from the run's bag) to the result.
+    """
     os.environ.setdefault("ROS_DOMAIN_ID", "79")
     out = pathlib.Path(tempfile.mkdtemp(prefix=f"loop-{chunk}-{rate_factor:g}-"))
-    cfg = LoopConfig(bag=str(out / "bag"), duration=seconds, rate_factor=rate_factor, chunk_size=chunk)
+    cfg = LoopConfig(bag=str(out / "bag"), duration=seconds, rate_factor=rate_factor, chunk_size=chunk,
+                     sample_time=sample_time, database_size=database_size)
     cpu = {}
     probe = LoopProbe(cfg, out)
 
     rc = probe.run(probe.cpu_sampler(seconds, cpu))
     bag = read_loop_bag(out / "bag")
-    result = {"seconds": seconds, "chunk": chunk, "rate_factor": rate_factor, "rc": rc,
+    result = {"seconds": seconds, "chunk": chunk, "rate_factor": rate_factor, "sample_time": sample_time, "rc": rc,
               "missing": int(sum(t.missing.size for t in bag.tracks.values())),
               "desired_to_command": latency_ms(bag, "/x/desired", "/x/command"),
               "command_to_measured": latency_ms(bag, "/x/command", "/x/measured"),
-              "desired_to_measured": latency_ms(bag, "/x/desired", "/x/measured"), "cpu": cpu}
+              "desired_to_measured": latency_ms(bag, "/x/desired", "/x/measured"), "cpu": cpu,
+              "databases": len(bag.databases), "weights": len(bag.weights), **(on_bag(bag) if on_bag else {})}
     for topic, t in bag.tracks.items():
         if t.missing.size:
             print(f"chunk {chunk}: {topic} misses {t.missing.size} samples, first {t.missing[:5]}", flush=True)

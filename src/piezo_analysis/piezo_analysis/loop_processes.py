@@ -20,6 +20,7 @@ class LoopConfig:
     window_size: int = 7             # N_t
     rate_factor: float = 1.0
     chunk_size: int = 10
+    sample_time: float = 1e-3        # [s] T_s of planner, compensator, identifier and the stage's axes
     seed: int = 0
     stage: str = "bipolar"           # or "unipolar": config/unipolar.yaml for every node, set_<x>_unipolar.yaml
     initial_weights: str = ""        # a weights file the compensator starts compensated from
@@ -35,6 +36,8 @@ class LoopConfig:
         object.__setattr__(self, "axes", axes)
         if self.trajectory_set not in ("a", "b", "xyz"):
             raise ValueError(f"trajectory set {self.trajectory_set!r}: choose a, b or xyz")
+        if not 1e-5 <= self.sample_time <= 1.0:
+            raise ValueError(f"sample time {self.sample_time!r} s: between 1e-5 and 1 s")
         if self.trajectory_set == "xyz" and self.stage == "unipolar":
             raise ValueError("the 3-D set xyz is in sensor volts of the bipolar stage; use set a or b for unipolar")
 
@@ -93,9 +96,13 @@ def loop_processes(cfg: LoopConfig) -> list[Process]:
     stage_ready = [w for a in cfg.axes for w in (f"/{a}/command:1", f"/{a}/measured:2")]
     recorder_ready = [f"/{a}/{t}:1" for a in cfg.axes for t in types]
     coupled = (("piezo_sim", "stage_coupled.yaml"),) if cfg.coupling else ()
+    # The sample time is given only when it is not the 1 ms of the nodes' files (model.yaml, planner.yaml,
+    # the stage's default), so a user's files keep theirs otherwise.
+    ts = {"sample_time": cfg.sample_time} if cfg.sample_time != 1e-3 else {}
+    stage_ts = {f"{a}.sample_time_s": cfg.sample_time for a in cfg.axes} if ts else {}
     stage = Process("stage", "piezo_sim", "stage", (("piezo_sim", "stage.yaml"), *variant, *coupled),
                     {"axes": list(cfg.axes), "seed": cfg.seed, "ready_when": stage_ready,
-                     "state_file": stage_state_path(cfg)})
+                     "state_file": stage_state_path(cfg), **stage_ts})
     # After the final measured chunks the last databases and their weights are still on their
     # way (the identifiers' solves): 2 s of quiet on the loop's topics ends the recording.
     recorder = Process("recorder", "piezo_analysis", "recorder", (("piezo_analysis", "recorder.yaml"),),
@@ -112,7 +119,7 @@ def loop_processes(cfg: LoopConfig) -> list[Process]:
                        # alone say what was lost. On a real stage the input is held meanwhile and
                        # creep goes on, so the node's default ends the database at such a silence;
                        # here that rule discarded whole databases in CI runs on 2026-12-16.
-                       "measurement_timeout": 0.0}
+                       "measurement_timeout": 0.0, **ts}
         if cfg.rate_factor > 1:
             # Faster than real time is a simulation: the compensator holds the sample at which a
             # database's weights are due until they are in, so the run is the offline computation
@@ -120,12 +127,12 @@ def loop_processes(cfg: LoopConfig) -> list[Process]:
             compensator["weights_wait"] = 2.0
         if cfg.initial_weights:
             compensator["initial_weights"] = cfg.initial_weights
-        identifier = {"axis": a, "window_size": cfg.window_size, **cfg.identifier_options,
+        identifier = {"axis": a, "window_size": cfg.window_size, **cfg.identifier_options, **ts,
                       "ready_when": [f"/{a}/database:1", f"/{a}/weights:2"]}
         start_when = [f"/{a}/desired:2", f"ready:/{a}/identifier", f"ready:/{a}/compensator", "ready:/stage",
                       "ready:/recorder"]
         planner = {"axis": a, "duration": cfg.duration, "rate_factor": cfg.rate_factor, "chunk_size": cfg.chunk_size,
-                   "seed": cfg.seed, "start_when": start_when, "start_delay": 0.0}
+                   "seed": cfg.seed, "start_when": start_when, "start_delay": 0.0, **ts}
         per_axis.append([
             Process(f"{a}/identifier", "piezo_identifier", "identifier",
                     (("piezo_identifier", "identifier.yaml"), MODEL_FILE, *variant), identifier, f"/{a}"),

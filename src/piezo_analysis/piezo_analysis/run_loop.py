@@ -144,6 +144,8 @@ def parser(description: str = __doc__.splitlines()[0], out_help: str | None = No
     ap.add_argument("--rate-factor", type=float, default=1.0, help="simulated s per wall s (default 1)")
     ap.add_argument("--chunk-size", type=int, default=None, help="samples per message (default 10 for one axis, 50 "
                     "for several: eleven processes on two cores fall behind with 10; docs/ros.md)")
+    ap.add_argument("--sample-time", type=float, default=1e-3, help="T_s [s] of every node and the stage (default "
+                    "0.001; 0.0001 for 10 kHz, with --chunk-size 100 or more)")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--stage", default="bipolar", choices=("bipolar", "unipolar"),
                     help="simulated stage: bipolar (+-7.5 V, sensor volts) or unipolar (-1 ... 7.5 V, sensor um "
@@ -160,7 +162,7 @@ def config_from(args) -> LoopConfig:
     return LoopConfig(bag=str(args.out / "bag"), axes=args.axes, trajectory_set=trajectory_set,
                       duration=args.duration, database_size=args.database_size, window_size=args.window,
                       rate_factor=args.rate_factor, chunk_size=args.chunk_size or (50 if several else 10),
-                      seed=args.seed, stage=args.stage,
+                      sample_time=args.sample_time, seed=args.seed, stage=args.stage,
                       initial_weights=str(args.initial_weights.resolve()) if args.initial_weights else "",
                       coupling=args.coupling)
 

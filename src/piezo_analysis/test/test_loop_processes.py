@@ -52,3 +52,16 @@ def test_bad_axes_and_sets_are_refused(tmp_path):
             LoopConfig(bag=str(tmp_path / "bag"), axes=axes)
     with pytest.raises(ValueError, match="xyz"):
         LoopConfig(bag=str(tmp_path / "bag"), trajectory_set="xyz", stage="unipolar")
+
+
+def test_a_sample_time_reaches_every_node_and_the_stage_axes(tmp_path):
+    fast = {p.name: p.parameters for p in loop_processes(
+        LoopConfig(bag=str(tmp_path / "bag"), axes=("x", "z"), sample_time=1e-4, chunk_size=100))}
+    for name in ("x/planner", "x/compensator", "x/identifier", "z/planner", "z/compensator", "z/identifier"):
+        assert fast[name]["sample_time"] == 1e-4, name
+    assert fast["stage"]["x.sample_time_s"] == fast["stage"]["z.sample_time_s"] == 1e-4
+    # At the nodes' own 1 ms nothing is given: the user's parameter files keep their value.
+    default = loop_processes(LoopConfig(bag=str(tmp_path / "bag")))
+    assert not any("sample_time" in k for p in default for k in p.parameters)
+    with pytest.raises(ValueError, match="sample time"):
+        LoopConfig(bag=str(tmp_path / "bag"), sample_time=0.0)
