@@ -20,8 +20,8 @@ from launch_ros.actions import Node
 from piezo_analysis.loop_processes import LoopConfig, loop_processes, overrides_file
 
 ARGUMENTS = {"bag": "", "axes": "x", "set": "", "duration": "60.0", "database_size": "1000",
-             "window_size": "7", "rate_factor": "1.0", "chunk_size": "", "seed": "0", "stage": "bipolar",
-             "initial_weights": "", "coupling": "false"}
+             "window_size": "7", "rate_factor": "1.0", "chunk_size": "", "sample_time": "0.001", "seed": "0",
+             "stage": "bipolar", "initial_weights": "", "coupling": "false"}
 
 
 def _nodes(context):
@@ -34,7 +34,7 @@ def _nodes(context):
                      duration=float(value["duration"]), database_size=int(value["database_size"]),
                      window_size=int(value["window_size"]), rate_factor=float(value["rate_factor"]),
                      chunk_size=int(value["chunk_size"] or (50 if several else 10)), seed=int(value["seed"]),
-                     stage=value["stage"],
+                     sample_time=float(value["sample_time"]), stage=value["stage"],
                      initial_weights=value["initial_weights"], coupling=value["coupling"].lower() == "true")
     nodes = []
     for p in loop_processes(cfg):
