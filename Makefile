@@ -39,29 +39,32 @@ AXES ?= x
 demo: build
 	$(IN_ENV) ros2 run piezo_analysis demo --axes $(AXES)
 
-# Benchmarks (not part of make test): writes bench/results.json and BENCHMARKS.md.
+# Benchmarks (not part of make test): writes bench/results.json and BENCHMARKS.md, which opens
+# with issue 17's targets, met or not. The 10 kHz loop and the scale-out are items of it; the
+# load test and the three-axis load have their own targets (make load, make three-axes).
 BENCH_STAMP := $(VENV)/.piezo-bench-installed
 $(BENCH_STAMP): $(VENV_STAMP) requirements-bench.lock
 	$(VENV)/bin/python -m pip install --disable-pip-version-check -q -r requirements-bench.lock
 	@touch $@
 bench: build $(BENCH_STAMP)
 	$(IN_ENV) python bench/run.py
-	$(IN_ENV) python bench/load.py
-	$(IN_ENV) python bench/three_axes.py
-	$(IN_ENV) python bench/scale_out.py
-	$(IN_ENV) python bench/ten_khz.py
 
-# The loop at 10 kHz in real time, 60 s, chunks of 100 and 200, beside a 1 kHz baseline
-# (part of make bench; about 4 min).
+# The loop at 10 kHz in real time, 60 s, chunks of 100 and 200, and 1 kHz in chunks of 10 and
+# 200 (item 8 of make bench; about 5 min).
 ten-khz: build
 	$(IN_ENV) python bench/ten_khz.py
 
+# The blind study serially, on one and on two local Dask workers: same results? speed-up?
+# (item 9 of make bench, with 4 cases; about 5 min with the default 6)
+scale-out: build
+	$(IN_ENV) python bench/scale_out.py
+
 # Three axes at once: loss per axis, latency, CPU per process, the highest lossless rate
-# factor (part of make bench; about 3 min).
+# factor (not in make bench; about 3 min).
 three-axes: build
 	$(IN_ENV) python bench/three_axes.py
 
-# The loop in real time beside 0, 2, 4 and 5 busy processes (part of make bench; about 5 min).
+# The loop in real time beside 0, 2, 4 and 5 busy processes (not in make bench; about 5 min).
 load: build
 	$(IN_ENV) python bench/load.py
 
@@ -89,10 +92,6 @@ blind-real: build
 	$(IN_ENV) ros2 run piezo_analysis blind_real --recording $(REAL_CSV) --cases 21 --seed 0 $(SCALE_OUT) \
 	    --out out/blind-real
 
-# The blind study serially, on one and on two local Dask workers: same results? speed-up?
-# (part of make bench; about 5 min)
-scale-out: build
-	$(IN_ENV) python bench/scale_out.py
 
 # The diagnosis of the real recording (needs ../shared/data beside the clone): out/diagnose_real.
 diagnose-real: build

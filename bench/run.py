@@ -345,6 +345,54 @@ def run_profiles(structure):
     return {name: hotspots.profile(name, structure, out) for name in hotspots.WORKLOADS}
 
 
+def _met(ok) -> str:
+    return "not measured" if ok is None else ("**met**" if ok else "not met")
+
+
+def issue17_targets(results) -> list[str]:
+    """The targets of issue 17, each beside what this run measured."""
+    rows = []
+    c = results.get("compensator")
+    if c:
+        us = c["ours_us"]["median"]
+        rows.append(("Γ⁻¹ per sample, node code path", f"{us:.2f} µs", "≤ 2 µs", us <= 2.0))
+        if "ours_vs_c" in c:
+            vs = c["ours_vs_c"]["median"]
+            rows.append(("Γ⁻¹ as a multiple of the compiled C step", f"{vs:.1f}x", "≤ 10x", vs <= 10.0))
+    ten = (results.get("ten_khz") or {}).get("rows", [])
+    one_khz = [r for r in ten if r["sample_time"] == 1e-3 and r["rc"] == 0 and r["missing"] == 0]
+    if one_khz:
+        best = min(one_khz, key=lambda r: r["cpu_summed"])
+        rows.append(("1 kHz loop, CPU summed over the processes",
+                     ", ".join(f"{r['cpu_summed']:.1f} % (chunks of {r['chunk']})" for r in one_khz), "≤ 20 %",
+                     best["cpu_summed"] <= 20.0))
+    if "offline" in results:
+        o = results["offline"]["simulated_per_wall"]["median"]
+        rows.append(("offline runs, simulated s per wall s", f"{o:.0f}x", "≥ 50x", o >= 50.0))
+    for r in (r for r in ten if r["sample_time"] == 1e-4):
+        p99 = r["desired_to_command"][1]
+        rows.append((f"10 kHz loop, chunks of {r['chunk']}, {r['seconds']:g} s",
+                     f"{r['missing']} lost, y_d→x p99 {p99:.1f} ms", f"0 lost, p99 ≤ {r['target_p99_ms']:g} ms",
+                     r["rc"] == 0 and r["missing"] == 0 and p99 <= r["target_p99_ms"]))
+    if "identifier_step" in results:
+        ms = results["identifier_step"]["Nk4000_Nt7_ms"]["median"]
+        rows.append(("identifier step, N_k = 4000, N_t = 7", f"{ms:.2f} ms", "≤ 3 ms", ms <= 3.0))
+    if "diagnosis" in results:
+        w = results["diagnosis"]["wall_s"]["median"]
+        rows.append(("diagnosis of a 60 s, 1 kHz recording (figures)", f"{w:.1f} s", "≤ 15 s", w <= 15.0))
+    so = results.get("scale_out")
+    if so:
+        w = so["wall_s"]
+        same = so["identical_1_serial"] and so["identical_2_serial"]
+        rows.append((f"blind study on Dask, {so['cases']} cases", f"serial {w['0']:.0f} s, 1 worker {w['1']:.0f} s, "
+                     f"2 workers {w['2']:.0f} s ({so['speed_up_2_over_1']:.2f}x); results "
+                     f"{'equal to' if same else 'DIFFERENT from'} the serial run's", "same results, a speed-up",
+                     same and so["speed_up_2_over_1"] > 1.0))
+    lines = ["## Issue 17's targets in this run", "", "| target | measured | bound | |", "|---|---|---|---|"]
+    lines += [f"| {name} | {value} | {bound} | {_met(ok)} |" for name, value, bound, ok in rows]
+    return lines + ["", "Where a target is not met, docs/benchmarks.md says why, with the profile.", ""]
+
+
 def write_markdown(results, path):
     m = results["machine"]
     lines = ["# Benchmarks", "", f"Machine: {m['cpu']}, {m['cores']} cores; Python {m['python']}, numpy {m['numpy']}, "
@@ -352,6 +400,7 @@ def write_markdown(results, path):
              "(results also in `bench/results.json`). Figures: min / median / max over repeats.", ""]
     for added in results.get("added", []):
         lines += [f"Items {', '.join(added['items'])} re-measured on {added['date']} with `{added['command']}`.", ""]
+    lines += issue17_targets(results)
     c = results["compensator"]
     lines += ["## 1. Compensator Γ⁻¹ per sample (node code path, chunks of 10)", "",
               "| | min | median | max |", "|---|---|---|---|",
@@ -454,6 +503,20 @@ def write_markdown(results, path):
         lines += ["", "The publishers' transient_local histories (1000 chunks, 100 databases) fill during the "
                   "first 100 s by design; growth over the second half is what would be a leak."]
         lines.append("")
+    if "ten_khz" in results:
+        sys.path.insert(0, str(HERE))
+        import ten_khz  # noqa: E402  (bench helper)
+        lines += ["## 8. The loop at 10 kHz and at 1 kHz in large chunks (`bench/ten_khz.py`)", "",
+                  "One axis, set B, in real time; CPU in % of one core over 60 % of each run; y_d→x is desired → "
+                  "command as the recorder received the chunks.", "", *ten_khz.table(results["ten_khz"]["rows"]), ""]
+    if "scale_out" in results:
+        so = results["scale_out"]
+        w = so["wall_s"]
+        lines += ["## 9. The blind study on Dask distributed (`bench/scale_out.py`)", "",
+                  f"{so['cases']} own-family cases of {so['duration_s']:g} s: serially {w['0']:.1f} s, on a "
+                  f"LocalCluster of 1 worker {w['1']:.1f} s, of 2 workers {w['2']:.1f} s: "
+                  f"{so['speed_up_2_over_1']:.2f}x over one worker. results.json equal to the serial run's "
+                  f"(timings apart): 1 worker {so['identical_1_serial']}, 2 workers {so['identical_2_serial']}.", ""]
     if "profile" in results:
         lines += ["## Profile (pyinstrument, `bench/hotspots.py`)", "",
                   "Functions with the most self time in each hot path; call trees in out/profile/.", "",
@@ -494,8 +557,23 @@ ITEMS = {
     "diagnosis": ("6. diagnosis", {"diagnosis": lambda s, q: bench_diagnosis(1 if q else 3)}),
     "ros": ("4. ROS loop", {"ros": lambda s, q: bench_ros(15.0 if q else 60.0, (5,) if q else ROS_RATES)}),
     "memory": ("7. memory over 10 simulated minutes", {"memory": lambda s, q: _memory(q)}),
+    "ten_khz": ("8. the loop at 10 kHz, and at 1 kHz in large chunks", {"ten_khz": lambda s, q: _ten_khz(q)}),
+    "scale_out": ("9. the blind study on Dask: serial, 1 and 2 workers", {"scale_out": lambda s, q: _scale_out(q)}),
 }
-ROS_ITEMS = ("ros", "memory")
+ROS_ITEMS = ("ros", "memory", "ten_khz")
+
+
+def _ten_khz(quick):
+    sys.path.insert(0, str(HERE))
+    import ten_khz  # noqa: E402  (bench helper)
+    return {"rows": ten_khz.measure_all(15.0 if quick else 60.0)}
+
+
+def _scale_out(quick):
+    sys.path.insert(0, str(HERE))
+    import scale_out  # noqa: E402  (bench helper)
+    with tempfile.TemporaryDirectory(prefix="piezo-scale-out-") as tmp:
+        return scale_out.measure(2 if quick else 4, 10.0 if quick else 30.0, pathlib.Path(tmp))
 
 
 def main():
