@@ -49,10 +49,10 @@ $(BENCH_STAMP): $(VENV_STAMP) requirements-bench.lock
 bench: build $(BENCH_STAMP)
 	$(IN_ENV) python bench/run.py
 
-# The loop at 10 kHz in real time, 60 s, chunks of 100 and 200, and 1 kHz in chunks of 10 and
-# 200 (item 8 of make bench; about 5 min).
+# The loop at 10 kHz in real time, 60 s, chunks of 100 (and of 200), and 1 kHz in chunks of 200 (and
+# of 10): item 8 of make bench, about 2.5 min (5 min with all four runs).
 ten-khz: build
-	$(IN_ENV) python bench/ten_khz.py
+	$(IN_ENV) python bench/ten_khz.py --all
 
 # The blind study serially, on one and on two local Dask workers: same results? speed-up?
 # (item 9 of make bench, with 4 cases; about 5 min with the default 6)

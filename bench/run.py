@@ -361,6 +361,9 @@ def issue17_targets(results) -> list[str]:
             rows.append(("Γ⁻¹ as a multiple of the compiled C step", f"{vs:.1f}x", "≤ 10x", vs <= 10.0))
     ten = (results.get("ten_khz") or {}).get("rows", [])
     one_khz = [r for r in ten if r["sample_time"] == 1e-3 and r["rc"] == 0 and r["missing"] == 0]
+    real_time = (results.get("ros") or {}).get("real_time")
+    if real_time and real_time["rc"] == 0 and real_time["missing"] == 0:       # item 4: chunks of 10
+        one_khz.insert(0, {**real_time, "cpu_summed": float(np.nansum(list(real_time["cpu"].values())))})
     if one_khz:
         best = min(one_khz, key=lambda r: r["cpu_summed"])
         rows.append(("1 kHz loop, CPU summed over the processes",

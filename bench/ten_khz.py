@@ -2,10 +2,11 @@
 # SPDX-License-Identifier: Apache-2.0
 """The loop at 10 kHz in real time (issue 17, item 3): T_s = 0.1 ms, 60 s, one axis.
 
-    python bench/ten_khz.py [--seconds 60]   (inside ``source env.sh``; part of bench/run.py)
+    python bench/ten_khz.py [--seconds 60] [--all]   (inside ``source env.sh``; part of bench/run.py)
 
 Runs of the five processes (``RUNS``): 10 kHz (``run_loop --sample-time 0.0001``, N_k 4000)
-in chunks of 100 and 200, and 1 kHz in chunks of 10 and 200 beside them. Per run: samples
+in chunks of 100, and 1 kHz in chunks of 200 beside it (``--all``: also 10 kHz in chunks of
+200 and 1 kHz in chunks of 10). Per run: samples
 missing in the bag, y_d -> x latency (desired -> command as the recorder received them) p50
 / p99 / max against the target of two chunk periods, CPU per process over 60 % of the run,
 databases and weight messages, and the tracking NRMSE from database 3 on. Writes
@@ -38,9 +39,11 @@ def tracking(database_size):
     return figures
 
 
-#: The runs: (sample time [s], chunk, N_k, seconds). 1 kHz in chunks of 10 (the default) and of 200
-#: (the CPU target), 10 kHz in chunks of 100 and 200.
-RUNS = ((1e-3, 10, 1000), (1e-3, 200, 1000), (1e-4, 100, 4000), (1e-4, 200, 4000))
+#: The runs: (sample time [s], chunk, N_k). 10 kHz in chunks of 100 (the target: p99 within two chunk
+#: periods, 20 ms) and 1 kHz in chunks of 200 (the CPU target); 1 kHz in chunks of 10, the default,
+#: is item 4 of bench/run.py. ``--all`` adds 10 kHz in chunks of 200 and 1 kHz in chunks of 10.
+RUNS = ((1e-4, 100, 4000), (1e-3, 200, 1000))
+MORE_RUNS = ((1e-4, 200, 4000), (1e-3, 10, 1000))
 
 
 def measure_all(seconds: float = 60.0, runs=RUNS) -> list[dict]:
@@ -71,8 +74,9 @@ def table(rows: list[dict]) -> list[str]:
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seconds", type=float, default=60.0)
+    ap.add_argument("--all", action="store_true", help="also 10 kHz in chunks of 200 and 1 kHz in chunks of 10")
     args = ap.parse_args()
-    rows = measure_all(args.seconds)
+    rows = measure_all(args.seconds, RUNS + (MORE_RUNS if args.all else ()))
     print(f"{args.seconds:g} s in real time, one axis; CPU in % of one core over 60 % of the run")
     print("\n".join(table(rows)))
     (HERE / "ten_khz.json").write_text(json.dumps({"date": time.strftime("%Y-%m-%d"), "rows": rows}, indent=1) + "\n")
