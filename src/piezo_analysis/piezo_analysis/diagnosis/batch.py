@@ -15,13 +15,16 @@ simulation is found beside it, never diagnosed alone:
 
 Each recording's report goes to ``DIR/<its path below FOLDER, '/' as '__'>/``;
 ``DIR/summary.md`` and ``DIR/summary.json`` hold the table. A recording that cannot be
-used (too short, uneven sampling, unreadable bag, ...) is a row saying why, and the exit
-code is then 2; the others are diagnosed all the same.
+used (too short, uneven sampling, unreadable bag, ...) or whose diagnosis fails (a fit
+that does not converge) is a row saying why, and the exit code is then 2; the others are
+diagnosed all the same.
 """
 from __future__ import annotations
 
 import json
 import pathlib
+
+import numpy as np
 
 from piezo_hysteresis import ModelError
 
@@ -95,6 +98,10 @@ def _diagnose_one(job) -> dict:
         return {**row, "error": str(exc)}
     except OSError as exc:
         return {**row, "error": f"{exc.filename or ''}: {exc.strerror or exc}"}
+    except (RuntimeError, ValueError, ArithmeticError, np.linalg.LinAlgError) as exc:
+        # A fit that fails on this recording (every QP start, a singular system): its row says so,
+        # and the batch goes on with the others.
+        return {**row, "error": f"the diagnosis failed: {type(exc).__name__}: {exc}"}
     return {**row, "report_file": "report.md" if figures else "report.json", "verdict": rep["verdict"],
             "effects": {e["name"]: e["params"] for e in rep["effects"]},
             "unconfirmed": {u["name"]: u["params"] for u in rep["unconfirmed"]},
