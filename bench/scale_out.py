@@ -21,16 +21,9 @@ import tempfile
 import time
 
 from piezo_analysis.diagnosis.blind import run_study
+from piezo_analysis.scale_out import without_timings
 
 HERE = pathlib.Path(__file__).resolve().parent
-
-
-def without_timings(obj):
-    if isinstance(obj, dict):
-        return {k: without_timings(v) for k, v in obj.items() if not k.endswith("elapsed_s")}
-    if isinstance(obj, list):
-        return [without_timings(v) for v in obj]
-    return obj
 
 
 def measure(cases: int, duration: float, out: pathlib.Path) -> dict:

@@ -17,7 +17,7 @@ The studies and the batch diagnosis hand each case to :func:`map_in_order`:
 
 Every job is a pure function of its arguments (its seed included), so a serial and a
 distributed run give the same results, bit for bit, timings apart (``test_scale_out.py``
-compares the two).
+compares the two, :func:`without_timings` leaving the timings out).
 """
 from __future__ import annotations
 
@@ -25,6 +25,17 @@ import argparse
 import contextlib
 import logging
 from collections.abc import Callable, Iterable
+
+
+def without_timings(obj):
+    """A study's or report's JSON without its wall times (keys ending in ``elapsed_s``): what a
+    serial and a distributed run must agree on, bit for bit.
+    """
+    if isinstance(obj, dict):
+        return {k: without_timings(v) for k, v in obj.items() if not k.endswith("elapsed_s")}
+    if isinstance(obj, list):
+        return [without_timings(v) for v in obj]
+    return obj
 
 
 def add_arguments(ap: argparse.ArgumentParser, default_workers: int = 2, jobs_help: str = "") -> None:

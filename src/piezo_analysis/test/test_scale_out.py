@@ -85,14 +85,6 @@ def test_an_empty_or_missing_folder_is_a_clear_error(tmp_path):
     assert diagnose_main(["--batch", str(tmp_path / "missing"), "--out", str(tmp_path / "o")]) == 2
 
 
-def _without_timings(obj):
-    if isinstance(obj, dict):
-        return {k: _without_timings(v) for k, v in obj.items() if not k.endswith("elapsed_s")}
-    if isinstance(obj, list):
-        return [_without_timings(v) for v in obj]
-    return obj
-
-
 def test_batch_serial_and_on_two_workers_bit_for_bit(tmp_path, scheduler):
     folder = tmp_path / "recordings"
     # A recording with a concealed slew-rate limit and its simulation (own family, seed 3, case 4), and
@@ -113,7 +105,7 @@ def test_batch_serial_and_on_two_workers_bit_for_bit(tmp_path, scheduler):
         reports[where].append(rows)
         assert "unusable" in (out / "summary.md").read_text()
     # Same numbers to the last bit (json keeps every digit of a float), timings apart.
-    assert _without_timings(reports["serial"]) == _without_timings(reports["cluster"])
+    assert scale_out.without_timings(reports["serial"]) == scale_out.without_timings(reports["cluster"])
 
 
 def test_a_diagnosis_that_fails_is_a_row_and_the_batch_goes_on(tmp_path, monkeypatch):
