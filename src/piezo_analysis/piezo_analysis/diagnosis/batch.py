@@ -29,6 +29,7 @@ import numpy as np
 from piezo_hysteresis import ModelError
 
 from .. import scale_out
+from ..bagfile import bag_paths
 from ..recording import RecordingError
 from .report import fmt
 
@@ -40,7 +41,11 @@ def _stem(path: pathlib.Path) -> str:
 
 
 def _is_bag_dir(path: pathlib.Path) -> bool:
-    return (path / "metadata.yaml").is_file() or any((p / "metadata.yaml").is_file() for p in path.glob("part_*"))
+    try:
+        bag_paths(path)          # a bag, or the closed parts of a split one
+    except FileNotFoundError:
+        return False
+    return True
 
 
 def _entries(folder: pathlib.Path, skip: pathlib.Path | None):
