@@ -14,7 +14,7 @@ import numpy as np
 
 from piezo_hysteresis import ModelStructure, MPIWeights, OperatorState, RecursiveIdentifier, range_structure, simulate
 from piezo_hysteresis.identification.refine import refine_output_error
-from piezo_hysteresis.identification.regressor import DatabaseMatrices, centred_input, regressor
+from piezo_hysteresis.identification.regressor import DatabaseMatrices, centred_input, database_matrices, regressor
 from piezo_hysteresis.metrics import nrmse_centred
 from piezo_hysteresis.model.operators import play_batch
 from piezo_hysteresis.model.thresholds import play_thresholds
@@ -107,8 +107,8 @@ def _identify(x, y, lead_in: int, train_end: int, structure, refine: bool, tick)
     plays, creeps = [], []
     for part in _pieces(train_end, lead_in):
         u = centred_input(structure, x[part])
-        phi, state = regressor(structure, x[part], y[part], state)
-        total = total + DatabaseMatrices.from_regressor(phi, u)
+        matrices, phi, state = database_matrices(structure, x[part], y[part], state)
+        total = total + matrices
         if refine:   # the operator outputs are the regressor's play and creep columns
             keep = slice((-(part.start - lead_in)) % stride, None, stride)
             plays.append(np.column_stack([u[keep], phi[keep, :n]]))

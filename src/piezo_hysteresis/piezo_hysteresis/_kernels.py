@@ -321,8 +321,59 @@ def warm_up() -> None:
     inverse_steps(v, np.ones(3, dtype=np.bool_), v.copy(), v.copy(), v, v, v, a, v, v, v, 0.0, -1.0, 1.0, np.inf, 0.0)
     inverse_chunk(v, 0.0, v, v, 0.0, v.copy(), v.copy(), v, v, v, a, v, v, v, 0.0, -1.0, 1.0, np.inf, 0.0)
     play_pass(v, v, v)
+    solve_on_face(np.eye(3)[:, :1].copy(), np.eye(3)[:, 1:].copy(), np.eye(1), np.eye(3)[:, 1:].copy(), np.eye(2),
+                  a, v, v[:1])
+    superposition(v, v, a)
+    superposition(v, v, np.ones((3, 4))[:, 1:])   # the strided variant (a slice of the regressor)
     slew_limit(v, 1.0, 0.0)
     rate_dependent_play(v, v, 1.0, v, 0.0)
+
+
+@njit(**_JIT)
+def solve_on_face(y_basis, z_basis, r_k, g_factor, s_factor, h, g, lower_active):
+    """Minimiser of ``1/2 w^T H w + g^T w`` on ``C_A w = l_A`` by the null-space method, and
+    the multipliers; the factorisations of polish._face (empty arrays where it has none).
+
+    ``C_A^T = Y R_k``; ``w = w_p + Z v`` with ``C_A w_p = l_A`` and v the minimum-norm
+    solution of ``Z^T H Z v = -Z^T (H w_p + g)`` through ``Z^T H Z = G G^T``, ``G^T G = S S^T``
+    (``v = G S^-T S^-1 S^-T S^-1 G^T rhs``); then ``R_k lam = Y^T (H w + g)``.
+    """
+    n = h.shape[0]
+    if y_basis.shape[1]:
+        w = matvec(y_basis, forward_substitution(r_k.T, lower_active))
+    else:
+        w = np.zeros(n)
+    if g_factor.shape[1]:
+        rhs = -matvec(z_basis.T, matvec(h, w) + g)
+        c = matvec(g_factor.T, rhs)
+        for _ in range(2):
+            c = back_substitution(s_factor.T, forward_substitution(s_factor, c))
+        w = w + matvec(z_basis, matvec(g_factor, c))
+    grad = matvec(h, w) + g
+    if y_basis.shape[1]:
+        lam = back_substitution(r_k, matvec(y_basis.T, grad))
+    else:
+        lam = np.zeros(0)
+    return w, lam
+
+
+@njit(**_JIT)
+def superposition(z, thresholds, out):
+    """Superposition operators S_r(z(k)) into ``out`` (N, n), which may be a strided slice:
+    ``max(z - r, 0)`` for r > 0, ``min(z - r, 0)`` for r < 0, ``z - r`` for r = 0 (Sec. 2.2).
+    """
+    n = thresholds.shape[0]
+    for k in range(z.shape[0]):
+        zk = z[k]
+        for j in range(n):
+            r = thresholds[j]
+            d = zk - r
+            if r > 0.0:
+                d = max(d, 0.0)
+            elif r < 0.0:
+                d = min(d, 0.0)
+            out[k, j] = d
+    return out
 
 
 @njit(**_JIT)

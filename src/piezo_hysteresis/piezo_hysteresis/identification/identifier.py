@@ -11,7 +11,7 @@ import numpy as np
 from piezo_hysteresis._checks import ModelError, finite_vector
 from piezo_hysteresis.identification.constraints import kuhnen_constraints
 from piezo_hysteresis.identification.qp import GATED, REJECTED, SKIPPED, SOLVED, Status, WarmStartedQP
-from piezo_hysteresis.identification.regressor import DatabaseMatrices, centred_input, regressor
+from piezo_hysteresis.identification.regressor import DatabaseMatrices, database_matrices, regressor
 from piezo_hysteresis.model.state import OperatorState
 from piezo_hysteresis.model.structure import ModelStructure
 from piezo_hysteresis.model.weights import DEFAULT_SLOPE_EPS, MPIWeights
@@ -264,7 +264,7 @@ class RecursiveIdentifier:
             state = initial_state if initial_state is not None else OperatorState.relaxed(self.structure, float(x[0]))
         elif self._next_sample is None and self.n_databases_ == 0 and initial_state is not None:
             state = initial_state      # the first database this identifier sees (maybe mid-run)
-        phi, new_state = regressor(self.structure, x, y, state)
+        matrices, _, new_state = database_matrices(self.structure, x, y, state)
         # Commit data before solving: a failed solve must not lose the database.
         self._state = new_state
         self._next_sample = None if first_sample_index is None else first_sample_index + x.shape[0]
@@ -276,7 +276,6 @@ class RecursiveIdentifier:
             return IdentificationResult(index, len(self._window), SKIPPED, None, float("nan"), 0.0, 0,
                                         "; ".join([*notes, f"drive spans {span:.3g} V < {needed:.3g} V: "
                                                    "too little excitation, database not used"]))
-        matrices = DatabaseMatrices.from_regressor(phi, centred_input(self.structure, x), self.structure.input_centre)
         self._window.append(matrices)
         self._history.append(matrices)
         return self._solve(index, notes)

@@ -116,29 +116,31 @@ class Polish:
 
 @dataclass(frozen=True)
 class _Face:
-    """Factorisations of the QP restricted to one active set (independent of g and l)."""
+    """Factorisations of the QP restricted to one active set (independent of g and l); an
+    empty array (zero columns) where there is nothing to factor. All C-contiguous.
+    """
 
-    y_basis: np.ndarray | None     # (n, k) orthonormal basis of range(C_A^T)
+    y_basis: np.ndarray            # (n, k) orthonormal basis of range(C_A^T)
     z_basis: np.ndarray            # (n, n - k) orthonormal basis of null(C_A)
-    r_k: np.ndarray | None         # (k, k) with C_A^T = Y R_k
-    g_factor: np.ndarray | None    # pivoted Cholesky factor G of the reduced Hessian Z^T H Z
-    s_factor: np.ndarray | None    # Cholesky factor of G^T G
+    r_k: np.ndarray                # (k, k) with C_A^T = Y R_k
+    g_factor: np.ndarray           # (n - k, r) pivoted Cholesky factor G of the reduced Hessian Z^T H Z
+    s_factor: np.ndarray           # (r, r) Cholesky factor of G^T G
 
 
 def _face(H: np.ndarray, C: np.ndarray, active: np.ndarray):
     n = H.shape[0]
     A = C[active]
-    y_basis = r_k = None
-    if A.shape[0]:
+    k = A.shape[0]
+    y_basis, r_k = np.zeros((n, 0)), np.zeros((0, 0))
+    if k:
         q, r = householder_qr(A.T)                  # A^T = Q R: Q[:, :k] spans range(A^T)
-        k = A.shape[0]
         diag = np.abs(np.diag(r[:k, :k]))
         if k > n or np.min(diag) <= 1e-12 * max(1.0, float(np.max(diag))):
             return None
-        y_basis, z_basis, r_k = q[:, :k], q[:, k:], r[:k, :k]
+        y_basis, z_basis, r_k = _c(q[:, :k]), _c(q[:, k:]), _c(r[:k, :k])
     else:
         z_basis = np.eye(n)
-    g_factor = s_factor = None
+    g_factor, s_factor = np.zeros((z_basis.shape[1], 0)), np.zeros((0, 0))
     if z_basis.shape[1]:
         reduced = matmul(z_basis.T, matmul(H, z_basis))
         g_factor = pivoted_cholesky(0.5 * (reduced + reduced.T))
@@ -149,23 +151,8 @@ def _face(H: np.ndarray, C: np.ndarray, active: np.ndarray):
 
 def _solve_on(face: _Face, H: np.ndarray, g: np.ndarray, lower_active: np.ndarray):
     """Minimiser on the face (minimum norm in the directions H leaves free) and the multipliers."""
-    n = H.shape[0]
-    w_p = (matvec(face.y_basis, forward_substitution(face.r_k.T, lower_active)) if face.y_basis is not None
-           else np.zeros(n))                                                   # C_A w_p = l_A
-    w = w_p
-    if face.g_factor is not None and face.g_factor.shape[1]:
-        rhs = -matvec(face.z_basis.T, matvec(H, w_p) + g)
-        low = face.s_factor
-
-        def solve_s(c):
-            return back_substitution(low.T, forward_substitution(low, c))
-
-        v = matvec(face.g_factor, solve_s(solve_s(matvec(face.g_factor.T, rhs))))   # G S^-2 G^T rhs
-        w = w_p + matvec(face.z_basis, v)
-    grad = matvec(H, w) + g
-    # Stationarity grad = C_A^T lam: Y^T grad = R_k lam.
-    lam = back_substitution(face.r_k, matvec(face.y_basis.T, grad)) if face.y_basis is not None else np.zeros(0)
-    return w, lam
+    return _kernels.solve_on_face(face.y_basis, face.z_basis, face.r_k, face.g_factor, face.s_factor,
+                                  _c(H), _c(g), _c(lower_active))
 
 
 def solve_on_active_set(H: np.ndarray, g: np.ndarray, C: np.ndarray, lower: np.ndarray, active: np.ndarray,

@@ -37,17 +37,46 @@ def regressor(structure: ModelStructure, x: np.ndarray, y: np.ndarray, state: Op
     final_state : OperatorState
         State after the signal (continue with the next database).
     """
+    augmented, final_state = _augmented_regressor(structure, x, y, state)
+    return augmented[:, :-1], final_state
+
+
+def database_matrices(structure: ModelStructure, x: np.ndarray, y: np.ndarray, state: OperatorState | None = None
+                      ) -> tuple["DatabaseMatrices", np.ndarray, OperatorState]:
+    """The matrices A_i, b_i, c_i of one database (Eq. 9), its Φ and the state after it.
+
+    One Gram matrix of the augmented regressor ``[Φ | u]`` gives all three (b_i and c_i are
+    its last column), built where it is multiplied: the identifier's per-database step.
+
+    Returns
+    -------
+    matrices : DatabaseMatrices
+    phi : ndarray, shape (N, n_parameters)
+        As :func:`regressor` returns it (a view into the augmented regressor).
+    final_state : OperatorState
+    """
+    augmented, final_state = _augmented_regressor(structure, x, y, state)
+    return DatabaseMatrices.from_augmented(augmented, structure.input_centre), augmented[:, :-1], final_state
+
+
+def _augmented_regressor(structure, x, y, state):
+    """``[Φ | u]``, shape (N, n_parameters + 1), C-contiguous at a 64-byte boundary."""
     u = centred_input(structure, finite_vector(x, "x"))
     y = finite_vector(y, "y", length=u.shape[0])
     st = (state or OperatorState.relaxed(structure)).check(structure)
     plays, creeps, play_final, creep_final = play_and_creep_batch(
         u, structure.play_thresholds, structure.creep_thresholds, structure.creep_gains, st.play, st.creep)
-    sup = superposition_operators(centred_output(structure, y), structure.superposition_thresholds)
-    blocks = [plays[:, 1:], -sup, creeps]
+    n, n_s, n_k = structure.n_play - 1, structure.n_superposition, structure.n_creep
+    out = _aligned_empty((u.shape[0], structure.n_parameters + 1))
+    out[:, :n] = plays[:, 1:]
+    sup = superposition_operators(centred_output(structure, y), structure.superposition_thresholds,
+                                  out=out[:, n:n + n_s])
+    np.negative(sup, out=sup)
+    out[:, n + n_s:n + n_s + n_k] = creeps
     if structure.offset:
-        blocks.append(np.ones((u.shape[0], 1)))
-    phi = np.concatenate(blocks, axis=1)
-    return phi, OperatorState(play_final, creep_final)
+        out[:, -2] = 1.0
+    out[:, -1] = u
+    return out, OperatorState(play_final, creep_final)
 
 
 def centred_input(structure: ModelStructure, x: np.ndarray) -> np.ndarray:
@@ -60,13 +89,12 @@ def centred_output(structure: ModelStructure, y: np.ndarray) -> np.ndarray:
     return np.asarray(y, dtype=np.float64) - structure.output_centre
 
 
-def _aligned_copy(a: np.ndarray, alignment: int = 64) -> np.ndarray:
-    """C-contiguous float64 copy of ``a`` whose data starts on an ``alignment``-byte boundary."""
-    buffer = np.empty(a.size + alignment // 8)
+def _aligned_empty(shape: tuple[int, ...], alignment: int = 64) -> np.ndarray:
+    """C-contiguous float64 array whose data starts on an ``alignment``-byte boundary."""
+    size = int(np.prod(shape))
+    buffer = np.empty(size + alignment // 8)
     offset = (-buffer.ctypes.data % alignment) // 8
-    out = buffer[offset:offset + a.size].reshape(a.shape)
-    out[...] = a
-    return out
+    return buffer[offset:offset + size].reshape(shape)
 
 
 @dataclass(frozen=True)
@@ -88,13 +116,26 @@ class DatabaseMatrices:
     @classmethod
     def from_regressor(cls, phi: np.ndarray, u: np.ndarray, x_c: float = 0.0) -> "DatabaseMatrices":
         """From Φ (shape (N, p)) and the centred drive u (shape (N,)); ``x_c`` the input centre."""
-        # OpenBLAS' Phi^T Phi rounds differently with the memory alignment of Phi (up to 1e-11
-        # here), which the ill-conditioned one-database QP amplifies into different runs; a
-        # copy at a fixed 64-byte alignment makes the result the same in every run.
-        aligned = _aligned_copy(phi)
-        u = np.asarray(u, dtype=np.float64)
-        # b and c as sums along a fixed axis (no BLAS), which round the same at any address.
-        return cls(A=aligned.T @ aligned, b=(phi * u[:, None]).sum(axis=0), c=float((u * u).sum()),
+        phi = np.asarray(phi, dtype=np.float64)
+        augmented = _aligned_empty((phi.shape[0], phi.shape[1] + 1))
+        augmented[:, :-1] = phi
+        augmented[:, -1] = u
+        return cls.from_augmented(augmented, x_c)
+
+    @classmethod
+    def from_augmented(cls, augmented: np.ndarray, x_c: float = 0.0) -> "DatabaseMatrices":
+        """From ``[Φ | u]`` (shape (N, p + 1), C-contiguous at a 64-byte boundary).
+
+        ``[Φ | u]^T [Φ | u]`` holds A_i, b_i and c_i. OpenBLAS rounds its Gram matrix
+        differently with the memory alignment of the operand (up to 1e-11 here), which the
+        ill-conditioned one-database QP amplifies into different runs: at a fixed alignment
+        the result is the same in every run.
+        """
+        if augmented.ctypes.data % 64 or not augmented.flags.c_contiguous:
+            raise ValueError("the augmented regressor must be C-contiguous at a 64-byte boundary")
+        gram = augmented.T @ augmented
+        u = augmented[:, -1]
+        return cls(A=gram[:-1, :-1].copy(), b=gram[:-1, -1].copy(), c=float(gram[-1, -1]),
                    n_samples=int(u.shape[0]), x_min=float(u.min()) + x_c if u.size else float("inf"),
                    x_max=float(u.max()) + x_c if u.size else float("-inf"))
 

@@ -75,7 +75,8 @@ def play_batch(x: np.ndarray, thresholds: np.ndarray, initial: np.ndarray | None
 
 
 # ---------------------------------------------------------------- superposition (Eq. 3)
-def superposition_operators(z: np.ndarray | float, thresholds: np.ndarray) -> np.ndarray:
+def superposition_operators(z: np.ndarray | float, thresholds: np.ndarray, out: np.ndarray | None = None
+                            ) -> np.ndarray:
     """Elementary superposition operators S_r, Sec. 2.2 with ERRATA item 1.
 
     ``S_r(z) = max(z - r, 0)`` for r > 0, ``min(z - r, 0)`` for r < 0 and ``S_0(z) = z``.
@@ -87,15 +88,25 @@ def superposition_operators(z: np.ndarray | float, thresholds: np.ndarray) -> np
         Operator input.
     thresholds : ndarray, shape (2l+1,)
         Thresholds ascending, with 0 at the centre.
+    out : ndarray, shape (N, 2l+1), optional
+        Where to write the result (a slice of the regressor, say); may be strided.
 
     Returns
     -------
     ndarray, shape (2l+1,) for scalar z, else (N, 2l+1)
     """
-    r = np.asarray(thresholds, dtype=np.float64)
-    zz = np.asarray(z, dtype=np.float64)[..., None]
-    diff = zz - r
-    return np.where(r > 0, np.maximum(diff, 0.0), np.where(r < 0, np.minimum(diff, 0.0), diff))
+    r = np.ascontiguousarray(thresholds, dtype=np.float64)
+    zz = np.asarray(z, dtype=np.float64)
+    if zz.ndim > 1 or r.ndim != 1:
+        raise ModelError(f"superposition_operators: z must be a scalar or (N,), thresholds (n,); got {zz.shape}, "
+                         f"{r.shape}")
+    flat = np.ascontiguousarray(zz.reshape(-1))
+    if out is None:
+        out = np.empty((flat.shape[0], r.shape[0]))
+    elif out.shape != (flat.shape[0], r.shape[0]):
+        raise ModelError(f"superposition_operators: out must be {(flat.shape[0], r.shape[0])}, got {out.shape}")
+    _kernels.superposition(flat, r, out)       # compiled: numpy's three passes cost 5x as much
+    return out[0] if zz.ndim == 0 else out
 
 
 # ------------------------------------------------------------------------ creep (Eq. 4)
