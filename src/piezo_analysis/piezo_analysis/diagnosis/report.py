@@ -10,6 +10,7 @@ import pathlib
 import numpy as np
 import yaml
 
+from ..plotting import envelope
 from .candidates import STAGE_FIELDS
 from .core import Diagnosis
 
@@ -175,16 +176,16 @@ def write_figures(diag: Diagnosis, out: pathlib.Path) -> dict:
     figs = {}
 
     fig, ax = plt.subplots(3, 1, figsize=(11, 7), sharex=True)
-    ax[0].plot(t, sig.x, lw=0.7, color="k")
+    ax[0].plot(*envelope(t, sig.x), lw=0.7, color="k")
     ax[0].set_ylabel("drive x [V]")
-    ax[1].plot(t, y, lw=0.7, label="real")
+    ax[1].plot(*envelope(t, y), lw=0.7, label="real")
     if sig.y_sim is not None:
-        ax[1].plot(t, sig.y_sim, lw=0.7, label="simulation as given")
-        ax[1].plot(t, y - sig.y_sim, lw=0.5, label="real - simulation")
-    ax[1].plot(t, nominal, lw=0.7, ls="--", label="nominal")
+        ax[1].plot(*envelope(t, sig.y_sim), lw=0.7, label="simulation as given")
+        ax[1].plot(*envelope(t, y - sig.y_sim), lw=0.5, label="real - simulation")
+    ax[1].plot(*envelope(t, nominal), lw=0.7, ls="--", label="nominal")
     ax[1].legend(loc="upper right", fontsize=8)
     ax[1].set_ylabel("output")
-    ax[2].plot(t, res0, lw=0.5, color="C3", label="real - nominal")
+    ax[2].plot(*envelope(t, res0), lw=0.5, color="C3", label="real - nominal")
     thr = diag.localisation_["flag_threshold"]
     for g in diag.localisation_["segments"]:
         if g["flagged"]:
@@ -241,13 +242,13 @@ def write_figures(diag: Diagnosis, out: pathlib.Path) -> dict:
     figs["fig_candidates.png"] = "Candidates: how much each lowers the held-out error when added"
 
     fig, ax = plt.subplots(2, 1, figsize=(11, 5.5), sharex=True)
-    ax[0].plot(t[ho], y[ho] - nominal[ho], lw=0.5, label="before (nominal)")
-    ax[0].plot(t[ho], y[ho] - diag.plain_prediction_[ho], lw=0.5, alpha=0.6, label="plain play-operator fit")
-    ax[0].plot(t[ho], y[ho] - final[ho], lw=0.5, label="after (with accepted effects)")
+    ax[0].plot(*envelope(t[ho], y[ho] - nominal[ho]), lw=0.5, label="before (nominal)")
+    ax[0].plot(*envelope(t[ho], y[ho] - diag.plain_prediction_[ho]), lw=0.5, alpha=0.6, label="plain play-operator fit")
+    ax[0].plot(*envelope(t[ho], y[ho] - final[ho]), lw=0.5, label="after (with accepted effects)")
     ax[0].set_ylabel("held-out residual")
     ax[0].legend(fontsize=8, loc="upper right")
-    ax[1].plot(t[ho], y[ho], lw=0.7, color="k", label="real")
-    ax[1].plot(t[ho], final[ho], lw=0.7, ls="--", label="nominal with the accepted effects")
+    ax[1].plot(*envelope(t[ho], y[ho]), lw=0.7, color="k", label="real")
+    ax[1].plot(*envelope(t[ho], final[ho]), lw=0.7, ls="--", label="nominal with the accepted effects")
     ax[1].legend(fontsize=8, loc="upper right")
     ax[1].set_xlabel("t [s]")
     fig.tight_layout()
