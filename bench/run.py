@@ -30,7 +30,7 @@ from piezo_analysis.experiment import CONFIGS, default_structure, run_paper, tra
 from piezo_hysteresis import RecursiveIdentifier
 from piezo_hysteresis.identification.constraints import kuhnen_constraints
 from piezo_hysteresis.identification.qp import WarmStartedQP
-from piezo_hysteresis.identification.regressor import DatabaseMatrices, regressor
+from piezo_hysteresis.identification.regressor import database_matrices
 from piezo_hysteresis.model.operators import creep_step, play_step, superposition_operators
 from piezo_hysteresis.model.transform import invert_play_parameters
 from piezo_hysteresis.runtime.compensator import FeedforwardCompensator
@@ -38,6 +38,10 @@ from piezo_hysteresis.runtime.handover import HandoverWriter
 from piezo_hysteresis.sim.stage import Stage
 
 HERE = pathlib.Path(__file__).resolve().parent
+#: Issue 17's bounds: the identifier's step at N_k = 4000, N_t = 7 [ms]; the diagnosis of a 60 s,
+#: 1 kHz recording [s].
+IDENTIFIER_STEP_MS = 3.0
+DIAGNOSIS_60S_S = 15.0
 
 
 def spread(values):
@@ -187,8 +191,7 @@ def bench_regressor(structure, repeats):
         ours, base = [], []
         for _ in range(repeats):
             t0 = time.perf_counter()
-            phi, _ = regressor(structure, x, y)
-            DatabaseMatrices.from_regressor(phi, x)
+            database_matrices(structure, x, y)
             ours.append((time.perf_counter() - t0) * 1e3)
             t0 = time.perf_counter()
             regressor_loop(structure, x, y)
@@ -275,7 +278,7 @@ def bench_identifier_step(structure, repeats):
         ident.add_database(x, y, i * 4000)
         if i >= 7:
             times.append((time.perf_counter() - t0) * 1e3)
-    return {"Nk4000_Nt7_ms": spread(times), "target_ms": 20.0}
+    return {"Nk4000_Nt7_ms": spread(times), "target_ms": IDENTIFIER_STEP_MS}
 
 
 # ------------------------------------------------------------------- 5. offline speed
@@ -308,7 +311,7 @@ def bench_diagnosis(repeats, duration=60.0):
         per_case.append({"hidden": case["truth"]["effects"], "named": [e["name"] for e in report["effects"]],
                          "wall_s": walls[-1]})
     return {"wall_s": spread(walls), "duration_s": duration, "samples": int(duration * 1000), "cases": per_case,
-            "target_s": 60.0}
+            "target_s": DIAGNOSIS_60S_S}
 
 
 # ------------------------------------------------------------------------- 4. ROS loop
@@ -379,10 +382,12 @@ def issue17_targets(results) -> list[str]:
                      r["rc"] == 0 and r["missing"] == 0 and p99 <= r["target_p99_ms"]))
     if "identifier_step" in results:
         ms = results["identifier_step"]["Nk4000_Nt7_ms"]["median"]
-        rows.append(("identifier step, N_k = 4000, N_t = 7", f"{ms:.2f} ms", "≤ 3 ms", ms <= 3.0))
+        rows.append(("identifier step, N_k = 4000, N_t = 7", f"{ms:.2f} ms", f"≤ {IDENTIFIER_STEP_MS:g} ms",
+                     ms <= IDENTIFIER_STEP_MS))
     if "diagnosis" in results:
         w = results["diagnosis"]["wall_s"]["median"]
-        rows.append(("diagnosis of a 60 s, 1 kHz recording (figures)", f"{w:.1f} s", "≤ 15 s", w <= 15.0))
+        rows.append(("diagnosis of a 60 s, 1 kHz recording (figures)", f"{w:.1f} s", f"≤ {DIAGNOSIS_60S_S:g} s",
+                     w <= DIAGNOSIS_60S_S))
     so = results.get("scale_out")
     if so:
         w = so["wall_s"]
@@ -393,7 +398,13 @@ def issue17_targets(results) -> list[str]:
                      same and so["speed_up_2_over_1"] > 1.0))
     lines = ["## Issue 17's targets in this run", "", "| target | measured | bound | |", "|---|---|---|---|"]
     lines += [f"| {name} | {value} | {bound} | {_met(ok)} |" for name, value, bound, ok in rows]
-    return lines + ["", "Where a target is not met, docs/benchmarks.md says why, with the profile.", ""]
+    speed = []
+    if c and "c_us" in c:
+        # The bounds are absolute, and these machines' speed varies from run to run (2.6x between
+        # two runs of 2026-12-17): the compiled C step is this run's measure of it.
+        speed = ["", f"This machine's speed in this run: the compiled C step of Γ⁻¹ took {c['c_us']['median']:.3f} µs "
+                     "per sample (section 1); compare runs by it."]
+    return lines + speed + ["", "Where a target is not met, docs/benchmarks.md says why, with the profile.", ""]
 
 
 def write_markdown(results, path):
@@ -447,8 +458,8 @@ def write_markdown(results, path):
         lines += [f"- {name}: {r['reason']}" for name, r in qp["solvers"].items() if r.get("reason")]
         lines.append("")
     s = results["identifier_step"]["Nk4000_Nt7_ms"]
-    lines += [f"Identifier's whole per-database step, N_k = 4000, N_t = 7: {s['min']:.1f} / {s['median']:.1f} / "
-              f"{s['max']:.1f} ms (target 20 ms).", ""]
+    lines += [f"Identifier's whole per-database step, N_k = 4000, N_t = 7: {s['min']:.2f} / {s['median']:.2f} / "
+              f"{s['max']:.2f} ms (target {results['identifier_step']['target_ms']:g} ms).", ""]
     if "ros" in results:
         r = results["ros"]
         lines += ["## 4. ROS loop (five processes, chunks of 10)", "",
