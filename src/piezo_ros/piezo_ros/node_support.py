@@ -84,6 +84,22 @@ def make_executor():
     raise ModelError(f"{EXECUTOR_VARIABLE}={kind!r}: choose single or events")
 
 
+def spin_executor(executor) -> None:
+    """``executor.spin()``, or for rclpy's EventsExecutor a loop of ``spin_once``: in rclpy
+    7.1 (Jazzy) its ``spin()`` never calls a timer -- a plain node with a 0.2 s timer ticked
+    0 times in 2 s of ``spin()`` and 10 times in 2 s of ``spin_once`` calls -- so the stage,
+    the identifier and the compensator published no /diagnostics and never announced
+    readiness under it.
+    """
+    import rclpy
+
+    if type(executor).__name__ != "EventsExecutor":
+        executor.spin()
+        return
+    while rclpy.ok():
+        executor.spin_once(timeout_sec=1.0)
+
+
 def run_node(factory, name: str, args=None, spin=None) -> int:
     """``rclpy.init``, build the node, spin, and always clean up (the Jazzy ``main()`` pattern).
 
@@ -101,7 +117,7 @@ def run_node(factory, name: str, args=None, spin=None) -> int:
         node = factory()
         executor.add_node(node)
         if spin is None:
-            executor.spin()
+            spin_executor(executor)
         else:
             spin(node, executor)
     except ModelError as exc:
