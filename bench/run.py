@@ -36,6 +36,7 @@ from piezo_hysteresis.model.transform import invert_play_parameters
 from piezo_hysteresis.runtime.compensator import FeedforwardCompensator
 from piezo_hysteresis.runtime.handover import HandoverWriter
 from piezo_hysteresis.sim.stage import Stage
+from piezo_ros.node_support import EXECUTOR_VARIABLE
 
 HERE = pathlib.Path(__file__).resolve().parent
 #: Issue 17's bounds: the identifier's step at N_k = 4000, N_t = 7 [ms]; the diagnosis of a 60 s,
@@ -326,6 +327,14 @@ def bench_ros(seconds, rates):
     sys.path.insert(0, str(HERE))
     from chunk_size import measure  # noqa: E402  (bench helper)
     results = {"real_time": measure(seconds, chunk=10, rate_factor=1.0)}
+    previous = os.environ.get(EXECUTOR_VARIABLE)
+    os.environ[EXECUTOR_VARIABLE] = "events"      # the same run on rclpy's EventsExecutor
+    try:
+        results["real_time_events"] = measure(seconds, chunk=10, rate_factor=1.0)
+    finally:
+        os.environ.pop(EXECUTOR_VARIABLE)
+        if previous is not None:
+            os.environ[EXECUTOR_VARIABLE] = previous
     highest = None
     for rate in rates:
         r = measure(ROS_RATE_SECONDS, chunk=10, rate_factor=rate)
@@ -364,14 +373,17 @@ def issue17_targets(results) -> list[str]:
             rows.append(("Γ⁻¹ as a multiple of the compiled C step", f"{vs:.1f}x", "≤ 10x", vs <= 10.0))
     ten = (results.get("ten_khz") or {}).get("rows", [])
     one_khz = [r for r in ten if r["sample_time"] == 1e-3 and r["rc"] == 0 and r["missing"] == 0]
-    real_time = (results.get("ros") or {}).get("real_time")
-    if real_time and real_time["rc"] == 0 and real_time["missing"] == 0:       # item 4: chunks of 10
-        one_khz.insert(0, {**real_time, "cpu_summed": float(np.nansum(list(real_time["cpu"].values())))})
+    for key, executor in (("real_time_events", "events"), ("real_time", "single")):    # item 4: chunks of 10
+        run = (results.get("ros") or {}).get(key)
+        if run and run["rc"] == 0 and run["missing"] == 0:
+            one_khz.insert(0, {**run, "executor": executor,
+                               "cpu_summed": float(np.nansum(list(run["cpu"].values())))})
     if one_khz:
         best = min(one_khz, key=lambda r: r["cpu_summed"])
         rows.append(("1 kHz loop, CPU summed over the processes",
-                     ", ".join(f"{r['cpu_summed']:.1f} % (chunks of {r['chunk']})" for r in one_khz), "≤ 20 %",
-                     best["cpu_summed"] <= 20.0))
+                     ", ".join(f"{r['cpu_summed']:.1f} % (chunks of {r['chunk']}"
+                               + (", EventsExecutor" if r.get("executor") == "events" else "") + ")"
+                               for r in one_khz), "≤ 20 %", best["cpu_summed"] <= 20.0))
     if "offline" in results:
         o = results["offline"]["simulated_per_wall"]["median"]
         rows.append(("offline runs, simulated s per wall s", f"{o:.0f}x", "≥ 50x", o >= 50.0))
@@ -467,7 +479,7 @@ def write_markdown(results, path):
                   "x→y p50 / p99 / max [ms] | CPU % stage / identifier / compensator / recorder / planner |",
                   "|---|---|---|---|---|"]
         for name, v in r.items():
-            if not (name == "real_time" or name.startswith("rate_")):
+            if not (name.startswith("real_time") or name.startswith("rate_")):
                 continue
             cpu = " / ".join(f"{v['cpu'].get(n, float('nan')):.0f}" for n in
                              ("stage", "identifier", "compensator", "recorder", "planner"))
