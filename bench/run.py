@@ -43,6 +43,7 @@ HERE = pathlib.Path(__file__).resolve().parent
 #: 1 kHz recording [s].
 IDENTIFIER_STEP_MS = 3.0
 DIAGNOSIS_60S_S = 15.0
+DIAGNOSIS_1E5_S = 60.0    # [s] for 10^5 samples
 
 
 def spread(values):
@@ -311,8 +312,16 @@ def bench_diagnosis(repeats, duration=60.0):
         walls.append(time.perf_counter() - t0)
         per_case.append({"hidden": case["truth"]["effects"], "named": [e["name"] for e in report["effects"]],
                          "wall_s": walls[-1]})
+    # Issue 17's second bound: 10^5 samples (a 100 s case at 1 kHz), once.
+    d = pathlib.Path("/tmp/piezo-bench-diagnosis/case_long")
+    case = make_case(0, seed=901, duration=100.0)
+    real, sim = write_case(case, d / "input")
+    t0 = time.perf_counter()
+    report = diagnose(real, d / "report", sim=sim, quiet=True, jobs=2)
+    long_case = {"samples": 100_000, "wall_s": time.perf_counter() - t0, "hidden": case["truth"]["effects"],
+                 "named": [e["name"] for e in report["effects"]], "target_s": DIAGNOSIS_1E5_S}
     return {"wall_s": spread(walls), "duration_s": duration, "samples": int(duration * 1000), "cases": per_case,
-            "target_s": DIAGNOSIS_60S_S}
+            "target_s": DIAGNOSIS_60S_S, "long_case": long_case}
 
 
 # ------------------------------------------------------------------------- 4. ROS loop
@@ -400,6 +409,10 @@ def issue17_targets(results) -> list[str]:
         w = results["diagnosis"]["wall_s"]["median"]
         rows.append(("diagnosis of a 60 s, 1 kHz recording (figures)", f"{w:.1f} s", f"≤ {DIAGNOSIS_60S_S:g} s",
                      w <= DIAGNOSIS_60S_S))
+        long_case = results["diagnosis"].get("long_case")
+        if long_case:
+            rows.append(("diagnosis of 10^5 samples (100 s at 1 kHz, figures)", f"{long_case['wall_s']:.1f} s",
+                         f"≤ {DIAGNOSIS_1E5_S:g} s", long_case["wall_s"] <= DIAGNOSIS_1E5_S))
     so = results.get("scale_out")
     if so:
         w = so["wall_s"]
@@ -515,6 +528,11 @@ def write_markdown(results, path):
                   f"{w['max']:.1f} s wall (target {dg['target_s']:g} s).", ""]
         lines += [f"- hidden {c['hidden'] or 'none'}, named {c['named'] or 'none'}: {c['wall_s']:.1f} s"
                   for c in dg["cases"]]
+        if "long_case" in dg:
+            c = dg["long_case"]
+            lines += ["", f"10^5 samples (a 100 s case, seed 901): {c['wall_s']:.1f} s wall "
+                          f"(target {c['target_s']:g} s); hidden {c['hidden'] or 'none'}, "
+                          f"named {c['named'] or 'none'}."]
         lines.append("")
     if "memory" in results:
         mem = results["memory"]
