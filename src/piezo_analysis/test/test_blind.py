@@ -70,3 +70,10 @@ def test_effects_concealed_in_the_real_recording(tmp_path):
     # its value on top of the recording's own lag within a sample (a long creep is also
     # accepted there, one of the study's false alarms: docs/diagnosis.md).
     assert rows[1]["named_possible"] and rows[1]["param_ok"], rows[1]["unconfirmed_params"]
+    # The 22-sample delay: the held-out part confirms it, the training part prefers a drive
+    # low-pass (unconfirmed), on top of which the delay no longer passes: the low-pass is
+    # listed as its equivalent, with the drive that would separate them.
+    report = json.loads((tmp_path / "case_006" / "report" / "report.json").read_text())
+    delay = next(e for e in report["effects"] if e["name"] == "time_delay")
+    assert [q["name"] for q in delay["equivalent"] if q.get("unconfirmed")] == ["amplifier_bandwidth"], delay
+    assert "step" in delay["equivalent"][-1]["separating_drive"]

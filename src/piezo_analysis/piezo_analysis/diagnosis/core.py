@@ -423,6 +423,7 @@ class Diagnosis:
         self.accepted_ = accepted
         self.final_prediction_ = self.current_prediction_
         self.unconfirmed_ = self._unconfirmed()
+        self._mark_stand_ins()
         self._conclude()
         self.elapsed_s_ = time.perf_counter() - t0
         return self
@@ -450,6 +451,40 @@ class Diagnosis:
         return [{"name": tr.candidate.name, "params": self._report_params(tr.candidate.name, tr.values),
                  "train_nrmse_fall": tr.train_score, "delta_bic": tr.delta_bic, "heldout_nrmse_fall": tr.score,
                  "deciding_drive": UNCONFIRMED_DRIVE} for tr in out]
+
+    def _mark_stand_ins(self) -> None:
+        """An accepted effect that no longer passes on top of the strongest unconfirmed
+        candidate explains what that candidate explains: the held-out part confirms the
+        effect, the training part prefers the candidate, and this drive cannot tell them
+        apart. The candidate is added to the effect's equivalents (``unconfirmed``: true),
+        with the drive that would separate them; the effect stays reported.
+
+        (Moving such effects to the unconfirmed ones instead was tried on the semi-real study:
+        it removed one false alarm and one right name, the same situation both times.)
+        """
+        if not (self.accepted_ and self.unconfirmed_):
+            return
+        top = self.trials_[self.unconfirmed_[0]["name"]]
+        for tr, entry in zip(self.accepted_, self.effects_):
+            fixed = [(top.candidate.name, top.values),
+                     *((a.candidate.name, a.values) for a in self.accepted_ if a is not tr)]
+            base, fixed_train = self._predict(fixed)
+            e = self.profile_.residual(fixed_train)
+            saved = self.current_prediction_, self.current_sse_
+            self.current_prediction_, self.current_sse_ = base, float(e @ e)
+            try:
+                again = self._trial(tr.candidate, fixed)
+            finally:
+                self.current_prediction_, self.current_sse_ = saved
+            if again.passed:
+                continue
+            name = tr.candidate.name
+            entry["equivalent"].append({
+                "name": top.candidate.name, "params": self._report_params(top.candidate.name, top.values),
+                "nrmse_after": top.nrmse_after, "unconfirmed": True,
+                "heldout_nrmse_fall_on_top": again.score,
+                "separating_drive": SEPARATING_DRIVES.get(frozenset({name, top.candidate.name}),
+                                                          "a drive with other rates and amplitudes")})
 
     def _choose_coupling_axis(self, sig: Signals, e0: np.ndarray) -> Signals:
         """The other axis whose output explains most of the training residual beyond the

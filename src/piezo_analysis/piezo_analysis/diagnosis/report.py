@@ -117,15 +117,17 @@ def write_markdown(diag: Diagnosis, summary: dict, figures: dict, path: pathlib.
               "nominal's own parameters re-fitted alongside; it is accepted only if, on the held-out part, the "
               "error falls significantly against the sensor noise and by at least 1 %, the training BIC agrees, "
               "and its parameters are not at a bound. Candidates the held-out data cannot tell from the winner are "
-              "listed as equivalent, with the drive that would separate them. Effects are reported only if the final "
-              "model also beats the plain play-operator fit.", ""]
+              "listed as equivalent, with the drive that would separate them; so is a candidate the held-out part "
+              "does not confirm but on top of which the effect no longer passes (both explain the same thing). "
+              "Effects are reported only if the final model also beats the plain play-operator fit.", ""]
     lines += ["## Accepted effects", ""]
     if s["effects"]:
         lines += ["| effect | parameters | held-out NRMSE before | after | p-value | equivalent |",
                   "|---|---|---|---|---|---|"]
         for e in s["effects"]:
             params = ", ".join(f"{k} = {fmt(v) if not isinstance(v, str) else v}" for k, v in e["params"].items())
-            eq = "; ".join(f"{q['name']} "
+            unconfirmed = " (the training part prefers it; held-out unconfirmed)"
+            eq = "; ".join(f"{q['name']}{unconfirmed if q.get('unconfirmed') else ''} "
                 f"({', '.join(f'{k} = {fmt(v)}' for k, v in q['params'].items() if not isinstance(v, str))}): "
                            f"{q['separating_drive']}" for q in e["equivalent"]) or "-"
             lines.append(f"| {e['name']} | {params} | {fmt(e['nrmse_before'])} | {fmt(e['nrmse_after'])} | "
