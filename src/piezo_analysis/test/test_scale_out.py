@@ -70,11 +70,15 @@ def test_which_files_are_recordings_and_which_simulations(tmp_path):
     _touch(tmp_path / "bags" / "loop" / "metadata.yaml")                   # a bag: not searched into
     _touch(tmp_path / "bags" / "loop" / "inner.csv")
     _touch(tmp_path / "bags" / "split" / "part_000" / "metadata.yaml")     # a split recording
+    _touch(tmp_path / "bags" / "loop" / "loop_0.db3")                     # its storage file: part of it
+    _touch(tmp_path / "files" / "run3.db3"), _touch(tmp_path / "files" / "run3.sim.db3")   # lone storage files
+    _touch(tmp_path / "files" / "run4.mcap")
     _touch(tmp_path / "out" / "earlier" / "real.csv")                      # the batch's own output
     found = [(str(r.relative_to(tmp_path)), s and str(s.relative_to(tmp_path)))
              for r, s in batch.find_recordings(tmp_path, skip=tmp_path / "out")]
     assert found == [("a/real.csv", "a/sim.csv"), ("b/run1.csv", "b/run1.sim.csv"), ("b/run2.csv", None),
-                     ("bags/loop", None), ("bags/split", None)]
+                     ("bags/loop", None), ("bags/split", None), ("files/run3.db3", "files/run3.sim.db3"),
+                     ("files/run4.mcap", None)]
 
 
 def test_an_empty_or_missing_folder_is_a_clear_error(tmp_path):

@@ -6,7 +6,7 @@
 
 What counts as a recording (searched through FOLDER's sub-folders, in sorted order): a
 ``.csv`` file (t,x,y), a rosbag2 directory (with ``metadata.yaml``, or the ``part_*``
-folders of a split recording) and a ``.mcap`` file outside a bag. A recording's
+folders of a split recording) and a ``.mcap`` or ``.db3`` file outside a bag. A recording's
 simulation is found beside it, never diagnosed alone:
 
 * ``sim.csv`` (or a bag ``sim``) is the simulation of ``real.csv`` (``real``) in the same
@@ -36,8 +36,12 @@ from .report import fmt
 SIM_STEMS = {"real": "sim"}
 
 
+#: Files that are a recording on their own (signals.load reads a lone .mcap or .db3 as a bag).
+RECORDING_SUFFIXES = (".csv", ".mcap", ".db3")
+
+
 def _stem(path: pathlib.Path) -> str:
-    return path.name[: -len(path.suffix)] if path.suffix in (".csv", ".mcap") else path.name
+    return path.name[: -len(path.suffix)] if path.suffix in RECORDING_SUFFIXES else path.name
 
 
 def _is_bag_dir(path: pathlib.Path) -> bool:
@@ -49,7 +53,7 @@ def _is_bag_dir(path: pathlib.Path) -> bool:
 
 
 def _entries(folder: pathlib.Path, skip: pathlib.Path | None):
-    """Every recording-like path below ``folder``: CSV files, .mcap files, bag directories."""
+    """Every recording-like path below ``folder``: CSV, .mcap and .db3 files, bag directories."""
     for path in sorted(folder.iterdir()):
         if path.is_dir():
             if path == skip:                 # the batch's own output folder
@@ -58,7 +62,7 @@ def _entries(folder: pathlib.Path, skip: pathlib.Path | None):
                 yield path
             else:
                 yield from _entries(path, skip)
-        elif path.suffix in (".csv", ".mcap"):
+        elif path.suffix in RECORDING_SUFFIXES:
             yield path
 
 
@@ -82,7 +86,7 @@ def find_recordings(folder, skip=None) -> list[tuple[pathlib.Path, pathlib.Path 
     is_sim = set(sims.values())
     pairs = [(p, sims.get(p)) for p in entries if p not in is_sim]
     if not pairs:
-        raise RecordingError(f"{folder}: no recording in it (CSV files, rosbag2 directories or .mcap files)")
+        raise RecordingError(f"{folder}: no recording in it (CSV files, rosbag2 directories, .mcap or .db3 files)")
     return pairs
 
 
