@@ -27,6 +27,7 @@ from rclpy.duration import Duration
 from rclpy.node import Node
 
 from piezo_hysteresis import ModelError
+from piezo_hysteresis.runtime.compensator_streams import NEXT_SAMPLE_KEY
 from piezo_hysteresis.runtime.trajectory import PickAndPlace, TrajectoryStream
 from piezo_msgs.msg import SampleChunk
 from piezo_ros import qos
@@ -100,7 +101,7 @@ class PlannerNode(Node):
             self.commanded_up_to = max(self.commanded_up_to, int(msg.first_sample_index) + len(chunk_values(msg)) - 1)
 
     def _on_diagnostics(self, msg) -> None:
-        """The compensator's status of this axis: ``samples`` = the next sample it will command."""
+        """The compensator's status of this axis: NEXT_SAMPLE_KEY = the next sample it will command."""
         if self.t_start is not None:
             return
         for st in msg.status:
@@ -108,7 +109,7 @@ class PlannerNode(Node):
                 continue
             values = {kv.key: kv.value for kv in st.values}
             try:
-                samples = int(values["samples"])
+                samples = int(values[NEXT_SAMPLE_KEY])
             except (KeyError, ValueError):
                 continue
             self.commanded_up_to = max(self.commanded_up_to, samples - 1)

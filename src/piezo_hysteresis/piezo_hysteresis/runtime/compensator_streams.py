@@ -27,6 +27,11 @@ from piezo_hysteresis.runtime.weights_wait import WeightsWait
 Log = Callable[[str, str, str], None]
 
 
+#: The /diagnostics key of the next sample the compensator will command: the planner reads
+#: it to resume a restarted loop where the commands stopped.
+NEXT_SAMPLE_KEY = "samples"
+
+
 def _no_log(level: str, key: str, text: str) -> None:
     return None
 
@@ -255,7 +260,7 @@ class CompensatorStreams:
         """The counts /diagnostics shows, by name."""
         core = self.core
         return {
-            "samples": core.next_sample_index, "compensating": core.compensating,
+            NEXT_SAMPLE_KEY: core.next_sample_index, "compensating": core.compensating,
             "weight_swaps": core.weights_swaps, "rejected_weights": self.rejected_weights,
             "stale_weights": self.stale_weights, "gated_weights": self.gated_weights,
             "late_weights": core.late_weights, "last_rejection": self.last_rejection,
