@@ -93,6 +93,8 @@ def spin_executor(executor) -> None:
     """
     import rclpy
 
+    # By the type's name: rclpy.experimental.EventsExecutor is a factory function, and the
+    # class it returns lives in rclpy's private C extension.
     if type(executor).__name__ != "EventsExecutor":
         executor.spin()
         return
