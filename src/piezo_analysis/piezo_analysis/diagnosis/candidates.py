@@ -58,6 +58,11 @@ SEPARATING_DRIVES = {
 }
 
 
+def separating_drive(a: str, b: str) -> str:
+    """The drive that tells candidates ``a`` and ``b`` apart (:data:`SEPARATING_DRIVES`)."""
+    return SEPARATING_DRIVES.get(frozenset({a, b}), "a drive with other rates and amplitudes")
+
+
 @dataclass(frozen=True)
 class Context:
     """What the candidate definitions need to know about the recording."""

@@ -35,7 +35,7 @@ from scipy.optimize import least_squares
 from piezo_hysteresis.metrics import nrmse_centred
 
 from . import localise
-from .candidates import BY_NAME, CANDIDATES, KEYS, SEPARATING_DRIVES, Candidate, Context
+from .candidates import BY_NAME, CANDIDATES, KEYS, Candidate, Context, separating_drive
 from ..recording import drive_start
 from .nominal import MPINominal, SimNominal, StageNominal, plain_play_baseline
 from .signals import Signals
@@ -263,7 +263,11 @@ class Diagnosis:
         d = self.profile_.coefficients(s_full[:total])
         return self.nominal_.prediction + s_full + self.jacobian_full_ @ d, s_full[:total]
 
-    def _trial(self, cand: Candidate, fixed_spec: list) -> Trial:
+    def _trial(self, cand: Candidate, fixed_spec: list, base: tuple[np.ndarray, float] | None = None) -> Trial:
+        """``cand`` fitted on top of the ``fixed_spec`` effects and judged against ``base``
+        (prediction, training SSE): the current model's unless given.
+        """
+        before, sse_before = (self.current_prediction_, self.current_sse_) if base is None else base
         reason = cand.unavailable(self.context_)
         if reason:
             return Trial(cand, reason=f"not applicable: {reason}")
@@ -281,9 +285,9 @@ class Diagnosis:
         tr = Trial(cand, values[cand.name], prediction, sse)
         k = len(cand.params(self.context_))
         tr.nrmse_before, tr.nrmse_after, tr.p_value, tr.delta_bic = self._compare(
-            self.current_prediction_, prediction, self.current_sse_, sse, k)
+            before, prediction, sse_before, sse, k)
         tr.block_p = self._last_block_p
-        tr.train_score = self._train_score(self.current_prediction_, prediction)
+        tr.train_score = self._train_score(before, prediction)
         tr.at_bound = at_bound
         return self._decide(tr, at_bound)
 
@@ -470,21 +474,14 @@ class Diagnosis:
                      *((a.candidate.name, a.values) for a in self.accepted_ if a is not tr)]
             base, fixed_train = self._predict(fixed)
             e = self.profile_.residual(fixed_train)
-            saved = self.current_prediction_, self.current_sse_
-            self.current_prediction_, self.current_sse_ = base, float(e @ e)
-            try:
-                again = self._trial(tr.candidate, fixed)
-            finally:
-                self.current_prediction_, self.current_sse_ = saved
+            again = self._trial(tr.candidate, fixed, base=(base, float(e @ e)))
             if again.passed:
                 continue
-            name = tr.candidate.name
             entry["equivalent"].append({
                 "name": top.candidate.name, "params": self._report_params(top.candidate.name, top.values),
                 "nrmse_after": top.nrmse_after, "unconfirmed": True,
                 "heldout_nrmse_fall_on_top": again.score,
-                "separating_drive": SEPARATING_DRIVES.get(frozenset({name, top.candidate.name}),
-                                                          "a drive with other rates and amplitudes")})
+                "separating_drive": separating_drive(tr.candidate.name, top.candidate.name)})
 
     def _choose_coupling_axis(self, sig: Signals, e0: np.ndarray) -> Signals:
         """The other axis whose output explains most of the training residual beyond the
@@ -558,8 +555,7 @@ class Diagnosis:
                 "nrmse_before": tr.nrmse_before, "nrmse_after": tr.nrmse_after, "p_value": tr.p_value,
                 "equivalent": [{"name": e.candidate.name, "params": self._report_params(e.candidate.name, e.values),
                                 "nrmse_after": e.nrmse_after,
-                                "separating_drive": SEPARATING_DRIVES.get(frozenset({name, e.candidate.name}),
-                                                                          "a drive with other rates and amplitudes")}
+                                "separating_drive": separating_drive(name, e.candidate.name)}
                                for e in equivalent]}
 
     def _conclude(self) -> None:
