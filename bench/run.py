@@ -21,6 +21,7 @@ import statistics
 import sys
 import tempfile
 import time
+from unittest import mock
 
 import numpy as np
 from workloads import identified_weights, identifier_databases
@@ -298,30 +299,29 @@ def bench_offline(repeats, duration):
 
 
 # ------------------------------------------------------------------------- 6. diagnosis
-def bench_diagnosis(repeats, duration=60.0):
-    """Wall time of `diagnose` (2 processes, figures included) on 60 s, 1 kHz blind cases."""
+def _diagnose_case(name: str, index: int, seed: int, duration: float) -> dict:
+    """One blind case of ``duration`` s at 1 kHz through `diagnose` (2 processes, figures):
+    what was hidden, what was named, the wall time.
+    """
     from piezo_analysis.diagnosis.blind import make_case, write_case
     from piezo_analysis.diagnosis.cli import diagnose
-    walls, per_case = [], []
-    for index in range(repeats):
-        d = pathlib.Path(f"/tmp/piezo-bench-diagnosis/case_{index}")
-        case = make_case(index, seed=900, duration=duration)     # a study seed of its own
-        real, sim = write_case(case, d / "input")
-        t0 = time.perf_counter()
-        report = diagnose(real, d / "report", sim=sim, quiet=True, jobs=2)
-        walls.append(time.perf_counter() - t0)
-        per_case.append({"hidden": case["truth"]["effects"], "named": [e["name"] for e in report["effects"]],
-                         "wall_s": walls[-1]})
-    # Issue 17's second bound: 10^5 samples (a 100 s case at 1 kHz), once.
-    d = pathlib.Path("/tmp/piezo-bench-diagnosis/case_long")
-    case = make_case(0, seed=901, duration=100.0)
+    d = pathlib.Path(f"/tmp/piezo-bench-diagnosis/{name}")
+    case = make_case(index, seed=seed, duration=duration)
     real, sim = write_case(case, d / "input")
     t0 = time.perf_counter()
     report = diagnose(real, d / "report", sim=sim, quiet=True, jobs=2)
-    long_case = {"samples": 100_000, "wall_s": time.perf_counter() - t0, "hidden": case["truth"]["effects"],
-                 "named": [e["name"] for e in report["effects"]], "target_s": DIAGNOSIS_1E5_S}
-    return {"wall_s": spread(walls), "duration_s": duration, "samples": int(duration * 1000), "cases": per_case,
-            "target_s": DIAGNOSIS_60S_S, "long_case": long_case}
+    return {"hidden": case["truth"]["effects"], "named": [e["name"] for e in report["effects"]],
+            "wall_s": time.perf_counter() - t0}
+
+
+def bench_diagnosis(repeats, duration=60.0):
+    """Wall time of `diagnose` (2 processes, figures included) on 60 s, 1 kHz blind cases
+    (a study seed of their own), and on one of 10^5 samples (issue 17's second bound).
+    """
+    per_case = [_diagnose_case(f"case_{index}", index, 900, duration) for index in range(repeats)]
+    long_case = {**_diagnose_case("case_long", 0, 901, 100.0), "samples": 100_000, "target_s": DIAGNOSIS_1E5_S}
+    return {"wall_s": spread(c["wall_s"] for c in per_case), "duration_s": duration, "samples": int(duration * 1000),
+            "cases": per_case, "target_s": DIAGNOSIS_60S_S, "long_case": long_case}
 
 
 # ------------------------------------------------------------------------- 4. ROS loop
@@ -336,14 +336,8 @@ def bench_ros(seconds, rates):
     sys.path.insert(0, str(HERE))
     from chunk_size import measure  # noqa: E402  (bench helper)
     results = {"real_time": measure(seconds, chunk=10, rate_factor=1.0)}
-    previous = os.environ.get(EXECUTOR_VARIABLE)
-    os.environ[EXECUTOR_VARIABLE] = "events"      # the same run on rclpy's EventsExecutor
-    try:
+    with mock.patch.dict(os.environ, {EXECUTOR_VARIABLE: "events"}):     # the same run on the EventsExecutor
         results["real_time_events"] = measure(seconds, chunk=10, rate_factor=1.0)
-    finally:
-        os.environ.pop(EXECUTOR_VARIABLE)
-        if previous is not None:
-            os.environ[EXECUTOR_VARIABLE] = previous
     highest = None
     for rate in rates:
         r = measure(ROS_RATE_SECONDS, chunk=10, rate_factor=rate)
