@@ -5,7 +5,7 @@ no fit: the decisions on given trial outcomes).
 """
 import numpy as np
 
-from piezo_analysis.diagnosis.blind_real import score
+from piezo_analysis.diagnosis.blind_real import make_cases, score
 from piezo_analysis.diagnosis.candidates import BY_NAME
 from piezo_analysis.diagnosis.core import Diagnosis, Trial
 
@@ -83,3 +83,21 @@ def test_semi_real_scorer_takes_any_candidate_as_an_extra_effect():
                            "long_creep": {"time_constant_s": 0.5, "gain": 0.02}})]
     row = score(results)["rows"][0]
     assert row["extra"] == ["rate_dependent_hysteresis", "long_creep"] and row["false_alarm"]
+
+
+def test_semi_real_saturation_depth_is_measured_below_the_untouched_maximum(tmp_path):
+    # A clipped copy's own maximum is its clipping level: the depth must come from the untouched one.
+    t = np.arange(4000) * 1e-3
+    x = 10.0 * np.sin(2 * np.pi * t)
+    y = x + 0.01 * np.random.default_rng(0).standard_normal(t.size)
+    csv = tmp_path / "rec.csv"
+    np.savetxt(csv, np.column_stack([t, x, y]), delimiter=",", header="t,x,y", comments="")
+    cases = make_cases(csv, 5, seed=0, only={4})
+    clipped = next(c for c in cases if c["effect"] == "saturation")
+    assert clipped["y_max"] == cases[0]["y_max"] == np.max(y) > np.max(clipped["y"])
+    level = clipped["params"]["level"]
+    depth = clipped["y_max"] - level
+    found = {"saturation": {"level": level - 0.1 * depth}}           # 10 % deeper
+    row = score([_row(0, None, {}), {**_row(1, "saturation", {"level": level}, named=["saturation"], found=found),
+                                     "y_max": clipped["y_max"]}])["rows"][0]
+    assert row["named_right"] and row["param_ok"] and abs(row["param_error"] - 0.1) < 1e-9

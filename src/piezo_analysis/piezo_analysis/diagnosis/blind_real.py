@@ -133,7 +133,8 @@ def make_cases(path: pathlib.Path, n_cases: int, seed: int, only=None) -> list[d
     f_drive = drive_frequency(x, ts)
     rng = np.random.default_rng(seed)
     actuator = motion = None
-    cases = [{"index": 0, "effect": None, "x": x, "y": y, "t": t, "params": {}, "ratio": 0.0}]
+    y_max = float(np.max(y))          # the untouched recording's: a clipped copy's maximum is its level
+    cases = [{"index": 0, "effect": None, "x": x, "y": y, "t": t, "params": {}, "ratio": 0.0, "y_max": y_max}]
     for i in range(1, n_cases):
         name = EFFECTS[(i - 1) % len(EFFECTS)]
         ratio = float(math.exp(rng.uniform(math.log(RATIO_RANGE[0]), math.log(RATIO_RANGE[1]))))
@@ -145,7 +146,8 @@ def make_cases(path: pathlib.Path, n_cases: int, seed: int, only=None) -> list[d
         strength, size = _strength_for_ratio(name, ratio * noise, t, x, y, ts, f_drive, actuator, motion)
         ratio = size / noise              # as made (a delay is a whole number of samples; bounds)
         x2, y2, params = conceal(name, t, x, y, strength, ts, f_drive, motion)
-        cases.append({"index": i, "effect": name, "x": x2, "y": y2, "t": t, "params": params, "ratio": ratio})
+        cases.append({"index": i, "effect": name, "x": x2, "y": y2, "t": t, "params": params, "ratio": ratio,
+                      "y_max": y_max})
     return cases
 
 
@@ -159,7 +161,7 @@ def run_case(args) -> dict:
                fmt="%.10g")
     report = diagnose(csv, d / "report", figures=False, quiet=True, jobs=1)
     return {"index": case["index"], "effect": case["effect"], "params": case["params"], "ratio": case["ratio"],
-            "sample_time": float(case["t"][1] - case["t"][0]), "y_max": float(np.max(case["y"])),
+            "sample_time": float(case["t"][1] - case["t"][0]), "y_max": case["y_max"],
             "named": [e["name"] for e in report["effects"]],
             "found": {e["name"]: e["params"] for e in report["effects"]},
             "unconfirmed": [u["name"] for u in report["unconfirmed"]],
@@ -177,7 +179,7 @@ def _param_error(name: str, found: dict, r: dict, own: dict) -> tuple[float, boo
         found_v -= own.get(name, {}).get(key, 0.0)              # on top of the recording's own lag
         err = abs(found_v - truth) / r["sample_time"]            # in samples
         return err, err <= 1.0
-    if name == "saturation":                                     # the clipped depth below the maximum
+    if name == "saturation":                  # the clipped depth below the untouched recording's maximum
         err = abs((r["y_max"] - found_v) - (r["y_max"] - truth)) / (r["y_max"] - truth)
     else:
         err = abs(found_v - truth) / abs(truth)
