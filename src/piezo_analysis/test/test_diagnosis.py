@@ -113,6 +113,9 @@ def test_the_hidden_drift_is_named_with_its_rate(drift_report):
     assert [e["name"] for e in report["effects"]] == ["output_drift"]
     found = report["effects"][0]["params"]["drift_per_s"]
     assert found == pytest.approx(truth["params"]["output_drift"]["drift_per_s"], rel=0.2)
+    # Selected on the split, estimated on the whole recording; the training-part value kept beside.
+    assert report["effects"][0]["estimated_on"] == "whole recording"
+    assert set(report["effects"][0]["params_training"]) == {"drift_per_s"}
 
 
 def test_report_md_and_figures(drift_report):

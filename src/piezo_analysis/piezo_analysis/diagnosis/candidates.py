@@ -101,6 +101,9 @@ class Candidate:
     signature: Callable                                # (nominal, values, context, n) -> (n,) change
     unavailable: Callable[[Context], str] = field(default=lambda c: "")
     key: str = ""                                      # the parameter the blind studies score
+    #: Where the held-out part must show the effect, if anywhere in particular: (values, context)
+    #: -> (drive phase, seconds of it needed), or None (see ``Diagnosis._phase_evidence``).
+    evidence: Callable | None = None
 
 
 def _grid(**axes):
@@ -192,7 +195,10 @@ CANDIDATES: tuple[Candidate, ...] = (
                          Param("gain", -0.3, 0.3)],
               lambda c: _grid(time_constant_s=[0.01 * c.duration, 0.1 * c.duration, 0.5 * c.duration],
                               gain=[-0.003, 0.003]),
-              _long_creep, key="time_constant_s"),
+              _long_creep, key="time_constant_s",
+              # Creep is the output moving on while the drive rests; under a drive that never
+              # rests (a steady sine) a first-order element acts as a lag at the drive frequency.
+              evidence=lambda v, c: ("dwell", v["time_constant_s"])),
     Candidate("saturation", "output",
               lambda c: [Param("limit", c.y_min - 0.05 * (c.y_max - c.y_min), c.y_max + 0.05 * (c.y_max - c.y_min))],
               lambda c: _grid(limit=[c.y_max - 0.01 * (c.y_max - c.y_min), c.y_min + 0.01 * (c.y_max - c.y_min)]),

@@ -81,6 +81,8 @@ class Trial:
     at_bound: str = ""                        # a parameter at its bound (not physical), or ""
     passed: bool = False
     reason: str = ""
+    chosen_by: str = ""                       # accepted: what decided it among the round's passing ones
+    unconfirmable: str = ""                   # the held-out part lacks the phase that shows the effect, or ""
 
     @property
     def score(self) -> float:
@@ -185,9 +187,35 @@ class Diagnosis:
             tr.reason = f"held-out NRMSE falls by only {100 * tr.score:.2f} % (< {100 * cfg.min_improvement:g} %)"
         elif tr.delta_bic > -cfg.bic_margin:
             tr.reason = f"the information criterion disagrees (training BIC change {tr.delta_bic:+.1f})"
+        elif tr.unconfirmable:
+            tr.reason = f"not confirmed: {tr.unconfirmable}"
         else:
             tr.passed = True
         return tr
+
+    def _phase_evidence(self, cand: Candidate, values: dict, before: np.ndarray, after: np.ndarray) -> str:
+        """Why the held-out part cannot confirm ``cand``, or "" when it can.
+
+        Some effects have a signature of their own only in one phase of the drive: creep is the
+        output moving on while the drive rests. Elsewhere they act like another effect (a
+        first-order element under a drive that never rests is a lag at the drive frequency),
+        so a held-out improvement counts for them only if the held-out part has that phase for
+        long enough (the effect's own time scale) and the improvement is significant there.
+        """
+        if cand.evidence is None:
+            return ""
+        phase, seconds = cand.evidence(values, self.context_)
+        ho = self.holdout_
+        where = np.flatnonzero(self.phases_[ho] == phase) + ho.start
+        have = where.size * self.sample_time_
+        if have < seconds:
+            return (f"it shows while the drive is in {phase}s, and the held-out part has {have:.3g} s of them, "
+                    f"less than its time scale ({seconds:.3g} s); elsewhere it acts like a lag")
+        p = improvement_p_value(self.y_[where], before[where], after[where], self.noise_rms_)
+        if p >= self.config.alpha:
+            return (f"its held-out improvement is not in the {phase}s, where it shows (p = {p:.2g} >= "
+                    f"{self.config.alpha:g} there); elsewhere it acts like a lag")
+        return ""
 
     def _trials(self, pool: list[Candidate], fixed: list[Trial]) -> list[Trial]:
         """Every candidate of the round; on ``jobs`` forked processes (each trial is independent)."""
@@ -213,12 +241,16 @@ class Diagnosis:
     def _signature(self, name: str, values: dict, n: int) -> np.ndarray:
         return BY_NAME[name].signature(self.nominal_, values, self.context_, n)
 
-    def _fit_values(self, cands: list[Candidate], starts: list[dict], fixed_train: np.ndarray):
-        """Least squares of the profile residual over the candidates' parameters (jointly)."""
+    def _fit_values(self, cands: list[Candidate], starts: list[dict], fixed_train: np.ndarray,
+                    profile: "Profile | None" = None):
+        """Least squares of the profile residual over the candidates' parameters (jointly): the
+        training part's profile unless another (``fixed_train`` has its length).
+        """
+        profile = profile or self.profile_
         params = [(c, p) for c in cands for p in c.params(self.context_)]
         lo = np.array([p.to_z(p.lower) for _, p in params])
         hi = np.array([p.to_z(p.upper) for _, p in params])
-        n = self.n_train_
+        n = fixed_train.shape[0]
 
         def values_of(z):
             out = {c.name: {} for c in cands}
@@ -231,7 +263,7 @@ class Diagnosis:
             s = fixed_train.copy()
             for c in cands:
                 s += c.signature(self.nominal_, vals[c.name], self.context_, n)
-            return self.profile_.residual(s)
+            return profile.residual(s)
 
         best = None
         for start in starts:
@@ -289,6 +321,7 @@ class Diagnosis:
         tr.block_p = self._last_block_p
         tr.train_score = self._train_score(before, prediction)
         tr.at_bound = at_bound
+        tr.unconfirmable = self._phase_evidence(cand, tr.values, before, prediction)
         return self._decide(tr, at_bound)
 
     # ------------------------------------------------------------------ nominal
@@ -375,9 +408,10 @@ class Diagnosis:
         # The Huber weights of the nominal's own refinement, so that with no effect the profile
         # re-fit moves the nominal by (almost) nothing.
         sigma = 1.4826 * float(np.median(np.abs(fitted - np.median(fitted)))) or 1.0
-        huber = np.minimum(1.0, HUBER_K * sigma / np.maximum(np.abs(r_train), 1e-300))
+        self.huber_ = np.minimum(1.0, HUBER_K * sigma / np.maximum(np.abs(residual), 1e-300))   # whole recording
         self.jacobian_full_ = self.nominal_.jacobian()
-        self.profile_ = Profile(r_train, self.jacobian_full_[self.train_], huber, slice(lead, n_train))
+        self.profile_ = Profile(r_train, self.jacobian_full_[self.train_], self.huber_[self.train_],
+                                slice(lead, n_train))
         d0 = self.profile_.coefficients(np.zeros(n_train))
         self.nominal_refit_ = y0 + self.jacobian_full_ @ d0
         e0 = self.profile_.residual(np.zeros(n_train))
@@ -407,8 +441,7 @@ class Diagnosis:
             passing = [tr for tr in trials if tr.passed]
             if not passing:
                 break
-            best = max(passing, key=lambda tr: tr.score)
-            equivalent = self._equivalents(best, passing)
+            best, equivalent = self._choose(passing)
             for tr in passing:
                 if tr is not best:
                     tr.reason = ("as good as " + best.candidate.name + " on the held-out data (equivalent)"
@@ -426,6 +459,7 @@ class Diagnosis:
                 break
         self.accepted_ = accepted
         self.final_prediction_ = self.current_prediction_
+        self._estimate_on_whole_recording()
         self.unconfirmed_ = self._unconfirmed()
         self._mark_stand_ins()
         self._conclude()
@@ -449,12 +483,13 @@ class Diagnosis:
             if name in taken or tr.passed or tr.prediction is None or tr.at_bound:
                 continue                 # (no prediction: not applicable, or the fit failed)
             if tr.train_score >= cfg.min_improvement and tr.delta_bic <= -cfg.bic_margin \
-                    and abs(tr.score) < cfg.min_improvement:
+                    and (abs(tr.score) < cfg.min_improvement or (tr.unconfirmable and tr.score > 0)):
                 out.append(tr)
         out.sort(key=lambda tr: tr.delta_bic)
         return [{"name": tr.candidate.name, "params": self._report_params(tr.candidate.name, tr.values),
                  "train_nrmse_fall": tr.train_score, "delta_bic": tr.delta_bic, "heldout_nrmse_fall": tr.score,
-                 "deciding_drive": UNCONFIRMED_DRIVE} for tr in out]
+                 "deciding_drive": (f"a held-out part where the drive rests after moves ({tr.unconfirmable})"
+                                    if tr.unconfirmable else UNCONFIRMED_DRIVE)} for tr in out]
 
     def _mark_stand_ins(self) -> None:
         """An accepted effect that no longer passes on top of the strongest unconfirmed
@@ -500,15 +535,40 @@ class Diagnosis:
                       + f"; cross_coupling is tried on {best}")
         return dataclasses.replace(sig, y_other=sig.others[best], coupling_axis=best)
 
+    def _choose(self, passing: list[Trial]) -> tuple[Trial, list[Trial]]:
+        """The round's effect and the passing candidates equivalent to it.
+
+        The held-out part ranks the candidates; those it cannot tell from the best are
+        equivalent (``_equivalents``), and among that group the simplest is named: fewest
+        parameters (a delay's one against a resonance's two), then the training BIC. A held-out
+        tie is no evidence for the richer model, and the training BIC alone is not enough
+        either: against a residual the nominal leaves structured it is overconfident (the own
+        family's case 0, a 6.7 x noise delay: a resonance 11 lower in BIC, held-out equal to
+        four digits).
+        """
+        top = max(passing, key=lambda tr: tr.score)
+        group = [top, *self._equivalents(top, passing)]
+        best = min(group, key=lambda tr: (len(tr.candidate.params(self.context_)), tr.delta_bic))
+        best.chosen_by = "held-out error" if best is top else (
+            f"fewest parameters, then the training BIC, among candidates the held-out part cannot tell apart "
+            f"({top.candidate.name} held-out {top.nrmse_after:.4g}, this {best.nrmse_after:.4g})")
+        return best, [tr for tr in group if tr is not best]
+
     def _equivalents(self, best: Trial, passing: list[Trial]) -> list[Trial]:
-        """Passing candidates the winner does not beat significantly on the held-out part."""
+        """Passing candidates the winner does not beat on the held-out part: not significantly
+        (p >= equivalence_p), or by less than the margin an accepted effect must gain
+        (min_improvement): against a structured residual the noise-based test calls a 0.2 %
+        difference significant, and a margin too small to accept an effect is too small to
+        prefer one.
+        """
         ho = self.holdout_
         out = []
         for tr in passing:
             if tr is best:
                 continue
             p = improvement_p_value(self.y_[ho], tr.prediction[ho], best.prediction[ho], self.noise_rms_)
-            if p >= self.config.equivalence_p:
+            closer = 1.0 - best.nrmse_after / tr.nrmse_after < self.config.min_improvement
+            if p >= self.config.equivalence_p or closer:
                 out.append(tr)
         return out
 
@@ -517,15 +577,45 @@ class Diagnosis:
         self.progress("refitting the accepted effects together")
         cands = [tr.candidate for tr in accepted]
         start = {tr.candidate.name: tr.values for tr in accepted}
-        values, sse, _ = self._fit_values(cands, [start], np.zeros(self.n_train_))
-        if values is None or sse >= accepted[-1].sse_train:
-            return
+        values, sse, at_bound = self._fit_values(cands, [start], np.zeros(self.n_train_))
+        if values is None or at_bound or sse >= accepted[-1].sse_train:
+            return          # (a joint fit that pushes a parameter to its bound keeps the rounds' values)
         prediction, _ = self._predict([(c.name, values[c.name]) for c in cands])
         for tr in accepted:
             tr.values = values[tr.candidate.name]
         accepted[-1].prediction, accepted[-1].sse_train = prediction, sse
         for entry, tr in zip(self.effects_, accepted):
             entry["params"] = self._report_params(tr.candidate.name, tr.values)
+
+    def _estimate_on_whole_recording(self) -> None:
+        """Selection on the split, estimation on all of it: the accepted effects' parameters
+        re-fitted together on the whole driven recording (the profile over every row), from
+        their training-part values.
+
+        The held-out part decided *which* effects are there; what it holds about their size
+        (a drift's slope over the later seconds, a lag seen at other amplitudes) should not be
+        thrown away once that decision is made. The verdicts, every held-out error and the
+        figures stay those of the training-part fit; report.json gives both estimates
+        (``params``: whole recording, ``params_training``), and sim_params.yaml the first. An
+        estimate at a bound, or a fit that fails, keeps the training-part values.
+        """
+        if not self.accepted_:
+            return
+        n = self.y_.shape[0]
+        self.progress("estimating the accepted effects' parameters on the whole recording")
+        whole = Profile(self.y_ - self.nominal_.prediction, self.jacobian_full_, self.huber_,
+                        slice(self.profile_.rows.start, n))
+        cands = [tr.candidate for tr in self.accepted_]
+        start = {tr.candidate.name: tr.values for tr in self.accepted_}
+        values, _, at_bound = self._fit_values(cands, [start], np.zeros(n), profile=whole)
+        kept = "the fit failed" if values is None else at_bound
+        for entry, tr in zip(self.effects_, self.accepted_):
+            entry["params_training"] = entry["params"]
+            if kept:
+                entry["estimated_on"] = f"training part (on the whole recording {kept})"
+            else:
+                entry["params"] = self._report_params(tr.candidate.name, values[tr.candidate.name])
+                entry["estimated_on"] = "whole recording"
 
     def _output_centre(self) -> float:
         """The nominal's output at the centre of the drive range from rest (the sensor offset)."""
@@ -553,6 +643,7 @@ class Diagnosis:
         name = tr.candidate.name
         return {"name": name, "side": tr.candidate.side, "params": self._report_params(name, tr.values),
                 "nrmse_before": tr.nrmse_before, "nrmse_after": tr.nrmse_after, "p_value": tr.p_value,
+                "chosen_by": tr.chosen_by,
                 "equivalent": [{"name": e.candidate.name, "params": self._report_params(e.candidate.name, e.values),
                                 "nrmse_after": e.nrmse_after,
                                 "separating_drive": separating_drive(name, e.candidate.name)}

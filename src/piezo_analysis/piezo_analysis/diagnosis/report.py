@@ -132,6 +132,13 @@ def write_markdown(diag: Diagnosis, summary: dict, figures: dict, path: pathlib.
                            f"{q['separating_drive']}" for q in e["equivalent"]) or "-"
             lines.append(f"| {e['name']} | {params} | {fmt(e['nrmse_before'])} | {fmt(e['nrmse_after'])} | "
                          f"{fmt(e['p_value'], 2)} | {eq} |")
+        lines.append("")
+        for e in s["effects"]:
+            training = ", ".join(f"{k} = {fmt(v)}" for k, v in e.get("params_training", {}).items()
+                                 if not isinstance(v, str))
+            lines.append(f"- {e['name']}: parameters estimated on the {e.get('estimated_on', 'training part')} "
+                         f"once the held-out part had accepted it (training part alone: {training or '-'}); "
+                         f"chosen by {e.get('chosen_by') or 'held-out error'}.")
     else:
         lines.append("None.")
     if s.get("unconfirmed"):
