@@ -11,7 +11,7 @@ BUILD_STAMP := build/.piezo-built
 SOURCES     := $(shell find src test -type f \( -name '*.py' -o -name '*.msg' -o -name 'package.xml' \
                  -o -name 'CMakeLists.txt' -o -name 'setup.cfg' -o -name '*.yaml' \) 2>/dev/null)
 
-.PHONY: all venv build test demo bench load three-axes scale-out ten-khz blind blind-other blind-real diagnose-real verify-ros2 lock clean distclean
+.PHONY: all venv build test demo bench load three-axes scale-out ten-khz blind blind-other blind-real blind-proxy diagnose-real verify-ros2 lock clean distclean
 all: build
 
 venv: $(VENV_STAMP)
@@ -77,7 +77,7 @@ REAL_CSV ?= ../shared/data/smarthysteresis_150V_1Hz/piezo_150V_1Hz.csv
 
 # Blind studies of the mismatch diagnosis (docs/diagnosis.md): the project's own stage
 # family as the simulation, another simulator (Bouc-Wen fitted to the drive), and effects
-# concealed in the real recording (needs ../shared/data). About 7, 5 and 2.5 min on 2 cores.
+# concealed in the real recording (needs ../shared/data). About 5.5, 2 and 1.5 min on 2 cores.
 # They run on Dask distributed: JOBS local workers, or the running scheduler SCHEDULER names
 # (make blind SCHEDULER=tcp://host:8786; docs/diagnosis.md, "Scale-out").
 BLIND_CASES ?= 72
@@ -91,6 +91,10 @@ blind-other: build
 blind-real: build
 	$(IN_ENV) ros2 run piezo_analysis blind_real --recording $(REAL_CSV) --cases 21 --seed 0 $(SCALE_OUT) \
 	    --out out/blind-real
+# The semi-real study on Bouc-Wen recordings of the kinds issue 12 lists (other drives than
+# the shared sine; simulations, not real hardware): about 7 min.
+blind-proxy: build
+	$(IN_ENV) python bench/blind_proxy.py --jobs $(JOBS) --out out/blind-proxy
 
 
 # The diagnosis of the real recording (needs ../shared/data beside the clone): out/diagnose_real.

@@ -1,12 +1,14 @@
 # Copyright 2026 The piezo_mpi authors
 # SPDX-License-Identifier: Apache-2.0
-"""The "possible, not confirmed" tier of the diagnosis and the semi-real study's scorer (ROS-free,
-no fit: the decisions on given trial outcomes).
+"""The diagnosis' decisions on given trial outcomes (ROS-free, no fit): which of the passing
+candidates is named, which are equivalent, what a creep needs to be confirmed, the "possible,
+not confirmed" tier; and the semi-real study's scorer.
 """
 import numpy as np
 
 from piezo_analysis.diagnosis.blind_real import make_cases, score
-from piezo_analysis.diagnosis.candidates import BY_NAME
+from piezo_analysis.diagnosis import localise
+from piezo_analysis.diagnosis.candidates import BY_NAME, Context
 from piezo_analysis.diagnosis.core import Diagnosis, Trial
 
 
@@ -48,7 +50,7 @@ def test_refuted_weak_accepted_or_unphysical_candidates_are_not_possible():
 
 def _row(index, effect, params, named=(), found=None, unconfirmed=None):
     unconfirmed = unconfirmed or {}
-    return {"index": index, "effect": effect, "params": params, "ratio": 4.0, "sample_time": 1e-3, "y_max": 10.0,
+    return {"index": index, "effect": effect, "params": params, "ratio": 4.0, "sample_time": 1e-3, "motion_max": 10.0,
             "named": list(named), "found": found or {}, "unconfirmed": list(unconfirmed),
             "unconfirmed_params": unconfirmed, "verdict": "", "nrmse_final": 0.01, "nrmse_plain": 0.02}
 
@@ -85,19 +87,105 @@ def test_semi_real_scorer_takes_any_candidate_as_an_extra_effect():
     assert row["extra"] == ["rate_dependent_hysteresis", "long_creep"] and row["false_alarm"]
 
 
-def test_semi_real_saturation_depth_is_measured_below_the_untouched_maximum(tmp_path):
-    # A clipped copy's own maximum is its clipping level: the depth must come from the untouched one.
+def test_semi_real_saturation_clips_the_motion_and_keeps_the_sensor_noise(tmp_path):
+    # The sensor reads the clipped motion plus its own noise: the clipped stretch stays noisy,
+    # and the depth is scored below the largest motion.
     t = np.arange(4000) * 1e-3
     x = 10.0 * np.sin(2 * np.pi * t)
-    y = x + 0.01 * np.random.default_rng(0).standard_normal(t.size)
+    noise = 0.01 * np.random.default_rng(0).standard_normal(t.size)
     csv = tmp_path / "rec.csv"
-    np.savetxt(csv, np.column_stack([t, x, y]), delimiter=",", header="t,x,y", comments="")
+    np.savetxt(csv, np.column_stack([t, x, x + noise]), delimiter=",", header="t,x,y", comments="")
     cases = make_cases(csv, 5, seed=0, only={4})
     clipped = next(c for c in cases if c["effect"] == "saturation")
-    assert clipped["y_max"] == cases[0]["y_max"] == np.max(y) > np.max(clipped["y"])
     level = clipped["params"]["level"]
-    depth = clipped["y_max"] - level
-    found = {"saturation": {"level": level - 0.1 * depth}}           # 10 % deeper
-    row = score([_row(0, None, {}), {**_row(1, "saturation", {"level": level}, named=["saturation"], found=found),
-                                     "y_max": clipped["y_max"]}])["rows"][0]
+    change = clipped["y"] - cases[0]["y"]
+    assert np.all(change <= 1e-12) and np.any(change < 0)
+    top = change < -1e-9                          # where the motion was above the level
+    assert np.std(clipped["y"][top]) > 0.5 * 0.01   # still noisy there
+    depth = clipped["motion_max"] - level
+    assert 0 < depth < 0.3 * 20
+    row = {**_row(1, "saturation", {"level": level}, named=["saturation"],
+                  found={"saturation": {"level": level - 0.1 * depth}}), "motion_max": clipped["motion_max"]}
+    row = score([_row(0, None, {}), row])["rows"][0]
     assert row["named_right"] and row["param_ok"] and abs(row["param_error"] - 0.1) < 1e-9
+
+
+def _held_out_diagnosis(y, x, noise=0.01, sample_time=1e-3):
+    """A Diagnosis with a recording, its held-out half and drive phases, and no fit."""
+    d = Diagnosis()
+    n = y.shape[0]
+    d.y_, d.sample_time_, d.noise_rms_ = y, sample_time, noise
+    d.holdout_ = slice(n // 2, n)
+    d.phases_ = localise.drive_phases(x, sample_time)
+    d.context_ = Context(sample_time=sample_time, duration=n * sample_time, max_rate=1.0, y_span=2.0,
+                         y_min=-1.0, y_max=1.0)
+    return d
+
+
+def _passing(d, name, values, prediction, delta_bic):
+    tr = Trial(BY_NAME[name], values, prediction=prediction, delta_bic=delta_bic, passed=True)
+    tr.nrmse_before, tr.nrmse_after = 1.0, d._holdout_nrmse(prediction)
+    return tr
+
+
+def test_a_held_out_tie_names_the_candidate_with_fewer_parameters():
+    # A resonance 0.2 % better held out than a delay -- "significant" against the sensor noise
+    # over many samples, but below the 1 % an effect must gain -- is a tie; the delay's one
+    # parameter beats the resonance's two, though the resonance's training BIC is lower.
+    rng = np.random.default_rng(0)
+    t = np.arange(20000) * 1e-3
+    x = np.sin(2 * np.pi * t)
+    truth = x + 0.01 * rng.standard_normal(t.size)
+    d = _held_out_diagnosis(truth, x)
+    structure = 0.05 * np.sin(2 * np.pi * 7 * t)                       # what no candidate explains
+    resonance = _passing(d, "actuator_dynamics", {"resonance_hz": 50.0, "damping_ratio": 0.5},
+                         truth + structure * 0.998, -330.0)
+    delay = _passing(d, "time_delay", {"delay_s": 0.002}, truth + structure, -320.0)
+    low_pass = _passing(d, "amplifier_bandwidth", {"cutoff_hz": 20.0}, truth + 1.5 * structure, -250.0)
+    assert resonance.score > delay.score > low_pass.score
+    best, equivalent = d._choose([resonance, delay, low_pass])
+    assert best is delay and equivalent == [resonance]
+    assert "fewest parameters" in best.chosen_by and "actuator_dynamics" in best.chosen_by
+    # A clear held-out winner is named whatever its parameter count.
+    clear = _passing(d, "actuator_dynamics", {"resonance_hz": 50.0, "damping_ratio": 0.5}, truth, -330.0)
+    best, equivalent = d._choose([clear, delay])
+    assert best is clear and equivalent == [] and best.chosen_by == "held-out error"
+
+
+def test_a_creep_needs_held_out_dwells_to_be_confirmed():
+    rng = np.random.default_rng(1)
+    t = np.arange(20000) * 1e-3
+    creep = BY_NAME["long_creep"]
+    values = {"time_constant_s": 0.5, "gain": 0.02}
+    # A steady sine never rests: the held-out part cannot show creep.
+    sine = np.sin(2 * np.pi * t)
+    d = _held_out_diagnosis(sine + 0.01 * rng.standard_normal(t.size), sine)
+    why = d._phase_evidence(creep, values, np.zeros(t.size), sine)
+    assert "0 s of them" in why and "lag" in why
+    # Moves and dwells: an improvement in the dwells confirms it, one only in the moves does not.
+    x = np.repeat(rng.uniform(-1, 1, 20), 1000)
+    x = np.convolve(x, np.ones(100) / 100, mode="same")                 # 0.1 s moves, 0.9 s dwells
+    y = x + 0.01 * rng.standard_normal(t.size)
+    d = _held_out_diagnosis(y, x)
+    before = x + 0.05 * (d.phases_ == "dwell") + 0.05 * (d.phases_ == "move")
+    assert d._phase_evidence(creep, values, before, x) == ""
+    moves_only = x + 0.05 * (d.phases_ == "dwell")
+    assert "not in the dwells" in d._phase_evidence(creep, values, before, moves_only)
+    # Other candidates need no particular phase.
+    assert d._phase_evidence(BY_NAME["time_delay"], {"delay_s": 0.002}, before, x) == ""
+
+
+def test_a_joint_refit_that_pushes_a_parameter_to_its_bound_keeps_the_rounds_values(monkeypatch):
+    first = _trial("actuator_dynamics", {"resonance_hz": 79.3, "damping_ratio": 0.38}, 0.3, -400.0, 0.27)
+    second = _trial("long_creep", {"time_constant_s": 1.5, "gain": 0.037}, 0.3, -400.0, 0.4)
+    second.sse_train = 10.0
+    d = _diagnosis([first, second], accepted=[first, second])
+    d.effects_ = [{"params": dict(first.values)}, {"params": dict(second.values)}]
+    pushed = {"actuator_dynamics": {"resonance_hz": 90.0, "damping_ratio": 0.64},
+              "long_creep": {"time_constant_s": 1.47, "gain": 0.038}}
+    monkeypatch.setattr(d, "_fit_values", lambda *a, **k: (pushed, 5.0, "actuator_dynamics resonance_hz = 90 is "
+                                                                        "at its bound [2, 90]"))
+    d.n_train_ = 3
+    d._refit_jointly([first, second])
+    assert first.values == {"resonance_hz": 79.3, "damping_ratio": 0.38}
+    assert d.effects_[0]["params"] == {"resonance_hz": 79.3, "damping_ratio": 0.38}

@@ -33,6 +33,7 @@ from piezo_hysteresis.sim.stage import DEFAULT_AXES, AxisPlant, noise_free_outpu
 
 from .. import scale_out
 from .candidates import CANDIDATES
+from .study_figures import blind_figure
 
 SAMPLE_TIME = 1e-3
 NOMINAL_FIELDS = ("stroke_um", "hysteresis_weight", "hysteresis_decay_v", "asymmetry", "stiffening", "creep_weight")
@@ -227,10 +228,14 @@ def score(truth: dict, report: dict) -> dict:
     """Compare one report.json with its truth.json."""
     named = [e["name"] for e in report["effects"]]
     hidden = truth["effects"]
+    # The named effects and the candidates the report calls equivalent to them (the held-out
+    # part cannot tell them apart): a tie reported as a tie.
+    listed = set(named) | {q["name"] for e in report["effects"] for q in e.get("equivalent", [])}
     out = {"index": truth["index"], "category": truth["category"], "hidden": hidden, "named": named,
            "min_ratio": min(truth["ratio_to_noise"].values()) if hidden else None,
            "names_right": named == hidden if len(hidden) < 2 else set(named) == set(hidden),
            "order_right": named == hidden, "false_alarm": bool(named) and not hidden,
+           "named_or_equivalent": bool(hidden) and set(hidden) <= listed,
            "heldout_never_rises": all(e["nrmse_after"] <= e["nrmse_before"] for e in report["effects"]),
            "nrmse_nominal": report["nominal"]["nrmse_holdout"], "nrmse_final": report["final"]["nrmse_holdout"],
            "params": {}}
@@ -282,6 +287,8 @@ def summarise(results: list[dict]) -> dict:
         "names_right_ge_3": sum(r["names_right"] for r in judged),
         "params_right_ge_3": sum(r["params_right"] for r in judged if r["names_right"]),
         "names_right_all": sum(r["names_right"] for r in results if r["hidden"]),
+        "named_or_equivalent_ge_3": sum(r.get("named_or_equivalent", False) for r in judged),
+        "named_or_equivalent_all": sum(r.get("named_or_equivalent", False) for r in results if r["hidden"]),
         "with_effect": sum(1 for r in results if r["hidden"]),
         "none_cases": len(none),
         "false_alarms": sum(r["false_alarm"] for r in none),
@@ -319,6 +326,9 @@ def summary_markdown(summary: dict, results: list[dict]) -> str:
              f"{pct(s['params_right_ge_3'], s['names_right_ge_3'])} |",
              f"| names right, all cases with an effect (0.5-12 × noise) | "
              f"{pct(s['names_right_all'], s['with_effect'])} |",
+             f"| hidden effects named or equivalent to the named (a tie reported as one), ≥ 3 × / all | "
+             f"{pct(s['named_or_equivalent_ge_3'], s['judged_ratio_ge_3'])} / "
+             f"{pct(s['named_or_equivalent_all'], s['with_effect'])} |",
              f"| false alarms (cases without effect) | {pct(s['false_alarms'], s['none_cases'])} |",
              f"| mixtures: both named / in the right order | {s['mixtures_both_named']}/{s['mixtures']} / "
              f"{s['mixtures_order_right']}/{s['mixtures']} |",
@@ -371,6 +381,9 @@ def run_study(out: pathlib.Path, cases, seed: int = 0, duration: float = 30.0, j
     (out / "results.json").write_text(json.dumps({"summary": summary, "cases": results}, indent=2, default=float)
                                       + "\n")
     (out / "summary.md").write_text(summary_markdown(summary, results))
+    blind_figure(summary, results, out / "fig_study.png",
+                 f"blind study, {'another simulator' if simulator == 'other' else 'own stage family'}: "
+                 f"{len(results)} cases, seed {seed}")
     return summary
 
 

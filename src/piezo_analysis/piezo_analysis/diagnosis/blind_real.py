@@ -13,12 +13,16 @@ recording's noise floor, and the diagnosis sees only that copy (``--real`` alone
   written into the drive as its exact inverse (the recorded x becomes LP^-1[x], so LP[x]
   is what the actuator saw: the recording's own drive);
 - ``output_drift``: y + d t;
-- ``saturation``: y clipped at a level below its largest value;
+- ``saturation``: the actuator's motion clipped at a level below its largest value;
 - ``actuator_dynamics``: the actuator's motion through a second-order resonance (unity gain,
-  rest at y(0)). The sensor's noise comes after the resonance, so it must not be filtered
-  with the motion: the resonance acts on the motion as a free-weight MPI identified on the
-  untouched recording describes it, y' = y + (R[M[x]] - M[x]), and the recording's noise
-  (and whatever M misses) is kept as it was.
+  rest at y(0)).
+
+The sensor's noise comes after the actuator, so it must be neither filtered with the motion
+nor clipped with it (clipping the noisy samples would make the clipped stretch noise-free and
+pull its mean below the level): the resonance and the saturation act on the motion as a
+free-weight MPI identified on the untouched recording describes it, y' = y + (O[M[x]] - M[x]),
+and the recording's noise (and whatever M misses) is kept as it was. A saturation's depth is
+measured below the largest motion, max M[x].
 
 Each effect's size is the rms change it makes to the output. For the drive low-pass that
 change is not in the recording (the actuator's output is the recording's own): it is
@@ -55,6 +59,7 @@ from ..recording import load_csv
 from .candidates import BY_NAME
 from .nominal import MPINominal
 from .statistics import noise_floor
+from .study_figures import blind_real_figure
 
 EFFECTS = ("time_delay", "amplifier_bandwidth", "output_drift", "saturation", "actuator_dynamics")
 RATIO_RANGE = (0.5, 10.0)
@@ -84,8 +89,8 @@ def conceal(name: str, t, x, y, strength: float, sample_time: float, f_drive: fl
     if name == "output_drift":
         return x, y + strength * t, {"drift_per_s": strength}
     if name == "saturation":
-        level = float(np.max(y) - strength)
-        return x, np.minimum(y, level), {"level": level}
+        level = float(np.max(motion) - strength)
+        return x, y + np.minimum(motion, level) - motion, {"level": level}
     if name == "actuator_dynamics":
         fr, zeta = strength, 0.3
         dyn = effects.SecondOrderDynamics(fr, zeta, sample_time)
@@ -133,21 +138,20 @@ def make_cases(path: pathlib.Path, n_cases: int, seed: int, only=None) -> list[d
     f_drive = drive_frequency(x, ts)
     rng = np.random.default_rng(seed)
     actuator = motion = None
-    y_max = float(np.max(y))          # the untouched recording's: a clipped copy's maximum is its level
-    cases = [{"index": 0, "effect": None, "x": x, "y": y, "t": t, "params": {}, "ratio": 0.0, "y_max": y_max}]
+    cases = [{"index": 0, "effect": None, "x": x, "y": y, "t": t, "params": {}, "ratio": 0.0}]
     for i in range(1, n_cases):
         name = EFFECTS[(i - 1) % len(EFFECTS)]
         ratio = float(math.exp(rng.uniform(math.log(RATIO_RANGE[0]), math.log(RATIO_RANGE[1]))))
         if only is not None and i not in only:
             continue                      # the same draws as the whole study
-        if actuator is None and name in ("amplifier_bandwidth", "actuator_dynamics"):
+        if actuator is None and name in ("amplifier_bandwidth", "saturation", "actuator_dynamics"):
             actuator = MPINominal.fit(x, y, slice(0, x.shape[0]), ts)
             motion = actuator.predict(x)
         strength, size = _strength_for_ratio(name, ratio * noise, t, x, y, ts, f_drive, actuator, motion)
         ratio = size / noise              # as made (a delay is a whole number of samples; bounds)
         x2, y2, params = conceal(name, t, x, y, strength, ts, f_drive, motion)
         cases.append({"index": i, "effect": name, "x": x2, "y": y2, "t": t, "params": params, "ratio": ratio,
-                      "y_max": y_max})
+                      "motion_max": None if motion is None else float(np.max(motion))})
     return cases
 
 
@@ -161,9 +165,10 @@ def run_case(args) -> dict:
                fmt="%.10g")
     report = diagnose(csv, d / "report", figures=False, quiet=True, jobs=1)
     return {"index": case["index"], "effect": case["effect"], "params": case["params"], "ratio": case["ratio"],
-            "sample_time": float(case["t"][1] - case["t"][0]), "y_max": case["y_max"],
+            "sample_time": float(case["t"][1] - case["t"][0]), "motion_max": case.get("motion_max"),
             "named": [e["name"] for e in report["effects"]],
             "found": {e["name"]: e["params"] for e in report["effects"]},
+            "equivalent_params": {q["name"]: q["params"] for e in report["effects"] for q in e["equivalent"]},
             "unconfirmed": [u["name"] for u in report["unconfirmed"]],
             "unconfirmed_params": {u["name"]: u["params"] for u in report["unconfirmed"]},
             "verdict": report["verdict"], "elapsed_s": report["elapsed_s"],
@@ -179,8 +184,8 @@ def _param_error(name: str, found: dict, r: dict, own: dict) -> tuple[float, boo
         found_v -= own.get(name, {}).get(key, 0.0)              # on top of the recording's own lag
         err = abs(found_v - truth) / r["sample_time"]            # in samples
         return err, err <= 1.0
-    if name == "saturation":                  # the clipped depth below the untouched recording's maximum
-        err = abs((r["y_max"] - found_v) - (r["y_max"] - truth)) / (r["y_max"] - truth)
+    if name == "saturation":                  # the clipped depth below the largest motion
+        err = abs(found_v - truth) / (r["motion_max"] - truth)
     else:
         err = abs(found_v - truth) / abs(truth)
     return err, err <= 0.2
@@ -222,8 +227,11 @@ def score(results: list[dict]) -> dict:
         elif name in r["unconfirmed"]:
             err, ok = _param_error(name, r["unconfirmed_params"][name], r, own)
         possible = not named and name in r["unconfirmed"] and ok
+        equivalent = not named and name in r.get("equivalent_params", {}) and \
+            _param_error(name, r["equivalent_params"][name], r, own)[1]
         extra = [n for n in r["named"] if n != name and (n not in own or _moved(n, r["found"][n], own[n], r))]
-        rows.append({**r, "named_right": named, "named_possible": possible, "false_alarm": bool(extra),
+        rows.append({**r, "named_right": named, "named_possible": possible, "named_equivalent": equivalent,
+                     "false_alarm": bool(extra),
                      "extra": extra, "param_error": err, "param_ok": ok})
     judged = [c for c in rows if c["ratio"] >= 3.0]
     return {"baseline": {"named": base["named"], "found": own, "verdict": base["verdict"],
@@ -232,6 +240,7 @@ def score(results: list[dict]) -> dict:
             "names_right_ge_3": sum(c["named_right"] for c in judged), "judged_ge_3": len(judged),
             "params_right": sum(c["param_ok"] for c in rows if c["named_right"]),
             "named_possible": sum(c["named_possible"] for c in rows),
+            "named_equivalent": sum(c["named_equivalent"] for c in rows),
             "false_alarms": sum(c["false_alarm"] for c in rows),
             "rows": rows}
 
@@ -256,7 +265,8 @@ def markdown(summary: dict) -> str:
               f"{summary['names_right_ge_3']}/{summary['judged_ge_3']}); key parameter within 20 % (delay: 1 sample) "
               f"for {summary['params_right']} of those named; false alarms "
               f"{summary['false_alarms']}/{summary['cases']}. Not named but among the possible (unconfirmed) "
-              f"candidates with the key parameter right: {summary['named_possible']}."]
+              f"candidates with the key parameter right: {summary['named_possible']}; listed as equivalent to the "
+              f"named effect, with the key parameter right: {summary.get('named_equivalent', 0)}."]
     return "\n".join(lines) + "\n"
 
 
@@ -272,6 +282,8 @@ def run_study(recording, out: pathlib.Path, cases: int, seed: int = 0, jobs: int
     summary = score(results)
     (out / "results.json").write_text(json.dumps(summary, indent=2, default=float) + "\n")
     (out / "summary.md").write_text(markdown(summary))
+    blind_real_figure(summary, out / "fig_study.png",
+                      f"semi-real study: effects concealed in {pathlib.Path(recording).name}, seed {seed}")
     return summary
 
 
