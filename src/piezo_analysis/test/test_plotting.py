@@ -49,7 +49,8 @@ def test_blind_study_figures_are_written(tmp_path):
     assert (summary["named_or_equivalent_all"], summary["names_right_all"]) == (2, 1)
     blind_figure(summary, results, tmp_path / "own.png", "test")
     rows = [{"index": 0, "effect": None, "params": {}, "ratio": 0.0, "sample_time": 1e-3, "named": [], "found": {},
-             "unconfirmed": [], "unconfirmed_params": {}, "verdict": "", "nrmse_final": 0.01, "nrmse_plain": 0.02}]
+             "unconfirmed": [], "unconfirmed_params": {}, "equivalent_params": {}, "verdict": "", "nrmse_final": 0.01,
+             "nrmse_plain": 0.02}]
     rows += [{**rows[0], "index": i, "effect": e, "params": {"delay_s": 0.003}, "ratio": r, "named": n,
               "found": {k: {"delay_s": 0.003} for k in n}} for i, (e, r, n) in
              enumerate([("time_delay", 4.0, ["time_delay"]), ("time_delay", 0.6, []),

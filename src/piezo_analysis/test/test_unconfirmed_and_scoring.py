@@ -4,6 +4,8 @@
 candidates is named, which are equivalent, what a creep needs to be confirmed, the "possible,
 not confirmed" tier; and the semi-real study's scorer.
 """
+from types import SimpleNamespace
+
 import numpy as np
 
 from piezo_analysis.diagnosis.blind_real import make_cases, score
@@ -52,7 +54,8 @@ def _row(index, effect, params, named=(), found=None, unconfirmed=None):
     unconfirmed = unconfirmed or {}
     return {"index": index, "effect": effect, "params": params, "ratio": 4.0, "sample_time": 1e-3, "motion_max": 10.0,
             "named": list(named), "found": found or {}, "unconfirmed": list(unconfirmed),
-            "unconfirmed_params": unconfirmed, "verdict": "", "nrmse_final": 0.01, "nrmse_plain": 0.02}
+            "unconfirmed_params": unconfirmed, "equivalent_params": {}, "verdict": "", "nrmse_final": 0.01,
+            "nrmse_plain": 0.02}
 
 
 def test_semi_real_scorer_measures_on_top_of_the_recordings_own_lag():
@@ -185,7 +188,7 @@ def test_a_joint_refit_that_pushes_a_parameter_to_its_bound_keeps_the_rounds_val
               "long_creep": {"time_constant_s": 1.47, "gain": 0.038}}
     monkeypatch.setattr(d, "_fit_values", lambda *a, **k: (pushed, 5.0, "actuator_dynamics resonance_hz = 90 is "
                                                                         "at its bound [2, 90]"))
-    d.n_train_ = 3
+    d.profile_ = SimpleNamespace(n=3)                 # (the fit itself is replaced above)
     d._refit_jointly([first, second])
     assert first.values == {"resonance_hz": 79.3, "damping_ratio": 0.38}
     assert d.effects_[0]["params"] == {"resonance_hz": 79.3, "damping_ratio": 0.38}

@@ -227,7 +227,7 @@ def score(results: list[dict]) -> dict:
         elif name in r["unconfirmed"]:
             err, ok = _param_error(name, r["unconfirmed_params"][name], r, own)
         possible = not named and name in r["unconfirmed"] and ok
-        equivalent = not named and name in r.get("equivalent_params", {}) and \
+        equivalent = not named and name in r["equivalent_params"] and \
             _param_error(name, r["equivalent_params"][name], r, own)[1]
         extra = [n for n in r["named"] if n != name and (n not in own or _moved(n, r["found"][n], own[n], r))]
         rows.append({**r, "named_right": named, "named_possible": possible, "named_equivalent": equivalent,
@@ -266,7 +266,7 @@ def markdown(summary: dict) -> str:
               f"for {summary['params_right']} of those named; false alarms "
               f"{summary['false_alarms']}/{summary['cases']}. Not named but among the possible (unconfirmed) "
               f"candidates with the key parameter right: {summary['named_possible']}; listed as equivalent to the "
-              f"named effect, with the key parameter right: {summary.get('named_equivalent', 0)}."]
+              f"named effect, with the key parameter right: {summary['named_equivalent']}."]
     return "\n".join(lines) + "\n"
 
 

@@ -102,6 +102,7 @@ class Profile:
     """
 
     def __init__(self, residual: np.ndarray, jacobian: np.ndarray, weights: np.ndarray, rows: slice = slice(None)):
+        self.n = residual.shape[0]             # the length a signature must have
         self.rows = rows                       # the samples fitted (the driven part of the training part)
         self.r = residual[rows]
         self.sw = np.sqrt(weights[rows])
@@ -572,15 +573,19 @@ class Diagnosis:
                 out.append(tr)
         return out
 
+    def _fit_jointly(self, accepted: list[Trial], profile: Profile):
+        """The accepted effects' parameters fitted together on ``profile``'s rows, from their current values."""
+        start = {tr.candidate.name: tr.values for tr in accepted}
+        return self._fit_values([tr.candidate for tr in accepted], [start],
+                                np.zeros(profile.n), profile=profile)
+
     def _refit_jointly(self, accepted: list[Trial]) -> None:
         """Screening held the earlier effects at the values of their round: refit all together."""
         self.progress("refitting the accepted effects together")
-        cands = [tr.candidate for tr in accepted]
-        start = {tr.candidate.name: tr.values for tr in accepted}
-        values, sse, at_bound = self._fit_values(cands, [start], np.zeros(self.n_train_))
+        values, sse, at_bound = self._fit_jointly(accepted, self.profile_)
         if values is None or at_bound or sse >= accepted[-1].sse_train:
             return          # (a joint fit that pushes a parameter to its bound keeps the rounds' values)
-        prediction, _ = self._predict([(c.name, values[c.name]) for c in cands])
+        prediction, _ = self._predict([(tr.candidate.name, values[tr.candidate.name]) for tr in accepted])
         for tr in accepted:
             tr.values = values[tr.candidate.name]
         accepted[-1].prediction, accepted[-1].sse_train = prediction, sse
@@ -605,9 +610,7 @@ class Diagnosis:
         self.progress("estimating the accepted effects' parameters on the whole recording")
         whole = Profile(self.y_ - self.nominal_.prediction, self.jacobian_full_, self.huber_,
                         slice(self.profile_.rows.start, n))
-        cands = [tr.candidate for tr in self.accepted_]
-        start = {tr.candidate.name: tr.values for tr in self.accepted_}
-        values, _, at_bound = self._fit_values(cands, [start], np.zeros(n), profile=whole)
+        values, _, at_bound = self._fit_jointly(self.accepted_, whole)
         kept = "the fit failed" if values is None else at_bound
         for entry, tr in zip(self.effects_, self.accepted_):
             entry["params_training"] = entry["params"]

@@ -73,7 +73,7 @@ def blind_figure(summary: dict, results: list[dict], path: pathlib.Path, title: 
     single = [r for r in results if len(r["hidden"]) == 1]
     sizes = np.array([r["min_ratio"] for r in single])
     right = np.array([r["names_right"] for r in single])
-    _rate_by_size(bx, sizes, right, np.array([r.get("named_or_equivalent", False) for r in single]) & ~right,
+    _rate_by_size(bx, sizes, right, np.array([r["named_or_equivalent"] for r in single]) & ~right,
                   "equivalent to the named (a tie)")
     bx.set_title(f"names right by size; false alarms {summary['false_alarms']}/{summary['none_cases']}",
                  fontsize=10)
@@ -101,7 +101,7 @@ def blind_real_figure(summary: dict, path: pathlib.Path, title: str) -> None:
         kind = ("named right" if r["named_right"] and r["param_ok"] else
                 "named right, parameter off > 20 %" if r["named_right"] else
                 "possible, parameter right" if r["named_possible"] else
-                "equivalent to the named" if r.get("named_equivalent") else "missed")
+                "equivalent to the named" if r["named_equivalent"] else "missed")
         y = effects.index(r["effect"])
         ax.plot(r["ratio"], y, ls="none", ms=9, label=None if kind in shown else kind, **styles[kind])
         shown.add(kind)
@@ -120,7 +120,7 @@ def blind_real_figure(summary: dict, path: pathlib.Path, title: str) -> None:
     ax.set_title(f"named right {summary['names_right']}/{summary['cases']}, false alarms "
                  f"{summary['false_alarms']}/{summary['cases']}", fontsize=10)
     _rate_by_size(bx, np.array([r["ratio"] for r in rows]), np.array([r["named_right"] for r in rows]),
-                  np.array([r["named_possible"] or r.get("named_equivalent", False) for r in rows]),
+                  np.array([r["named_possible"] or r["named_equivalent"] for r in rows]),
                   "possible or equivalent, parameter right")
     bx.set_title("by size", fontsize=10)
     fig.suptitle(title)
