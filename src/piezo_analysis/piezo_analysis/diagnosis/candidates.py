@@ -104,6 +104,9 @@ class Candidate:
     #: Where the held-out part must show the effect, if anywhere in particular: (values, context)
     #: -> (drive phase, seconds of it needed), or None (see ``Diagnosis._phase_evidence``).
     evidence: Callable | None = None
+    #: A drive-side effect that is a transform of the drive: (values, context, x) -> E_theta[x]
+    #: (the diagnosis may re-identify the nominal on it), or None.
+    drive: Callable | None = None
 
 
 def _grid(**axes):
@@ -112,24 +115,26 @@ def _grid(**axes):
     return [dict(zip(keys, map(float, vals))) for vals in zip(*(m.ravel() for m in mesh))]
 
 
-def _drive(nominal, n, transform):
-    """Signature of a drive-side effect over the first n samples."""
-    x = nominal.x[:n]
-    return nominal.surrogate_difference(transform(x), n)
+def delayed(v: dict, c: Context, x: np.ndarray) -> np.ndarray:
+    """The drive through a pure delay (``delay_s``), at rest at x[0] before."""
+    return effects.TimeDelay(v["delay_s"], c.sample_time, initial=float(x[0]))(x)
 
 
-def _delay(nominal, v, c, n):
-    return _drive(nominal, n, lambda x: effects.TimeDelay(v["delay_s"], c.sample_time, initial=float(x[0]))(x))
+def low_passed(v: dict, c: Context, x: np.ndarray) -> np.ndarray:
+    """The drive through a first-order amplifier low-pass (``cutoff_hz``)."""
+    return effects.FirstOrderLowPass(v["cutoff_hz"], c.sample_time, initial=float(x[0]))(x)
 
 
-def _low_pass(nominal, v, c, n):
-    return _drive(nominal, n, lambda x: effects.FirstOrderLowPass(v["cutoff_hz"], c.sample_time,
-                                                                  initial=float(x[0]))(x))
+def slewed(v: dict, c: Context, x: np.ndarray) -> np.ndarray:
+    """The drive through an amplifier slew-rate limit (``slew_v_per_s``)."""
+    return effects.SlewRateLimit(v["slew_v_per_s"], c.sample_time, initial=float(x[0]))(x)
 
 
-def _slew(nominal, v, c, n):
-    return _drive(nominal, n, lambda x: effects.SlewRateLimit(v["slew_v_per_s"], c.sample_time,
-                                                              initial=float(x[0]))(x))
+def _through(transform):
+    """Signature of a drive-side effect over the first n samples: N(E_theta[x]) - N(x)."""
+    def signature(nominal, v, c, n):
+        return nominal.surrogate_difference(transform(v, c, nominal.x[:n]), n)
+    return signature
 
 
 def _rate_play(nominal, v, c, n):
@@ -169,15 +174,15 @@ CANDIDATES: tuple[Candidate, ...] = (
     Candidate("time_delay", "drive",
               lambda c: [Param("delay_s", 0.05 * c.sample_time, 50 * c.sample_time, log=True)],
               lambda c: _grid(delay_s=np.array([0.5, 2.0, 6.0, 20.0]) * c.sample_time),
-              _delay, key="delay_s"),
+              _through(delayed), key="delay_s", drive=delayed),
     Candidate("amplifier_bandwidth", "drive",
               lambda c: [Param("cutoff_hz", 0.2 / c.duration, 0.45 / c.sample_time, log=True)],
               lambda c: _grid(cutoff_hz=np.array([0.002, 0.01, 0.05, 0.2]) / c.sample_time),
-              _low_pass, key="cutoff_hz"),
+              _through(low_passed), key="cutoff_hz", drive=low_passed),
     Candidate("slew_rate_limit", "drive",
               lambda c: [Param("slew_v_per_s", 0.02 * c.max_rate, 1.2 * c.max_rate, log=True)],
               lambda c: _grid(slew_v_per_s=np.array([0.3, 0.7, 0.95]) * c.max_rate),
-              _slew, key="slew_v_per_s"),
+              _through(slewed), key="slew_v_per_s", drive=slewed),
     Candidate("rate_dependent_hysteresis", "drive",
               lambda c: [Param("rate_gain_s_per_v", 1e-5 / c.max_rate, 10.0 / c.max_rate, log=True)],
               lambda c: _grid(rate_gain_s_per_v=np.array([0.003, 0.03, 0.3]) / c.max_rate),

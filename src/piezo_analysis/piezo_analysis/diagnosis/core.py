@@ -49,6 +49,11 @@ UNCONFIRMED_DRIVE = ("a recording whose held-out part has what its training part
 #: Singular values of the nominal's (column-normalised) directions below this fraction of the
 #: largest are not re-fitted by the profile.
 PROFILE_RCOND = 1e-6
+#: Backfitting a candidate and the nominal (``Diagnosis._backfit``): at most this many
+#: identifications, stopped when no parameter moves by more than the tolerance (in its search
+#: scale: a relative change for the log-scaled ones).
+BACKFIT_ITERATIONS = 3
+BACKFIT_TOLERANCE = 0.02
 
 
 @dataclass(frozen=True)
@@ -64,6 +69,15 @@ class DiagnosisConfig:
     structure_ratio: float = 1.5        # residual rms / noise floor above which structure is reported
     equivalence_p: float = 0.05         # the winner is not significantly better than another: equivalent
     block_alpha: float = 1.0            # consistency over ten held-out blocks (1: reported, not required)
+
+
+@dataclass
+class Backfit:
+    """A candidate with the nominal identified again beside it (``Diagnosis._backfit``)."""
+
+    nominal: object                           # N', identified on E_theta[x] or on y - s_theta
+    inside: bool                              # the effect is a drive transform inside N'
+    others: dict                              # the free accepted effects' values re-fitted on N'
 
 
 @dataclass
@@ -83,6 +97,7 @@ class Trial:
     reason: str = ""
     chosen_by: str = ""                       # accepted: what decided it among the round's passing ones
     unconfirmable: str = ""                   # the held-out part lacks the phase that shows the effect, or ""
+    backfit: "Backfit | None" = None          # the nominal identified again beside this candidate, or None
 
     @property
     def score(self) -> float:
@@ -383,6 +398,29 @@ class Diagnosis:
                    "p_value": p, "nominal_before": base.name, "nominal_after": challenger.name}
         return challenger, finding
 
+    def _use_nominal(self, nominal) -> None:
+        """Judge the candidates against ``nominal`` from now on: its Huber weights, Jacobian and
+        training profile, and the current model = the nominal re-fitted in its own directions.
+        """
+        sig = self.signals_
+        n_train = self.n_train_
+        self.nominal_ = nominal
+        nominal.coupled = sig.y_other
+        residual = sig.y - nominal.prediction
+        r_train = residual[:n_train]
+        lead = min(drive_start(sig.x), n_train - 1000)
+        fitted = r_train[lead:]
+        # The Huber weights of the nominal's own refinement, so that with no effect the profile
+        # re-fit moves the nominal by (almost) nothing.
+        sigma = 1.4826 * float(np.median(np.abs(fitted - np.median(fitted)))) or 1.0
+        self.huber_ = np.minimum(1.0, HUBER_K * sigma / np.maximum(np.abs(residual), 1e-300))   # whole recording
+        self.jacobian_full_ = nominal.jacobian()
+        self.profile_ = Profile(r_train, self.jacobian_full_[:n_train], self.huber_[:n_train],
+                                slice(lead, n_train))
+        d0 = self.profile_.coefficients(np.zeros(n_train))
+        e0 = self.profile_.residual(np.zeros(n_train))
+        self.current_prediction_, self.current_sse_ = nominal.prediction + self.jacobian_full_ @ d0, float(e0 @ e0)
+
     # ------------------------------------------------------------------ fit
     def fit(self, sig: Signals, axis: str = "x") -> "Diagnosis":
         cfg = self.config
@@ -398,50 +436,43 @@ class Diagnosis:
         self.progress("nominal model: " + ("the simulation, and a free-weight MPI of the recording" if sig.y_sim is not
                                            None else "a free-weight MPI identified on the training part"))
         self.nominal_, self.hysteresis_model_ = self._nominal(sig)
-        self.nominal_.coupled = sig.y_other
         self.plain_prediction_ = plain_play_baseline(sig.x, sig.y, self.train_)
-        y0 = self.nominal_.prediction
-        residual = sig.y - y0
-        self.noise_rms_ = noise_floor(residual[self.train_])
-        r_train = residual[self.train_]
-        lead = min(drive_start(sig.x), n_train - 1000)
-        fitted = r_train[lead:]
-        # The Huber weights of the nominal's own refinement, so that with no effect the profile
-        # re-fit moves the nominal by (almost) nothing.
-        sigma = 1.4826 * float(np.median(np.abs(fitted - np.median(fitted)))) or 1.0
-        self.huber_ = np.minimum(1.0, HUBER_K * sigma / np.maximum(np.abs(residual), 1e-300))   # whole recording
-        self.jacobian_full_ = self.nominal_.jacobian()
-        self.profile_ = Profile(r_train, self.jacobian_full_[self.train_], self.huber_[self.train_],
-                                slice(lead, n_train))
-        d0 = self.profile_.coefficients(np.zeros(n_train))
-        self.nominal_refit_ = y0 + self.jacobian_full_ @ d0
+        self.noise_rms_ = noise_floor(sig.y[self.train_] - self.nominal_.prediction[self.train_])
+        self._use_nominal(self.nominal_)
+        self.nominal_refit_ = self.current_prediction_
+        self.nominal_name_ = self.nominal_.name
         e0 = self.profile_.residual(np.zeros(n_train))
-        self.current_prediction_, self.current_sse_ = self.nominal_refit_, float(e0 @ e0)
         if sig.others and len(sig.others) > 1:
             sig = self.signals_ = self._choose_coupling_axis(sig, e0)
             self.nominal_.coupled = sig.y_other
 
+        y0 = self.nominal_.prediction
         dx = np.abs(np.diff(sig.x, prepend=sig.x[:1])) / sig.sample_time
         self.phases_ = localise.drive_phases(sig.x, sig.sample_time)
         self.context_ = Context(
             sample_time=sig.sample_time, duration=float(n * sig.sample_time),
             max_rate=float(np.quantile(dx[self.phases_ != "step"], 0.999)) or 1.0,
-            y_span=float(np.ptp(sig.y)), y_min=float(np.min(y0)), y_max=float(np.max(y0)),
+            y_span=float(np.ptp(sig.y)), y_min=float(np.min(y0)), y_max=float(np.max(y0)),  # (the first nominal's)
             coupling_axis=sig.coupling_axis)
-        self.localisation_ = self._localise(residual, dx)
+        self.localisation_ = self._localise(sig.y - y0, dx)
 
         accepted: list[Trial] = []
+        self.folded_: list[Trial] = []
         self.trials_: dict[str, Trial] = {}
         self.effects_: list[dict] = []
         pool = list(CANDIDATES)
         for round_no in range(cfg.max_effects):
             self.progress(f"round {round_no + 1}: {len(pool)} candidates")
-            trials = self._trials(pool, accepted)
+            trials = self._trials(pool, self._free(accepted))
             for tr in trials:
                 self.trials_[tr.candidate.name] = tr
             passing = [tr for tr in trials if tr.passed]
             if not passing:
                 break
+            if hasattr(self.nominal_, "through"):
+                # (in this process: forked workers ran these identifications 2-5 x slower)
+                for tr in passing:
+                    self._backfit(tr, accepted)
             best, equivalent = self._choose(passing)
             for tr in passing:
                 if tr is not best:
@@ -449,11 +480,15 @@ class Diagnosis:
                                  if tr in equivalent else
                                  f"passes, but explains less than {best.candidate.name}; tried again next round")
             best.reason = "accepted"
-            accepted.append(best)
-            if len(accepted) > 1:
-                self._refit_jointly(accepted)
+            if best.backfit is not None:
+                self._commit_backfit(best, accepted)
+                accepted.append(best)
+            else:
+                accepted.append(best)
+                if len(self._free(accepted)) > 1:
+                    self._refit_jointly(accepted)
+                self.current_prediction_, self.current_sse_ = best.prediction, best.sse_train
             self.effects_.append(self._effect_entry(best, equivalent))
-            self.current_prediction_, self.current_sse_ = best.prediction, best.sse_train
             pool = [tr.candidate for tr in trials if tr is not best and tr.prediction is not None and tr.p_value < 0.05
                     and tr not in equivalent]
             if not pool:
@@ -505,9 +540,12 @@ class Diagnosis:
         if not (self.accepted_ and self.unconfirmed_):
             return
         top = self.trials_[self.unconfirmed_[0]["name"]]
+        free = self._free(self.accepted_)
         for tr, entry in zip(self.accepted_, self.effects_):
+            if tr not in free:
+                continue             # (folded into the nominal: it has no signature to test again)
             fixed = [(top.candidate.name, top.values),
-                     *((a.candidate.name, a.values) for a in self.accepted_ if a is not tr)]
+                     *((a.candidate.name, a.values) for a in free if a is not tr)]
             base, fixed_train = self._predict(fixed)
             e = self.profile_.residual(fixed_train)
             again = self._trial(tr.candidate, fixed, base=(base, float(e @ e)))
@@ -579,18 +617,127 @@ class Diagnosis:
         return self._fit_values([tr.candidate for tr in accepted], [start],
                                 np.zeros(profile.n), profile=profile)
 
+    def _free(self, accepted: list[Trial]) -> list[Trial]:
+        """The accepted effects that act as signatures on the nominal (not folded into it)."""
+        return [tr for tr in accepted if tr not in self.folded_]
+
     def _refit_jointly(self, accepted: list[Trial]) -> None:
-        """Screening held the earlier effects at the values of their round: refit all together."""
+        """Screening held the earlier effects at the values of their round: refit all together
+        (those folded into the nominal are in it already).
+        """
         self.progress("refitting the accepted effects together")
-        values, sse, at_bound = self._fit_jointly(accepted, self.profile_)
-        if values is None or at_bound or sse >= accepted[-1].sse_train:
+        free = self._free(accepted)
+        values, sse, at_bound = self._fit_jointly(free, self.profile_)
+        if values is None or at_bound or sse >= free[-1].sse_train:
             return          # (a joint fit that pushes a parameter to its bound keeps the rounds' values)
-        prediction, _ = self._predict([(tr.candidate.name, values[tr.candidate.name]) for tr in accepted])
-        for tr in accepted:
+        prediction, _ = self._predict([(tr.candidate.name, values[tr.candidate.name]) for tr in free])
+        for tr in free:
             tr.values = values[tr.candidate.name]
-        accepted[-1].prediction, accepted[-1].sse_train = prediction, sse
+        free[-1].prediction, free[-1].sse_train = prediction, sse
         for entry, tr in zip(self.effects_, accepted):
-            entry["params"] = self._report_params(tr.candidate.name, tr.values)
+            if tr in free:
+                entry["params"] = self._report_params(tr.candidate.name, tr.values)
+
+    def _backfit(self, tr: Trial, accepted: list[Trial]) -> None:
+        """Identify the nominal again together with a passing candidate (backfitting).
+
+        A nominal identified on the recording has already bent its weights part of the way
+        towards what the recording has and it lacks (a free-weight MPI widens its loop and
+        shifts its creep, even takes another number of creep eigenvalues, to mimic a lag), so
+        the linearised profile under-estimates an effect (a 1-sample delay fitted at 0.84) and
+        leaves the nominal's distortion for later rounds to "explain" with effects that are not
+        there. Here the nominal is identified again (its creep eigenvalues selected again) with
+        the candidate in place, and the candidate re-fitted on that nominal's profile (with the
+        accepted effects that stay signatures), until its parameters move by less than
+        BACKFIT_TOLERANCE:
+
+        - a drive-side effect that transforms the drive goes *inside* the nominal: N' is
+          identified on E_theta[x] (the other effects' signatures taken off the output);
+        - every other candidate is backfitted: N' is identified on y - s_theta(N) (its own and
+          the other effects' signatures on the current nominal taken off the output), and stays
+          a signature on N'.
+
+        Every passing candidate of a round gets the same treatment, so none wins the round by
+        it alone. The trial then carries this model (``tr.backfit``) and is judged again on the
+        held-out part against the model before the round; it stays the profile's if an
+        identification fails, a parameter ends at its bound, or it no longer passes.
+        """
+        cand, ctx, sig = tr.candidate, self.context_, self.signals_
+        inside_drive = cand.drive is not None
+        base, x0 = self.nominal_, self.nominal_.x
+        free = self._free(accepted)
+        n = self.y_.shape[0]
+        if inside_drive:
+            # theta's signature on N_k = N(E_theta_k[x0]): N_k(E_theta[x0]) - N_k(E_theta_k[x0])
+            fitted_cand = dataclasses.replace(cand, signature=lambda nom, v, c, m: nom.surrogate_difference(
+                cand.drive(v, c, x0[:m]), m))
+        else:
+            fitted_cand = cand
+        cands = [fitted_cand, *(o.candidate for o in free)]
+        kept = (self.nominal_, self.huber_, self.jacobian_full_, self.profile_, self.current_prediction_,
+                self.current_sse_)
+        before = self.current_prediction_
+        values = {o.candidate.name: o.values for o in free}
+        values[cand.name] = tr.values
+        nominal, used, eigenvalues = base, None, None     # (selected again on the first identification only)
+        label = "identifying the nominal again " + ("with " + cand.name + " in its drive" if inside_drive
+                                                    else "beside " + cand.name)
+        self.progress(label)
+        try:
+            for _ in range(BACKFIT_ITERATIONS):
+                used = values
+                # The output without the signatures that stay outside the nominal, on the current nominal.
+                outside = np.zeros(n)
+                for c in cands:
+                    if c is not fitted_cand or not inside_drive:
+                        outside += c.signature(nominal, values[c.name], ctx, n)
+                drive = cand.drive(values[cand.name], ctx, x0) if inside_drive else x0
+                nominal = base.through(drive, sig.y - outside, self.train_, self.sample_time_,
+                                       cand.name if inside_drive else "", n_eigenvalues=eigenvalues)
+                if isinstance(nominal, MPINominal):
+                    eigenvalues = nominal.weights.structure.n_eigenvalues
+                self._use_nominal(nominal)
+                values, _, at_bound = self._fit_values(cands, [values], np.zeros(self.n_train_))
+                if values is None or at_bound:
+                    return
+                step = max(abs(p.to_z(values[c.name][p.key]) - p.to_z(used[c.name][p.key]))
+                           for c in cands for p in c.params(ctx))
+                if step < BACKFIT_TOLERANCE:
+                    break
+            if inside_drive:
+                values[cand.name] = used[cand.name]          # the theta inside N'
+            outside_spec = [(c.name, values[c.name]) for c in cands if c is not fitted_cand or not inside_drive]
+            prediction, fixed_train = self._predict(outside_spec)
+            e = self.profile_.residual(fixed_train)
+            sse = float(e @ e)
+        except (ValueError, RuntimeError) as exc:
+            self.progress(f"{cand.name}: the nominal could not be identified with it ({exc}); kept as a signature")
+            return
+        finally:
+            (self.nominal_, self.huber_, self.jacobian_full_, self.profile_, self.current_prediction_,
+             self.current_sse_) = kept
+        nrmse_before, nrmse_after, p, _ = self._compare(before, prediction, 1.0, 1.0, 0)
+        if not (p < self.config.alpha and 1.0 - nrmse_after / nrmse_before >= self.config.min_improvement):
+            self.progress(f"{cand.name}: with the nominal identified again beside it the held-out error falls by "
+                          f"{100 * (1.0 - nrmse_after / nrmse_before):.2f} % (p = {p:.2g}); kept as it was")
+            return
+        tr.backfit = Backfit(nominal, inside_drive, {o.candidate.name: values[o.candidate.name] for o in free})
+        tr.values = values[cand.name]
+        tr.prediction, tr.sse_train = prediction, sse
+        tr.nrmse_after, tr.p_value, tr.block_p = nrmse_after, p, self._last_block_p
+
+    def _commit_backfit(self, tr: Trial, accepted: list[Trial]) -> None:
+        """The accepted ``tr`` with its re-identified nominal (``_backfit``): the candidates are
+        judged against N' from now on (with the effect inside it, for a drive transform).
+        """
+        self._use_nominal(tr.backfit.nominal)
+        if tr.backfit.inside:
+            self.folded_.append(tr)
+        for entry, other in zip(self.effects_, accepted):
+            if other.candidate.name in tr.backfit.others:
+                other.values = tr.backfit.others[other.candidate.name]
+                entry["params"] = self._report_params(other.candidate.name, other.values)
+        self.current_prediction_, self.current_sse_ = tr.prediction, tr.sse_train
 
     def _estimate_on_whole_recording(self) -> None:
         """Selection on the split, estimation on all of it: the accepted effects' parameters
@@ -610,11 +757,14 @@ class Diagnosis:
         self.progress("estimating the accepted effects' parameters on the whole recording")
         whole = Profile(self.y_ - self.nominal_.prediction, self.jacobian_full_, self.huber_,
                         slice(self.profile_.rows.start, n))
-        values, _, at_bound = self._fit_jointly(self.accepted_, whole)
+        free = self._free(self.accepted_)
+        values, _, at_bound = self._fit_jointly(free, whole) if free else ({}, 0.0, "")
         kept = "the fit failed" if values is None else at_bound
         for entry, tr in zip(self.effects_, self.accepted_):
             entry["params_training"] = entry["params"]
-            if kept:
+            if tr in self.folded_:
+                entry["estimated_on"] = "training part, the nominal identified again with it in its drive"
+            elif kept:
                 entry["estimated_on"] = f"training part (on the whole recording {kept})"
             else:
                 entry["params"] = self._report_params(tr.candidate.name, values[tr.candidate.name])
@@ -646,7 +796,8 @@ class Diagnosis:
         name = tr.candidate.name
         return {"name": name, "side": tr.candidate.side, "params": self._report_params(name, tr.values),
                 "nrmse_before": tr.nrmse_before, "nrmse_after": tr.nrmse_after, "p_value": tr.p_value,
-                "chosen_by": tr.chosen_by,
+                "chosen_by": tr.chosen_by, "nominal_identified_again": tr.backfit is not None,
+                "inside_nominal": tr in self.folded_,
                 "equivalent": [{"name": e.candidate.name, "params": self._report_params(e.candidate.name, e.values),
                                 "nrmse_after": e.nrmse_after,
                                 "separating_drive": separating_drive(name, e.candidate.name)}
@@ -732,7 +883,8 @@ class Diagnosis:
             "holdout": {"t_start": float(t[ho.start]), "t_end": float(t[-1])},
             "metric": "NRMSE about the mean on the held-out part: ||y - y_hat|| / ||y - mean(y)||",
             "noise_rms": self.noise_rms_,
-            "nominal": {"name": self.nominal_.name, "nrmse_holdout": self._holdout_nrmse(self.nominal_refit_),
+            "nominal": {"name": self.nominal_name_, "nrmse_holdout": self._holdout_nrmse(self.nominal_refit_),
+                        "identified_again_through": [tr.candidate.name for tr in self.folded_],
                         "options": self.nominal_options_,
                         "hysteresis_trial": {"nrmse_before": self.hysteresis_trial_.nrmse_before,
                                              "nrmse_after": self.hysteresis_trial_.nrmse_after,

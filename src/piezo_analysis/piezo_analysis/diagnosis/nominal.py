@@ -17,6 +17,7 @@ parameter mismatch is never reported as missing physics.
 """
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -60,6 +61,7 @@ class MPINominal:
     notes: str = ""
     coupled: np.ndarray | None = None         # another axis' recorded output (cross-coupling), or None
     _theta0: np.ndarray = field(default=None, repr=False)
+    options: dict = field(default_factory=dict, repr=False)   # the structure options it was identified with
 
     @classmethod
     def fit(cls, x: np.ndarray, y: np.ndarray, train: slice, sample_time: float, progress=None,
@@ -70,7 +72,22 @@ class MPINominal:
         f = fit_mpi(x, y, lead, train.stop, sample_time=sample_time, progress=progress, **structure_options)
         s = f.weights.structure
         return cls(f.weights, OperatorState.relaxed(s, float(x[0])), x, f.prediction,
-                   notes=f.notes, _theta0=_theta(f.weights))
+                   notes=f.notes, _theta0=_theta(f.weights),
+                   options={**structure_options, "n_eigenvalues": s.n_eigenvalues})
+
+    def through(self, drive: np.ndarray, y: np.ndarray, train: slice, sample_time: float,
+                label: str, n_eigenvalues: int | None = None) -> "MPINominal":
+        """The same operators identified again (the creep eigenvalues selected again) on
+        ``drive`` and ``y``: E_theta[x] for a drive-side effect folded into the nominal
+        (``label`` names it), or the output with other effects' signatures taken off;
+        ``n_eigenvalues`` fixes their number instead.
+        """
+        lead = max(int(train.start or 0), min(drive_start(self.x), train.stop - 1000))
+        options = {**self.options, "n_eigenvalues": n_eigenvalues}     # None: selected again
+        f = fit_mpi(drive, y, lead, train.stop, sample_time=sample_time, **options)
+        return dataclasses.replace(self, weights=f.weights, start_state=OperatorState.relaxed(
+            f.weights.structure, float(drive[0])), x=drive, prediction=f.prediction, notes=f.notes,
+            _theta0=_theta(f.weights), name=self.name + (f", its drive through {label}" if label else ""))
 
     # ---------------------------------------------------------------- predictions
     def operators(self, drive: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -193,8 +210,6 @@ def stage_base_parameters(axis: str, x: np.ndarray, sample_time: float):
     +-150 V): then it becomes +-max|x| with the play density's decay scaled alike. The
     sensor noise and converter are switched off (a noise-free prediction).
     """
-    import dataclasses
-
     from piezo_hysteresis.sim.stage import DEFAULT_AXES
     base = DEFAULT_AXES.get(axis, DEFAULT_AXES["x"])
     x_max = float(np.max(np.abs(x)))
@@ -240,8 +255,13 @@ class StageNominal:
     def x(self) -> np.ndarray:
         return self.model.x
 
+    def through(self, drive: np.ndarray, y: np.ndarray, train: slice, sample_time: float,
+                label: str, n_eigenvalues: int | None = None) -> "StageNominal":
+        """The stage model re-calibrated on ``drive`` and ``y`` (see MPINominal.through)."""
+        fitted = StageNominal.fit(drive, y, train, sample_time)
+        return dataclasses.replace(fitted, name=self.name + (f", its drive through {label}" if label else ""))
+
     def jacobian(self, rows: slice | None = None) -> np.ndarray:
-        import dataclasses
         cols = []
         for f in self.free:
             v = getattr(self.params, f.field)
@@ -258,8 +278,6 @@ class StageNominal:
         return noise_free_output(self.params, drive[:n], fast=True) - self.prediction[:n]
 
     def rate_dependent_difference(self, rate_gain: float, n: int | None = None) -> np.ndarray:
-        import dataclasses
-
         from piezo_hysteresis.sim.stage import noise_free_output
         n = self.x.shape[0] if n is None else n
         return noise_free_output(dataclasses.replace(self.params, rate_gain_s_per_v=rate_gain),
