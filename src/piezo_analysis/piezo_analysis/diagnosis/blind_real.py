@@ -114,11 +114,14 @@ def _strength_for_ratio(name, target_rms, t, x, y, ts, f_drive, actuator=None, r
     if name == "time_delay":
         k = next((k for k in range(1, 400) if size(k) >= target_rms), 400)
         return float(k), size(k)
-    # Monotone in the strength: bisection on a log scale.
+    # Monotone in the strength: bisection on a log scale, from the end of the smallest change
+    # (a low-pass or a resonance the higher the smaller: from 0.4 / T_s, below Nyquist, down to
+    # 1.5 x the drive frequency; ending at 0.1 / T_s had pinned every resonance of a 200 Hz
+    # recording at 20 Hz, 13.7 x its noise, whatever size was drawn).
     lo, hi = {"amplifier_bandwidth": (0.4 / (ts * f_drive), 1.5),
               "output_drift": (1e-9 * np.ptp(y), 0.5 * np.ptp(y) / t[-1]),
               "saturation": (1e-9 * np.ptp(y), 0.3 * np.ptp(y)),
-              "actuator_dynamics": (0.1 / ts, 1.5 * f_drive)}[name]
+              "actuator_dynamics": (0.4 / ts, 1.5 * f_drive)}[name]
     for _ in range(40):
         mid = math.sqrt(lo * hi)
         if size(mid) < target_rms:
