@@ -58,6 +58,6 @@ def test_an_identification_that_fails_keeps_the_effect_as_a_signature(delayed, m
     monkeypatch.setattr(MPINominal, "through", fail)
     messages = []
     diag = Diagnosis(jobs=1, progress=messages.append).fit(delayed)
-    assert not diag.folded_
+    assert diag.summary()["nominal"]["identified_again_through"] == []
     assert all(not e["nominal_identified_again"] for e in diag.effects_)
     assert any("could not be identified with it (QP failed: primal infeasible)" in m for m in messages)

@@ -26,7 +26,6 @@ def _diagnosis(trials, accepted=()):
     d = Diagnosis()
     d.trials_ = {tr.candidate.name: tr for tr in trials}
     d.accepted_ = list(accepted)
-    d.folded_ = []
     return d
 
 

@@ -100,6 +100,11 @@ class Trial:
     backfit: "Backfit | None" = None          # the nominal identified again beside this candidate, or None
 
     @property
+    def inside_nominal(self) -> bool:
+        """A drive transform folded into the nominal by its backfit (no signature of its own)."""
+        return self.backfit is not None and self.backfit.inside
+
+    @property
     def score(self) -> float:
         """Relative fall of the held-out NRMSE (0.3 = 30 % lower)."""
         if not (self.nrmse_before > 0 and math.isfinite(self.nrmse_after)):
@@ -311,6 +316,12 @@ class Diagnosis:
         d = self.profile_.coefficients(s_full[:total])
         return self.nominal_.prediction + s_full + self.jacobian_full_ @ d, s_full[:total]
 
+    def _model(self, effects: list[tuple[str, dict]]) -> tuple[np.ndarray, float]:
+        """The nominal with ``effects`` (held at their values): whole-recording prediction and training profile SSE."""
+        prediction, fixed_train = self._predict(effects)
+        e = self.profile_.residual(fixed_train)
+        return prediction, float(e @ e)
+
     def _trial(self, cand: Candidate, fixed_spec: list, base: tuple[np.ndarray, float] | None = None) -> Trial:
         """``cand`` fitted on top of the ``fixed_spec`` effects and judged against ``base``
         (prediction, training SSE): the current model's unless given.
@@ -457,7 +468,6 @@ class Diagnosis:
         self.localisation_ = self._localise(sig.y - y0, dx)
 
         accepted: list[Trial] = []
-        self.folded_: list[Trial] = []
         self.trials_: dict[str, Trial] = {}
         self.effects_: list[dict] = []
         pool = list(CANDIDATES)
@@ -542,13 +552,11 @@ class Diagnosis:
         top = self.trials_[self.unconfirmed_[0]["name"]]
         free = self._free(self.accepted_)
         for tr, entry in zip(self.accepted_, self.effects_):
-            if tr not in free:
+            if tr.inside_nominal:
                 continue             # (folded into the nominal: it has no signature to test again)
             fixed = [(top.candidate.name, top.values),
                      *((a.candidate.name, a.values) for a in free if a is not tr)]
-            base, fixed_train = self._predict(fixed)
-            e = self.profile_.residual(fixed_train)
-            again = self._trial(tr.candidate, fixed, base=(base, float(e @ e)))
+            again = self._trial(tr.candidate, fixed, base=self._model(fixed))
             if again.passed:
                 continue
             entry["equivalent"].append({
@@ -619,7 +627,7 @@ class Diagnosis:
 
     def _free(self, accepted: list[Trial]) -> list[Trial]:
         """The accepted effects that act as signatures on the nominal (not folded into it)."""
-        return [tr for tr in accepted if tr not in self.folded_]
+        return [tr for tr in accepted if not tr.inside_nominal]
 
     def _refit_jointly(self, accepted: list[Trial]) -> None:
         """Screening held the earlier effects at the values of their round: refit all together
@@ -707,9 +715,7 @@ class Diagnosis:
             if inside_drive:
                 values[cand.name] = used[cand.name]          # the theta inside N'
             outside_spec = [(c.name, values[c.name]) for c in cands if c is not fitted_cand or not inside_drive]
-            prediction, fixed_train = self._predict(outside_spec)
-            e = self.profile_.residual(fixed_train)
-            sse = float(e @ e)
+            prediction, sse = self._model(outside_spec)
         except (ValueError, RuntimeError) as exc:
             self.progress(f"{cand.name}: the nominal could not be identified with it ({exc}); kept as a signature")
             return
@@ -731,8 +737,6 @@ class Diagnosis:
         judged against N' from now on (with the effect inside it, for a drive transform).
         """
         self._use_nominal(tr.backfit.nominal)
-        if tr.backfit.inside:
-            self.folded_.append(tr)
         for entry, other in zip(self.effects_, accepted):
             if other.candidate.name in tr.backfit.others:
                 other.values = tr.backfit.others[other.candidate.name]
@@ -762,7 +766,7 @@ class Diagnosis:
         kept = "the fit failed" if values is None else at_bound
         for entry, tr in zip(self.effects_, self.accepted_):
             entry["params_training"] = entry["params"]
-            if tr in self.folded_:
+            if tr.inside_nominal:
                 entry["estimated_on"] = "training part, the nominal identified again with it in its drive"
             elif kept:
                 entry["estimated_on"] = f"training part (on the whole recording {kept})"
@@ -797,7 +801,7 @@ class Diagnosis:
         return {"name": name, "side": tr.candidate.side, "params": self._report_params(name, tr.values),
                 "nrmse_before": tr.nrmse_before, "nrmse_after": tr.nrmse_after, "p_value": tr.p_value,
                 "chosen_by": tr.chosen_by, "nominal_identified_again": tr.backfit is not None,
-                "inside_nominal": tr in self.folded_,
+                "inside_nominal": tr.inside_nominal,
                 "equivalent": [{"name": e.candidate.name, "params": self._report_params(e.candidate.name, e.values),
                                 "nrmse_after": e.nrmse_after,
                                 "separating_drive": separating_drive(name, e.candidate.name)}
@@ -884,7 +888,7 @@ class Diagnosis:
             "metric": "NRMSE about the mean on the held-out part: ||y - y_hat|| / ||y - mean(y)||",
             "noise_rms": self.noise_rms_,
             "nominal": {"name": self.nominal_name_, "nrmse_holdout": self._holdout_nrmse(self.nominal_refit_),
-                        "identified_again_through": [tr.candidate.name for tr in self.folded_],
+                        "identified_again_through": [tr.candidate.name for tr in self.accepted_ if tr.inside_nominal],
                         "options": self.nominal_options_,
                         "hysteresis_trial": {"nrmse_before": self.hysteresis_trial_.nrmse_before,
                                              "nrmse_after": self.hysteresis_trial_.nrmse_after,
