@@ -192,3 +192,20 @@ def test_a_joint_refit_that_pushes_a_parameter_to_its_bound_keeps_the_rounds_val
     d._refit_jointly([first, second])
     assert first.values == {"resonance_hz": 79.3, "damping_ratio": 0.38}
     assert d.effects_[0]["params"] == {"resonance_hz": 79.3, "damping_ratio": 0.38}
+
+
+def test_a_concealed_resonance_is_sized_above_a_tenth_of_the_sample_rate_when_small():
+    """At 200 Hz the resonance search ended at 0.1 / T_s = 20 Hz, so every small resonance
+    was made at 20 Hz and larger than drawn; it now reaches 0.4 / T_s.
+    """
+    from piezo_analysis.diagnosis.blind_real import _strength_for_ratio, conceal
+    ts = 5e-3
+    t = np.arange(4000) * ts
+    x = 1.8 - 1.8 * np.cos(2 * np.pi * t)
+    motion = 10.0 * x
+    y = motion + 0.02 * np.random.default_rng(0).standard_normal(t.size)
+    _, y40, _ = conceal("actuator_dynamics", t, x, y, 40.0, ts, 1.0, motion)
+    target = float(np.sqrt(np.mean((y40 - y) ** 2)))                # the change a 40 Hz resonance makes
+    fr, size = _strength_for_ratio("actuator_dynamics", target, t, x, y, ts, 1.0, recorded=motion)
+    assert 38.0 < fr < 42.0
+    assert abs(size / target - 1.0) < 0.05
