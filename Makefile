@@ -37,7 +37,7 @@ test: build
 
 AXES ?= x
 demo: build
-	$(IN_ENV) ros2 run piezo_analysis demo --axes $(AXES)
+	$(IN_ENV) ros2 run piezo_bringup demo --axes $(AXES)
 
 # Benchmarks (not part of make test): writes bench/results.json and BENCHMARKS.md, which opens
 # with issue 17's targets, met or not. The 10 kHz loop and the scale-out are items of it; the
@@ -85,11 +85,11 @@ JOBS        ?= 2
 SCHEDULER   ?=
 SCALE_OUT   := $(if $(SCHEDULER),--scheduler $(SCHEDULER),--jobs $(JOBS))
 blind: build
-	$(IN_ENV) ros2 run piezo_analysis blind --cases $(BLIND_CASES) --seed 0 $(SCALE_OUT) --out out/blind
+	$(IN_ENV) ros2 run piezo_diagnosis blind --cases $(BLIND_CASES) --seed 0 $(SCALE_OUT) --out out/blind
 blind-other: build
-	$(IN_ENV) ros2 run piezo_analysis blind --cases 36 --seed 0 --simulator other $(SCALE_OUT) --out out/blind-other
+	$(IN_ENV) ros2 run piezo_diagnosis blind --cases 36 --seed 0 --simulator other $(SCALE_OUT) --out out/blind-other
 blind-real: build
-	$(IN_ENV) ros2 run piezo_analysis blind_real --recording $(REAL_CSV) --cases 21 --seed 0 $(SCALE_OUT) \
+	$(IN_ENV) ros2 run piezo_diagnosis blind_real --recording $(REAL_CSV) --cases 21 --seed 0 $(SCALE_OUT) \
 	    --out out/blind-real
 # The semi-real study on Bouc-Wen recordings of the kinds issue 12 lists (other drives than
 # the shared sine; simulations, not real hardware): about 7 min.
@@ -99,7 +99,7 @@ blind-proxy: build
 
 # The diagnosis of the real recording (needs ../shared/data beside the clone): out/diagnose_real.
 diagnose-real: build
-	$(IN_ENV) ros2 run piezo_analysis diagnose --real $(REAL_CSV) --out out/diagnose_real
+	$(IN_ENV) ros2 run piezo_diagnosis diagnose --real $(REAL_CSV) --out out/diagnose_real
 
 # Re-resolve requirements.in into requirements.lock in a throw-away venv.
 lock:

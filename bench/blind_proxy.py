@@ -25,7 +25,7 @@ sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
 
 from recordings import recordings  # noqa: E402  (bench/recordings.py: the generator settings)
 
-from piezo_analysis.diagnosis import blind_real  # noqa: E402
+from piezo_diagnosis.studies import blind_real  # noqa: E402
 
 KINDS = ("bw_10k", "bw_200", "bw_200_holds")
 

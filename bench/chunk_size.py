@@ -17,8 +17,8 @@ import tempfile
 
 
 from loop_probe import NODES, LoopProbe, latency_ms
-from piezo_analysis.bagfile import read_loop_bag
-from piezo_analysis.loop_processes import LoopConfig
+from piezo_recordings.bag import read_loop_bag
+from piezo_bringup.loop_processes import LoopConfig
 
 def measure(seconds, chunk=10, rate_factor=1.0, sample_time=1e-3, database_size=1000, on_bag=None):
     """One run of the loop; returns rc, missing samples, latencies [ms] and CPU [% of a core].

@@ -9,7 +9,7 @@ Usage (inside `source env.sh`): python bench/explore_options.py [NAME-SUBSTRING 
 """
 import numpy as np
 
-from piezo_analysis.experiment import Config, run_config, trajectory
+from piezo_experiments.experiment import Config, run_config, trajectory
 
 DEV_SEEDS = (100, 101, 102)
 CANDIDATES = {

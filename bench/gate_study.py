@@ -21,7 +21,7 @@ import sys
 
 import numpy as np
 
-from piezo_analysis.experiment import Config, run_config, trajectory
+from piezo_experiments.experiment import Config, run_config, trajectory
 from piezo_hysteresis.identification.qp import Status
 
 VARIANTS = {

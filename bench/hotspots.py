@@ -22,8 +22,8 @@ import pathlib
 from pyinstrument import Profiler
 from workloads import identified_weights, identifier_databases
 
-from piezo_analysis.closed_loop import run_closed_loop
-from piezo_analysis.experiment import default_structure, trajectory
+from piezo_experiments.closed_loop import run_closed_loop
+from piezo_experiments.experiment import default_structure, trajectory
 from piezo_hysteresis import RecursiveIdentifier
 from piezo_hysteresis.runtime.compensator import FeedforwardCompensator
 from piezo_hysteresis.sim.stage import Stage

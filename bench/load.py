@@ -20,10 +20,10 @@ import sys
 import tempfile
 import time
 
-from piezo_analysis.bagfile import read_loop_bag
-from piezo_analysis.loop_processes import LoopConfig
-from piezo_analysis.run_loop import run
-from piezo_analysis.tracking_report import report_from_bag
+from piezo_recordings.bag import read_loop_bag
+from piezo_bringup.loop_processes import LoopConfig
+from piezo_bringup.run_loop import run
+from piezo_bringup.tracking_report import report_from_bag
 
 BUSY = [sys.executable, "-c", "while True: pass"]
 

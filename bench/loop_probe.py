@@ -12,8 +12,8 @@ from typing import Callable
 
 import numpy as np
 
-from piezo_analysis import run_loop
-from piezo_analysis.loop_processes import LoopConfig, loop_processes
+from piezo_bringup import run_loop
+from piezo_bringup.loop_processes import LoopConfig, loop_processes
 
 TICKS = os.sysconf("SC_CLK_TCK")
 NODES = ("stage", "identifier", "compensator", "recorder", "planner")

@@ -18,7 +18,7 @@ import tempfile
 import time
 
 from loop_probe import NODES, LoopProbe
-from piezo_analysis.loop_processes import LoopConfig
+from piezo_bringup.loop_processes import LoopConfig
 
 
 def rss_mib(pid):

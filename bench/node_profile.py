@@ -21,7 +21,7 @@ import tempfile
 import time
 
 from loop_probe import POPEN, LoopProbe
-from piezo_analysis.loop_processes import LoopConfig
+from piezo_bringup.loop_processes import LoopConfig
 
 PROFILED = ("stage", "compensator", "recorder")
 

@@ -27,8 +27,8 @@ import time
 
 import numpy as np
 
-from piezo_analysis.experiment import main as experiment
-from piezo_analysis.generators import BoucWenActuator, decaying_sine, sine_with_holds
+from piezo_experiments.experiment import main as experiment
+from piezo_hysteresis.sim.bouc_wen import BoucWenActuator, decaying_sine, sine_with_holds
 from piezo_hysteresis.sim.stage import UNIPOLAR_AXES, AxisPlant
 
 SHARED = (pathlib.Path(__file__).resolve().parents[1] / ".." / "shared" / "data" / "smarthysteresis_150V_1Hz"

@@ -15,11 +15,11 @@ import tempfile
 
 import numpy as np
 
-from piezo_analysis.bagfile import read_loop_bag
-from piezo_analysis.experiment import CONFIGS, run_config, trajectory
-from piezo_analysis.loop_processes import LoopConfig
-from piezo_analysis.run_loop import run
-from piezo_analysis.tracking_report import report_from_bag
+from piezo_recordings.bag import read_loop_bag
+from piezo_experiments.experiment import CONFIGS, run_config, trajectory
+from piezo_bringup.loop_processes import LoopConfig
+from piezo_bringup.run_loop import run
+from piezo_bringup.tracking_report import report_from_bag
 
 
 def main():

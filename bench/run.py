@@ -26,8 +26,8 @@ from unittest import mock
 import numpy as np
 from workloads import identified_weights, identifier_databases
 
-from piezo_analysis.closed_loop import run_closed_loop
-from piezo_analysis.experiment import CONFIGS, default_structure, run_paper, trajectory
+from piezo_experiments.closed_loop import run_closed_loop
+from piezo_experiments.experiment import CONFIGS, default_structure, run_paper, trajectory
 from piezo_hysteresis import RecursiveIdentifier
 from piezo_hysteresis.identification.constraints import kuhnen_constraints
 from piezo_hysteresis.identification.qp import WarmStartedQP
@@ -303,8 +303,8 @@ def _diagnose_case(name: str, index: int, seed: int, duration: float) -> dict:
     """One blind case of ``duration`` s at 1 kHz through `diagnose` (2 processes, figures):
     what was hidden, what was named, the wall time.
     """
-    from piezo_analysis.diagnosis.blind import make_case, write_case
-    from piezo_analysis.diagnosis.cli import diagnose
+    from piezo_diagnosis.studies.blind import make_case, write_case
+    from piezo_diagnosis.cli import diagnose
     d = pathlib.Path(f"/tmp/piezo-bench-diagnosis/{name}")
     case = make_case(index, seed=seed, duration=duration)
     real, sim = write_case(case, d / "input")

@@ -20,8 +20,8 @@ import sys
 import tempfile
 import time
 
-from piezo_analysis.diagnosis.blind import run_study
-from piezo_analysis.scale_out import without_timings
+from piezo_diagnosis.studies.blind import run_study
+from piezo_diagnosis.scale_out import without_timings
 
 HERE = pathlib.Path(__file__).resolve().parent
 

@@ -27,7 +27,7 @@ sys.path.insert(0, str(HERE))
 from chunk_size import measure  # noqa: E402  (bench helper)
 from loop_probe import NODES  # noqa: E402
 
-from piezo_analysis.tracking_report import nrmse_measured  # noqa: E402
+from piezo_bringup.tracking_report import nrmse_measured  # noqa: E402
 
 
 def tracking(database_size):

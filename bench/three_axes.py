@@ -22,8 +22,8 @@ import tempfile
 import time
 
 from loop_probe import LoopProbe, latency_ms
-from piezo_analysis.bagfile import read_loop_bag
-from piezo_analysis.loop_processes import LoopConfig
+from piezo_recordings.bag import read_loop_bag
+from piezo_bringup.loop_processes import LoopConfig
 
 AXES = ("x", "y", "z")
 

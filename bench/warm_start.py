@@ -16,7 +16,7 @@ import argparse
 import pathlib
 import tempfile
 
-from piezo_analysis.experiment import Config, run_config, trajectory
+from piezo_experiments.experiment import Config, run_config, trajectory
 from piezo_hysteresis.identification.qp import Status
 from piezo_hysteresis.runtime.weights_file import load_weights, save_weights
 

@@ -5,8 +5,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from piezo_analysis.closed_loop import run_closed_loop
-from piezo_analysis.experiment import trajectory
+from piezo_experiments.closed_loop import run_closed_loop
+from piezo_experiments.experiment import trajectory
 from piezo_hysteresis import RecursiveIdentifier
 from piezo_hysteresis.runtime.compensator import FeedforwardCompensator
 from piezo_hysteresis.sim.stage import Stage

@@ -9,9 +9,9 @@ import tempfile
 import threading
 import time
 
-from piezo_analysis.bagfile import LoopBag, read_loop_bag
-from piezo_analysis.loop_processes import LoopConfig
-from piezo_analysis.run_loop import Restart, run
+from piezo_recordings.bag import LoopBag, read_loop_bag
+from piezo_bringup.loop_processes import LoopConfig
+from piezo_bringup.run_loop import Restart, run
 
 #: The system tests' run: 24 s of trajectory set B on the X axis at rate factor 2, N_k 1000, N_t 7.
 SETTINGS = dict(axes=("x",), trajectory_set="b", duration=24.0, database_size=1000, window_size=7,

@@ -10,7 +10,10 @@
   <test_depend>piezo_msgs</test_depend>
   <test_depend>piezo_hysteresis</test_depend>
   <test_depend>piezo_ros</test_depend>
-  <test_depend>piezo_analysis</test_depend>
+  <test_depend>piezo_recordings</test_depend>
+  <test_depend>piezo_experiments</test_depend>
+  <test_depend>piezo_bringup</test_depend>
+  <test_depend>piezo_recorder</test_depend>
   <!-- The loop these tests start runs the nodes of every package (and colcon then tests
        them first: the identifier's fuzz test, run beside these loops, once took 24 min). -->
   <test_depend>piezo_compensator</test_depend>

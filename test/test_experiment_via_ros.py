@@ -4,7 +4,7 @@
 import json
 import os
 
-from piezo_analysis.experiment import main
+from piezo_experiments.experiment import main
 
 
 def test_via_ros_agrees_with_offline_within_5_percent(tmp_path):

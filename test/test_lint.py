@@ -26,7 +26,9 @@ ROSDEP = {
     "std_msgs": "std_msgs", "builtin_interfaces": "builtin_interfaces", "lifecycle_msgs": "lifecycle_msgs",
     "launch": "launch",
     "launch_ros": "launch_ros", "ament_index_python": "ament_index_python", "piezo_msgs": "piezo_msgs",
-    "piezo_hysteresis": "piezo_hysteresis", "piezo_analysis": "piezo_analysis", "piezo_sim": "piezo_sim",
+    "piezo_hysteresis": "piezo_hysteresis", "piezo_sim": "piezo_sim", "piezo_recordings": "piezo_recordings",
+    "piezo_diagnosis": "piezo_diagnosis", "piezo_experiments": "piezo_experiments", "piezo_bringup": "piezo_bringup",
+    "piezo_recorder": "piezo_recorder",
     "piezo_compensator": "piezo_compensator", "piezo_identifier": "piezo_identifier",
     "trajectory_planner": "trajectory_planner", "piezo_ros": "piezo_ros",
 }

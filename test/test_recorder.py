@@ -14,8 +14,8 @@ os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 import rclpy  # noqa: E402
 import rclpy.qos  # noqa: E402
 
-from piezo_analysis import node_process  # noqa: E402
-from piezo_analysis.bagfile import read_loop_bag  # noqa: E402
+from piezo_bringup import node_process  # noqa: E402
+from piezo_recordings.bag import read_loop_bag  # noqa: E402
 from piezo_msgs.msg import SampleChunk  # noqa: E402
 from piezo_ros import qos  # noqa: E402
 from piezo_ros.messages import chunk_to_msg  # noqa: E402
@@ -35,7 +35,7 @@ def ros():
 def test_every_message_published_before_the_signal_is_in_the_bag(tmp_path, signum, durability):
     bag = tmp_path / "bag"
     recorder = node_process.start(
-        "piezo_analysis", "recorder", ["--ros-args", "-p", f"output:={bag}",
+        "piezo_recorder", "recorder", ["--ros-args", "-p", f"output:={bag}",
                                        "-p", f"topics:=['rec_test/desired:piezo_msgs/msg/SampleChunk{durability}']"],
         stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     node = rclpy.create_node("recorder_test_publisher")
@@ -68,7 +68,7 @@ def test_refuses_to_overwrite_and_needs_an_output(tmp_path):
     (tmp_path / "bag").mkdir()
     for args, message in ((["-p", f"output:={tmp_path / 'bag'}"], "exists already"), ([], "output"),
                           (["-p", f"output:={tmp_path / 'new'}", "-p", "topics:=['a:b/msg/C:sometimes']"], "must be")):
-        run = subprocess.run(["ros2", "run", "piezo_analysis", "recorder", "--ros-args", *args],
+        run = subprocess.run(["ros2", "run", "piezo_recorder", "recorder", "--ros-args", *args],
                              capture_output=True, text=True, timeout=30)
         assert run.returncode == 2 and message in run.stderr
 
@@ -77,7 +77,7 @@ def test_after_sigkill_the_closed_parts_of_a_split_recording_are_readable(tmp_pa
     """SIGKILL cannot be caught: with split_seconds the parts closed before it are complete bags."""
     bag = tmp_path / "bag"
     recorder = node_process.start(
-        "piezo_analysis", "recorder", ["--ros-args", "-p", f"output:={bag}", "-p", "split_seconds:=1.0",
+        "piezo_recorder", "recorder", ["--ros-args", "-p", f"output:={bag}", "-p", "split_seconds:=1.0",
                                        "-p", "topics:=['rec_kill/desired:piezo_msgs/msg/SampleChunk']"],
         stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     node = rclpy.create_node("recorder_kill_publisher")
@@ -115,7 +115,7 @@ def test_after_sigkill_the_closed_parts_of_a_split_recording_are_readable(tmp_pa
 def test_recorder_reports_counts_and_rates_on_diagnostics(tmp_path):
     from rclpy.parameter import Parameter
 
-    from piezo_analysis.recorder_node import RecorderNode
+    from piezo_recorder.recorder_node import RecorderNode
     from piezo_ros.testing import Capture
     rec = RecorderNode(parameter_overrides=[Parameter("output", value=str(tmp_path / "bag")),
                                             Parameter("topics", value=["rec_diag/a:piezo_msgs/msg/SampleChunk"])])
@@ -125,7 +125,7 @@ def test_recorder_reports_counts_and_rates_on_diagnostics(tmp_path):
         rec.publish_diagnostics()
         status = rec.diagnostics_pub[-1].status[0]
         values = {kv.key: kv.value for kv in status.values}
-        assert status.name == "piezo_analysis: recorder" and values["messages"] == "42"
+        assert status.name == "piezo_recorder: recorder" and values["messages"] == "42"
         assert values["/rec_diag/a rate [1/s]"] == "42"
     finally:
         rec.close()

@@ -18,8 +18,8 @@ import numpy as np
 import pytest
 
 from loop_fixture import SETTINGS, run_loop_and_read_bag
-from piezo_analysis.run_loop import Restart
-from piezo_analysis.tracking_report import report_from_bag
+from piezo_bringup.run_loop import Restart
+from piezo_bringup.tracking_report import report_from_bag
 
 N_K = SETTINGS["database_size"]
 N_SAMPLES = int(SETTINGS["duration"] * 1000)

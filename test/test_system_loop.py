@@ -8,7 +8,7 @@ ROS_DOMAIN_ID, loopback only; 24 s of trajectory set B at rate factor 2.
 import pytest
 
 from loop_fixture import SETTINGS, run_loop_and_read_bag
-from piezo_analysis.tracking_report import report_from_bag
+from piezo_bringup.tracking_report import report_from_bag
 
 DURATION = SETTINGS["duration"]
 N_K = SETTINGS["database_size"]

@@ -11,8 +11,8 @@ Every axis is judged from the bag alone, as the one-axis loop is (test_system_lo
 import pytest
 
 from loop_fixture import SETTINGS, run_loop_and_read_bag
-from piezo_analysis.bagfile import read_loop_bag
-from piezo_analysis.tracking_report import report_from_bag
+from piezo_recordings.bag import read_loop_bag
+from piezo_bringup.tracking_report import report_from_bag
 
 AXES = ("x", "y", "z")
 DURATION = 20.0

@@ -1,14 +1,14 @@
 # Copyright 2026 The piezo_mpi authors
 # SPDX-License-Identifier: Apache-2.0
 """The loop over ROS on the unipolar stage (amplifier -1 ... 7.5 V, sensor in um with an
-offset; piezo_analysis/config/unipolar.yaml), judged from its bag.
+offset; piezo_ros/config/unipolar.yaml), judged from its bag.
 """
 import numpy as np
 import pytest
 from loop_fixture import SETTINGS, run_loop_and_read_bag
 
-from piezo_analysis.experiment import Config, run_config, trajectory
-from piezo_analysis.tracking_report import report_from_bag
+from piezo_experiments.experiment import Config, run_config, trajectory
+from piezo_bringup.tracking_report import report_from_bag
 from piezo_hysteresis.runtime.weights_file import save_weights
 
 N_K = SETTINGS["database_size"]

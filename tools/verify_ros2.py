@@ -8,7 +8,7 @@ the venv), runs what a user with them would: ``ros2 pkg executables``; every nod
 ``ros2 run`` stopped by Ctrl-C (SIGINT to the terminal's process group) and by SIGKILL to
 the group; ``run_loop``; the restart tests (compensator, identifier, stage, planner) and
 ``ros2 param set`` in a running loop;
-``ros2 launch piezo_analysis loop.launch.py`` on axes x, y and z. After each: no node of
+``ros2 launch piezo_bringup loop.launch.py`` on axes x, y and z. After each: no node of
 the project is left running. Prints one line per check and exits 1 if any failed. Where
 the real tools are not installed it says so and exits 0 (the minimal stand-in of
 tools/pip-ros2 is covered by ``make test``).
@@ -26,9 +26,9 @@ import time
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 NODES = [("piezo_sim", "stage"), ("piezo_identifier", "identifier"), ("piezo_compensator", "compensator"),
-         ("trajectory_planner", "planner"), ("piezo_analysis", "recorder")]
+         ("trajectory_planner", "planner"), ("piezo_recorder", "recorder")]
 OURS = ("lib/piezo_sim/", "lib/piezo_identifier/", "lib/piezo_compensator/", "lib/trajectory_planner/",
-        "lib/piezo_analysis/recorder")
+        "lib/piezo_recorder/recorder")
 
 
 def real_tools() -> str | None:
@@ -95,7 +95,7 @@ def check_ros2_run(package: str, executable: str, sig: int, work: pathlib.Path) 
 
 def check_run_loop(work: pathlib.Path) -> tuple[bool, str]:
     log = work / "run_loop.log"
-    p = start(["ros2", "run", "piezo_analysis", "run_loop", "--out", str(work / "loop"), "--duration", "8",
+    p = start(["ros2", "run", "piezo_bringup", "run_loop", "--out", str(work / "loop"), "--duration", "8",
                "--rate-factor", "2"], log)
     rc = p.wait(timeout=240)
     left = wait_gone()
@@ -104,7 +104,7 @@ def check_run_loop(work: pathlib.Path) -> tuple[bool, str]:
 
 def _bag_line(bag: pathlib.Path, axes: str) -> str:
     try:
-        from piezo_analysis.bagfile import read_loop_bag
+        from piezo_recordings.bag import read_loop_bag
         loops = {axis: read_loop_bag(bag, axis) for axis in axes.split(",")}
     except Exception as exc:           # noqa: BLE001 -- reported, not raised: one line per check
         return f"; bag unreadable: {exc}"
@@ -115,7 +115,7 @@ def _bag_line(bag: pathlib.Path, axes: str) -> str:
 def check_launch(axes: str, work: pathlib.Path) -> tuple[bool, str]:
     log = work / f"launch_{axes.replace(',', '')}.log"
     bag = work / f"launch_{axes.replace(',', '')}" / "bag"
-    p = start(["ros2", "launch", "piezo_analysis", "loop.launch.py", f"bag:={bag}", f"axes:={axes}", "duration:=8.0",
+    p = start(["ros2", "launch", "piezo_bringup", "loop.launch.py", f"bag:={bag}", f"axes:={axes}", "duration:=8.0",
                "rate_factor:=2.0"], log)
     closed = wait_for(log, "closed:", 180.0)
     time.sleep(1.0)
@@ -163,11 +163,11 @@ def main() -> int:
         for sig in (signal.SIGINT, signal.SIGKILL):
             checks.append((f"ros2 run {package} {executable}, {signal.Signals(sig).name} to the group",
                            lambda p=package, e=executable, s=sig: check_ros2_run(p, e, s, work)))
-    checks.append(("ros2 run piezo_analysis run_loop (8 s at rate 2)", lambda: check_run_loop(work)))
+    checks.append(("ros2 run piezo_bringup run_loop (8 s at rate 2)", lambda: check_run_loop(work)))
     checks.append(("restart tests (compensator, identifier, stage, planner SIGKILLed mid-run) and ros2 param set",
                    lambda: check_restart_tests(work)))
     for axes in ("x", "y", "z", "x,y,z"):
-        checks.append((f"ros2 launch piezo_analysis loop.launch.py axes:={axes}", lambda a=axes: check_launch(a, work)))
+        checks.append((f"ros2 launch piezo_bringup loop.launch.py axes:={axes}", lambda a=axes: check_launch(a, work)))
     failed = 0
     print(f"verify-ros2 with {shutil.which('ros2')} (logs in {work}):", flush=True)
     for name, check in checks:

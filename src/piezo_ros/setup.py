@@ -11,7 +11,7 @@ setup(
     data_files=[
         ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
         ("share/" + package_name, ["package.xml"]),
-        ("share/" + package_name + "/config", ["config/model.yaml"]),
+        ("share/" + package_name + "/config", ["config/model.yaml", "config/unipolar.yaml"]),
     ],
     install_requires=["setuptools"],
     zip_safe=True,

@@ -14,7 +14,7 @@
   <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <test_depend>python3-pytest</test_depend>
-  <test_depend>piezo_analysis</test_depend>
+  <test_depend>piezo_experiments</test_depend>
   <test_depend>python3-hypothesis</test_depend>
 
   <export>

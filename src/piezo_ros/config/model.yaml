@@ -6,7 +6,7 @@
 #       --params-file $(ros2 pkg prefix piezo_ros)/share/piezo_ros/config/model.yaml
 # (run_loop and the launch file do this). "/**": nodes that declare no model.* ignore it.
 # The values are the defaults of piezo_hysteresis/runtime/parameters.py (MODEL), written out
-# to be edited; a stage variant's file (piezo_analysis config/unipolar.yaml) comes after it.
+# to be edited; a stage variant's file (config/unipolar.yaml beside it) comes after it.
 # After, not before, the node's own file: rcl applies node sections in the order their keys first
 # appear, and this "/**" before "/**/identifier" would put every later "/**" value under the
 # node file's.

@@ -123,9 +123,9 @@ def test_an_invalid_effect_parameter_is_refused():
 
 def test_the_unipolar_variant_from_the_shipped_parameter_file():
     """config/unipolar.yaml: -1 ... 7.5 V input, readings in um with an offset, 0 outside them."""
-    from piezo_analysis.params_files import share_file
+    from piezo_experiments.params_files import share_file
     node = StageNode(cli_args=["--ros-args", "--params-file", str(share_file("piezo_sim", "stage.yaml")),
-                               "--params-file", str(share_file("piezo_analysis", "unipolar.yaml"))])
+                               "--params-file", str(share_file("piezo_ros", "unipolar.yaml"))])
     for ch in node.channels.values():
         ch.publisher = Capture()
     ch = node.channels["x"]

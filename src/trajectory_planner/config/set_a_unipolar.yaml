@@ -1,4 +1,4 @@
-# The paper's set A for the unipolar stage (piezo_analysis/config/unipolar.yaml): the same
+# The paper's set A for the unipolar stage (piezo_ros/config/unipolar.yaml): the same
 # displacements, {-30, 0, 30} um about the range's centre, read by a sensor in um with an
 # offset of 120 um. Floats, not integers (the parameter is a list of doubles).
 /**/planner:

@@ -1,4 +1,4 @@
-# The paper's set B for the unipolar stage (piezo_analysis/config/unipolar.yaml):
+# The paper's set B for the unipolar stage (piezo_ros/config/unipolar.yaml):
 # {-30, -10, 0, 10, 30} um about the range's centre, sensor in um with a 120 um offset.
 /**/planner:
   ros__parameters:

@@ -2,7 +2,7 @@
 # SPDX-License-Identifier: Apache-2.0
 """Optional stage physics beyond the MPI + creep model, each off by default.
 
-These are the effects the mismatch diagnosis (``piezo_analysis diagnose``) can name. The
+These are the effects the mismatch diagnosis (``ros2 run piezo_diagnosis diagnose``) can name. The
 simulated stage (:mod:`piezo_hysteresis.sim.stage`) switches them on from its parameters and
 the diagnosis fits them with the very same code, so a fitted effect written to
 ``sim_params.yaml`` simulates what the diagnosis saw.

@@ -1,0 +1,182 @@
+# Copyright 2026 The piezo_mpi authors
+# SPDX-License-Identifier: Apache-2.0
+"""`ros2 run piezo_bringup run_loop`: the whole tracking loop as separate processes, recorded to a bag.
+
+Starts the stage, and per axis (``--axes x,y,z``) an identifier, compensator and planner in
+the axis' namespace (``/x/compensator``), and one recorder (each by its executable, as
+launch does, in its own process group, with its shipped YAML), waits until every planner's
+last sample has come back from the stage and the recorder has closed the bag, then stops
+the other nodes with SIGINT to their process groups. Logs: ``<out>/logs/<node>.log``
+(``logs/x/compensator.log``). The same processes
+and parameters as `launch/loop.launch.py` for users with a full ROS 2 install.
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import pathlib
+import re
+import signal
+import subprocess
+import sys
+import time
+from dataclasses import dataclass
+
+from . import node_process
+from .loop_processes import LoopConfig, handover_path, loop_processes, ros_value, stage_state_path
+
+
+def _share(package: str) -> pathlib.Path:
+    from ament_index_python.packages import get_package_share_directory
+    return pathlib.Path(get_package_share_directory(package))
+
+
+def node_arguments(process) -> list[str]:
+    """The node's ``--ros-args``: its namespace, its shipped YAML files, then the run's parameters."""
+    cmd = ["--ros-args"] + (["-r", f"__ns:={process.namespace}"] if process.namespace != "/" else [])
+    for package, name in process.params_files:
+        cmd += ["--params-file", str(_share(package) / "config" / name)]
+    for key, value in process.parameters.items():
+        cmd += ["-p", f"{key}:={ros_value(value)}"]
+    return cmd
+
+
+@dataclass
+class Restart:
+    """A fault to inject: kill process ``name`` (its process group) with ``sig`` once the log of
+    ``watch`` (default: ``name``) matches the regular expression ``kill_after``, start it again
+    ``down_s`` wall seconds later. For tests of a node restarted mid-run.
+    """
+
+    name: str
+    kill_after: str
+    down_s: float
+    sig: int = signal.SIGKILL
+    state: str = "waiting"       # waiting -> down -> restarted
+    killed_at: float = 0.0
+    watch: str = ""
+
+
+def run(cfg: LoopConfig, log_dir: pathlib.Path, timeout: float | None = None, quiet: bool = False,
+        restart: Restart | None = None) -> int:
+    """Run the loop; returns 0 when the recorder closed the bag after the final sample."""
+    log_dir.mkdir(parents=True, exist_ok=True)
+    # Records left by a compensator or stage killed in an earlier run into the same place are
+    # not this run's: the new nodes must start relaxed, not resume them.
+    for axis in cfg.axes:
+        pathlib.Path(handover_path(cfg, axis)).unlink(missing_ok=True)
+        pathlib.Path(stage_state_path(cfg).format(axis=axis)).unlink(missing_ok=True)
+    env = dict(os.environ)
+    env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    env["PYTHONUNBUFFERED"] = "1"
+    procs = {}
+    logs = {}
+    budget = timeout if timeout is not None else cfg.duration / cfg.rate_factor * 1.5 + 60.0
+    processes = {process.name: process for process in loop_processes(cfg)}
+
+    def start(name):
+        process = processes[name]
+        return node_process.start(process.package, process.executable, node_arguments(process),
+                                  stdout=logs[name], stderr=subprocess.STDOUT, env=env)
+
+    try:
+        for name in processes:
+            (log_dir / name).parent.mkdir(parents=True, exist_ok=True)
+            logs[name] = open(log_dir / f"{name}.log", "w")
+            procs[name] = start(name)
+        if not quiet:
+            print(f"started {', '.join(procs)}; logs in {log_dir}", flush=True)
+        started = time.monotonic()
+        deadline = started + budget
+        while time.monotonic() < deadline:
+            if procs["recorder"].poll() is not None:
+                break
+            if restart is not None:
+                elapsed = time.monotonic() - started
+                watched = (log_dir / f"{restart.watch or restart.name}.log").read_text()
+                if restart.state == "waiting" and re.search(restart.kill_after, watched):
+                    node_process.signal_group(procs[restart.name], restart.sig)
+                    procs[restart.name].wait()
+                    restart.state, restart.killed_at = "down", elapsed
+                elif restart.state == "down" and elapsed >= restart.killed_at + restart.down_s:
+                    logs[restart.name].write(f"\n--- restarted by run_loop at {elapsed:.1f} s ---\n")
+                    logs[restart.name].flush()
+                    procs[restart.name] = start(restart.name)
+                    restart.state = "restarted"
+            # Only the planner may finish on its own (after its last sample), and a process
+            # the injected fault has taken down.
+            down = restart.name if restart is not None and restart.state == "down" else None
+            crashed = [n for n, p in procs.items() if p.poll() is not None and n != down
+                       and not (n.endswith("planner") and p.poll() == 0)]
+            if crashed:
+                print(f"run_loop: {', '.join(crashed)} exited early (see {log_dir})", file=sys.stderr)
+                return 1
+            time.sleep(0.2)
+        else:
+            print(f"run_loop: no final sample after {budget:.0f} s; stopping (see {log_dir})", file=sys.stderr)
+            return 1
+        return procs["recorder"].returncode
+    finally:
+        # SIGINT to every group at once (they shut down in parallel), SIGKILL after 10 s;
+        # SIGKILL to a group whose leader has exited takes down whatever it left behind.
+        for p in procs.values():
+            if p.poll() is None:
+                node_process.signal_group(p, signal.SIGINT)
+        for p in procs.values():
+            node_process.stop(p, timeout=10.0)
+        for fh in logs.values():
+            fh.close()
+
+
+def parser(description: str = __doc__.splitlines()[0], out_help: str | None = None) -> argparse.ArgumentParser:
+    """The loop's command-line options; ``--out`` is required unless ``out_help`` describes a default."""
+    ap = argparse.ArgumentParser(description=description)
+    ap.add_argument("--out", required=out_help is None, type=pathlib.Path,
+                    help=out_help or "output directory (bag, logs)")
+    ap.add_argument("--axes", default="x", help="axes to run, comma-separated: x, y, z (default x); one planner, "
+                    "compensator and identifier per axis, namespaced /<axis>")
+    ap.add_argument("--set", dest="trajectory_set", default=None, type=str.lower, choices=("a", "b", "xyz"),
+                    help="trajectory set A {-3,0,3} or B {-3,-1,0,1,3} per axis, or xyz: 3-D pick-and-place between "
+                    "five points (default: B for one axis, xyz for several)")
+    ap.add_argument("--duration", type=float, default=60.0, help="simulated seconds (default 60)")
+    ap.add_argument("--database-size", type=int, default=1000, help="N_k (default 1000)")
+    ap.add_argument("--window", type=int, default=7, help="N_t (default 7)")
+    ap.add_argument("--rate-factor", type=float, default=1.0, help="simulated s per wall s (default 1)")
+    ap.add_argument("--chunk-size", type=int, default=None, help="samples per message (default 10 for one axis, 50 "
+                    "for several: eleven processes on two cores fall behind with 10; docs/ros.md)")
+    ap.add_argument("--sample-time", type=float, default=1e-3, help="T_s [s] of every node and the stage (default "
+                    "0.001; 0.0001 for 10 kHz, with --chunk-size 100 or more)")
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--stage", default="bipolar", choices=("bipolar", "unipolar"),
+                    help="simulated stage: bipolar (+-7.5 V, sensor volts) or unipolar (-1 ... 7.5 V, sensor um "
+                    "with an offset; config/unipolar.yaml)")
+    ap.add_argument("--coupling", action="store_true", help="the stage's axes coupled (piezo_sim "
+                    "config/stage_coupled.yaml: 1 %% of x on z, 0.5 %% of z on y)")
+    ap.add_argument("--initial-weights", type=pathlib.Path, help="weights file the compensator starts from")
+    return ap
+
+
+def config_from(args) -> LoopConfig:
+    several = "," in args.axes
+    trajectory_set = args.trajectory_set or ("xyz" if several else "b")
+    return LoopConfig(bag=str(args.out / "bag"), axes=args.axes, trajectory_set=trajectory_set,
+                      duration=args.duration, database_size=args.database_size, window_size=args.window,
+                      rate_factor=args.rate_factor, chunk_size=args.chunk_size or (50 if several else 10),
+                      sample_time=args.sample_time, seed=args.seed, stage=args.stage,
+                      initial_weights=str(args.initial_weights.resolve()) if args.initial_weights else "",
+                      coupling=args.coupling)
+
+
+def main(argv=None) -> int:
+    args = parser().parse_args(argv)
+    if (args.out / "bag").exists():
+        print(f"run_loop: {args.out / 'bag'} exists already; choose another --out", file=sys.stderr)
+        return 2
+    rc = run(config_from(args), args.out / "logs")
+    if rc == 0:
+        print(f"bag written to {args.out / 'bag'}")
+    return rc
+
+
+if __name__ == "__main__":
+    sys.exit(main())

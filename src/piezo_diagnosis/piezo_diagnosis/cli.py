@@ -1,0 +1,110 @@
+# Copyright 2026 The piezo_mpi authors
+# SPDX-License-Identifier: Apache-2.0
+"""`ros2 run piezo_diagnosis diagnose`: locate a sim/real mismatch, name the missing physics, fit it.
+
+    diagnose --real REAL [--sim SIM] [--axis x] --out DIR
+    diagnose --batch FOLDER [--axis x] --out DIR [--jobs 2 | --scheduler tcp://host:8786]
+
+REAL and SIM are CSV files (t,x,y) or rosbag2 recordings of the project (the axis'
+command and measured topics). Writes DIR/report.json, DIR/report.md with figures and
+DIR/sim_params.yaml. Exit code 2 with one line for unusable input. ``--batch`` diagnoses
+every recording in FOLDER on Dask workers (``batch.py``: which files count, how a
+simulation is paired) and writes a table across them, DIR/summary.md; exit code 2 if
+one of them was unusable.
+"""
+from __future__ import annotations
+
+import argparse
+import pathlib
+import sys
+import time
+
+from piezo_hysteresis import ModelError
+
+from . import scale_out
+from piezo_recordings.recording import RecordingError
+from . import report
+from .batch import run_batch
+from .core import Diagnosis
+from .signals import load, prepare
+
+
+def diagnose(real, out, sim=None, axis: str = "x", figures: bool = True, quiet: bool = False, jobs: int = 2) -> dict:
+    """Run the diagnosis and write its files; returns the report.json content."""
+    t0 = time.perf_counter()
+
+    def say(msg):
+        if not quiet:
+            print(f"[{time.perf_counter() - t0:5.1f} s] {msg}", file=sys.stderr, flush=True)
+
+    real_rec = load(real, axis)
+    sim_rec = load(sim, axis) if sim is not None else None
+    sig = prepare(real_rec, sim_rec, axis)
+    out = pathlib.Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    say(f"{len(sig.t)} samples at {1 / sig.sample_time:.0f} Hz; holdout is the last 35 %")
+    diag = Diagnosis(progress=say, jobs=jobs).fit(sig, axis)
+    summary = report.write_json(diag, out / "report.json")
+    report.write_sim_params(diag, axis, out / "sim_params.yaml")
+    report.write_weights(diag, out / "weights.yaml")
+    if figures:
+        figs = report.write_figures(diag, out)
+        report.write_markdown(diag, summary, figs, out / "report.md",
+                              {"real": str(real), "sim": str(sim) if sim is not None else ""})
+    say(f"done: {summary['verdict']}")
+    return summary
+
+
+def _batch(args) -> int:
+    try:
+        rows = run_batch(args.batch, args.out, args.axis, not args.no_figures, args.jobs, args.scheduler,
+                         progress=not args.quiet)
+    except RecordingError as exc:
+        print(f"diagnose: {exc}", file=sys.stderr)
+        return 2
+    failed = [r for r in rows if "error" in r]
+    for r in failed:
+        print(f"diagnose: {r['recording']}: {r['error']}", file=sys.stderr)
+    print(f"{len(rows) - len(failed)} of {len(rows)} recordings diagnosed; table in {args.out}/summary.md")
+    return 2 if failed else 0
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(prog="diagnose", description=__doc__.splitlines()[0])
+    source = ap.add_mutually_exclusive_group(required=True)
+    source.add_argument("--real", type=pathlib.Path, help="the real recording (CSV t,x,y or rosbag2)")
+    source.add_argument("--batch", type=pathlib.Path, metavar="FOLDER",
+                        help="diagnose every recording in FOLDER (and its sub-folders), one report each and a "
+                             "summary table; --jobs/--scheduler then spread the recordings over Dask workers")
+    ap.add_argument("--sim", type=pathlib.Path, help="the simulation of the same drive (CSV or rosbag2): the nominal "
+                    "model; without it a free-weight MPI identified on REAL stands in")
+    ap.add_argument("--axis", default="x", help="stage axis (picks the bag topics and the nominal model; default x)")
+    ap.add_argument("--out", type=pathlib.Path, required=True, help="output directory")
+    ap.add_argument("--no-figures", action="store_true", help="only report.json and sim_params.yaml")
+    ap.add_argument("--quiet", action="store_true")
+    scale_out.add_arguments(ap, jobs_help="; for one recording (--real), processes for its candidate fits")
+    args = ap.parse_args(argv)
+    scale_out.check_arguments(ap, args)
+    if args.batch is not None:
+        if args.sim is not None:
+            ap.error("--sim with --batch: put each simulation beside its recording (sim.csv beside real.csv, "
+                     "NAME.sim.csv beside NAME.csv)")
+        return _batch(args)
+    try:
+        summary = diagnose(args.real, args.out, args.sim, args.axis, not args.no_figures, args.quiet,
+                           max(1, args.jobs))
+    except (RecordingError, ModelError) as exc:
+        print(f"diagnose: {exc}", file=sys.stderr)
+        return 2
+    except OSError as exc:
+        print(f"diagnose: {exc.filename or ''}: {exc.strerror or exc}", file=sys.stderr)
+        return 2
+    names = ", ".join(f"{e['name']} {e['params']}" for e in summary["effects"]) or "none"
+    print(f"{summary['verdict']}; accepted effects: {names}; held-out NRMSE (about the mean) nominal "
+          f"{summary['nominal']['nrmse_holdout']:.5f} -> final {summary['final']['nrmse_holdout']:.5f}, plain play "
+          f"{summary['baseline']['plain_play_nrmse_holdout']:.5f}; report in {args.out}/report.md")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,409 @@
+# Copyright 2026 The piezo_mpi authors
+# SPDX-License-Identifier: Apache-2.0
+"""Prove the diagnosis blind: hidden effects, concealed under noise and parameter mismatch.
+
+    blind --cases 72 --out DIR [--seed 0] [--jobs 2 | --scheduler tcp://host:8786]
+
+For each case the generator draws a hidden effect (or none, or a mixture of two) with
+random parameters, applies it to a stage whose nominal parameters are a few per cent off
+the simulator's, and writes ``real.csv`` and ``sim.csv`` (the simulator's response to the
+same drive) and, apart, ``truth.json``. The diagnosis sees only the two CSV files; the
+scorer then compares its ``report.json`` with the truth.
+
+Concealment: every case records two axes (x diagnosed, y beside it, so the columns give
+nothing away); effect parameters are drawn from physically plausible ranges, the sensor
+noise from one range for all cases, and a draw is kept only if the effect's RMS
+contribution is between 0.5 and 12 times the noise RMS and below the error of the
+nominal model that is a few per cent off.
+"""
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import math
+import pathlib
+import sys
+
+import numpy as np
+
+from piezo_hysteresis.runtime.trajectory import PickAndPlace
+from piezo_hysteresis.sim.effects import EFFECT_KEYS, STAGE_FIELDS
+from piezo_hysteresis.sim.stage import DEFAULT_AXES, AxisPlant, noise_free_output
+
+from .. import scale_out
+from ..candidates import CANDIDATES
+from .figures import blind_figure
+
+SAMPLE_TIME = 1e-3
+NOMINAL_FIELDS = ("stroke_um", "hysteresis_weight", "hysteresis_decay_v", "asymmetry", "stiffening", "creep_weight")
+EFFECTS = tuple(EFFECT_KEYS)
+#: Per case index modulo 12: the nine effects, two cases without effect, one mixture.
+CATEGORIES = EFFECTS + ("none", "none", "mixture")
+RATIO_RANGE = (0.5, 12.0)
+
+
+def _loguniform(rng, lo, hi):
+    return float(math.exp(rng.uniform(math.log(lo), math.log(hi))))
+
+
+def draw_effect(name: str, rng, max_rate: float, y_peak: float) -> dict:
+    """Stage fields of one effect with random, physically plausible parameters."""
+    sign = 1.0 if rng.random() < 0.5 else -1.0
+    if name == "time_delay":
+        return {"delay_s": rng.uniform(0.5, 3.0) * SAMPLE_TIME}
+    if name == "amplifier_bandwidth":
+        return {"amplifier_cutoff_hz": _loguniform(rng, 50.0, 300.0)}
+    if name == "actuator_dynamics":
+        return {"resonance_hz": _loguniform(rng, 80.0, 400.0), "damping_ratio": _loguniform(rng, 0.05, 0.8)}
+    if name == "rate_dependent_hysteresis":
+        return {"rate_gain_s_per_v": _loguniform(rng, 3e-4, 3e-3)}
+    if name == "slew_rate_limit":
+        return {"slew_v_per_s": rng.uniform(0.85, 0.99) * max_rate}
+    if name == "output_drift":
+        return {"drift_per_s": sign * _loguniform(rng, 2e-4, 2e-3)}
+    if name == "long_creep":
+        return {"long_creep_time_constant_s": _loguniform(rng, 0.2, 3.0),
+                "long_creep_gain": _loguniform(rng, 1e-3, 1e-2)}
+    if name == "saturation":
+        return {"saturation_limit": rng.uniform(0.985, 0.999) * y_peak}
+    if name == "cross_coupling":
+        return {"coupling_gain": sign * _loguniform(rng, 3e-4, 3e-3), "coupling_axis": "y"}
+    raise ValueError(name)
+
+
+#: Effects whose size is a limit just below the drive's fastest rate or the largest output:
+#: their contribution changes by decades within a few per cent of the limit, so the limit is
+#: solved for a drawn concealment ratio (bisection) instead of drawn and rejected.
+LIMITS = {"slew_rate_limit": "slew_v_per_s", "saturation": "saturation_limit"}
+
+
+def _limit_for_ratio(name: str, contribution, target_rms: float, peak: float) -> dict:
+    """The limit (a fraction 0.5-0.9999 of ``peak``) whose contribution is ``target_rms``."""
+    field = LIMITS[name]
+    lo, hi = 0.5, 0.9999                     # contribution falls as the limit rises
+    for _ in range(10):
+        mid = 0.5 * (lo + hi)
+        if contribution({field: mid * peak}) > target_rms:
+            lo = mid
+        else:
+            hi = mid
+    return {field: 0.5 * (lo + hi) * peak}
+
+
+def drive(rng, n: int, balanced: bool = False) -> np.ndarray:
+    """A random pick-and-place drive [V]; ``balanced``: redrawn until its fastest move in the
+    training part (first 65 %) and in the held-out part differ by less than 3 %, so that a
+    rate limit acts on both (applied to every case alike, it tells nothing about the effect).
+    """
+    split = int(0.65 * n)
+    for _ in range(1000):
+        states = np.sort(rng.uniform(-6.5, 6.5, size=int(rng.integers(5, 9))))
+        x = PickAndPlace(final_states=tuple(states), move_time=(0.05, 0.8), dwell_time=(0.1, 1.5),
+                         seed=int(rng.integers(2**31))).generate(n)
+        rate = np.abs(np.diff(x, prepend=0.0))
+        if not balanced or abs(rate[:split].max() / rate[split:].max() - 1) < 0.03:
+            return x
+    return x
+
+
+def make_case(index: int, seed: int, duration: float = 30.0, simulator: str = "own") -> dict:
+    """Draw case ``index`` of study ``seed``; returns the signals and the truth.
+
+    ``simulator``: "own" -- the simulation is the project's stage with its nominal parameters a
+    few per cent off; "other" -- a Bouc-Wen actuator (another hysteresis family,
+    generators.py) fitted by least squares to the true stage's response without the effect,
+    noise-free: it differs from the recording by far more than the effect.
+    """
+    rng = np.random.default_rng([seed, index])
+    category = CATEGORIES[index % len(CATEGORIES)]
+    if category == "mixture":
+        names = [str(v) for v in rng.choice(EFFECTS, size=2, replace=False)]
+    elif category == "none":
+        names = []
+    else:
+        names = [category]
+    n = int(round(duration / SAMPLE_TIME))
+    x, x_other = drive(rng, n, balanced=True), drive(rng, n)
+    noise = _loguniform(rng, 2e-3, 8e-3)
+    base = dataclasses.replace(DEFAULT_AXES["x"], sensor_noise=noise)
+    other = dataclasses.replace(DEFAULT_AXES["y"], sensor_noise=noise)
+    mismatch = {f: getattr(base, f) * (1 + rng.choice([-1, 1]) * rng.uniform(0.02, 0.05)) for f in NOMINAL_FIELDS}
+    true = dataclasses.replace(base, **mismatch, sensor_offset=rng.uniform(-5e-3, 5e-3))
+    other_true = dataclasses.replace(other, **{f: getattr(other, f) * (1 + rng.uniform(-0.05, 0.05))
+                                               for f in NOMINAL_FIELDS})
+    other_plant = AxisPlant(dataclasses.replace(other_true, seed=int(rng.integers(2**31))))
+    y_other_um = other_plant.displacement_um(x_other)
+    y_other = other_plant.sensor(y_other_um)
+
+    y_true0 = noise_free_output(true, x)
+    y_sim0 = noise_free_output(base, x)
+    nominal_error = float(np.sqrt(np.mean((y_true0 - y_sim0) ** 2)))
+    # Slew and saturation limits are drawn below the fastest move and the largest output of
+    # both the training part (the first 65 %) and the held-out part, so that the effect is in
+    # the data the diagnosis fits as well as in the part it predicts.
+    split = int(0.65 * n)
+    rate = np.abs(np.diff(x, prepend=0.0)) / SAMPLE_TIME
+    max_rate = float(min(rate[:split].max(), rate[split:].max()))
+    y_abs = np.abs(y_true0 - true.sensor_offset)
+    y_peak = float(min(y_abs[:split].max(), y_abs[split:].max()))
+    fields, contributions = {}, {}
+    for attempt in range(60):
+        if category == "mixture" and attempt and attempt % 15 == 0:
+            names = [str(v) for v in rng.choice(EFFECTS, size=2, replace=False)]   # this pair hardly hides: another
+        fields, contributions = {}, {}
+        for name in names:
+            def contribution(f):
+                alone = noise_free_output(dataclasses.replace(true, **f), x, coupled_um=y_other_um)
+                return float(np.sqrt(np.mean((alone - y_true0) ** 2)))
+            if name in LIMITS:
+                f = _limit_for_ratio(name, contribution, _loguniform(rng, 0.7, 10.0) * noise,
+                                     max_rate if name == "slew_rate_limit" else y_peak)
+            else:
+                f = draw_effect(name, rng, max_rate, y_peak)
+            contributions[name] = contribution(f)
+            fields.update(f)
+        ratios = [c / noise for c in contributions.values()]
+        if all(RATIO_RANGE[0] <= r <= RATIO_RANGE[1] for r in ratios) and \
+                all(c < nominal_error for c in contributions.values()):
+            break
+    else:
+        raise RuntimeError(f"case {index}: no concealed draw of {names} in 60 attempts")
+    real_params = dataclasses.replace(true, **fields, seed=int(rng.integers(2**31)))
+    plant = AxisPlant(real_params)
+    y_real = plant.sensor(plant.displacement_um(x, y_other_um))
+    sim_plant = AxisPlant(dataclasses.replace(base, seed=int(rng.integers(2**31))))
+    y_sim = sim_plant.sensor(sim_plant.displacement_um(x))
+    sim_error = None
+    if simulator == "other":
+        from piezo_hysteresis.sim.bouc_wen import fit_bouc_wen
+        y_sim = fit_bouc_wen(x, y_true0, SAMPLE_TIME).response(x, SAMPLE_TIME)
+        sim_error = float(np.sqrt(np.mean((y_sim - y_true0) ** 2)))
+    elif simulator != "own":
+        raise ValueError(f"simulator {simulator!r}: choose own or other")
+    order = sorted(names, key=lambda nm: -contributions[nm])
+    truth = {
+        "index": index, "seed": seed, "category": category, "effects": order,
+        "params": {nm: {k: float(real_params.__dict__[STAGE_FIELDS[(nm, k)]]) for k in EFFECT_KEYS[nm]}
+                   for nm in order},
+        "effect_rms": {nm: contributions[nm] for nm in order},
+        "ratio_to_noise": {nm: contributions[nm] / noise for nm in order},
+        "noise_rms": noise, "nominal_error_rms": nominal_error, "simulator": simulator,
+        "sim_error_rms": sim_error,
+        "nominal_mismatch": {k: v / getattr(base, k) - 1 for k, v in mismatch.items()},
+    }
+    t = np.arange(n) * SAMPLE_TIME
+    return {"t": t, "x": x, "y_real": y_real, "y_sim": y_sim, "x_other": x_other, "y_other": y_other,
+            "truth": truth}
+
+
+def write_case(case: dict, directory: pathlib.Path) -> tuple[pathlib.Path, pathlib.Path]:
+    directory.mkdir(parents=True, exist_ok=True)
+    header = "t,x,y,x_y,y_y"
+    real, sim = directory / "real.csv", directory / "sim.csv"
+    np.savetxt(real, np.column_stack([case["t"], case["x"], case["y_real"], case["x_other"], case["y_other"]]),
+               delimiter=",", header=header, comments="", fmt="%.9g")
+    # The other axis has no hidden effect: its recording is the same in both files.
+    np.savetxt(sim, np.column_stack([case["t"], case["x"], case["y_sim"], case["x_other"], case["y_other"]]),
+               delimiter=",", header=header, comments="", fmt="%.9g")
+    (directory / "truth.json").write_text(json.dumps(case["truth"], indent=2) + "\n")
+    return real, sim
+
+
+# ------------------------------------------------------------------------------- scoring
+#: The parameter scored per effect: each candidate's own key.
+KEY_PARAM = {c.name: c.key for c in CANDIDATES}
+
+
+def parameter_ok(name: str, truth: float, found: float) -> tuple[bool, float]:
+    """Key parameter right? Delays within one sample, everything else within 20 %."""
+    if name == "time_delay":
+        err = abs(found - truth)
+        return err <= SAMPLE_TIME, err
+    err = abs(found - truth) / abs(truth)
+    return err <= 0.2, err
+
+
+def score(truth: dict, report: dict) -> dict:
+    """Compare one report.json with its truth.json."""
+    named = [e["name"] for e in report["effects"]]
+    hidden = truth["effects"]
+    # The named effects and the candidates the report calls equivalent to them (the held-out
+    # part cannot tell them apart): a tie reported as a tie.
+    listed = set(named) | {q["name"] for e in report["effects"] for q in e.get("equivalent", [])}
+    out = {"index": truth["index"], "category": truth["category"], "hidden": hidden, "named": named,
+           "min_ratio": min(truth["ratio_to_noise"].values()) if hidden else None,
+           "names_right": named == hidden if len(hidden) < 2 else set(named) == set(hidden),
+           "order_right": named == hidden, "false_alarm": bool(named) and not hidden,
+           "named_or_equivalent": bool(hidden) and set(hidden) <= listed,
+           "heldout_never_rises": all(e["nrmse_after"] <= e["nrmse_before"] for e in report["effects"]),
+           "nrmse_nominal": report["nominal"]["nrmse_holdout"], "nrmse_final": report["final"]["nrmse_holdout"],
+           "params": {}}
+    for e in report["effects"]:
+        if e["name"] in hidden:
+            key = KEY_PARAM[e["name"]]
+            ok, err = parameter_ok(e["name"], truth["params"][e["name"]][key], e["params"][key])
+            out["params"][e["name"]] = {"key": key, "truth": truth["params"][e["name"]][key],
+                                        "found": e["params"][key], "error": err, "ok": ok}
+    out["params_right"] = all(p["ok"] for p in out["params"].values()) and len(out["params"]) == len(hidden)
+    return out
+
+
+def run_case(args) -> dict:
+    index, seed, out, duration, simulator = args
+    from ..cli import diagnose
+    directory = out / f"case_{index:03d}"
+    try:
+        case = make_case(index, seed, duration, simulator)
+    except RuntimeError as exc:          # no concealed draw: counted, not hidden
+        return {"index": index, "generator_failed": str(exc)}
+    real, sim = write_case(case, directory / "input")
+    truth = json.loads((directory / "input" / "truth.json").read_text())
+    # The tool sees only the two CSV files.
+    report = diagnose(real, directory / "report", sim=sim, axis="x", figures=False, quiet=True, jobs=1)
+    result = score(truth, report)
+    result["elapsed_s"] = report["elapsed_s"]
+    result["truth"] = truth
+    result["report_effects"] = report["effects"]
+    return result
+
+
+def summarise(results: list[dict]) -> dict:
+    """Confusion matrix and the acceptance figures of the issue."""
+    labels = list(EFFECTS) + ["none"]
+    confusion = {h: {n: 0 for n in labels + ["other"]} for h in labels}
+    for r in results:
+        if len(r["hidden"]) > 1:
+            continue
+        h = r["hidden"][0] if r["hidden"] else "none"
+        n = r["named"][0] if len(r["named"]) == 1 else ("none" if not r["named"] else "other")
+        confusion[h][n] += 1
+    judged = [r for r in results if r["hidden"] and r["min_ratio"] >= 3.0]
+    none = [r for r in results if not r["hidden"]]
+    mixtures = [r for r in results if len(r["hidden"]) > 1]
+    return {
+        "cases": len(results),
+        "judged_ratio_ge_3": len(judged),
+        "names_right_ge_3": sum(r["names_right"] for r in judged),
+        "params_right_ge_3": sum(r["params_right"] for r in judged if r["names_right"]),
+        "names_right_all": sum(r["names_right"] for r in results if r["hidden"]),
+        "named_or_equivalent_ge_3": sum(r["named_or_equivalent"] for r in judged),
+        "named_or_equivalent_all": sum(r["named_or_equivalent"] for r in results if r["hidden"]),
+        "with_effect": sum(1 for r in results if r["hidden"]),
+        "none_cases": len(none),
+        "false_alarms": sum(r["false_alarm"] for r in none),
+        "mixtures": len(mixtures),
+        "mixtures_both_named": sum(r["names_right"] for r in mixtures),
+        "mixtures_order_right": sum(r["order_right"] for r in mixtures),
+        "heldout_never_rises": all(r["heldout_never_rises"] for r in results),
+        "confusion": confusion,
+        "max_elapsed_s": max(r["elapsed_s"] for r in results),
+    }
+
+
+def acceptance(summary: dict) -> list[str]:
+    """The issue's acceptance criteria; returns the failures (empty: all met)."""
+    fails = []
+    j = summary["judged_ratio_ge_3"]
+    if j and summary["names_right_ge_3"] < 0.9 * j:
+        fails.append(f"names right {summary['names_right_ge_3']}/{j} < 90 % (ratio >= 3)")
+    if summary["names_right_ge_3"] and summary["params_right_ge_3"] < 0.9 * summary["names_right_ge_3"]:
+        fails.append(f"key parameter right {summary['params_right_ge_3']}/{summary['names_right_ge_3']} < 90 %")
+    if summary["none_cases"] and summary["false_alarms"] > 0.05 * summary["none_cases"]:
+        fails.append(f"false alarms {summary['false_alarms']}/{summary['none_cases']} > 5 %")
+    if not summary["heldout_never_rises"]:
+        fails.append("held-out NRMSE rose with an accepted effect")
+    return fails
+
+
+def summary_markdown(summary: dict, results: list[dict]) -> str:
+    """The study tables (docs/diagnosis.md): acceptance, confusion matrix, parameter errors, held-out NRMSE."""
+    s = summary
+    pct = lambda a, b: f"{a}/{b} ({100 * a / b:.0f} %)" if b else "0/0"     # noqa: E731
+    lines = ["| criterion | result |", "|---|---|",
+             f"| names right, effect ≥ 3 × noise rms | {pct(s['names_right_ge_3'], s['judged_ratio_ge_3'])} |",
+             f"| key parameter within 20 % (delay: 1 sample), of those | "
+             f"{pct(s['params_right_ge_3'], s['names_right_ge_3'])} |",
+             f"| names right, all cases with an effect (0.5-12 × noise) | "
+             f"{pct(s['names_right_all'], s['with_effect'])} |",
+             f"| hidden effects named or equivalent to the named (a tie reported as one), ≥ 3 × / all | "
+             f"{pct(s['named_or_equivalent_ge_3'], s['judged_ratio_ge_3'])} / "
+             f"{pct(s['named_or_equivalent_all'], s['with_effect'])} |",
+             f"| false alarms (cases without effect) | {pct(s['false_alarms'], s['none_cases'])} |",
+             f"| mixtures: both named / in the right order | {s['mixtures_both_named']}/{s['mixtures']} / "
+             f"{s['mixtures_order_right']}/{s['mixtures']} |",
+             f"| held-out NRMSE never rises with an accepted effect | {'yes' if s['heldout_never_rises'] else 'NO'} |",
+             f"| slowest case (30 s at 1 kHz, one process) | {s['max_elapsed_s']:.0f} s |", ""]
+    labels = list(EFFECTS) + ["none"]
+    short = {n: n.replace("_", " ") for n in labels}
+    lines += ["Confusion matrix (single-effect and no-effect cases; rows hidden, columns named; "
+              "'other' = more than one named):", "",
+              "| hidden \\ named | " + " | ".join(short[n] for n in labels) + " | other |",
+              "|---|" + "---|" * (len(labels) + 1)]
+    for h in labels:
+        row = s["confusion"][h]
+        lines.append(f"| {short[h]} | " + " | ".join(str(row[n]) if row[n] else "·" for n in labels + ["other"]) + " |")
+    lines += ["", "Key parameter of every correctly named effect (truth → found, relative error; delays in "
+                  "samples):", "",
+              "| case | effect | ratio to noise | key | truth | found | error |", "|---|---|---|---|---|---|---|"]
+    for r in results:
+        for name, p in r["params"].items():
+            ratio = r["truth"]["ratio_to_noise"][name]
+            err = f"{p['error'] / SAMPLE_TIME:.2f} samples" if name == "time_delay" else f"{100 * p['error']:.1f} %"
+            lines.append(f"| {r['index']} | {name} | {ratio:.1f} | {p['key']} | {p['truth']:.4g} | {p['found']:.4g} | "
+                         f"{err}{'' if p['ok'] else ' ✗'} |")
+    misses = [r for r in results if (r["hidden"] and not r["names_right"]) or r["false_alarm"]]
+    lines += ["", "Every miss:", ""] + [
+        f"- case {r['index']}: hidden {r['hidden'] or 'none'} (ratio "
+        f"{', '.join(f'{v:.1f}' for v in r['truth']['ratio_to_noise'].values()) or '-'}), named {r['named'] or 'none'}"
+        for r in misses] + ([] if misses else ["- none"])
+    gains = [1 - r["nrmse_final"] / r["nrmse_nominal"] for r in results if r["named"]]
+    if gains:
+        lines += ["", f"Held-out NRMSE with the accepted effects vs the re-calibrated nominal model, over the "
+                  f"{len(gains)} cases with an accepted effect: median {100 * float(np.median(gains)):.1f} % lower "
+                  f"(min {100 * min(gains):.1f} %, max {100 * max(gains):.1f} %)."]
+    return "\n".join(lines) + "\n"
+
+
+def run_study(out: pathlib.Path, cases, seed: int = 0, duration: float = 30.0, jobs: int = 2, progress=True,
+              simulator: str = "own", scheduler: str | None = None) -> dict:
+    """Generate, diagnose and score the cases on ``jobs`` local Dask workers (0: in this process) or
+    on the cluster at ``scheduler``; writes ``out/results.json`` and ``out/summary.md``.
+    """
+    out.mkdir(parents=True, exist_ok=True)
+    work = [(i, seed, out, duration, simulator) for i in cases]
+    results = scale_out.map_in_order(run_case, work, jobs, scheduler, desc="blind cases", progress=progress)
+    failed = [r for r in results if "generator_failed" in r]
+    results = [r for r in results if "generator_failed" not in r]
+    summary = summarise(results)
+    summary["generator_failed"] = [r["generator_failed"] for r in failed]
+    summary["failures"] = acceptance(summary)
+    (out / "results.json").write_text(json.dumps({"summary": summary, "cases": results}, indent=2, default=float)
+                                      + "\n")
+    (out / "summary.md").write_text(summary_markdown(summary, results))
+    blind_figure(summary, results, out / "fig_study.png",
+                 f"blind study, {'another simulator' if simulator == 'other' else 'own stage family'}: "
+                 f"{len(results)} cases, seed {seed}")
+    return summary
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(prog="blind", description=__doc__.splitlines()[0])
+    ap.add_argument("--cases", type=int, default=72)
+    ap.add_argument("--first", type=int, default=0, help="first case index")
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--duration", type=float, default=30.0, help="seconds per recording (default 30)")
+    scale_out.add_arguments(ap)
+    ap.add_argument("--simulator", default="own", choices=("own", "other"),
+                    help="own: the stage a few per cent off; other: a Bouc-Wen actuator fitted to the same drive")
+    ap.add_argument("--out", type=pathlib.Path, required=True)
+    args = ap.parse_args(argv)
+    scale_out.check_arguments(ap, args)
+    s = run_study(args.out, range(args.first, args.first + args.cases), args.seed, args.duration, args.jobs,
+                  simulator=args.simulator, scheduler=args.scheduler)
+    print(json.dumps({k: v for k, v in s.items() if k != "confusion"}, indent=2))
+    return 1 if s["failures"] else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

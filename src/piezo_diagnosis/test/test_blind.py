@@ -1,0 +1,82 @@
+# Copyright 2026 The piezo_mpi authors
+# SPDX-License-Identifier: Apache-2.0
+"""Subsets of the three blind studies (the full studies: `make blind`, `make blind-other`,
+`make blind-real`; results in docs/diagnosis.md).
+
+1. Own family (seed 1, cases 0-11): one case of each of the nine effects, two without
+   effect, one mixture; the simulation is the project's stage a few per cent off. The old
+   diagnosis, which only knew the stage family, met 90 % names right at >= 3x noise here;
+   this one judges against the best of several nominal models (the simulation, a
+   free-weight MPI, the stage re-calibrated) and confuses the lag-like effects (delay,
+   amplifier bandwidth, actuator dynamics) more: the bars below are what it is held to,
+   fixed when the method was, and the misses are in docs/diagnosis.md.
+2. Another simulator (seed 2, four cases, for the time budget of make test): the simulation is a Bouc-Wen
+   actuator fitted to the drive, far from the recording (9-51x the noise); an effect must still be named, and
+   the case without effect must stay silent.
+3. Semi-real: effects concealed in the shared real recording (skipped without it).
+"""
+import json
+import os
+import pathlib
+
+import pytest
+
+from piezo_diagnosis.studies.blind import run_study
+
+SHARED = pathlib.Path(os.environ.get("PIEZO_SHARED_DIR", pathlib.Path(__file__).resolve().parents[3].parent / "shared"))
+RECORDING = SHARED / "data" / "smarthysteresis_150V_1Hz" / "piezo_150V_1Hz.csv"
+
+
+def _print(tmp_path):
+    for r in json.loads((tmp_path / "results.json").read_text())["cases"]:
+        print(f"case {r['index']:2d}: hidden {r['hidden'] or 'none'} (ratio {r['min_ratio']}), named "
+              f"{r['named'] or 'none'}, params {r['params']}")
+
+
+def test_own_family_subset(tmp_path):
+    s = run_study(tmp_path, range(12), seed=1, duration=30.0, jobs=2, progress=False)
+    _print(tmp_path)
+    print({k: v for k, v in s.items() if k != "confusion"})
+    assert s["none_cases"] == 2 and s["mixtures"] == 1
+    assert s["false_alarms"] == 0
+    # Lag-like effects the held-out part cannot tell apart are a tie, and the report names the
+    # simplest with the others as its equivalents: a tie counts as such, not as a right name.
+    assert s["named_or_equivalent_ge_3"] >= 0.75 * s["judged_ratio_ge_3"]
+    assert s["names_right_ge_3"] >= 0.5 * s["judged_ratio_ge_3"]
+    assert s["names_right_all"] >= 0.7 * s["with_effect"]
+    assert s["params_right_ge_3"] >= 0.6 * s["names_right_ge_3"]
+    assert s["heldout_never_rises"]
+
+
+def test_another_simulator_subset(tmp_path):
+    s = run_study(tmp_path, [0, 3, 5, 9], seed=2, duration=30.0, jobs=2, progress=False, simulator="other")
+    _print(tmp_path)
+    print({k: v for k, v in s.items() if k != "confusion"})
+    assert s["none_cases"] == 1 and s["false_alarms"] == 0
+    assert s["names_right_all"] >= 0.8 * s["with_effect"]
+    assert s["heldout_never_rises"]
+
+
+def test_effects_concealed_in_the_real_recording(tmp_path):
+    if not RECORDING.is_file():
+        pytest.skip(f"real recording not present at {RECORDING} (it lives in the workplace's shared/data)")
+    from piezo_diagnosis.studies import blind_real
+    summary = blind_real.run_study(RECORDING, tmp_path, 11, seed=0, only=(1, 6, 8), progress=False)
+    print(blind_real.markdown(summary))
+    untouched = summary["baseline"]
+    assert untouched["named"] == [] and untouched["nrmse_final"] < untouched["nrmse_plain"]
+    rows = {r["index"]: r for r in summary["rows"]}
+    # The two largest concealed effects of this draw: a 22-sample delay (8x the noise) and a
+    # drift (4.4x); both are named, neither brings an effect the recording does not have.
+    assert all(rows[i]["named_right"] and not rows[i]["false_alarm"] for i in (6, 8))
+    # A 7-sample delay (3.9x) that the steady sine cannot confirm: listed as possible, with
+    # its value on top of the recording's own lag within a sample (a long creep is also
+    # accepted there, one of the study's false alarms: docs/diagnosis.md).
+    assert rows[1]["named_possible"] and rows[1]["param_ok"], rows[1]["unconfirmed_params"]
+    # The 22-sample delay: the held-out part confirms it, the training part prefers a drive
+    # low-pass (unconfirmed), on top of which the delay no longer passes: the low-pass is
+    # listed as its equivalent, with the drive that would separate them.
+    report = json.loads((tmp_path / "case_006" / "report" / "report.json").read_text())
+    delay = next(e for e in report["effects"] if e["name"] == "time_delay")
+    assert [q["name"] for q in delay["equivalent"] if q.get("unconfirmed")] == ["amplifier_bandwidth"], delay
+    assert "step" in delay["equivalent"][-1]["separating_drive"]

@@ -1,0 +1,22 @@
+# Copyright 2026 The piezo_mpi authors
+# SPDX-License-Identifier: Apache-2.0
+from setuptools import find_packages, setup
+
+package_name = "piezo_recordings"
+
+setup(
+    name=package_name,
+    version="0.1.0",
+    packages=find_packages(exclude=["test"]),
+    data_files=[
+        ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
+        ("share/" + package_name, ["package.xml"]),
+    ],
+    install_requires=["setuptools", "numpy", "rosbags"],
+    zip_safe=True,
+    maintainer="piezo_mpi maintainers",
+    maintainer_email="maintainers@piezo-mpi.invalid",
+    description="ROS-free recordings: CSV files and rosbag2 bags (through rosbags).",
+    license="Apache-2.0",
+    extras_require={"test": ["pytest"]},
+)
