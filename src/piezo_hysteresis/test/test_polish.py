@@ -12,7 +12,8 @@ from piezo_hysteresis import MPIWeights, RecursiveIdentifier, paper_structure
 from piezo_hysteresis.identification.constraints import kuhnen_constraints
 from piezo_hysteresis.identification.polish import householder_qr, matvec, min_norm_solve, polish
 from piezo_hysteresis.identification.qp import Status, WarmStartedQP
-from piezo_hysteresis.identification.regressor import DatabaseMatrices, centred_input, regressor
+from piezo_hysteresis.identification.regressor import DatabaseMatrices, regressor
+from piezo_hysteresis.model.structure import centred_input
 from piezo_hysteresis.runtime.trajectory import PickAndPlace
 from piezo_hysteresis.sim.stage import Stage
 

@@ -12,12 +12,16 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from piezo_hysteresis import ModelStructure, MPIWeights, OperatorState, RecursiveIdentifier, range_structure, simulate
+from piezo_hysteresis.identification.identifier import RecursiveIdentifier
 from piezo_hysteresis.identification.refine import refine_output_error
-from piezo_hysteresis.identification.regressor import DatabaseMatrices, centred_input, database_matrices, regressor
+from piezo_hysteresis.identification.regressor import DatabaseMatrices, database_matrices, regressor
 from piezo_hysteresis.metrics import nrmse_centred
+from piezo_hysteresis.model.forward import simulate
 from piezo_hysteresis.model.operators import play_batch
-from piezo_hysteresis.model.thresholds import play_thresholds
+from piezo_hysteresis.model.state import OperatorState
+from piezo_hysteresis.model.structure import ModelStructure, centred_input
+from piezo_hysteresis.model.thresholds import play_thresholds, range_structure
+from piezo_hysteresis.model.weights import MPIWeights
 
 #: Samples per piece when a long recording is processed piecewise (memory ~ 30 MB per piece).
 PIECE = 50_000

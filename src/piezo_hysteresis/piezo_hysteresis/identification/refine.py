@@ -23,10 +23,10 @@ import numpy as np
 from scipy.optimize import least_squares
 
 from piezo_hysteresis._checks import ModelError, finite_vector
-from piezo_hysteresis.identification.regressor import centred_input
 from piezo_hysteresis.model.forward import output_from_operators
 from piezo_hysteresis.model.operators import play_and_creep_batch
 from piezo_hysteresis.model.state import OperatorState
+from piezo_hysteresis.model.structure import centred_input
 from piezo_hysteresis.model.weights import DEFAULT_SLOPE_EPS, MPIWeights, superposition_partial_sums
 
 #: Huber's constant for 95 % asymptotic efficiency at the normal distribution.
@@ -50,8 +50,15 @@ def operator_outputs(structure, x: np.ndarray, state: OperatorState) -> tuple[np
     return plays, creeps
 
 
-def _weights_from(structure, theta: np.ndarray) -> MPIWeights:
-    """(w~_H, partial sums of w'_S from the centre, w_K[, w_0]) -> MPIWeights."""
+def refinement_parameters(weights: MPIWeights) -> np.ndarray:
+    """The refinement's parameters theta = (w~_H, partial sums of w'_S from the centre, w_K[, w_0]), shape (p,)."""
+    s = weights.structure
+    return np.concatenate([weights.play[1:], superposition_partial_sums(weights.superposition), weights.creep,
+                           [weights.offset] if s.offset else []])
+
+
+def weights_from_parameters(structure, theta: np.ndarray) -> MPIWeights:
+    """theta = (w~_H, partial sums of w'_S from the centre, w_K[, w_0]) -> MPIWeights (inverse of the above)."""
     n, ns, nk, c = structure.n_play - 1, structure.n_superposition, structure.n_creep, structure.superposition_centre
     sums = theta[n:n + ns]
     sup = np.empty(ns)
@@ -89,8 +96,7 @@ def refine_output_error(weights: MPIWeights, plays: np.ndarray, creeps: np.ndarr
     weights.validate()
     y = finite_vector(y, "y", length=plays.shape[0])
     n, ns, nk = s.n_play - 1, s.n_superposition, s.n_creep
-    theta0 = np.concatenate([weights.play[1:], superposition_partial_sums(weights.superposition), weights.creep,
-                             [weights.offset] if s.offset else []])
+    theta0 = refinement_parameters(weights)
     lower = np.concatenate([np.zeros(n), np.full(ns, slope_eps * s.nominal_slope), np.zeros(nk),
                             [-np.inf] if s.offset else []])
     # Strictly inside the bounds (least_squares requires it); the move is below solver accuracy.
@@ -101,7 +107,7 @@ def refine_output_error(weights: MPIWeights, plays: np.ndarray, creeps: np.ndarr
         raise ModelError(f"output-error refinement needs more than {theta0.shape[0]} samples, got {y_fit.shape[0]}")
 
     def residual(theta):
-        return output_from_operators(_weights_from(s, theta), plays_fit, creeps_fit, fast=True) - y_fit
+        return output_from_operators(weights_from_parameters(s, theta), plays_fit, creeps_fit, fast=True) - y_fit
 
     def jacobian(theta):
         return output_jacobian(s, theta, plays_fit, creeps_fit)
@@ -112,7 +118,7 @@ def refine_output_error(weights: MPIWeights, plays: np.ndarray, creeps: np.ndarr
         return Refinement(weights, False, 1, sigma, "the starting residual is zero: nothing to refine")
     sol = least_squares(residual, theta0, jac=jacobian, bounds=(lower, np.full_like(theta0, np.inf)),
                         loss="huber", f_scale=HUBER_K * sigma, x_scale="jac", max_nfev=max_nfev)
-    refined = _weights_from(s, sol.x)
+    refined = weights_from_parameters(s, sol.x)
     if refined.violations(slope_eps) or sol.cost >= _huber_cost(r0, HUBER_K * sigma):
         return Refinement(weights, False, int(sol.nfev), sigma, "refinement did not improve: kept the QP weights")
     return Refinement(refined, bool(sol.success), int(sol.nfev), sigma, str(sol.message))
@@ -128,7 +134,7 @@ def output_jacobian(structure, theta: np.ndarray, plays: np.ndarray, creeps: np.
     """
     s = structure
     n, ns, nk, c = s.n_play - 1, s.n_superposition, s.n_creep, s.superposition_centre
-    w = _weights_from(s, theta)
+    w = weights_from_parameters(s, theta)
     v = output_from_operators(w, plays, creeps, fast=True) - s.output_centre
     sums = theta[n:n + ns]
     r = s.superposition_thresholds

@@ -10,7 +10,7 @@ import numpy as np
 from piezo_hysteresis._checks import ModelError, finite_vector
 from piezo_hysteresis.model.operators import play_and_creep_batch, superposition_operators
 from piezo_hysteresis.model.state import OperatorState
-from piezo_hysteresis.model.structure import ModelStructure
+from piezo_hysteresis.model.structure import ModelStructure, centred_input, centred_output
 
 
 def regressor(structure: ModelStructure, x: np.ndarray, y: np.ndarray, state: OperatorState | None = None
@@ -77,16 +77,6 @@ def _augmented_regressor(structure, x, y, state):
         out[:, -2] = 1.0
     out[:, -1] = u
     return out, OperatorState(play_final, creep_final)
-
-
-def centred_input(structure: ModelStructure, x: np.ndarray) -> np.ndarray:
-    """``u = x - x_c``, what the play and creep operators see (``x`` itself when x_c = 0)."""
-    return np.asarray(x, dtype=np.float64) - structure.input_centre
-
-
-def centred_output(structure: ModelStructure, y: np.ndarray) -> np.ndarray:
-    """``v = y - y_c``, what the inverse superposition sees (``y`` itself when y_c = 0)."""
-    return np.asarray(y, dtype=np.float64) - structure.output_centre
 
 
 def _aligned_empty(shape: tuple[int, ...], alignment: int = 64) -> np.ndarray:

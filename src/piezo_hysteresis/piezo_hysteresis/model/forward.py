@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 
 from piezo_hysteresis._checks import finite_vector
-from piezo_hysteresis.identification.regressor import centred_input
+from piezo_hysteresis.model.structure import centred_input
 from piezo_hysteresis.model.operators import creep_step, play_and_creep_batch, play_step, superposition_operators
 from piezo_hysteresis.model.state import OperatorState
 from piezo_hysteresis.model.weights import MPIWeights

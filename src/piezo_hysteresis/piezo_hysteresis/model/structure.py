@@ -196,3 +196,13 @@ class ModelStructure:
         return isinstance(other, ModelStructure) and self.mismatch(other, rtol=0.0) is None
 
     __hash__ = None
+
+
+def centred_input(structure: ModelStructure, x: np.ndarray) -> np.ndarray:
+    """``u = x - x_c``, what the play and creep operators see (``x`` itself when x_c = 0)."""
+    return np.asarray(x, dtype=np.float64) - structure.input_centre
+
+
+def centred_output(structure: ModelStructure, y: np.ndarray) -> np.ndarray:
+    """``v = y - y_c``, what the inverse superposition sees (``y`` itself when y_c = 0)."""
+    return np.asarray(y, dtype=np.float64) - structure.output_centre

@@ -18,7 +18,7 @@ from scipy import signal
 
 from numba import njit
 
-from piezo_hysteresis import ModelError
+from piezo_hysteresis._checks import ModelError
 
 
 @njit(cache=True)

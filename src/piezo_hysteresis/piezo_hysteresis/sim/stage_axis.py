@@ -15,7 +15,7 @@ from __future__ import annotations
 import numpy as np
 
 from piezo_hysteresis._checks import ModelError
-from piezo_hysteresis.runtime.compensator_streams import Log
+from piezo_hysteresis.log import Log
 from piezo_hysteresis.runtime.handover import HandoverWriter, read_handover
 from piezo_hysteresis.sim.stage import AxisPlant, rest_input
 
