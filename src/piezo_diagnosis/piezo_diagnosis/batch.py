@@ -27,11 +27,12 @@ import pathlib
 import numpy as np
 
 from piezo_hysteresis import ModelError
-
-from . import scale_out
 from piezo_recordings.bag import bag_paths
 from piezo_recordings.recording import RecordingError
-from .report import fmt
+
+from . import scale_out
+from .api import diagnose
+from .files import fmt
 
 SIM_STEMS = {"real": "sim"}
 
@@ -97,12 +98,11 @@ def _report_dir(folder: pathlib.Path, real: pathlib.Path, out: pathlib.Path) -> 
 
 def _diagnose_one(job) -> dict:
     """One row of the batch: the report's headline figures, or why the recording was unusable."""
-    from .cli import diagnose
     folder, real, sim, out, axis, figures = job
     row = {"recording": str(real.relative_to(folder)), "sim": str(sim.relative_to(folder)) if sim else None,
            "report": str(_report_dir(folder, real, out).relative_to(out))}
     try:
-        rep = diagnose(real, out / row["report"], sim=sim, axis=axis, figures=figures, quiet=True, jobs=1)
+        rep = diagnose(real, sim, axis=axis, out=out / row["report"], figures=figures, jobs=1).to_dict()
     except (RecordingError, ModelError) as exc:
         return {**row, "error": str(exc)}
     except OSError as exc:

@@ -26,7 +26,6 @@ import numpy as np
 
 from piezo_hysteresis.sim import effects
 
-from .nominal import MIN_CREEP_TIME_CONSTANT
 
 #: What each candidate's parameters are called in report.json (and the blind studies' truth),
 #: and the piezo_sim stage field behind each (effect, key), for sim_params.yaml: the stage's
@@ -63,7 +62,7 @@ def separating_drive(a: str, b: str) -> str:
     return SEPARATING_DRIVES.get(frozenset({a, b}), "a drive with other rates and amplitudes")
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Context:
     """What the candidate definitions need to know about the recording."""
 
@@ -74,6 +73,8 @@ class Context:
     y_min: float             # smallest and largest nominal prediction (output unit)
     y_max: float
     coupling_axis: str = ""  # another axis with a recorded output, or ""
+    coupled: np.ndarray | None = None      # (N,) that axis' recorded output, or None
+    min_creep_time_constant: float = 0.02  # [s] the nominal's shortest creep (DiagnosisConfig)
 
 
 @dataclass(frozen=True)
@@ -98,11 +99,11 @@ class Candidate:
     side: str                                          # "drive" or "output"
     params: Callable[[Context], list]                  # -> [Param]
     starts: Callable[[Context], list]                  # -> [dict key -> value]
-    signature: Callable                                # (nominal, values, context, n) -> (n,) change
+    signature: Callable                                # (Nominal, values, Context, n) -> (n,) change
     unavailable: Callable[[Context], str] = field(default=lambda c: "")
     key: str = ""                                      # the parameter the blind studies score
     #: Where the held-out part must show the effect, if anywhere in particular: (values, context)
-    #: -> (drive phase, seconds of it needed), or None (see ``Diagnosis._phase_evidence``).
+    #: -> (drive phase, seconds of it needed), or None (see ``judge.phase_evidence``).
     evidence: Callable | None = None
     #: A drive-side effect that is a transform of the drive: (values, context, x) -> E_theta[x]
     #: (the diagnosis may re-identify the nominal on it), or None.
@@ -166,7 +167,7 @@ def _drift(nominal, v, c, n):
 
 
 def _coupling(nominal, v, c, n):
-    other = nominal.coupled[:n]
+    other = c.coupled[:n]
     return v["gain"] * (other - other.mean())
 
 
@@ -195,7 +196,7 @@ CANDIDATES: tuple[Candidate, ...] = (
     Candidate("long_creep", "output",
               # Slower than the nominal's fastest creep element: a faster "creep" is a lag, for
               # the delay, low-pass and resonance candidates to name.
-              lambda c: [Param("time_constant_s", max(10 * c.sample_time, MIN_CREEP_TIME_CONSTANT), 3 * c.duration,
+              lambda c: [Param("time_constant_s", max(10 * c.sample_time, c.min_creep_time_constant), 3 * c.duration,
                                log=True),
                          Param("gain", -0.3, 0.3)],
               lambda c: _grid(time_constant_s=[0.01 * c.duration, 0.1 * c.duration, 0.5 * c.duration],

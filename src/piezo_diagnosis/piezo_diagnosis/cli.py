@@ -6,11 +6,11 @@
     diagnose --batch FOLDER [--axis x] --out DIR [--jobs 2 | --scheduler tcp://host:8786]
 
 REAL and SIM are CSV files (t,x,y) or rosbag2 recordings of the project (the axis'
-command and measured topics). Writes DIR/report.json, DIR/report.md with figures and
-DIR/sim_params.yaml. Exit code 2 with one line for unusable input. ``--batch`` diagnoses
-every recording in FOLDER on Dask workers (``batch.py``: which files count, how a
-simulation is paired) and writes a table across them, DIR/summary.md; exit code 2 if
-one of them was unusable.
+command and measured topics). Writes DIR/report.json, DIR/report.md with figures,
+DIR/sim_params.yaml and DIR/weights.yaml. Exit code 2 with one line for unusable input.
+``--batch`` diagnoses every recording in FOLDER on Dask workers (``batch.py``: which files
+count, how a simulation is paired) and writes a table across them, DIR/summary.md; exit
+code 2 if one of them was unusable. Without ROS: ``python -m piezo_diagnosis --real ...``.
 """
 from __future__ import annotations
 
@@ -20,39 +20,20 @@ import sys
 import time
 
 from piezo_hysteresis import ModelError
+from piezo_recordings.recording import RecordingError
 
 from . import scale_out
-from piezo_recordings.recording import RecordingError
-from . import report
+from .api import diagnose
 from .batch import run_batch
-from .core import Diagnosis
-from .signals import load, prepare
 
 
-def diagnose(real, out, sim=None, axis: str = "x", figures: bool = True, quiet: bool = False, jobs: int = 2) -> dict:
-    """Run the diagnosis and write its files; returns the report.json content."""
+def _progress(quiet: bool):
     t0 = time.perf_counter()
 
     def say(msg):
         if not quiet:
             print(f"[{time.perf_counter() - t0:5.1f} s] {msg}", file=sys.stderr, flush=True)
-
-    real_rec = load(real, axis)
-    sim_rec = load(sim, axis) if sim is not None else None
-    sig = prepare(real_rec, sim_rec, axis)
-    out = pathlib.Path(out)
-    out.mkdir(parents=True, exist_ok=True)
-    say(f"{len(sig.t)} samples at {1 / sig.sample_time:.0f} Hz; holdout is the last 35 %")
-    diag = Diagnosis(progress=say, jobs=jobs).fit(sig, axis)
-    summary = report.write_json(diag, out / "report.json")
-    report.write_sim_params(diag, axis, out / "sim_params.yaml")
-    report.write_weights(diag, out / "weights.yaml")
-    if figures:
-        figs = report.write_figures(diag, out)
-        report.write_markdown(diag, summary, figs, out / "report.md",
-                              {"real": str(real), "sim": str(sim) if sim is not None else ""})
-    say(f"done: {summary['verdict']}")
-    return summary
+    return say
 
 
 def _batch(args) -> int:
@@ -70,7 +51,7 @@ def _batch(args) -> int:
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="diagnose", description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(prog="diagnose", description=__doc__.splitlines()[0].split(": ", 1)[1])
     source = ap.add_mutually_exclusive_group(required=True)
     source.add_argument("--real", type=pathlib.Path, help="the real recording (CSV t,x,y or rosbag2)")
     source.add_argument("--batch", type=pathlib.Path, metavar="FOLDER",
@@ -90,15 +71,18 @@ def main(argv=None) -> int:
             ap.error("--sim with --batch: put each simulation beside its recording (sim.csv beside real.csv, "
                      "NAME.sim.csv beside NAME.csv)")
         return _batch(args)
+    say = _progress(args.quiet)
     try:
-        summary = diagnose(args.real, args.out, args.sim, args.axis, not args.no_figures, args.quiet,
-                           max(1, args.jobs))
+        report = diagnose(args.real, args.sim, axis=args.axis, out=args.out, figures=not args.no_figures,
+                          jobs=max(1, args.jobs), progress=say)
     except (RecordingError, ModelError) as exc:
         print(f"diagnose: {exc}", file=sys.stderr)
         return 2
     except OSError as exc:
         print(f"diagnose: {exc.filename or ''}: {exc.strerror or exc}", file=sys.stderr)
         return 2
+    summary = report.to_dict()
+    say(f"done: {summary['verdict']}")
     names = ", ".join(f"{e['name']} {e['params']}" for e in summary["effects"]) or "none"
     print(f"{summary['verdict']}; accepted effects: {names}; held-out NRMSE (about the mean) nominal "
           f"{summary['nominal']['nrmse_holdout']:.5f} -> final {summary['final']['nrmse_holdout']:.5f}, plain play "

@@ -100,3 +100,25 @@ def lag(signal_a: np.ndarray, residual: np.ndarray, sample_time: float, max_lag:
     keep = np.abs(lags) <= max_lag
     i = int(np.argmax(np.abs(full[keep])))
     return {"lag_s": float(lags[keep][i] * sample_time), "correlation": float(full[keep][i])}
+
+
+def where(t: np.ndarray, x: np.ndarray, residual: np.ndarray, labels: np.ndarray, prediction: np.ndarray,
+          sample_time: float, flag: float) -> dict:
+    """The localisation of ``residual`` (N,) of the nominal's ``prediction`` (N,) for drive ``x``
+    (N,) with phases ``labels``: segments (flagged above ``flag``), by phase, amplitude, rate,
+    frequency and lag.
+    """
+    segs = segments(t, labels, residual)
+    for s in segs:
+        s["flagged"] = bool(s["residual_rms"] > flag)
+    rate = np.abs(np.diff(x, prepend=x[:1])) / sample_time
+    return {
+        "segments": segs,
+        "by_phase": by_phase(labels, residual),
+        "by_amplitude": binned_rms(np.abs(x - np.median(x)), residual),
+        "by_rate": binned_rms(rate, residual),
+        "spectrum": spectrum(x, residual, sample_time),
+        "lag_drive": lag(x, residual, sample_time),
+        "lag_prediction_rate": lag(np.gradient(prediction), residual, sample_time),
+        "flag_threshold": flag,
+    }

@@ -14,6 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from piezo_hysteresis.identification.recording_fit import drive_start
 from piezo_hysteresis.sim.stage import AXES
 
 from piezo_recordings.recording import Recording, RecordingError, load_csv
@@ -32,8 +33,15 @@ class Signals:
     coupling_axis: str = ""
     source: str = ""
     #: Every other axis' recorded output, axis -> (N,); the diagnosis picks the coupling axis
-    #: among them (Diagnosis.fit), y_other/coupling_axis being the first until then.
+    #: among them (selection.choose_coupling_axis), y_other/coupling_axis being the first until then.
     others: dict | None = None
+
+
+def driven_from(x: np.ndarray, train: slice, margin: int) -> int:
+    """The first training sample a fit uses: where the drive starts (an idle lead-in before it
+    only advances the operator state), but at least ``margin`` samples before the training part ends.
+    """
+    return max(int(train.start or 0), min(drive_start(x), train.stop - margin))
 
 
 def _from_bag(path: pathlib.Path, axis: str) -> Recording:
@@ -113,7 +121,7 @@ def prepare(real: Recording, sim: Recording | None = None, axis: str = "x") -> S
     if others:
         # Other axes' recorded outputs: cross-coupling is fitted as a gain on one of them (output
         # unit per output unit of that axis; for sensors of the same gain, displacement per
-        # displacement). The diagnosis chooses which (Diagnosis.fit); the first until then.
+        # displacement). The diagnosis chooses which (selection.choose_coupling_axis); the first until then.
         coupling_axis = next(iter(others))
         coupled = others[coupling_axis]
     return Signals(real.t - real.t[0], real.x, real.y, ts, y_sim, coupled, coupling_axis, real.source,

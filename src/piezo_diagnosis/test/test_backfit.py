@@ -1,6 +1,6 @@
 # Copyright 2026 The piezo_mpi authors
 # SPDX-License-Identifier: Apache-2.0
-"""Backfitting: the nominal identified again beside a candidate (``Diagnosis._backfit``), ROS-free.
+"""Backfitting: the nominal identified again beside a candidate (``backfit.backfit``), ROS-free.
 
 The recording is a Bouc-Wen actuator (not the MPI family the nominal is identified in)
 under a 200 Hz sine with holds, 40 s, untouched and with its output one sample late: the
@@ -13,20 +13,19 @@ the delay: docs/diagnosis.md.)
 import numpy as np
 import pytest
 
-from piezo_diagnosis.core import Diagnosis
+from piezo_diagnosis import diagnose
 from piezo_diagnosis.nominal import MPINominal
-from piezo_diagnosis.signals import Signals
 from piezo_hysteresis.sim.bouc_wen import BoucWenActuator, sine_with_holds
 
 SAMPLE_TIME = 5e-3
 
 
-def _recording(late: int) -> Signals:
+def _recording(late: int) -> dict:
     t, x = sine_with_holds(40.0, SAMPLE_TIME, 1.0, 0.0, 3.6, 0.7, lead_in=2.0)
     bw = BoucWenActuator(d=14.0, alpha=5.0, beta=0.9, gamma=0.2, gain=1.0, offset=-40.0, noise=0.02, quantum=0.005)
     y = bw.response(x, SAMPLE_TIME, seed=5)
     y = np.concatenate([np.full(late, y[0]), y[:y.size - late]])       # ``late`` samples late
-    return Signals(t, x, y, SAMPLE_TIME)
+    return {"t": t, "x": x, "y": y}
 
 
 @pytest.fixture(scope="module")
@@ -35,21 +34,21 @@ def delayed():
 
 
 def test_the_untouched_recording_is_told_nothing_is_missing():
-    assert Diagnosis(jobs=1).fit(_recording(0)).effects_ == []
+    assert diagnose(_recording(0)).effects == []
 
 
-def _delay(diag):
-    return [e for e in diag.effects_ if e["name"] == "time_delay"]
+def _delay(report):
+    return [e for e in report.effects if e["name"] == "time_delay"]
 
 
 def test_a_delay_the_nominal_absorbed_is_found_with_the_nominal_identified_through_it(delayed):
-    diag = Diagnosis(jobs=1).fit(delayed)
-    (found,) = _delay(diag)
+    report = diagnose(delayed)
+    (found,) = _delay(report)
     assert found["nominal_identified_again"]
     assert found["params"]["delay_s"] == pytest.approx(SAMPLE_TIME, rel=0.2)
-    assert diag.summary()["nominal"]["identified_again_through"] == ["time_delay"]
+    assert report.nominal["identified_again_through"] == ["time_delay"]
     # Held out, the final model is as close as the noise allows: nothing else is left to name.
-    assert [e["name"] for e in diag.effects_] == ["time_delay"]
+    assert [e["name"] for e in report.effects] == ["time_delay"]
 
 
 def test_an_identification_that_fails_keeps_the_effect_as_a_signature(delayed, monkeypatch):
@@ -57,7 +56,7 @@ def test_an_identification_that_fails_keeps_the_effect_as_a_signature(delayed, m
         raise RuntimeError("QP failed: primal infeasible")
     monkeypatch.setattr(MPINominal, "through", fail)
     messages = []
-    diag = Diagnosis(jobs=1, progress=messages.append).fit(delayed)
-    assert diag.summary()["nominal"]["identified_again_through"] == []
-    assert all(not e["nominal_identified_again"] for e in diag.effects_)
+    report = diagnose(delayed, progress=messages.append)
+    assert report.nominal["identified_again_through"] == []
+    assert all(not e["nominal_identified_again"] for e in report.effects)
     assert any("could not be identified with it (QP failed: primal infeasible)" in m for m in messages)

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from piezo_diagnosis.studies.blind import SAMPLE_TIME, drive
-from piezo_diagnosis.cli import diagnose
+from piezo_diagnosis import diagnose
 from piezo_hysteresis.sim.stage import DEFAULT_AXES, AxisPlant, noise_free_output
 
 NOISE = 3e-3                 # sensor noise rms [V]
@@ -43,8 +43,7 @@ def report(tmp_path_factory):
     others = [x_y, y_other["y"], x_z, y_other["z"]]
     write(out / "real.csv", t, [x, y_real, *others])
     write(out / "sim.csv", t, [x, y_sim, *others])
-    found = diagnose(out / "real.csv", out / "report", sim=out / "sim.csv", axis="x", figures=False, quiet=True,
-                     jobs=2)
+    found = diagnose(out / "real.csv", out / "sim.csv", axis="x", out=out / "report", figures=False, jobs=2).to_dict()
     # Both sensors give 0.1 V/um: the gain in sensor volts per sensor volt is the one in um/um.
     return found, gain * DEFAULT_AXES["x"].sensor_gain_per_um / DEFAULT_AXES["z"].sensor_gain_per_um
 

@@ -186,7 +186,7 @@ def test_drive_phases_find_steps_dwells_moves_and_reversals():
 
 def test_sim_params_quote_axis_names_for_ros():
     """ROS reads a bare y as a boolean; the YAML the diagnosis writes quotes every string."""
-    from piezo_diagnosis.report import dump_ros_yaml
+    from piezo_diagnosis.files import dump_ros_yaml
     text = dump_ros_yaml({"stage": {"ros__parameters": {"axes": ["x", "y"], "x": {"coupling_axis": "y", "a": 1.0}}}})
     assert '"y"' in text and "- y\n" not in text
     assert yaml.safe_load(text)["stage"]["ros__parameters"]["axes"] == ["x", "y"]
@@ -198,8 +198,8 @@ def test_a_perfect_simulation_is_told_nothing_is_missing(tmp_path, seed):
     """sim = the very stage of the recording without its sensor noise: no effect is named and
     the loop shape is not called a mismatch (issue 13: no false alarm on a perfect sim).
     """
+    from piezo_diagnosis import diagnose
     from piezo_diagnosis.studies.blind import SAMPLE_TIME, drive
-    from piezo_diagnosis.cli import diagnose
     from piezo_hysteresis.sim.stage import DEFAULT_AXES, noise_free_output
 
     rng = np.random.default_rng(seed)
@@ -210,7 +210,7 @@ def test_a_perfect_simulation_is_told_nothing_is_missing(tmp_path, seed):
     plant = AxisPlant(params)
     real = write_csv(tmp_path / "real.csv", t, x, plant.sensor(plant.displacement_um(x)))
     sim = write_csv(tmp_path / "sim.csv", t, x, noise_free_output(params, x))
-    report = diagnose(real, tmp_path / "report", sim=sim, figures=False, quiet=True, jobs=2)
+    report = diagnose(real, sim, out=tmp_path / "report", figures=False, jobs=2).to_dict()
     print(report["verdict"], [(e["name"], e["nrmse_after"]) for e in report["effects"]])
     assert report["effects"] == [] and report["hysteresis_model"] in (None, {}), report["verdict"]
     assert report["verdict"] == "no significant mismatch"

@@ -113,18 +113,19 @@ def test_batch_serial_and_on_two_workers_bit_for_bit(tmp_path, scheduler):
 
 
 def test_a_diagnosis_that_fails_is_a_row_and_the_batch_goes_on(tmp_path, monkeypatch):
-    from piezo_diagnosis import cli
+    from types import SimpleNamespace
     for name in ("a", "b"):
         _touch(tmp_path / "in" / f"{name}.csv")
 
-    def diagnose(real, out, **kwargs):
+    def diagnose(real, sim=None, **kwargs):
         if real.name == "a.csv":
             raise RuntimeError("identification failed for every number of creep eigenvalues")
-        return {"verdict": "no mismatch", "effects": [], "unconfirmed": [],
-                "nominal": {"name": "n", "nrmse_holdout": 0.1}, "final": {"nrmse_holdout": 0.1},
-                "baseline": {"plain_play_nrmse_holdout": 0.2}, "noise_rms": 0.01, "elapsed_s": 1.0}
+        return SimpleNamespace(to_dict=lambda: {
+            "verdict": "no mismatch", "effects": [], "unconfirmed": [], "nominal": {"name": "n", "nrmse_holdout": 0.1},
+            "final": {"nrmse_holdout": 0.1}, "baseline": {"plain_play_nrmse_holdout": 0.2}, "noise_rms": 0.01,
+            "elapsed_s": 1.0})
 
-    monkeypatch.setattr(cli, "diagnose", diagnose)
+    monkeypatch.setattr(batch, "diagnose", diagnose)
     rows = batch.run_batch(tmp_path / "in", tmp_path / "out", jobs=0, progress=False)
     assert rows[0]["error"] == ("the diagnosis failed: RuntimeError: identification failed for every number of "
                                 "creep eigenvalues")

@@ -1,38 +1,55 @@
 # Copyright 2026 The piezo_mpi authors
 # SPDX-License-Identifier: Apache-2.0
-"""The diagnosis' decisions on given trial outcomes (ROS-free, no fit): which of the passing
-candidates is named, which are equivalent, what a creep needs to be confirmed, the "possible,
-not confirmed" tier; and the semi-real study's scorer.
+"""The diagnosis' decisions on given trial outcomes (ROS-free, no fit), through the functions of
+its parts: which of the passing candidates is named and which are equivalent
+(``selection.choose``), what a creep needs to be confirmed (``judge.phase_evidence``), the
+"possible, not confirmed" tier (``review.unconfirmed``), a joint re-fit at a bound
+(``selection.refit_jointly``); and the semi-real study's scorer.
 """
-from types import SimpleNamespace
-
 import numpy as np
 
-from piezo_diagnosis.studies.blind_real import make_cases, score
-from piezo_diagnosis import localise
+from piezo_diagnosis import localise, selection
 from piezo_diagnosis.candidates import BY_NAME, Context
-from piezo_diagnosis.core import Diagnosis, Trial
+from piezo_diagnosis.config import DiagnosisConfig
+from piezo_diagnosis.judge import Evidence, Trial, phase_evidence
+from piezo_diagnosis.review import unconfirmed
+from piezo_diagnosis.selection import Effect, Selection, choose, refit_jointly
+from piezo_diagnosis.signals import Signals
+from piezo_diagnosis.state import RecordingState, Split
+from piezo_diagnosis.studies.blind_real import conceal, make_cases, score, strength_for_ratio
+
+CONFIG = DiagnosisConfig()
+
+
+def _state(y, x, noise=0.01, sample_time=1e-3) -> RecordingState:
+    """A recording judged on its second half, with its drive phases; no nominal fitted (these
+    decisions read only the recording, the split, the noise floor and the trials).
+    """
+    n = y.shape[0]
+    signals = Signals(np.arange(n) * sample_time, x, y, sample_time)
+    context = Context(sample_time=sample_time, duration=n * sample_time, max_rate=1.0, y_span=2.0,
+                      y_min=-1.0, y_max=1.0)
+    empty = np.zeros(0)
+    return RecordingState(signals, Split(n, n // 2), noise, None, empty, empty, None, np.zeros(n), 0.0,
+                          localise.drive_phases(x, sample_time), context)
 
 
 def _trial(name, values, train_score, delta_bic, heldout_score, reason="held-out NRMSE falls by only ...",
            at_bound=""):
-    tr = Trial(BY_NAME[name], values, prediction=np.zeros(3), delta_bic=delta_bic, reason=reason, at_bound=at_bound)
-    tr.train_score = train_score
-    tr.nrmse_before, tr.nrmse_after = 1.0, 1.0 - heldout_score
-    return tr
+    return Trial(BY_NAME[name], values, prediction=np.zeros(3), reason=reason, at_bound=at_bound,
+                 evidence=Evidence(1.0, 1.0 - heldout_score, delta_bic=delta_bic), train_score=train_score)
 
 
-def _diagnosis(trials, accepted=()):
-    d = Diagnosis()
-    d.trials_ = {tr.candidate.name: tr for tr in trials}
-    d.accepted_ = list(accepted)
-    return d
+def _selection(trials, accepted=()):
+    state = _state(np.zeros(10), np.zeros(10))
+    return Selection(state, [Effect(tr, tr.values, dict(tr.values)) for tr in accepted],
+                     {tr.name: tr for tr in trials})
 
 
 def test_training_support_without_held_out_verdict_is_possible_strongest_first():
     trials = [_trial("time_delay", {"delay_s": 0.003}, 0.30, -8000.0, 0.002),
               _trial("amplifier_bandwidth", {"cutoff_hz": 70.0}, 0.10, -2500.0, -0.004)]
-    found = _diagnosis(trials)._unconfirmed()
+    found = unconfirmed(_selection(trials), CONFIG)
     assert [u["name"] for u in found] == ["time_delay", "amplifier_bandwidth"]
     assert found[0]["params"] == {"delay_s": 0.003} and found[0]["train_nrmse_fall"] == 0.30
 
@@ -46,8 +63,8 @@ def test_refuted_weak_accepted_or_unphysical_candidates_are_not_possible():
                       reason="not physical: slew_v_per_s at its bound", at_bound="slew_v_per_s at its bound")
     no_fit = Trial(BY_NAME["saturation"], reason="fit failed from every start")      # no prediction
     taken = _trial("actuator_dynamics", {"resonance_hz": 50.0, "damping_ratio": 0.3}, 0.3, -900.0, 0.0)
-    d = _diagnosis([refuted, confirmed, weak, no_bic, at_bound, no_fit, taken], accepted=[taken])
-    assert d._unconfirmed() == []
+    trials = [refuted, confirmed, weak, no_bic, at_bound, no_fit, taken]
+    assert unconfirmed(_selection(trials, accepted=[taken]), CONFIG) == []
 
 
 def _row(index, effect, params, named=(), found=None, unconfirmed=None):
@@ -113,22 +130,9 @@ def test_semi_real_saturation_clips_the_motion_and_keeps_the_sensor_noise(tmp_pa
     assert row["named_right"] and row["param_ok"] and abs(row["param_error"] - 0.1) < 1e-9
 
 
-def _held_out_diagnosis(y, x, noise=0.01, sample_time=1e-3):
-    """A Diagnosis with a recording, its held-out half and drive phases, and no fit."""
-    d = Diagnosis()
-    n = y.shape[0]
-    d.y_, d.sample_time_, d.noise_rms_ = y, sample_time, noise
-    d.holdout_ = slice(n // 2, n)
-    d.phases_ = localise.drive_phases(x, sample_time)
-    d.context_ = Context(sample_time=sample_time, duration=n * sample_time, max_rate=1.0, y_span=2.0,
-                         y_min=-1.0, y_max=1.0)
-    return d
-
-
-def _passing(d, name, values, prediction, delta_bic):
-    tr = Trial(BY_NAME[name], values, prediction=prediction, delta_bic=delta_bic, passed=True)
-    tr.nrmse_before, tr.nrmse_after = 1.0, d._holdout_nrmse(prediction)
-    return tr
+def _passing(state, name, values, prediction, delta_bic):
+    return Trial(BY_NAME[name], values, prediction=prediction, passed=True,
+                 evidence=Evidence(1.0, state.holdout_nrmse(prediction), delta_bic=delta_bic))
 
 
 def test_a_held_out_tie_names_the_candidate_with_fewer_parameters():
@@ -139,20 +143,20 @@ def test_a_held_out_tie_names_the_candidate_with_fewer_parameters():
     t = np.arange(20000) * 1e-3
     x = np.sin(2 * np.pi * t)
     truth = x + 0.01 * rng.standard_normal(t.size)
-    d = _held_out_diagnosis(truth, x)
+    state = _state(truth, x)
     structure = 0.05 * np.sin(2 * np.pi * 7 * t)                       # what no candidate explains
-    resonance = _passing(d, "actuator_dynamics", {"resonance_hz": 50.0, "damping_ratio": 0.5},
+    resonance = _passing(state, "actuator_dynamics", {"resonance_hz": 50.0, "damping_ratio": 0.5},
                          truth + structure * 0.998, -330.0)
-    delay = _passing(d, "time_delay", {"delay_s": 0.002}, truth + structure, -320.0)
-    low_pass = _passing(d, "amplifier_bandwidth", {"cutoff_hz": 20.0}, truth + 1.5 * structure, -250.0)
+    delay = _passing(state, "time_delay", {"delay_s": 0.002}, truth + structure, -320.0)
+    low_pass = _passing(state, "amplifier_bandwidth", {"cutoff_hz": 20.0}, truth + 1.5 * structure, -250.0)
     assert resonance.score > delay.score > low_pass.score
-    best, equivalent = d._choose([resonance, delay, low_pass])
-    assert best is delay and equivalent == [resonance]
+    best, equivalent = choose(state, [resonance, delay, low_pass], CONFIG)
+    assert best.name == "time_delay" and equivalent == [resonance]
     assert "fewest parameters" in best.chosen_by and "actuator_dynamics" in best.chosen_by
     # A clear held-out winner is named whatever its parameter count.
-    clear = _passing(d, "actuator_dynamics", {"resonance_hz": 50.0, "damping_ratio": 0.5}, truth, -330.0)
-    best, equivalent = d._choose([clear, delay])
-    assert best is clear and equivalent == [] and best.chosen_by == "held-out error"
+    clear = _passing(state, "actuator_dynamics", {"resonance_hz": 50.0, "damping_ratio": 0.5}, truth, -330.0)
+    best, equivalent = choose(state, [clear, delay], CONFIG)
+    assert best.name == "actuator_dynamics" and equivalent == [] and best.chosen_by == "held-out error"
 
 
 def test_a_creep_needs_held_out_dwells_to_be_confirmed():
@@ -162,43 +166,40 @@ def test_a_creep_needs_held_out_dwells_to_be_confirmed():
     values = {"time_constant_s": 0.5, "gain": 0.02}
     # A steady sine never rests: the held-out part cannot show creep.
     sine = np.sin(2 * np.pi * t)
-    d = _held_out_diagnosis(sine + 0.01 * rng.standard_normal(t.size), sine)
-    why = d._phase_evidence(creep, values, np.zeros(t.size), sine)
+    state = _state(sine + 0.01 * rng.standard_normal(t.size), sine)
+    why = phase_evidence(state, creep, values, np.zeros(t.size), sine, CONFIG)
     assert "0 s of them" in why and "lag" in why
     # Moves and dwells: an improvement in the dwells confirms it, one only in the moves does not.
     x = np.repeat(rng.uniform(-1, 1, 20), 1000)
     x = np.convolve(x, np.ones(100) / 100, mode="same")                 # 0.1 s moves, 0.9 s dwells
     y = x + 0.01 * rng.standard_normal(t.size)
-    d = _held_out_diagnosis(y, x)
-    before = x + 0.05 * (d.phases_ == "dwell") + 0.05 * (d.phases_ == "move")
-    assert d._phase_evidence(creep, values, before, x) == ""
-    moves_only = x + 0.05 * (d.phases_ == "dwell")
-    assert "not in the dwells" in d._phase_evidence(creep, values, before, moves_only)
+    state = _state(y, x)
+    before = x + 0.05 * (state.phases == "dwell") + 0.05 * (state.phases == "move")
+    assert phase_evidence(state, creep, values, before, x, CONFIG) == ""
+    moves_only = x + 0.05 * (state.phases == "dwell")
+    assert "not in the dwells" in phase_evidence(state, creep, values, before, moves_only, CONFIG)
     # Other candidates need no particular phase.
-    assert d._phase_evidence(BY_NAME["time_delay"], {"delay_s": 0.002}, before, x) == ""
+    assert phase_evidence(state, BY_NAME["time_delay"], {"delay_s": 0.002}, before, x, CONFIG) == ""
 
 
 def test_a_joint_refit_that_pushes_a_parameter_to_its_bound_keeps_the_rounds_values(monkeypatch):
     first = _trial("actuator_dynamics", {"resonance_hz": 79.3, "damping_ratio": 0.38}, 0.3, -400.0, 0.27)
     second = _trial("long_creep", {"time_constant_s": 1.5, "gain": 0.037}, 0.3, -400.0, 0.4)
-    second.sse_train = 10.0
-    d = _diagnosis([first, second], accepted=[first, second])
-    d.effects_ = [{"params": dict(first.values)}, {"params": dict(second.values)}]
+    effects = [Effect(first, first.values, dict(first.values)), Effect(second, second.values, dict(second.values))]
     pushed = {"actuator_dynamics": {"resonance_hz": 90.0, "damping_ratio": 0.64},
               "long_creep": {"time_constant_s": 1.47, "gain": 0.038}}
-    monkeypatch.setattr(d, "_fit_values", lambda *a, **k: (pushed, 5.0, "actuator_dynamics resonance_hz = 90 is "
-                                                                        "at its bound [2, 90]"))
-    d.profile_ = SimpleNamespace(n=3)                 # (the fit itself is replaced above)
-    d._refit_jointly([first, second])
-    assert first.values == {"resonance_hz": 79.3, "damping_ratio": 0.38}
-    assert d.effects_[0]["params"] == {"resonance_hz": 79.3, "damping_ratio": 0.38}
+    monkeypatch.setattr(selection, "fit_jointly", lambda *a, **k: (
+        pushed, 5.0, "actuator_dynamics resonance_hz = 90 is at its bound [2, 90]"))
+    state = _state(np.zeros(10), np.zeros(10))
+    refitted, after = refit_jointly(state, effects, CONFIG, progress=lambda msg: None)
+    assert after is state and [e.values for e in refitted] == [first.values, second.values]
+    assert refitted[0].params == {"resonance_hz": 79.3, "damping_ratio": 0.38}
 
 
 def test_a_concealed_resonance_is_sized_above_a_tenth_of_the_sample_rate_when_small():
     """At 200 Hz the resonance search ended at 0.1 / T_s = 20 Hz, so every small resonance
     was made at 20 Hz and larger than drawn; it now reaches 0.4 / T_s.
     """
-    from piezo_diagnosis.studies.blind_real import _strength_for_ratio, conceal
     ts = 5e-3
     t = np.arange(4000) * ts
     x = 1.8 - 1.8 * np.cos(2 * np.pi * t)
@@ -206,6 +207,6 @@ def test_a_concealed_resonance_is_sized_above_a_tenth_of_the_sample_rate_when_sm
     y = motion + 0.02 * np.random.default_rng(0).standard_normal(t.size)
     _, y40, _ = conceal("actuator_dynamics", t, x, y, 40.0, ts, 1.0, motion)
     target = float(np.sqrt(np.mean((y40 - y) ** 2)))                # the change a 40 Hz resonance makes
-    fr, size = _strength_for_ratio("actuator_dynamics", target, t, x, y, ts, 1.0, recorded=motion)
+    fr, size = strength_for_ratio("actuator_dynamics", target, t, x, y, ts, 1.0, recorded=motion)
     assert 38.0 < fr < 42.0
     assert abs(size / target - 1.0) < 0.05

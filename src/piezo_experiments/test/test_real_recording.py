@@ -25,7 +25,7 @@ def recording():
 
 
 def split(recording):
-    from piezo_experiments.experiment import drive_start
+    from piezo_hysteresis.identification.recording_fit import drive_start
     x = recording.x
     lead = drive_start(x)
     return lead, lead + (len(x) - lead) // 2
@@ -77,20 +77,3 @@ def test_experiment_recording_mode(recording, tmp_path):
     assert weights.structure.output_unit == "um" and weights.structure.offset
     assert meta["nrmse_holdout"] == pytest.approx(h["mpi"])
     assert (tmp_path / "recording.png").is_file()
-
-
-def test_diagnosis_of_the_real_recording_runs_and_says_what_it_found(recording, tmp_path):
-    """docs/diagnosis.md: on this recording the paper's 11/11 MPI is too coarse (the hysteresis
-    model is the finding), no effect is named, and the final model beats the plain play fit.
-    """
-    import json
-
-    from piezo_diagnosis.cli import main
-    assert main(["--real", str(RECORDING.resolve()), "--out", str(tmp_path), "--quiet", "--no-figures"]) == 0
-    report = json.loads((tmp_path / "report.json").read_text())
-    # What docs/diagnosis.md reports for this recording; a change of method must update both.
-    assert not report["mismatch"] and report["effects"] == []
-    assert report["hysteresis_model"] and report["hysteresis_model"]["name"] == "hysteresis_model"
-    assert report["final"]["nrmse_holdout"] < 0.5 * report["baseline"]["plain_play_nrmse_holdout"]
-    assert len(report["candidates"]) == 9
-    assert (tmp_path / "sim_params.yaml").is_file() and (tmp_path / "weights.yaml").is_file()

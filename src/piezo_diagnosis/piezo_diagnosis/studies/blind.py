@@ -32,6 +32,7 @@ from piezo_hysteresis.sim.effects import EFFECT_KEYS, STAGE_FIELDS
 from piezo_hysteresis.sim.stage import DEFAULT_AXES, AxisPlant, noise_free_output
 
 from .. import scale_out
+from ..api import diagnose
 from ..candidates import CANDIDATES
 from .figures import blind_figure
 
@@ -251,7 +252,6 @@ def score(truth: dict, report: dict) -> dict:
 
 def run_case(args) -> dict:
     index, seed, out, duration, simulator = args
-    from ..cli import diagnose
     directory = out / f"case_{index:03d}"
     try:
         case = make_case(index, seed, duration, simulator)
@@ -260,7 +260,7 @@ def run_case(args) -> dict:
     real, sim = write_case(case, directory / "input")
     truth = json.loads((directory / "input" / "truth.json").read_text())
     # The tool sees only the two CSV files.
-    report = diagnose(real, directory / "report", sim=sim, axis="x", figures=False, quiet=True, jobs=1)
+    report = diagnose(real, sim, axis="x", out=directory / "report", figures=False).to_dict()
     result = score(truth, report)
     result["elapsed_s"] = report["elapsed_s"]
     result["truth"] = truth

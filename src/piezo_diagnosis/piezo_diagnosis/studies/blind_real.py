@@ -53,9 +53,10 @@ import numpy as np
 from scipy import signal
 
 from piezo_hysteresis.sim import effects
+from piezo_recordings.recording import load_csv
 
 from .. import scale_out
-from piezo_recordings.recording import load_csv
+from ..api import diagnose
 from ..candidates import BY_NAME
 from ..nominal import MPINominal
 from ..statistics import noise_floor
@@ -98,7 +99,7 @@ def conceal(name: str, t, x, y, strength: float, sample_time: float, f_drive: fl
     raise ValueError(name)
 
 
-def _strength_for_ratio(name, target_rms, t, x, y, ts, f_drive, actuator=None, recorded=None):
+def strength_for_ratio(name, target_rms, t, x, y, ts, f_drive, actuator=None, recorded=None):
     """The strength whose change of y (or, for the drive, its effect) has rms ``target_rms``, and
     the size it makes (a delay: the first whole number of samples at least that large).
     ``actuator`` is the untouched recording's MPI and ``recorded`` its output M[x].
@@ -150,7 +151,7 @@ def make_cases(path: pathlib.Path, n_cases: int, seed: int, only=None) -> list[d
         if actuator is None and name in ("amplifier_bandwidth", "saturation", "actuator_dynamics"):
             actuator = MPINominal.fit(x, y, slice(0, x.shape[0]), ts)
             motion = actuator.predict(x)
-        strength, size = _strength_for_ratio(name, ratio * noise, t, x, y, ts, f_drive, actuator, motion)
+        strength, size = strength_for_ratio(name, ratio * noise, t, x, y, ts, f_drive, actuator, motion)
         ratio = size / noise              # as made (a delay is a whole number of samples; bounds)
         x2, y2, params = conceal(name, t, x, y, strength, ts, f_drive, motion)
         cases.append({"index": i, "effect": name, "x": x2, "y": y2, "t": t, "params": params, "ratio": ratio,
@@ -160,13 +161,12 @@ def make_cases(path: pathlib.Path, n_cases: int, seed: int, only=None) -> list[d
 
 def run_case(args) -> dict:
     case, out = args
-    from ..cli import diagnose
     d = out / f"case_{case['index']:03d}"
     d.mkdir(parents=True, exist_ok=True)
     csv = d / "real.csv"
     np.savetxt(csv, np.column_stack([case["t"], case["x"], case["y"]]), delimiter=",", header="t,x,y", comments="",
                fmt="%.10g")
-    report = diagnose(csv, d / "report", figures=False, quiet=True, jobs=1)
+    report = diagnose(csv, out=d / "report", figures=False).to_dict()
     return {"index": case["index"], "effect": case["effect"], "params": case["params"], "ratio": case["ratio"],
             "sample_time": float(case["t"][1] - case["t"][0]), "motion_max": case.get("motion_max"),
             "named": [e["name"] for e in report["effects"]],

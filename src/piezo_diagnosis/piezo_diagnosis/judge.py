@@ -1,0 +1,300 @@
+# Copyright 2026 The piezo_mpi authors
+# SPDX-License-Identifier: Apache-2.0
+"""One candidate on one recording: fitted on the training part, judged on the held-out part.
+
+:func:`trial` fits a candidate (with the accepted effects held) by least squares of the
+profile residual, and returns a :class:`Trial` with its :class:`Evidence`: the held-out
+NRMSE before and after, the p-values of the improvement, the training BIC change.
+:func:`decide` says whether it passes. Everything is a function of the
+:class:`~.state.RecordingState` it is given.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+import multiprocessing
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.optimize import least_squares
+
+from .candidates import BY_NAME, Candidate
+from .config import DiagnosisConfig
+from .profile import Profile
+from .state import HeldOut, RecordingState
+from .statistics import improvement_p_value, improvement_p_value_blocks
+
+
+@dataclass(frozen=True)
+class Evidence:
+    """What the held-out part (and the training BIC) says about a model against the one before."""
+
+    nrmse_before: float = float("nan")
+    nrmse_after: float = float("nan")
+    p_value: float = 1.0                      # against the sensor noise
+    block_p: float = 1.0                      # consistency over the held-out blocks
+    delta_bic: float = float("nan")           # training BIC after - before
+
+    @property
+    def score(self) -> float:
+        """Relative fall of the held-out NRMSE (0.3 = 30 % lower)."""
+        if not (self.nrmse_before > 0 and math.isfinite(self.nrmse_after)):
+            return 0.0
+        return 1.0 - self.nrmse_after / self.nrmse_before
+
+
+@dataclass(frozen=True, eq=False)
+class Backfit:
+    """A candidate with the nominal identified again beside it (``backfit.backfit``)."""
+
+    state: RecordingState                     # judged against N', identified on E_theta[x] or on y - s_theta
+    inside: bool                              # the effect is a drive transform inside N'
+    others: dict                              # the free accepted effects' values re-fitted on N'
+
+
+@dataclass(frozen=True, eq=False)
+class Trial:
+    """A candidate fitted and judged (decisions of the selection are added with ``dataclasses.replace``)."""
+
+    candidate: Candidate
+    values: dict = field(default_factory=dict)
+    prediction: np.ndarray | None = None      # whole recording
+    sse_train: float = float("nan")
+    evidence: Evidence = Evidence()
+    train_score: float = 0.0                  # relative fall of the training NRMSE (fitted rows)
+    at_bound: str = ""                        # a parameter at its bound (not physical), or ""
+    unconfirmable: str = ""                   # the held-out part lacks the phase that shows the effect, or ""
+    passed: bool = False
+    reason: str = ""
+    chosen_by: str = ""                       # accepted: what decided it among the round's passing ones
+    backfit: Backfit | None = None            # the nominal identified again beside this candidate, or None
+
+    @property
+    def name(self) -> str:
+        return self.candidate.name
+
+    @property
+    def inside_nominal(self) -> bool:
+        """A drive transform folded into the nominal by its backfit (no signature of its own)."""
+        return self.backfit is not None and self.backfit.inside
+
+    @property
+    def score(self) -> float:
+        return self.evidence.score
+
+    @property
+    def nrmse_before(self) -> float:
+        return self.evidence.nrmse_before
+
+    @property
+    def nrmse_after(self) -> float:
+        return self.evidence.nrmse_after
+
+    @property
+    def p_value(self) -> float:
+        return self.evidence.p_value
+
+    @property
+    def delta_bic(self) -> float:
+        return self.evidence.delta_bic
+
+
+def compare(heldout: HeldOut, before: np.ndarray, after: np.ndarray, sse_before: float, sse_after: float,
+            extra_params: int, config: DiagnosisConfig) -> Evidence:
+    """Held-out NRMSE before and after, the p-values of the improvement, the BIC change.
+
+    Two tests: against the sensor noise (powerful when the residual is noise; must reach
+    alpha) and a t-test over blocks of the held-out part (honest when the residual is
+    structured: a candidate that merely bends towards the nominal's own error improves some
+    blocks and worsens others; must reach block_alpha). ``extra_params`` is what ``after``
+    has more than ``before`` (the BIC's penalty).
+    """
+    ho = heldout.split.holdout
+    n = heldout.split.n_train
+    y = heldout.y
+    bic = lambda sse, k: n * math.log(max(sse, 1e-300) / n) + k * math.log(n)   # noqa: E731
+    return Evidence(
+        nrmse_before=heldout.nrmse(before), nrmse_after=heldout.nrmse(after),
+        p_value=improvement_p_value(y[ho], before[ho], after[ho], heldout.noise_rms),
+        block_p=improvement_p_value_blocks(y[ho], before[ho], after[ho], config.holdout_blocks),
+        delta_bic=bic(sse_after, extra_params) - bic(sse_before, 0))
+
+
+def decide(tr: Trial, config: DiagnosisConfig) -> Trial:
+    """``tr`` passed, or the first reason it does not."""
+    ev = tr.evidence
+    if tr.at_bound:
+        reason = f"not physical: {tr.at_bound}"
+    elif ev.p_value >= config.alpha:
+        reason = f"held-out error does not fall significantly (p = {ev.p_value:.2g} >= {config.alpha:g})"
+    elif ev.block_p >= config.block_alpha:
+        reason = (f"the held-out improvement is not consistent over the held-out part (block test p = "
+                  f"{ev.block_p:.2g} >= {config.block_alpha:g})")
+    elif ev.score < config.min_improvement:
+        reason = f"held-out NRMSE falls by only {100 * ev.score:.2f} % (< {100 * config.min_improvement:g} %)"
+    elif ev.delta_bic > -config.bic_margin:
+        reason = f"the information criterion disagrees (training BIC change {ev.delta_bic:+.1f})"
+    elif tr.unconfirmable:
+        reason = f"not confirmed: {tr.unconfirmable}"
+    else:
+        return dataclasses.replace(tr, passed=True, reason="")
+    return dataclasses.replace(tr, passed=False, reason=reason)
+
+
+def phase_evidence(state: RecordingState, cand: Candidate, values: dict, before: np.ndarray, after: np.ndarray,
+                   config: DiagnosisConfig) -> str:
+    """Why the held-out part cannot confirm ``cand``, or "" when it can.
+
+    Some effects have a signature of their own only in one phase of the drive: creep is the
+    output moving on while the drive rests. Elsewhere they act like another effect (a
+    first-order element under a drive that never rests is a lag at the drive frequency),
+    so a held-out improvement counts for them only if the held-out part has that phase for
+    long enough (the effect's own time scale) and the improvement is significant there.
+    """
+    if cand.evidence is None:
+        return ""
+    phase, seconds = cand.evidence(values, state.context)
+    ho = state.split.holdout
+    where = np.flatnonzero(state.phases[ho] == phase) + ho.start
+    have = where.size * state.sample_time
+    if have < seconds:
+        return (f"it shows while the drive is in {phase}s, and the held-out part has {have:.3g} s of them, "
+                f"less than its time scale ({seconds:.3g} s); elsewhere it acts like a lag")
+    p = improvement_p_value(state.y[where], before[where], after[where], state.noise_rms)
+    if p >= config.alpha:
+        return (f"its held-out improvement is not in the {phase}s, where it shows (p = {p:.2g} >= "
+                f"{config.alpha:g} there); elsewhere it acts like a lag")
+    return ""
+
+
+def signature(state: RecordingState, name: str, values: dict, n: int) -> np.ndarray:
+    """(n,) the change effect ``name`` with ``values`` makes to the state's nominal."""
+    return BY_NAME[name].signature(state.nominal, values, state.context, n)
+
+
+def fit_values(state: RecordingState, cands: list[Candidate], starts: list[dict], fixed_train: np.ndarray,
+               config: DiagnosisConfig, profile: Profile | None = None):
+    """Least squares of the profile residual over the candidates' parameters (jointly).
+
+    ``profile``: the training part's unless another (``fixed_train``, the signature of the
+    effects held, has its length). Returns (values by candidate, SSE, the parameter at a
+    bound or ""), or (None, None, None) if the fit failed from every start.
+    """
+    profile = profile or state.profile
+    ctx = state.context
+    params = [(c, p) for c in cands for p in c.params(ctx)]
+    lo = np.array([p.to_z(p.lower) for _, p in params])
+    hi = np.array([p.to_z(p.upper) for _, p in params])
+    n = fixed_train.shape[0]
+
+    def values_of(z):
+        out = {c.name: {} for c in cands}
+        for (c, p), zi in zip(params, z):
+            out[c.name][p.key] = p.from_z(zi)
+        return out
+
+    def residual(z):
+        vals = values_of(z)
+        s = fixed_train.copy()
+        for c in cands:
+            s += c.signature(state.nominal, vals[c.name], ctx, n)
+        return profile.residual(s)
+
+    best = None
+    for start in starts:
+        z0 = np.array([p.to_z(min(max(start[c.name][p.key], p.lower), p.upper)) for c, p in params])
+        z0 = np.clip(z0, lo + 1e-9 * (hi - lo), hi - 1e-9 * (hi - lo))
+        try:
+            sol = least_squares(residual, z0, bounds=(lo, hi), method="trf", diff_step=1e-3, max_nfev=60)
+        except (ValueError, FloatingPointError):
+            continue
+        if best is None or sol.cost < best.cost:
+            best = sol
+    if best is None:
+        return None, None, None
+    at_bound = ""
+    tol = config.bound_tolerance * (hi - lo)
+    for (c, p), zi, a, b, t in zip(params, best.x, lo, hi, tol):
+        if zi <= a + t or zi >= b - t:
+            at_bound = f"{c.name} {p.key} = {p.from_z(zi):.4g} is at its bound [{p.lower:.4g}, {p.upper:.4g}]"
+    return values_of(best.x), 2.0 * float(best.cost), at_bound
+
+
+def predict(state: RecordingState, effects: list[tuple[str, dict]]) -> tuple[np.ndarray, np.ndarray]:
+    """Whole-recording prediction of the nominal with ``effects`` and its re-fitted own
+    directions; and the training signature.
+    """
+    n, total = state.split.n, state.split.n_train
+    s_full = np.zeros(n)
+    for name, values in effects:
+        s_full += signature(state, name, values, n)
+    d = state.profile.coefficients(s_full[:total])
+    return state.nominal.prediction + s_full + state.jacobian @ d, s_full[:total]
+
+
+def model(state: RecordingState, effects: list[tuple[str, dict]]) -> tuple[np.ndarray, float]:
+    """The nominal with ``effects`` (held at their values): whole-recording prediction and training profile SSE."""
+    prediction, fixed_train = predict(state, effects)
+    e = state.profile.residual(fixed_train)
+    return prediction, float(e @ e)
+
+
+def trial(state: RecordingState, cand: Candidate, fixed_spec: list, config: DiagnosisConfig,
+          base: tuple[np.ndarray, float] | None = None) -> Trial:
+    """``cand`` fitted on top of the ``fixed_spec`` effects ((name, values) pairs) and judged
+    against ``base`` (prediction, training SSE): the state's current model unless given.
+    """
+    before, sse_before = (state.prediction, state.sse) if base is None else base
+    reason = cand.unavailable(state.context)
+    if reason:
+        return Trial(cand, reason=f"not applicable: {reason}")
+    n_train = state.split.n_train
+    fixed_train = np.zeros(n_train)
+    for name, values in fixed_spec:
+        fixed_train += signature(state, name, values, n_train)
+    try:
+        values, sse, at_bound = fit_values(state, [cand], [{cand.name: s} for s in cand.starts(state.context)],
+                                           fixed_train, config)
+    except ValueError as exc:
+        return Trial(cand, reason=f"fit failed: {exc}")
+    if values is None:
+        return Trial(cand, reason="fit failed from every start")
+    prediction, _ = predict(state, [*fixed_spec, (cand.name, values[cand.name])])
+    k = len(cand.params(state.context))
+    return decide(Trial(cand, values[cand.name], prediction, sse,
+                        compare(state.heldout, before, prediction, sse_before, sse, k, config),
+                        train_score=state.train_score(before, prediction), at_bound=at_bound,
+                        unconfirmable=phase_evidence(state, cand, values[cand.name], before, prediction, config)),
+                  config)
+
+
+_ACTIVE: tuple | None = None      # (state, config) a forked worker runs trials for
+
+
+def _trial_in_worker(job):
+    name, fixed = job
+    state, config = _ACTIVE
+    return name, dataclasses.replace(trial(state, BY_NAME[name], fixed, config), candidate=None)
+
+
+def trials(state: RecordingState, pool: list[Candidate], fixed_spec: list, config: DiagnosisConfig, jobs: int = 1,
+           progress=None) -> list[Trial]:
+    """Every candidate of ``pool`` (each independent), on ``jobs`` forked processes; in ``pool``'s order."""
+    global _ACTIVE
+    progress = progress or (lambda msg: None)
+    if jobs == 1 or len(pool) == 1 or "fork" not in multiprocessing.get_all_start_methods():
+        out = []
+        for cand in pool:
+            progress(f"trying {cand.name}")
+            out.append(trial(state, cand, fixed_spec, config))
+        return out
+    _ACTIVE = (state, config)
+    try:
+        with multiprocessing.get_context("fork").Pool(jobs) as workers:
+            done = {}
+            for name, tr in workers.imap_unordered(_trial_in_worker, [(c.name, fixed_spec) for c in pool]):
+                progress(f"tried {name}")
+                done[name] = dataclasses.replace(tr, candidate=BY_NAME[name])
+    finally:
+        _ACTIVE = None
+    return [done[c.name] for c in pool]

@@ -1,0 +1,106 @@
+# Copyright 2026 The piezo_mpi authors
+# SPDX-License-Identifier: Apache-2.0
+"""Which model the effects are judged against, and whether the hysteresis model itself is the mismatch.
+
+The candidates that may stand for the stage are fitted on the training part: the
+free-weight MPI, the project's stage model of the axis re-calibrated, and the user's
+simulation (or, without one, a richer MPI). The one predicting the held-out part best is
+the nominal if it beats the reference (the simulation; the paper's 11/11 MPI without one)
+as an effect must: otherwise the reference stays. A free-weight model that wins is a finding
+of its own (the simulation's hysteresis differs from the recording's, or the loop needs
+more operators); the stage model re-calibrated is parameter mismatch, not physics.
+"""
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+
+from ..candidates import Candidate
+from ..config import DiagnosisConfig
+from ..judge import Trial, compare, decide
+from ..signals import Signals
+from ..state import HeldOut, Split
+from ..statistics import noise_floor
+from .mpi import MPINominal
+from .protocol import Nominal
+from .sim import SimNominal
+from .stage import StageNominal
+
+#: The pseudo-candidate of the nominal choice: the hysteresis model as the named physics.
+HYSTERESIS_MODEL = Candidate("hysteresis_model", "model", lambda c: [], lambda c: [], None)
+
+
+@dataclass(frozen=True, eq=False)
+class NominalChoice:
+    """The nominal chosen, and what was weighed to choose it."""
+
+    nominal: Nominal
+    finding: dict | None                      # the hysteresis model as the mismatch, or None
+    trial: Trial                              # the challenger against the reference (report.json hysteresis_trial)
+    options: dict                             # key -> {"name", "nrmse_holdout"} of every model fitted
+    mpi: MPINominal                           # the best free-weight MPI (weights.yaml)
+    mpi_key: str
+    sim_as_given: float | None                # held-out NRMSE of the simulation as given, or None
+
+
+def choose_nominal(signals: Signals, split: Split, axis: str, config: DiagnosisConfig, progress=None
+                   ) -> NominalChoice:
+    """Fit the models that may stand for the stage on the training part and choose among them."""
+    progress = progress or (lambda msg: None)
+    train = split.train
+    x, y, ts = signals.x, signals.y, signals.sample_time
+    mpi_options = {"min_creep_time_constant": config.min_creep_time_constant, "lead_margin": config.lead_margin}
+    progress("fitting the nominal candidates: free-weight MPI, the project's stage model"
+             + (", the simulation" if signals.y_sim is not None else ", a richer MPI"))
+    options = {"mpi": MPINominal.fit(x, y, train, ts, **mpi_options)}
+    try:
+        options["stage"] = StageNominal.fit(x, y, train, ts, axis)
+    except (ValueError, RuntimeError) as exc:            # a recording the stage family cannot fit at all
+        progress(f"stage model not fitted: {exc}")
+    sim_as_given = None
+    # Judged against the free-weight MPI's noise floor: the nominal's own is not known before it is chosen.
+    heldout = HeldOut(y, split, noise_floor(y[train] - options["mpi"].prediction[train]))
+    holdout_nrmse = heldout.nrmse
+    if signals.y_sim is not None:
+        options["sim"] = SimNominal.fit(x, y, signals.y_sim, train, ts, axis=axis, **mpi_options)
+        sim_as_given = holdout_nrmse(signals.y_sim)
+    else:
+        options["mpi21"] = MPINominal.fit(x, y, train, ts, n_play=21, n_superposition=21,
+                                          n_eigenvalues=options["mpi"].weights.structure.n_eigenvalues,
+                                          **mpi_options)
+    summary = {k: {"name": o.name, "nrmse_holdout": holdout_nrmse(o.prediction)} for k, o in options.items()}
+    # The best free-weight MPI of the recording, for the weights file (the compensator's initial_weights).
+    mpi_key = min((k for k in ("mpi21", "mpi") if k in options), key=lambda k: summary[k]["nrmse_holdout"])
+    best = min(options, key=lambda k: summary[k]["nrmse_holdout"])
+    reference = "sim" if signals.y_sim is not None else "mpi"
+    base, challenger = options[reference], options[best]
+    r_base = y[train] - base.prediction[train]
+    r_ch = y[train] - challenger.prediction[train]
+    extra = max(1, challenger.jacobian(slice(0, 2)).shape[1] - base.jacobian(slice(0, 2)).shape[1])
+    evidence = compare(heldout, base.prediction, challenger.prediction, float(r_base @ r_base),
+                       float(r_ch @ r_ch), extra, config)
+    tr = Trial(HYSTERESIS_MODEL, {}, challenger.prediction, evidence=evidence)
+    chosen = dict(options=summary, mpi=options[mpi_key], mpi_key=mpi_key, sim_as_given=sim_as_given)
+    if best == reference:
+        name = base.name.split(" (")[0]
+        reason = f"{name if name.startswith('the ') else 'the ' + name} predicts the held-out part best"
+        return NominalChoice(base, None, _with_reason(tr, reason), **chosen)
+    tr = decide(tr, config)
+    if not tr.passed:
+        return NominalChoice(base, None, tr, **chosen)
+    if best == "stage":
+        # The same family with other parameters: re-calibration, not missing physics.
+        return NominalChoice(challenger, None, _with_reason(
+            tr, "accepted: the stage model re-calibrated on the recording (parameter mismatch, not physics)"), **chosen)
+    label = ("the simulation's hysteresis (or creep) differs from the recording's: a free-weight MPI identified "
+             "on the recording predicts it better" if reference == "sim" else
+             "the loop shape needs more operators than the paper's 11/11: an MPI with 21 play and 21 "
+             "superposition operators predicts it better")
+    finding = {"name": "hysteresis_model", "explanation": label, "nrmse_before": evidence.nrmse_before,
+               "nrmse_after": evidence.nrmse_after, "p_value": evidence.p_value, "nominal_before": base.name,
+               "nominal_after": challenger.name}
+    return NominalChoice(challenger, finding, tr, **chosen)
+
+
+def _with_reason(tr: Trial, reason: str) -> Trial:
+    return dataclasses.replace(tr, reason=reason)

@@ -1,0 +1,52 @@
+# Copyright 2026 The piezo_mpi authors
+# SPDX-License-Identifier: Apache-2.0
+"""What a nominal model must offer the diagnosis (:class:`Nominal`)."""
+from __future__ import annotations
+
+from typing import ClassVar, Protocol, runtime_checkable
+
+import numpy as np
+
+
+@runtime_checkable
+class Nominal(Protocol):
+    """A model of the stage that predicts the recording before any missing physics.
+
+    Candidate effects are judged by what they explain beyond the nominal's own parameters
+    (``jacobian``: the directions those could still move in), and drive-side effects pass a
+    modified drive through it (``surrogate_difference``).
+    """
+
+    name: str
+    prediction: np.ndarray                    # (N,) output for the recorded drive
+    #: Identified on the recording itself, so it can be identified again beside a candidate
+    #: (backfitting, ``through``); a user's simulation is not.
+    reidentifiable: ClassVar[bool]
+
+    @property
+    def x(self) -> np.ndarray:
+        """(N,) the drive the prediction is for [V]."""
+
+    @property
+    def output_centre(self) -> float:
+        """The output at the centre of the drive range from rest (the sensor offset)."""
+
+    @property
+    def creep_eigenvalue_count(self) -> int | None:
+        """Its number of creep eigenvalues, or None if it has no such choice."""
+
+    def jacobian(self, rows: slice | None = None) -> np.ndarray:
+        """d prediction / d own parameters, shape (N, p) (or the rows given), an offset column included."""
+
+    def surrogate_difference(self, drive: np.ndarray, n: int | None = None) -> np.ndarray:
+        """(n,) change of the prediction over the first n samples when the drive is ``drive``."""
+
+    def rate_dependent_difference(self, rate_gain: float, n: int | None = None) -> np.ndarray:
+        """(n,) change when the play thresholds widen with the drive rate, r_i (1 + c |dx/dt|)."""
+
+    def through(self, drive: np.ndarray, y: np.ndarray, train: slice, sample_time: float, label: str,
+                n_eigenvalues: int | None = None) -> "Nominal":
+        """The same kind of model identified again on ``drive`` and ``y`` (only if ``reidentifiable``)."""
+
+    def describe(self) -> dict:
+        """Further report.json fields of the nominal (``{}`` if none)."""

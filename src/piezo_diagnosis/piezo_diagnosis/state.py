@@ -1,0 +1,168 @@
+# Copyright 2026 The piezo_mpi authors
+# SPDX-License-Identifier: Apache-2.0
+"""The working state of one recording under one nominal model (:class:`RecordingState`).
+
+Everything a trial is judged with: the recording and its split, the noise floor, the drive's
+phases, what the candidates need to know (:class:`~.candidates.Context`), the nominal and
+its profile, and the current model (the nominal with the effects accepted so far). A value:
+backfitting or accepting an effect makes a new one, nothing edits it.
+"""
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+
+import numpy as np
+
+from piezo_hysteresis.metrics import nrmse_centred
+
+from . import localise
+from .candidates import Context
+from .config import DiagnosisConfig
+from .nominal.protocol import Nominal
+from .profile import Profile
+from .signals import Signals, driven_from
+
+
+@dataclass(frozen=True)
+class Split:
+    """The first ``n_train`` samples are the training part every fit sees; the rest is held out."""
+
+    n: int
+    n_train: int
+
+    @classmethod
+    def of(cls, n: int, train_fraction: float) -> "Split":
+        return cls(n, int(round(train_fraction * n)))
+
+    @property
+    def train(self) -> slice:
+        return slice(0, self.n_train)
+
+    @property
+    def holdout(self) -> slice:
+        return slice(self.n_train, self.n)
+
+
+@dataclass(frozen=True, eq=False)
+class HeldOut:
+    """The recorded output, its split and the noise floor: what a held-out comparison needs."""
+
+    y: np.ndarray                             # (N,)
+    split: Split
+    noise_rms: float
+
+    def nrmse(self, prediction: np.ndarray) -> float:
+        """NRMSE about the mean of ``prediction`` (N,) on the held-out part."""
+        ho = self.split.holdout
+        return nrmse_centred(self.y[ho], prediction[ho])
+
+
+@dataclass(frozen=True, eq=False)
+class RecordingState:
+    """One recording, its nominal and the current model.
+
+    Attributes
+    ----------
+    signals : Signals
+    split : Split
+    noise_rms : float
+        The sensor noise floor [output unit, rms].
+    nominal : Nominal
+    huber : ndarray, shape (N,)
+        Huber weights of the nominal's residual (whole recording).
+    jacobian : ndarray, shape (N, p)
+        The nominal's own directions.
+    profile : Profile
+        The training part's profile fit against those directions.
+    prediction : ndarray, shape (N,)
+        The current model: the nominal with the accepted effects, its directions re-fitted.
+    sse : float
+        Its training profile SSE.
+    phases : ndarray of str, shape (N,), or None
+        The drive's phases (localise.drive_phases), once known.
+    context : Context or None
+        What the candidates need to know about the recording, once known.
+    """
+
+    signals: Signals
+    split: Split
+    noise_rms: float
+    nominal: Nominal
+    huber: np.ndarray
+    jacobian: np.ndarray
+    profile: Profile
+    prediction: np.ndarray
+    sse: float
+    phases: np.ndarray | None = None
+    context: Context | None = None
+
+    @classmethod
+    def under(cls, signals: Signals, split: Split, noise_rms: float, nominal: Nominal, config: DiagnosisConfig,
+              phases: np.ndarray | None = None, context: Context | None = None) -> "RecordingState":
+        """The recording judged against ``nominal``: its Huber weights, Jacobian and training
+        profile, and the current model = the nominal re-fitted in its own directions.
+        """
+        n_train = split.n_train
+        residual = signals.y - nominal.prediction
+        r_train = residual[:n_train]
+        lead = driven_from(signals.x, split.train, config.lead_margin)
+        fitted = r_train[lead:]
+        # The Huber weights of the nominal's own refinement, so that with no effect the profile
+        # re-fit moves the nominal by (almost) nothing.
+        sigma = 1.4826 * float(np.median(np.abs(fitted - np.median(fitted)))) or 1.0
+        huber = np.minimum(1.0, config.huber_k * sigma / np.maximum(np.abs(residual), 1e-300))   # whole recording
+        jacobian = nominal.jacobian()
+        profile = Profile(r_train, jacobian[:n_train], huber[:n_train], slice(lead, n_train), config.profile_rcond)
+        d0 = profile.coefficients(np.zeros(n_train))
+        e0 = profile.residual(np.zeros(n_train))
+        return cls(signals, split, noise_rms, nominal, huber, jacobian, profile, nominal.prediction + jacobian @ d0,
+                   float(e0 @ e0), phases, context)
+
+    def with_nominal(self, nominal: Nominal, config: DiagnosisConfig) -> "RecordingState":
+        """The same recording judged against another nominal (its current model the nominal's own)."""
+        return RecordingState.under(self.signals, self.split, self.noise_rms, nominal, config, self.phases,
+                                    self.context)
+
+    def with_model(self, prediction: np.ndarray, sse: float) -> "RecordingState":
+        """The same nominal with another current model (effects accepted)."""
+        return dataclasses.replace(self, prediction=prediction, sse=sse)
+
+    def with_recording_facts(self, signals: Signals, config: DiagnosisConfig) -> "RecordingState":
+        """The drive's phases and the candidates' context added (``signals``: with the coupling
+        axis chosen). The output's range in the context is the nominal's, for good: the
+        candidates' bounds do not move when the nominal is identified again.
+        """
+        phases = localise.drive_phases(signals.x, signals.sample_time)
+        y0 = self.nominal.prediction
+        dx = np.abs(np.diff(signals.x, prepend=signals.x[:1])) / signals.sample_time
+        context = Context(
+            sample_time=signals.sample_time, duration=float(self.split.n * signals.sample_time),
+            max_rate=float(np.quantile(dx[phases != "step"], 0.999)) or 1.0,
+            y_span=float(np.ptp(signals.y)), y_min=float(np.min(y0)), y_max=float(np.max(y0)),
+            coupling_axis=signals.coupling_axis, coupled=signals.y_other,
+            min_creep_time_constant=config.min_creep_time_constant)
+        return dataclasses.replace(self, signals=signals, phases=phases, context=context)
+
+    # ------------------------------------------------------------------ reading it
+    @property
+    def y(self) -> np.ndarray:
+        return self.signals.y
+
+    @property
+    def sample_time(self) -> float:
+        return self.signals.sample_time
+
+    @property
+    def heldout(self) -> HeldOut:
+        return HeldOut(self.y, self.split, self.noise_rms)
+
+    def holdout_nrmse(self, prediction: np.ndarray) -> float:
+        """NRMSE about the mean of ``prediction`` on the held-out part."""
+        return self.heldout.nrmse(prediction)
+
+    def train_score(self, before: np.ndarray, after: np.ndarray) -> float:
+        """Relative fall of the NRMSE on the fitted training rows."""
+        rows = self.profile.rows
+        b = nrmse_centred(self.y[rows], before[rows])
+        return 1.0 - nrmse_centred(self.y[rows], after[rows]) / b if b > 0 else 0.0

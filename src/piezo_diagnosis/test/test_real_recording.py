@@ -1,0 +1,29 @@
+# Copyright 2026 The piezo_mpi authors
+# SPDX-License-Identifier: Apache-2.0
+"""The diagnosis of the real piezo recording (../shared/data, read in place, never copied)."""
+import os
+import pathlib
+
+import pytest
+
+from piezo_diagnosis import diagnose
+
+# The workplace's shared/ lies beside the repository; PIEZO_SHARED_DIR overrides that.
+SHARED = pathlib.Path(os.environ.get("PIEZO_SHARED_DIR", pathlib.Path(__file__).resolve().parents[3].parent / "shared"))
+RECORDING = SHARED / "data" / "smarthysteresis_150V_1Hz" / "piezo_150V_1Hz.csv"
+
+
+def test_diagnosis_of_the_real_recording_runs_and_says_what_it_found(tmp_path):
+    """docs/diagnosis.md: on this recording the paper's 11/11 MPI is too coarse (the hysteresis
+    model is the finding), no effect is named, and the final model beats the plain play fit.
+    """
+    if not RECORDING.resolve().is_file():
+        pytest.skip(f"real recording not present at {RECORDING.resolve()} (it lives in the workplace's "
+                    "shared/data, outside the project)")
+    report = diagnose(RECORDING.resolve(), out=tmp_path, figures=False).to_dict()
+    # What docs/diagnosis.md reports for this recording; a change of method must update both.
+    assert not report["mismatch"] and report["effects"] == []
+    assert report["hysteresis_model"] and report["hysteresis_model"]["name"] == "hysteresis_model"
+    assert report["final"]["nrmse_holdout"] < 0.5 * report["baseline"]["plain_play_nrmse_holdout"]
+    assert len(report["candidates"]) == 9
+    assert (tmp_path / "sim_params.yaml").is_file() and (tmp_path / "weights.yaml").is_file()
