@@ -99,8 +99,17 @@ def test_bad_databases_raise_and_change_nothing(plant_data):
         ident.add_database(x[2000:3000], y[2000:2999], 2000)
     with pytest.raises(ModelError, match="at least"):
         ident.add_database(x[2000:2005], y[2000:2005], 2000)
+    # A finite reading no stage gives (a converter glitch): kept in the window it made the next
+    # solve take 44 s of ProxQP iterations and every gate decision NaN.
+    for where, value in (("y", 1e10), ("y", -1e300), ("x", 1e6)):
+        data = {"x": x[2000:3000].copy(), "y": y[2000:3000].copy()}
+        data[where][500] = value
+        with pytest.raises(ModelError, match=rf"database {where}\[500\] = .* not a sample of this stage"):
+            ident.add_database(data["x"], data["y"], 2000)
     assert ident.n_databases_ == before[0] and ident.weights_ is before[1]
     np.testing.assert_array_equal(ident.window_matrices().A, before[2])
+    result = ident.add_database(x[2000:3000], y[2000:3000], 2000)
+    assert result.ok and np.isfinite(result.cost)
 
 
 def test_gap_between_databases_is_reported(plant_data):

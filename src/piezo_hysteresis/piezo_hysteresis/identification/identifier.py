@@ -16,6 +16,10 @@ from piezo_hysteresis.model.state import OperatorState
 from piezo_hysteresis.model.structure import ModelStructure
 from piezo_hysteresis.model.weights import DEFAULT_SLOPE_EPS, MPIWeights
 
+#: A sample further than this many half-spans of the model's input or output range from its
+#: centre is refused (add_database): no stage is driven or reads that far outside its operating range.
+OUTPUT_RANGE_FACTOR = 10.0
+
 
 @dataclass(frozen=True)
 class WindowReport:
@@ -254,6 +258,7 @@ class RecursiveIdentifier:
         """
         x = finite_vector(x, "database x", min_length=self.min_samples)
         y = finite_vector(y, "database y", length=x.shape[0])
+        self._check_plausible(x, y)
         notes = []
         if initial_state is not None:
             initial_state = initial_state.copy().check(self.structure)
@@ -265,6 +270,8 @@ class RecursiveIdentifier:
         elif self._next_sample is None and self.n_databases_ == 0 and initial_state is not None:
             state = initial_state      # the first database this identifier sees (maybe mid-run)
         matrices, _, new_state = database_matrices(self.structure, x, y, state)
+        if not matrices.finite:
+            raise ModelError("the database's matrices are not finite (data too large); database not used")
         # Commit data before solving: a failed solve must not lose the database.
         self._state = new_state
         self._next_sample = None if first_sample_index is None else first_sample_index + x.shape[0]
@@ -280,6 +287,22 @@ class RecursiveIdentifier:
         self._history.append(matrices)
         return self._solve(index, notes)
 
+    def _check_plausible(self, x: np.ndarray, y: np.ndarray) -> None:
+        """Refuse samples this stage cannot give: further from the centre of the model's input or
+        output range than OUTPUT_RANGE_FACTOR half-spans (a converter glitch, a sensor fault, a
+        corrupted message). Such a database, kept in the window, poisons the next N_t solves (one
+        reading of 1e10 V made the next ProxQP solve take 44 s and every gate decision NaN).
+        """
+        s = self.structure
+        for name, v, (lo, hi), unit in (("x", x, s.input_range, "V"), ("y", y, s.output_range, s.output_unit)):
+            centre, half = 0.5 * (lo + hi), 0.5 * (hi - lo)
+            far = np.flatnonzero(np.abs(v - centre) > OUTPUT_RANGE_FACTOR * half)
+            if far.size:
+                k = int(far[0])
+                raise ModelError(f"database {name}[{k}] = {v[k]:.6g} {unit} lies beyond {OUTPUT_RANGE_FACTOR:g} "
+                                 f"half-spans of the model's {'input' if name == 'x' else 'output'} range "
+                                 f"[{lo:g}, {hi:g}] from its centre: not a sample of this stage; database not used")
+
     def add_matrices(self, matrices: DatabaseMatrices) -> IdentificationResult:
         """Consume a database given as its matrices ``A_i, b_i, c_i`` and solve the QP over the window.
 
@@ -290,7 +313,7 @@ class RecursiveIdentifier:
         if matrices.A.shape != (self.structure.n_parameters,) * 2 or matrices.n_samples < self.min_samples:
             raise ModelError(f"database matrices of shape {matrices.A.shape} over {matrices.n_samples} samples do "
                              f"not fit {self.structure.n_parameters} unknowns")
-        if not (np.all(np.isfinite(matrices.A)) and np.all(np.isfinite(matrices.b)) and np.isfinite(matrices.c)):
+        if not matrices.finite:
             raise ModelError("database matrices are not finite")
         index = self.n_databases_
         self.n_databases_ += 1

@@ -129,6 +129,11 @@ class DatabaseMatrices:
                    n_samples=int(u.shape[0]), x_min=float(u.min()) + x_c if u.size else float("inf"),
                    x_max=float(u.max()) + x_c if u.size else float("-inf"))
 
+    @property
+    def finite(self) -> bool:
+        """Every entry finite (data large enough to overflow the Gram matrix is not)."""
+        return bool(np.all(np.isfinite(self.A)) and np.all(np.isfinite(self.b)) and np.isfinite(self.c))
+
     @classmethod
     def zeros(cls, n_parameters: int) -> "DatabaseMatrices":
         return cls(np.zeros((n_parameters, n_parameters)), np.zeros(n_parameters), 0.0, 0)
