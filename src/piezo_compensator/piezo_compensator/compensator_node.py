@@ -18,19 +18,17 @@ from piezo_hysteresis import ModelError, warm_up
 from piezo_hysteresis.runtime.compensator import FROM_FILE, FeedforwardCompensator
 from piezo_hysteresis.runtime.compensator_streams import CompensatorStreams
 from piezo_hysteresis.runtime.handover import Handover, HandoverWriter, Takeover, read_handover
-from piezo_hysteresis.runtime.start_gate import StartGate
 from piezo_hysteresis.runtime.parameters import structure_from
 from piezo_hysteresis.runtime.weights_file import load_weights
 from piezo_msgs.msg import Database, SampleChunk, Weights
-from rclpy.event_handler import PublisherEventCallbacks
 from piezo_ros import qos
 from piezo_ros.lifecycle import ManagedNode
 from piezo_ros.messages import chunk_to_msg, chunk_values, database_to_msg, stamp_ns, weights_from_msg
+from piezo_ros.peers import Peers, ReadyAnnouncer
 from piezo_ros.node_support import (
     OK,
     WARN,
     KeyedLog,
-    ReadyAnnouncer,
     accept_live_parameters,
     axis_topics,
     compensator_status_name,
@@ -53,25 +51,27 @@ class CompensatorNode(ManagedNode):
         self.structure = structure_from(p)
         self.core = FeedforwardCompensator.from_params(self.structure, p)
         accept_live_parameters(self, SPECS, self._retune)
-        self.streams = CompensatorStreams.from_params(self.core, p, KeyedLog(self))
-        self.gate = StartGate(p["history_samples"])   # desired chunks held until the stage listens
-        self.stale_desired = 0
+        # Desired chunks stamped before this node started are replayed history (streams.queue).
+        self.streams = CompensatorStreams.from_params(self.core, p, self.get_clock().now().nanoseconds,
+                                                      KeyedLog(self))
         self.inactive_desired = 0       # desired chunks that came while deactivated: not commanded
-        self._born_ns = self.get_clock().now().nanoseconds
         self._topic = topic = axis_topics(self, self.axis)
-        # Each new match may be the one the first command waits for (_flush_pending).
-        self.command_pub = self.create_publisher(
-            SampleChunk, topic("command"), qos.stream(),
-            event_callbacks=PublisherEventCallbacks(matched=self.on_command_matched))
-        self.database_pub = self.create_publisher(Database, topic("database"),
-                                                  qos.stream(qos.DATABASE_DEPTH))
+        # Each new match may be the one the first command waits for (release_desired).
+        self.peers = Peers(self)
+        self.peers.on_change(self.release_desired)
+        self.command_pub = self.create_publisher(SampleChunk, topic("command"), qos.stream(),
+                                                 event_callbacks=self.peers.publisher_events())
+        self.database_pub = self.create_publisher(Database, topic("database"), qos.stream(qos.DATABASE_DEPTH),
+                                                  event_callbacks=self.peers.publisher_events())
         self.diagnostics_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
-        self.create_subscription(SampleChunk, topic("desired"), self.on_desired, qos.stream())
-        self.create_subscription(SampleChunk, topic("measured"), self.on_measured, qos.stream())
-        self.create_subscription(Weights, topic("weights"), self.on_weights, qos.latched())
+        for msg_type, name, callback, profile in ((SampleChunk, "desired", self.on_desired, qos.stream()),
+                                                  (SampleChunk, "measured", self.on_measured, qos.stream()),
+                                                  (Weights, "weights", self.on_weights, qos.latched())):
+            self.create_subscription(msg_type, topic(name), callback, profile,
+                                     event_callbacks=self.peers.subscription_events())
         self.create_timer(1.0, self.publish_diagnostics)
-        if self.streams.wait.wait_s > 0:
-            self.create_timer(0.02, self._release_held)
+        if self.streams.queue.wait_s > 0:
+            self.create_timer(0.02, self.release_desired)     # a wait for weights that times out
         self.handover = None
         self.takeover: Takeover | None = None     # a predecessor's record, until the stage says where it stopped
         # The input the stage's amplifier holds: where a predecessor stopped (a restart of this
@@ -86,7 +86,7 @@ class CompensatorNode(ManagedNode):
             f"{self.structure.n_parameters} model parameters; "
             + ("compensating from the first sample" if self.core.compensating else
                f"uncompensated (nominal gain {p['nominal_gain']:.4g}) until the first weights"))
-        self.readiness = ReadyAnnouncer(self, p["ready_when"])
+        self.readiness = ReadyAnnouncer(self, p["ready_when"], self.peers)
 
     def _retune(self, changes: dict) -> str | None:
         """ros2 param set slew_rate: the limit applies from the next command on."""
@@ -131,7 +131,7 @@ class CompensatorNode(ManagedNode):
         choice = self.takeover.stage_reported(last_commanded, value)
         if choice is not None:
             self._resume(*choice)
-            self._flush_pending()
+            self.release_desired()
 
     def _resume(self, found: Handover, note: str) -> None:
         """Continue from ``found``: the stage holds its last command and has its operator state."""
@@ -153,53 +153,40 @@ class CompensatorNode(ManagedNode):
         if not self.active:
             self.inactive_desired += 1
             return
-        published_ns = stamp_ns(msg.header.stamp)
-        if published_ns and published_ns < self._born_ns - self.streams.history.tolerance_ns:
+        if not self.streams.queue.offer(int(msg.first_sample_index), len(msg.values), msg, stamp_ns(msg.header.stamp)):
             # Published before this node existed (history replayed to a restarted compensator):
             # the time of these samples has passed and the stage held its input through them.
-            # Commanding them now would replay the outage as a burst.
-            self.stale_desired += 1
             self.get_logger().info(f"desired {msg.first_sample_index}.. was published before this node started: "
                                    "not commanded", throttle_duration_sec=5.0)
             return
-        if not self.gate.opened:        # the first command waits for the stage (start_gate)
-            self.gate.hold(msg, len(msg.values))
-            self._flush_pending()
-            return
-        self._submit(msg)
-
-    def _submit(self, msg: SampleChunk) -> None:
-        if not self.streams.wait.hold(int(msg.first_sample_index), len(msg.values), msg, time.monotonic()):
-            self._answer(msg)
-
-    def _release_held(self) -> None:
-        """Command the held chunks once the weights they wait for are in (or the wait timed out)."""
-        wait = self.streams.wait
-        for msg, timed_out in wait.release(time.monotonic()):
-            if timed_out is not None:
-                self.get_logger().warning(f"weights of database {timed_out} not in after {wait.wait_s:g} s: "
-                                          "commanding on with the weights in effect", throttle_duration_sec=5.0)
-            self._answer(msg)
-
-    def on_command_matched(self, _info) -> None:
-        self._flush_pending()
+        self.release_desired()
 
     def _on_handover_deadline(self) -> None:
         self.destroy_timer(self._deadline_timer)
-        self._flush_pending()
+        self.release_desired()
 
-    def _flush_pending(self) -> None:
-        if not self.gate.waiting:
-            return
-        if self.takeover is not None:
-            choice = self.takeover.expired(time.monotonic())
-            if choice is None:
-                return                  # the stage's report of its held input decides where to resume
-            self._resume(*choice)
-        matched = self.command_pub.get_subscription_count()
-        if matched == 0 or matched < self.count_subscribers(self.command_pub.topic_name):
-            return
-        for msg in self.gate.open():
+    def release_desired(self) -> None:
+        """Command what the queue lets go: once the start gate is open (the stage listens and a
+        restart knows where to resume), every chunk not waiting for due weights.
+        """
+        queue = self.streams.queue
+        if not self.active:
+            return                      # deactivated: nothing is commanded (what waits, waits on)
+        if not queue.opened:
+            if not queue.items:
+                return                  # nothing to command yet: the first chunk asks again
+            if self.takeover is not None:
+                choice = self.takeover.expired(time.monotonic())
+                if choice is None:
+                    return              # the stage's report of its held input decides where to resume
+                self._resume(*choice)
+            if not self.peers.listening([self.command_pub]):
+                return
+            queue.open()
+        for msg, timed_out in queue.release(time.monotonic()):
+            if timed_out is not None:
+                self.get_logger().warning(f"weights of database {timed_out} not in after {queue.wait_s:g} s: "
+                                          "commanding on with the weights in effect", throttle_duration_sec=5.0)
             self._answer(msg)
 
     def _answer(self, msg: SampleChunk) -> None:
@@ -237,19 +224,13 @@ class CompensatorNode(ManagedNode):
                 invalid = str(exc)
         self.streams.weights(msg.database_index, weights, gated=msg.status == Weights.STATUS_GATED,
                              invalid=invalid, window_size=msg.window_size)
-        self._release_held()
+        self.release_desired()
 
     def publish_diagnostics(self) -> None:
         problems = self.streams.problems()
-        if self.gate.dropped:
-            problems.append(f"{self.gate.dropped} desired chunks dropped waiting for the stage")
         message = "; ".join(problems) or ("compensating" if self.core.compensating else "nominal gain")
-        values = {
-            **self.streams.counters(),
-            "waiting_for_stage": self.gate.waiting, "dropped_desired": self.gate.dropped,
-            "stale_desired": self.stale_desired,       # published before this node started: skipped
-            "inactive_desired": self.inactive_desired, "lifecycle_state": self.lifecycle_state,
-        }
+        values = {**self.streams.counters(), "inactive_desired": self.inactive_desired,
+                  "lifecycle_state": self.lifecycle_state}
         publish_diagnostics(self, self.diagnostics_pub, [status(
             compensator_status_name(self.axis), self.frame_id, WARN if problems else OK, message, values)])
 

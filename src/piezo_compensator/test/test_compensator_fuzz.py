@@ -23,7 +23,6 @@ from piezo_ros.messages import result_to_weights_msg  # noqa: E402
 FUZZ = settings(max_examples=1000, deadline=None, suppress_health_check=list(HealthCheck))
 anything = st.floats(allow_nan=True, allow_infinity=True, width=64)
 values = st.lists(st.one_of(anything, st.floats(-5, 5)), max_size=40)
-index = st.one_of(st.integers(0, 5000), st.integers(0, 2**63))
 
 ros = pytest.fixture(scope="module", autouse=True)(ros_context)
 
@@ -42,21 +41,50 @@ def chunk(first, vals, final=False):
     return msg
 
 
+#: Where a chunk starts relative to the next sample expected: mostly near it (repeats, gaps),
+#: now and then far beyond (a long outage).
+offset = st.one_of(*[st.integers(-60, 60)] * 9, st.integers(0, 2**40))
+
+
 @FUZZ
-@given(first=index, vals=values, final=st.booleans())
-def test_desired_chunks(node, first, vals, final):
+@given(step=offset, vals=values, final=st.booleans())
+def test_desired_chunks(node, step, vals, final):
+    """Every desired chunk is answered: one command chunk of the same samples, finite and
+    within the amplifier's limits, or, starting before the next sample, a repeat (counted).
+    """
+    streams = node.streams
+    expected = node.core.next_sample_index
+    first = max(expected + step, 0)
+    repeats = streams.repeated_chunks
     node.command_pub.clear()
     node.on_desired(chunk(first, vals, final))
-    for out in node.command_pub:
-        x = np.asarray(out.values)
-        assert x.size == len(vals) and np.all(np.isfinite(x)) and np.all(np.abs(x) <= 7.5)
+    if first < expected:
+        assert not node.command_pub and streams.repeated_chunks == repeats + 1
+        return
+    (out,) = node.command_pub
+    x = np.asarray(out.values)
+    assert out.first_sample_index == first and x.size == len(vals)
+    assert np.all(np.isfinite(x)) and np.all(np.abs(x) <= 7.5)
+    assert node.core.next_sample_index == first + len(vals)
 
 
 @FUZZ
-@given(first=index, vals=values)
-def test_measured_chunks(node, first, vals):
+@given(step=offset, vals=values)
+def test_measured_chunks(node, step, vals):
+    """Every measured chunk is accounted for: paired with the commands of its samples and
+    recorded (complete databases published, each of N_k finite samples), or not used, counted
+    as unpaired or rejected.
+    """
+    streams = node.streams
+    first = max(node.core.next_sample_index - 200 + step, 0)      # mostly among the samples commanded
+    counts = (streams.history.unpaired, streams.rejected_measurements, streams.databases)
     node.database_pub.clear()
     node.on_measured(chunk(first, vals))
+    unpaired, rejected, databases = (streams.history.unpaired - counts[0], streams.rejected_measurements - counts[1],
+                                     streams.databases - counts[2])
+    assert unpaired + rejected <= 1 and len(node.database_pub) == databases
+    if unpaired or rejected:
+        assert databases == 0
     for db in node.database_pub:
         assert np.all(np.isfinite(db.x)) and np.all(np.isfinite(db.y)) and len(db.x) == len(db.y) == 50
 

@@ -339,7 +339,7 @@ def test_no_command_before_the_stage_listens(node):
     values = {v.key: v.value for v in node.diagnostics_pub[-1].status[0].values}
     assert values["waiting_for_stage"] == "True"
     node.command_pub.subscribers = 1
-    node.on_command_matched(None)                               # the matched event flushes what waited
+    node.peers.publisher_events().matched(None)                 # the matched event releases what waited
     assert [m.first_sample_index for m in node.command_pub] == [0, 2]
     node.on_desired(chunk(3, [0.4]))
     assert [m.first_sample_index for m in node.command_pub] == [0, 2, 3]
@@ -353,7 +353,10 @@ def test_desired_published_before_the_node_started_is_not_commanded(node):
     fresh = chunk(2, [0.3])
     fresh.header.stamp = node.get_clock().now().to_msg()
     node.on_desired(fresh)
-    assert node.stale_desired == 1 and [m.first_sample_index for m in node.command_pub] == [2]
+    assert node.streams.queue.stale == 1 and [m.first_sample_index for m in node.command_pub] == [2]
+    node.publish_diagnostics()
+    values = {v.key: v.value for v in node.diagnostics_pub[-1].status[0].values}
+    assert values["stale_desired"] == "1"
 
 
 def test_an_unwritable_handover_file_is_a_clear_parameter_error(tmp_path):
@@ -409,10 +412,10 @@ def test_weights_wait_holds_the_sample_where_weights_are_due_until_they_arrive()
         for first in range(0, 260, 10):
             n.on_desired(chunk(first, np.full(10, 0.5)))
         # Database 0 (samples 0..99) has its weights due at 100 + weights_delay 100 = 200.
-        assert n.command_pub[-1].first_sample_index == 190 and len(n.streams.wait.held) == 6
+        assert n.command_pub[-1].first_sample_index == 190 and len(n.streams.queue.items) == 6
         n.on_weights(weights_msg(MPIWeights.nominal(default_structure(), 1.0), index=0))
         assert [m.first_sample_index for m in n.command_pub][-6:] == list(range(200, 260, 10))
-        assert not n.streams.wait.held and n.streams.wait.waits == 1 and n.streams.wait.timeouts == 0
+        assert not n.streams.queue.items and n.streams.queue.waits == 1 and n.streams.queue.timeouts == 0
         assert n.core.weights_swaps == 1
     finally:
         n.destroy_node()
@@ -428,10 +431,11 @@ def test_weights_wait_gives_up_after_its_timeout(monkeypatch):
     try:
         for first in range(0, 220, 10):
             n.on_desired(chunk(first, np.full(10, 0.5)))
-        assert len(n.streams.wait.held) == 2
+        assert len(n.streams.queue.items) == 2
         clock[0] += 1.5                             # no weights came (the identifier is down)
-        n._release_held()
-        assert not n.streams.wait.held and n.streams.wait.timeouts == 1 and n.command_pub[-1].first_sample_index == 210
+        n.release_desired()                           # (the timer of weights_wait)
+        assert not n.streams.queue.items and n.streams.queue.timeouts == 1
+        assert n.command_pub[-1].first_sample_index == 210
     finally:
         n.destroy_node()
 

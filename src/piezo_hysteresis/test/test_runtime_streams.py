@@ -1,7 +1,8 @@
 # Copyright 2026 The piezo_mpi authors
 # SPDX-License-Identifier: Apache-2.0
-"""The compensator's stream logic without ROS: pairing measurements with commands, holding
-samples for due weights, and which handover record a restart resumes from.
+"""The compensator's stream logic without ROS: pairing measurements with commands, the desired
+chunks held (start gate, due weights, replayed history), and which handover record a restart
+resumes from.
 """
 import numpy as np
 import pytest
@@ -10,7 +11,7 @@ from piezo_hysteresis import ModelError
 from piezo_hysteresis.model.state import OperatorState
 from piezo_hysteresis.runtime.command_history import FOREIGN, UNPAIRED, CommandHistory
 from piezo_hysteresis.runtime.handover import Handover, record_for_stage
-from piezo_hysteresis.runtime.weights_wait import WeightsWait
+from piezo_hysteresis.runtime.desired_queue import DesiredQueue
 from piezo_hysteresis.testing import STRUCTURE
 
 MS = 1_000_000
@@ -58,40 +59,84 @@ def test_a_history_without_room_is_refused():
         CommandHistory(10, -1)
 
 
-# ------------------------------------------------------------------ weights wait
-def test_in_real_time_nothing_is_held():
-    wait = WeightsWait(0.0, weights_delay=10, database_size=100)
-    wait.commanded(0)
-    assert not wait.hold(110, 10, "chunk", now=0.0)
+# ------------------------------------------------------------------ the desired queue
+def _queue(wait_s=2.0, weights_delay=10, capacity=10_000, **kwargs) -> DesiredQueue:
+    """An open queue (the stage listens), N_k = 100."""
+    queue = DesiredQueue(capacity, wait_s, weights_delay, database_size=100, **kwargs)
+    queue.open()
+    return queue
+
+
+def _command(queue, now):
+    """What leaves the queue now, each noted as commanded (as the compensator's streams do)."""
+    out = []
+    for first, due in queue.release(now):
+        queue.commanded(first)
+        out.append((first, due))
+    return out
+
+
+def test_in_real_time_nothing_waits_for_weights():
+    queue = _queue(wait_s=0.0)
+    queue.commanded(0)
+    queue.offer(110, 10, 110)
+    assert _command(queue, now=0.0) == [(110, None)]
 
 
 def test_the_chunk_where_weights_are_due_waits_for_them_and_later_chunks_queue_behind():
-    wait = WeightsWait(2.0, weights_delay=10, database_size=100)
-    wait.commanded(0)
-    assert not wait.hold(100, 10, "a", now=0.0)          # database 0's weights are due at sample 110
-    assert wait.hold(110, 10, "b", now=0.0) and wait.hold(120, 10, "c", now=0.1)
-    assert list(wait.release(now=0.5)) == [] and wait.waits == 1
-    wait.answer(0)
-    assert list(wait.release(now=0.6)) == [("b", None), ("c", None)]
-    assert not wait.held and wait.released_at == 0.6 and wait.timeouts == 0
+    queue = _queue()
+    queue.commanded(0)
+    queue.offer(100, 10, 100)
+    assert _command(queue, now=0.0) == [(100, None)]          # database 0's weights are due at sample 110
+    queue.offer(110, 10, 110)
+    assert _command(queue, now=0.0) == []
+    queue.offer(120, 10, 120)
+    assert _command(queue, now=0.5) == [] and queue.waits == 1
+    queue.answer(0)
+    assert _command(queue, now=0.6) == [(110, None), (120, None)]
+    assert not queue.items and queue.released_at == 0.6 and queue.timeouts == 0
 
 
 def test_a_wait_that_times_out_names_the_database():
-    wait = WeightsWait(2.0, weights_delay=10, database_size=100)
-    wait.commanded(0)
-    wait.hold(210, 10, "late", now=1.0)
-    assert list(wait.release(now=2.9)) == []
-    assert list(wait.release(now=3.0)) == [("late", 1)] and wait.timeouts == 1 and wait.answered == 1
+    queue = _queue()
+    queue.commanded(0)
+    queue.offer(210, 10, 210)
+    assert _command(queue, now=1.0) == [] and _command(queue, now=2.9) == []
+    assert _command(queue, now=3.0) == [(210, 1)] and queue.timeouts == 1 and queue.answered == 1
 
 
 def test_a_database_this_node_did_not_command_from_its_start_is_not_waited_for():
-    wait = WeightsWait(2.0, weights_delay=10, database_size=100)
-    wait.commanded(150)                                  # a restart in the middle of database 1
-    assert not wait.hold(210, 10, "x", now=0.0)          # database 1 is not this node's
-    assert wait.hold(310, 10, "y", now=0.0)              # database 2 is
-    wait = WeightsWait(2.0, weights_delay=-1, database_size=100)
-    wait.commanded(0)
-    assert not wait.hold(110, 10, "z", now=0.0)          # weights on arrival: never due
+    queue = _queue()
+    queue.commanded(150)                                      # a restart in the middle of database 1
+    queue.offer(210, 10, 210)
+    assert _command(queue, now=0.0) == [(210, None)]          # database 1 is not this node's
+    queue.offer(310, 10, 310)
+    assert _command(queue, now=0.0) == []                     # database 2 is
+    queue = _queue(weights_delay=-1)
+    queue.commanded(0)
+    queue.offer(110, 10, 110)
+    assert _command(queue, now=0.0) == [(110, None)]          # weights on arrival: never due
+
+
+def test_the_start_gate_holds_until_opened_and_drops_the_oldest_beyond_its_capacity():
+    queue = DesiredQueue(capacity=25, wait_s=2.0, weights_delay=10, database_size=100)
+    assert not queue.waiting_for_stage
+    for first in range(0, 40, 10):
+        queue.offer(first, 10, first)
+    assert queue.waiting_for_stage and queue.dropped == 2 and _command(queue, now=0.0) == []
+    queue.open()
+    assert _command(queue, now=0.0) == [(20, None), (30, None)] and not queue.waiting_for_stage
+    for first in range(40, 80, 10):                           # open: nothing is dropped any more
+        queue.offer(first, 10, first)
+    assert queue.dropped == 2 and [f for f, _ in _command(queue, now=0.0)] == [40, 50, 60, 70]
+
+
+def test_desired_published_before_the_node_started_is_refused_as_replayed_history():
+    queue = _queue(born_ns=10_000 * MS, tolerance_ns=500 * MS)
+    assert not queue.offer(0, 10, 0, published_ns=1_000 * MS) and queue.stale == 1
+    assert queue.offer(10, 10, 10, published_ns=9_600 * MS)   # within the tolerance: live
+    assert queue.offer(20, 10, 20, published_ns=0)            # not stamped: live
+    assert [f for f, _ in _command(queue, now=0.0)] == [10, 20]
 
 
 # ------------------------------------------------------------------ handover choice
@@ -127,17 +172,6 @@ def test_a_takeover_decides_once_by_the_stages_report_or_after_the_wait():
     late = Takeover(found, wait_s=3.0, now_s=100.0)
     record, note = late.expired(103.0)
     assert record is found and "within 3 s" in note and late.stage_reported(7139, 1.5) is None
-
-
-# ------------------------------------------------------------------ start gate
-def test_the_start_gate_holds_until_opened_and_drops_the_oldest_beyond_its_capacity():
-    from piezo_hysteresis.runtime.start_gate import StartGate
-    gate = StartGate(capacity=25)
-    assert not gate.waiting
-    for first in range(0, 40, 10):
-        gate.hold(first, 10)
-    assert gate.waiting and gate.dropped == 2
-    assert gate.open() == [20, 30] and gate.opened and not gate.waiting
 
 
 # ------------------------------------------------------------------ stage holds
@@ -179,7 +213,9 @@ def _streams(**options):
     from piezo_hysteresis.runtime.compensator_streams import CompensatorStreams
     notes = []
     core = FeedforwardCompensator(STRUCTURE, 2.0, (-5.0, 5.0), 100)
-    return CompensatorStreams(core, log=lambda level, key, text: notes.append((level, key, text)), **options), notes
+    settings = {"history_samples": 65536, "causality_tolerance_s": 0.5, "weights_wait_s": 0.0, "weights_delay": 100,
+                "measurement_timeout_s": 0.5, "max_hold": 60_000, **options}
+    return CompensatorStreams(core, log=lambda level, key, text: notes.append((level, key, text)), **settings), notes
 
 
 def test_measurements_become_databases_of_the_commands_sent_for_them():
@@ -219,7 +255,7 @@ def test_weights_are_taken_once_and_stale_gated_or_invalid_ones_are_not():
     assert streams.accepted_database == 1 and "expected 5" in streams.last_rejection
     streams.weights(4, None)                             # an answer without weights: refused, said why
     assert streams.rejected_weights == 2 and streams.last_rejection == "the answer carries no weights"
-    assert streams.wait.answered == 4 and "2 weight sets rejected" in streams.problems()
+    assert streams.queue.answered == 4 and "2 weight sets rejected" in streams.problems()
     assert [n[1] for n in notes] == ["accepted 1", "stale weights", "gated", "rejected 3", "rejected 4"]
 
 

@@ -9,8 +9,9 @@ from piezo_hysteresis.sim.stage_axis import StageAxis
 
 def make(**options):
     held, notes = [], []
+    settings = {"born_ns": 0, "stale_tolerance_ns": 500_000_000, "max_hold": 60_000, **options}
     axis = StageAxis("x", AxisPlant(DEFAULT_AXES["x"]), lambda k, v: held.append((k, v)),
-                     lambda level, key, text: notes.append((level, key)), **options)
+                     lambda level, key, text: notes.append((level, key)), **settings)
     return axis, held, notes
 
 

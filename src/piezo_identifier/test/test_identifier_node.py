@@ -68,7 +68,7 @@ def test_bad_database_publishes_nothing_and_says_why(node, stage_data, corrupt, 
     msg = db_msg(x[:1000], y[:1000], 0, 0)
     corrupt(msg)
     node.on_database(msg)
-    assert not node.weights_pub and reason in node.last_problem
+    assert not node.weights_pub and reason in node.streams.last_problem
     node.publish_diagnostics()
     status = node.diagnostics_pub[-1].status[0]
     assert status.level == status.WARN
@@ -107,7 +107,7 @@ def test_the_gates_decisions_are_on_the_weights_topic(stage_data):
     n.on_database(db_msg(np.full(1000, x[2999]), np.full(1000, y[2999] + 0.05), 3, 3000))
     last = n.weights_pub[-1]
     assert [m.gate for m in n.weights_pub][0] == "first" and last.gate == "rejected"
-    assert last.status == last.STATUS_GATED and len(last.play_weights) and n.gated == 1
+    assert last.status == last.STATUS_GATED and len(last.play_weights) and n.streams.gated == 1
     assert last.gate_candidate_cost > last.gate_in_effect_cost and last.polished and last.window_rank > 0
     n.publish_diagnostics()
     values = {kv.key: kv.value for kv in n.diagnostics_pub[-1].status[0].values}

@@ -42,7 +42,7 @@ class KeyedLog:
 
     rclpy throttles by call site; reports from a core object all come through one, so here
     each key (a kind of event: "desired gap", "silence") has its own ``period`` [s].
-    Errors are never throttled.
+    Errors and the key "" (one message per event) are never throttled.
     """
 
     def __init__(self, node, period: float = 5.0):
@@ -51,10 +51,11 @@ class KeyedLog:
         self._last: dict[str, float] = {}
 
     def __call__(self, level: str, key: str, text: str) -> None:
-        now = self._clock()
-        if level != "error" and now - self._last.get(key, -1e18) < self._period:
-            return
-        self._last[key] = now
+        if key and level != "error":
+            now = self._clock()
+            if now - self._last.get(key, -1e18) < self._period:
+                return
+            self._last[key] = now
         # One call per severity: rclpy refuses a call site whose severity changes.
         if level == "info":
             self._logger.info(text)
@@ -84,44 +85,51 @@ def make_executor():
     raise ModelError(f"{EXECUTOR_VARIABLE}={kind!r}: choose single or events")
 
 
-def spin_executor(executor) -> None:
-    """``executor.spin()``, or for rclpy's EventsExecutor a loop of ``spin_once``: in rclpy
-    7.1 (Jazzy) its ``spin()`` never calls a timer -- a plain node with a 0.2 s timer ticked
-    0 times in 2 s of ``spin()`` and 10 times in 2 s of ``spin_once`` calls -- so the stage,
-    the identifier and the compensator published no /diagnostics and never announced
-    readiness under it.
+def spin_once(executor, timeout_sec: float) -> None:
+    """One wake-up of ``executor`` (rclpy's EventsExecutor too: in rclpy 7.1 (Jazzy) its
+    ``spin()`` never calls a timer -- a plain node with a 0.2 s timer ticked 0 times in 2 s
+    of ``spin()`` and 10 times in 2 s of ``spin_once`` calls -- so every node spins by
+    ``spin_once``).
     """
-    import rclpy
-
-    # By the type's name: rclpy.experimental.EventsExecutor is a factory function, and the
-    # class it returns lives in rclpy's private C extension.
-    if type(executor).__name__ != "EventsExecutor":
-        executor.spin()
-        return
-    while rclpy.ok():
-        executor.spin_once(timeout_sec=1.0)
+    executor.spin_once(timeout_sec=timeout_sec)
 
 
 def run_node(factory, name: str, args=None, spin=None) -> int:
-    """``rclpy.init``, build the node, spin, and always clean up (the Jazzy ``main()`` pattern).
+    """``rclpy.init``, build the node, spin until a SIGINT or SIGTERM, and always clean up.
 
-    A :class:`ModelError` from the factory (bad parameters) ends with exit code 2 and one
-    line on stderr. The node spins on one executor (:func:`make_executor`) for its life;
-    ``spin(node, executor)`` replaces ``executor.spin()`` for nodes with their own loop.
+    rclpy's own signal handlers are not installed: on SIGINT they shut the context down
+    while a callback may still be running, and one that publishes then fails ("publisher's
+    context is invalid"). Here a signal only asks to stop; the node stops between two
+    callbacks, is destroyed, and the context is shut down after it. A :class:`ModelError`
+    from the factory (bad parameters) ends with exit code 2 and one line on stderr. The node
+    spins on one executor (:func:`make_executor`) for its life; ``spin(node, executor,
+    stopping)`` replaces the loop for nodes with their own (``stopping()``: a signal came).
     """
     import rclpy
     from rclpy.executors import ExternalShutdownException
+    from rclpy.signals import SignalHandlerOptions
 
-    rclpy.init(args=args)
+    stop = {"signal": None}
+
+    def request_stop(signum, _frame):
+        stop["signal"] = signum
+
+    for signum in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(signum, request_stop)
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     node = None
     try:
         executor = make_executor()
         node = factory()
         executor.add_node(node)
+
+        def stopping() -> bool:
+            return stop["signal"] is not None or not rclpy.ok()
         if spin is None:
-            spin_executor(executor)
+            while not stopping():
+                spin_once(executor, 0.1)
         else:
-            spin(node, executor)
+            spin(node, executor, stopping)
     except ModelError as exc:
         print(f"{name}: {exc}", file=sys.stderr)
         return 2
@@ -129,8 +137,9 @@ def run_node(factory, name: str, args=None, spin=None) -> int:
         pass
     finally:
         # Ctrl-C on `ros2 launch` reaches every node twice, from the terminal and from launch
-        # shutting its children down: a second SIGINT during the clean-up must not interrupt it.
-        signal.signal(signal.SIGINT, signal.SIG_IGN)
+        # shutting its children down: a second signal during the clean-up must not interrupt it.
+        for signum in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(signum, signal.SIG_IGN)
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()
@@ -158,75 +167,6 @@ def resolve_node_name(node, name: str) -> str:
     if name.startswith("/"):
         return name
     return node.get_namespace().rstrip("/") + "/" + name
-
-
-#: Latched topic on which each loop node announces, once, that its endpoints are matched.
-READY_TOPIC = "/loop_ready"
-
-
-def parse_waits(items, what: str) -> list[tuple[str, int]]:
-    """``['topic:n', ...]`` as ``[(topic, n), ...]``; a clear error for anything else."""
-    waits = []
-    for item in items:
-        topic, _, count = str(item).rpartition(":")
-        if not topic or not count.isdigit():
-            raise ModelError(f"{what} entry {item!r} must be 'topic:count'")
-        waits.append((topic, int(count)))
-    return waits
-
-
-def matched_peers(node, topic: str) -> int | None:
-    """Peers matched to this node's own publishers and subscriptions on ``topic`` (the DDS
-    matches, not the graph's view); None if the node has no endpoint there.
-    """
-    name = topic if topic.startswith("/") else node.resolve_topic_name(topic)
-    counts = [p.get_subscription_count() for p in node.publishers if p.topic_name == name]
-    counts += [s.get_publisher_count() for s in node.subscriptions if s.topic_name == name]
-    return sum(counts) if counts else None
-
-
-class ReadyAnnouncer:
-    """The loop's readiness handshake, one node's half: once every ``topic:n`` of
-    ``ready_when`` has at least n peers matched to this node's own endpoint on it, the
-    node's name is published on the latched :data:`READY_TOPIC`. The planner starts only
-    after it has heard every node it is told to wait for, so no sample is sent before
-    every reader is matched to its writer in both directions -- by the matches
-    themselves, not by a fixed delay. An empty ``ready_when`` announces at once.
-
-    The announcement is repeated every ``repeat`` seconds: a reader that matched the
-    writer after the first one is not reliably handed the latched history by Fast DDS
-    (eProsima/Fast-DDS#3822), and one loop run here waited forever for it.
-    """
-
-    def __init__(self, node, ready_when, period: float = 0.05, repeat: float = 1.0):
-        from std_msgs.msg import String
-
-        from piezo_ros import qos
-        self.node = node
-        self.waits = parse_waits(ready_when, "ready_when")
-        missing = [t for t, _ in self.waits if matched_peers(node, t) is None]
-        if missing:
-            raise ModelError(f"ready_when names topics this node has no endpoint on: {missing}")
-        self._message = String(data=node.get_fully_qualified_name())
-        self.publisher = node.create_publisher(String, READY_TOPIC, qos.latched())
-        self.ready = False
-        self._repeat = repeat
-        self._timer = node.create_timer(period, self.check)
-        self.check()
-
-    def pending(self) -> list[str]:
-        """The ``topic:n`` entries not met yet, with what is matched now."""
-        matched = {t: matched_peers(self.node, t) for t, _ in self.waits}
-        return [f"{t}:{n} (matched {matched[t]})" for t, n in self.waits if matched[t] < n]
-
-    def check(self) -> bool:
-        if not self.ready and not self.pending():
-            self.ready = True
-            self._timer.cancel()
-            self.publisher.publish(self._message)
-            self._timer = self.node.create_timer(self._repeat, lambda: self.publisher.publish(self._message))
-            self.node.get_logger().info(f"ready: {', '.join(f'{t}>={n}' for t, n in self.waits) or 'no waits'}")
-        return self.ready
 
 
 def declare(node, specs) -> dict:

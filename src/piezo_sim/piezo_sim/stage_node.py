@@ -24,7 +24,8 @@ from piezo_sim.parameters import SPECS, axis_specs
 from piezo_ros import qos
 from piezo_ros.lifecycle import ManagedNode
 from piezo_ros.messages import chunk_to_msg, chunk_values, stamp_ns
-from piezo_ros.node_support import OK, WARN, KeyedLog, ReadyAnnouncer, declare, publish_diagnostics, run_node, status
+from piezo_ros.node_support import OK, WARN, KeyedLog, declare, publish_diagnostics, run_node, status
+from piezo_ros.peers import Peers, ReadyAnnouncer
 
 
 class AxisChannel:
@@ -33,13 +34,16 @@ class AxisChannel:
     def __init__(self, node: "StageNode", axis: str, plant: AxisPlant):
         self.node, self.axis = node, axis
         self.inactive = 0               # chunks that came while the node was deactivated: not simulated
-        self.publisher = node.create_publisher(SampleChunk, f"{axis}/measured", qos.stream())
+        self.publisher = node.create_publisher(SampleChunk, f"{axis}/measured", qos.stream(),
+                                               event_callbacks=node.peers.publisher_events())
         self.held_publisher = node.create_publisher(SampleChunk, f"{axis}/held_input", qos.latched())
-        self.core = StageAxis(axis, plant, self.publish_held, KeyedLog(node), node.born_ns,
-                              node.stale_tolerance_ns, node.max_hold_simulated, coupled=self.coupled_displacement)
+        self.core = StageAxis(axis, plant, self.publish_held, KeyedLog(node), born_ns=node.born_ns,
+                              stale_tolerance_ns=node.stale_tolerance_ns, max_hold=node.max_hold_simulated,
+                              coupled=self.coupled_displacement)
         if node.state_file:
             self.core.keep_state(node.state_file.format(axis=axis), node.state_max_age)
-        node.create_subscription(SampleChunk, f"{axis}/command", self.on_command, qos.stream())
+        node.create_subscription(SampleChunk, f"{axis}/command", self.on_command, qos.stream(),
+                                 event_callbacks=node.peers.subscription_events())
 
     def on_command(self, msg: SampleChunk) -> None:
         if not self.node.active:
@@ -91,6 +95,7 @@ class StageNode(ManagedNode):
         self.state_file, self.state_max_age = p["state_file"], p["state_max_age"]
         if self.state_file and len(axes) > 1 and "{axis}" not in self.state_file:
             raise ModelError(f"state_file {self.state_file!r} must contain {{axis}} for several axes")
+        self.peers = Peers(self)
         self.channels = {}
         for axis in axes:
             values = declare(self, list(axis_specs(axis, p["amplifier"])))
@@ -103,7 +108,7 @@ class StageNode(ManagedNode):
         # Commands arrive every chunk (10 ms at 1 kHz) or faster: 0.2 s without one is a stop.
         self.create_timer(0.2, self.report_holds)
         self.get_logger().info(f"simulated XYZ200M axes {axes}, {p['amplifier']} amplifier: waiting for commands")
-        self.readiness = ReadyAnnouncer(self, p["ready_when"])
+        self.readiness = ReadyAnnouncer(self, p["ready_when"], self.peers)
 
     def destroy_node(self):
         for channel in getattr(self, "channels", {}).values():     # none if never configured

@@ -19,7 +19,7 @@ import trajectory_planner.planner_node as planner_node  # noqa: E402
 from piezo_hysteresis import ModelError  # noqa: E402
 from piezo_msgs.msg import SampleChunk  # noqa: E402
 from piezo_ros import qos  # noqa: E402
-from piezo_ros.node_support import READY_TOPIC, ReadyAnnouncer  # noqa: E402
+from piezo_ros.peers import READY_TOPIC, ReadyAnnouncer  # noqa: E402
 
 ros = pytest.fixture(scope="module", autouse=True)(ros_context)
 

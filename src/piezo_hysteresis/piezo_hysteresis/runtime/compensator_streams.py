@@ -4,36 +4,27 @@
 
 :class:`FeedforwardCompensator` is the maths (Γ⁻¹, swaps, databases); this class is what a
 compensator must do with streams that arrive late, repeated, with gaps, from restarted
-peers: pair each measurement with the command sent for its samples, end a database at a
-gap or a sensor silence, follow the input the stage held, refuse stale or invalid weights.
-The ROS node converts messages, publishes what this returns and logs what it reports;
-an offline loop could drive it the same way.
+peers: hold desired chunks until they may be commanded (:class:`DesiredQueue`), pair each
+measurement with the command sent for its samples, end a database at a gap or a sensor
+silence, follow the input the stage held, refuse stale or invalid weights. The ROS node
+converts messages, publishes what this returns and logs what it reports; an offline loop
+could drive it the same way.
 """
 from __future__ import annotations
-
-from typing import Callable
 
 import numpy as np
 
 from piezo_hysteresis._checks import ModelError
+from piezo_hysteresis.log import Log, no_log
 from piezo_hysteresis.model.weights import MPIWeights
 from piezo_hysteresis.runtime.command_history import FOREIGN, CommandHistory
 from piezo_hysteresis.runtime.compensator import Database, FeedforwardCompensator
 from piezo_hysteresis.runtime.stage_holds import StageHolds
-from piezo_hysteresis.runtime.weights_wait import WeightsWait
-
-#: ``log(level, key, text)``: level "info", "warning" or "error"; messages of one key may be
-#: throttled together (a gap repeated every chunk), different keys never.
-Log = Callable[[str, str, str], None]
-
+from piezo_hysteresis.runtime.desired_queue import DesiredQueue
 
 #: The /diagnostics key of the next sample the compensator will command: the planner reads
 #: it to resume a restarted loop where the commands stopped.
 NEXT_SAMPLE_KEY = "samples"
-
-
-def _no_log(level: str, key: str, text: str) -> None:
-    return None
 
 
 class CompensatorStreams:
@@ -48,27 +39,35 @@ class CompensatorStreams:
         A measurement stamped more than this before the command for its samples answers a
         predecessor's command (replayed after a restart) [s].
     weights_wait_s, weights_delay :
-        As :class:`WeightsWait` (hold the samples where due weights take effect).
+        As :class:`DesiredQueue` (hold the samples where due weights take effect).
     measurement_timeout_s : float
         A longer pause in the measurements ends the database being filled (on a real stage
         the input is held and creep goes on); 0 = off (a stage whose time runs with its
         commands, the simulated one) [s, wall time].
     max_hold : int
         Longest run of samples without a command simulated as the input held.
+    born_ns : int
+        When this node started [ns]: desired chunks stamped more than ``causality_tolerance_s``
+        before it are replayed history (refused by the queue).
     log : Log, optional
+
+    The defaults are the compensator node's (``piezo_compensator.parameters``): build it
+    with :meth:`from_params` from those.
     """
 
-    def __init__(self, core: FeedforwardCompensator, *, history_samples: int = 65536,
-                 causality_tolerance_s: float = 0.5, weights_wait_s: float = 0.0, weights_delay: int = 100,
-                 measurement_timeout_s: float = 0.5, max_hold: int = 60_000, log: Log | None = None):
+    def __init__(self, core: FeedforwardCompensator, *, history_samples: int, causality_tolerance_s: float,
+                 weights_wait_s: float, weights_delay: int, measurement_timeout_s: float, max_hold: int,
+                 born_ns: int = 0, log: Log | None = None):
         self.core = core
-        self.history = CommandHistory(history_samples, int(causality_tolerance_s * 1e9))
-        self.wait = WeightsWait(weights_wait_s, weights_delay, core.database_size)
+        tolerance_ns = int(causality_tolerance_s * 1e9)
+        self.history = CommandHistory(history_samples, tolerance_ns)
+        self.queue = DesiredQueue(history_samples, weights_wait_s, weights_delay, core.database_size, born_ns,
+                                  tolerance_ns)
         self.holds = StageHolds()
         self.weights_delay = int(weights_delay)
         self.measurement_timeout_s = float(measurement_timeout_s)
         self.max_hold = int(max_hold)
-        self.log = log or _no_log
+        self.log = log or no_log
         self.accepted_database = -1      # database index of the newest weights accepted
         self.resumed_at = -1            # sample index a handover continued from (-1: none)
         self.last_rejection = ""
@@ -79,13 +78,13 @@ class CompensatorStreams:
         self._last_measurement: float | None = None   # when it came [s, monotonic]
 
     @classmethod
-    def from_params(cls, core: FeedforwardCompensator, params: dict, log: Log | None = None
+    def from_params(cls, core: FeedforwardCompensator, params: dict, born_ns: int = 0, log: Log | None = None
                     ) -> "CompensatorStreams":
         """From parameter values named as the compensator node's."""
         return cls(core, history_samples=params["history_samples"],
                    causality_tolerance_s=params["causality_tolerance"], weights_wait_s=params["weights_wait"],
                    weights_delay=params["weights_delay"], measurement_timeout_s=params["measurement_timeout"],
-                   max_hold=params["max_hold_simulated"], log=log)
+                   max_hold=params["max_hold_simulated"], born_ns=born_ns, log=log)
 
     def take_over(self, found) -> str | None:
         """Continue from a predecessor's handover record ``found`` (runtime.handover.Handover):
@@ -110,7 +109,7 @@ class CompensatorStreams:
         """
         first = int(first)
         core = self.core
-        self.wait.commanded(first)
+        self.queue.commanded(first)
         if first < core.next_sample_index:
             self.repeated_chunks += 1
             return None
@@ -134,7 +133,7 @@ class CompensatorStreams:
         core = self.core
         # A pause this node made itself (holding commands for due weights) is not a silence.
         if self._last_measurement is not None and self.measurement_timeout_s:
-            quiet = now_s - max(self._last_measurement, self.wait.released_at)
+            quiet = now_s - max(self._last_measurement, self.queue.released_at)
             if quiet > self.measurement_timeout_s:
                 self._silence(now_s - self._last_measurement)
         self._last_measurement = now_s
@@ -162,7 +161,7 @@ class CompensatorStreams:
         dropped = self.core.discard_partial_database()
         filling = None if self._measured_end is None else (self._measured_end - 1) // self.core.database_size
         if dropped and filling is not None:
-            self.wait.answer(filling)           # its weights will never come: nothing waits for them
+            self.queue.answer(filling)          # its weights will never come: nothing waits for them
         self.sensor_silences += 1
         self.log("warning", "silence", f"no measurement for {seconds:.2f} s: the partial database {filling} "
                  f"({dropped} samples) is discarded")
@@ -209,7 +208,7 @@ class CompensatorStreams:
         try:
             self._weights(index, weights, gated, invalid, window_size)
         finally:
-            self.wait.answer(index)
+            self.queue.answer(index)
 
     def _weights(self, index, weights, gated, invalid, window_size) -> None:
         core = self.core
@@ -254,6 +253,8 @@ class CompensatorStreams:
             problems.append("sample gaps")
         if self.sensor_silences:
             problems.append(f"{self.sensor_silences} sensor silences")
+        if self.queue.dropped:
+            problems.append(f"{self.queue.dropped} desired chunks dropped waiting for the stage")
         return problems
 
     def counters(self) -> dict:
@@ -271,6 +272,8 @@ class CompensatorStreams:
             "rejected_measurements": self.rejected_measurements,
             "unaligned_samples": core.unaligned_samples,    # measured, but before a database boundary
             "foreign_measurements": self.history.foreign,
-            "weights_waits": self.wait.waits, "weights_wait_timeouts": self.wait.timeouts,
+            "weights_waits": self.queue.waits, "weights_wait_timeouts": self.queue.timeouts,
+            "waiting_for_stage": self.queue.waiting_for_stage, "dropped_desired": self.queue.dropped,
+            "stale_desired": self.queue.stale,          # published before this node started: not commanded
             "resumed_at": self.resumed_at,      # sample a handover continued from; -1 = none
         }

@@ -16,6 +16,7 @@ import numpy as np
 
 from piezo_hysteresis._checks import ModelError
 from piezo_hysteresis.log import Log
+from piezo_hysteresis.runtime.desired_queue import replayed
 from piezo_hysteresis.runtime.handover import HandoverWriter, read_handover
 from piezo_hysteresis.sim.stage import AxisPlant, rest_input
 
@@ -31,18 +32,21 @@ class StageAxis:
         ``held(last_commanded, value)``: the amplifier holds ``value`` [V] since the sample
         after ``last_commanded`` (the node publishes it on ``<axis>/held_input``).
     log : Log
-    born_ns : int
-        When this stage started [ns]: a command stamped more than ``stale_tolerance_ns``
-        before it, and before any live command, is replayed history.
+    born_ns, stale_tolerance_ns : int
+        When this stage started, and how much earlier a command may be stamped and still be
+        live [ns]: an earlier one, before any live command, is replayed history.
     max_hold : int
         Longest command gap simulated as the input held [samples].
+
+    The numbers are the stage node's parameters (``piezo_sim.parameters``: stale_tolerance,
+    max_hold_simulated), given by whoever builds it.
     coupled : callable, optional
         ``coupled(first, count)`` -> the coupling axis' displacement over those samples
         [um] (cross_coupling), or None.
     """
 
-    def __init__(self, axis: str, plant: AxisPlant, held, log: Log, born_ns: int = 0,
-                 stale_tolerance_ns: int = 500_000_000, max_hold: int = 60_000, coupled=None):
+    def __init__(self, axis: str, plant: AxisPlant, held, log: Log, *, born_ns: int, stale_tolerance_ns: int,
+                 max_hold: int, coupled=None):
         self.axis, self.plant, self._held, self.log = axis, plant, held, log
         self.born_ns, self.stale_tolerance_ns, self.max_hold = int(born_ns), int(stale_tolerance_ns), int(max_hold)
         self._coupled = coupled or (lambda first, count: None)
@@ -83,7 +87,7 @@ class StageAxis:
     def command(self, first: int, x: np.ndarray, published_ns: int = 0, final: bool = False) -> np.ndarray | None:
         """Sensor readings for commands x of samples first .. first + n - 1; None if not simulated."""
         first = int(first)
-        if not self._live and published_ns and published_ns < self.born_ns - self.stale_tolerance_ns:
+        if not self._live and replayed(published_ns, self.born_ns, self.stale_tolerance_ns):
             self.stale += 1
             self.log("info", "stale", f"axis {self.axis}: command {first}.. was sent before this node started: "
                      "not simulated (the amplifier held its input)")
