@@ -17,6 +17,5 @@
     start_delay: 0.0            # [s] further wait after start_when (not needed with the handshake)
     exit_when_done: true
     resume: true                # started mid-run (a restart): continue after the compensator's last command
-    resume_wait: 0.3            # [s] for the command history to arrive after the match (with resume)
-    resume_timeout: 3.0         # [s] longest wait for the compensator's /diagnostics (its commanded samples)
+    resume_timeout: 3.0         # [s] longest wait for the compensator's /diagnostics (where to resume)
     final_states: [-3.0, -1.0, 0.0, 1.0, 3.0]

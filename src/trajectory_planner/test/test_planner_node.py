@@ -97,9 +97,10 @@ def _compensator_status(axis, samples):
 
 
 def test_a_restarted_planner_resumes_where_the_compensators_status_says(clock):
-    # No command history reaches it (Fast DDS does not always hand a late reader the
-    # history): the compensator's live /diagnostics say it has commanded samples 0..249.
-    node = make(resume=True, resume_wait=0.0)
+    # The compensator's live /diagnostics say it has commanded samples 0..249; the planner
+    # has no other source (and no subscription to the compensator's commands).
+    node = make(resume=True)
+    assert not [s for s in node.subscriptions if s.topic_name.endswith("/command")]
     node._tick()
     assert not node.publisher                        # waits for the compensator's status
     node._on_diagnostics(_compensator_status("x", 250))
@@ -108,11 +109,13 @@ def test_a_restarted_planner_resumes_where_the_compensators_status_says(clock):
     clock.now += 0.02
     node._tick()
     assert node.publisher and node.publisher[0].first_sample_index == 250
+    # Once started it listens no more: only the start needs the compensator's status.
+    assert not [s for s in node.subscriptions if s.topic_name == "/diagnostics"]
     node.destroy_node()
 
 
 def test_without_the_compensators_status_the_planner_starts_at_0_after_the_timeout(clock):
-    node = make(resume=True, resume_wait=0.0, resume_timeout=3.0)
+    node = make(resume=True, resume_timeout=3.0)
     node._tick()
     clock.now += 2.9
     node._tick()

@@ -30,9 +30,7 @@ SPECS = (
     Spec("exit_when_done", True, "Exit after the last sample of a finite run"),
     Spec("resume", True, "Started while the compensator is commanding (a restart mid-run): continue after the last "
          "commanded sample instead of starting at 0"),
-    Spec("resume_wait", 0.3, "With resume: after start_when is met, time for the compensator's command history "
-         "(transient_local, delivered after the match) to arrive [s]", 0.0, 10.0),
-    Spec("resume_timeout", 3.0, "With resume: the longest further wait for the compensator's /diagnostics (its "
-         "commanded samples, once a second; a late reader is not always handed the command history) [s]; "
-         "0: do not wait", 0.0, 30.0),
+    Spec("resume_timeout", 3.0, "With resume: after start_when is met, the longest wait for the compensator's "
+         "/diagnostics (the next sample it will command, once a second), which says where a restarted planner "
+         "resumes; without it the run starts at sample 0 [s]; 0: do not wait", 0.0, 30.0),
 )

@@ -8,13 +8,15 @@ the wall clock (times the rate factor) and not yet sent. Sample indices are ther
 consecutive whatever the timer does, and a rate factor > 1 runs faster than real time.
 
 A planner started again mid-run (after a crash) resumes instead of starting over: the
-compensator's ``<axis>/command`` history (transient_local) and its live ``/diagnostics``
-(the ``samples`` it has commanded, once a second) say which samples it has commanded, and
-the planner continues with the next one, its clock re-anchored there. The diagnostics are
-needed because Fast DDS does not reliably hand a late reader a topic's history
-(eProsima/Fast-DDS#3822): a CI run's restarted planner heard none of it in 3.8 s and
-started over at sample 0. The trajectory goes on where it stopped, delayed by the outage;
-the data-driven compensator and stage waited for it with the amplifier holding its input.
+compensator's live ``/diagnostics`` (the next sample it will command, once a second) say
+where it stopped, and the planner continues with that sample, its clock re-anchored there.
+It waits for that status at most ``resume_timeout`` before sample 0 (a fresh run: the
+compensator has commanded nothing). The compensator's ``<axis>/command`` history is no
+source: Fast DDS does not reliably hand a late reader a topic's history
+(eProsima/Fast-DDS#3822; a CI run's restarted planner heard none of it in 3.8 s), and the
+subscription received every command chunk of the run. The trajectory goes on where it
+stopped, delayed by the outage; the data-driven compensator and stage waited for it with
+the amplifier holding its input.
 """
 from __future__ import annotations
 
@@ -22,7 +24,7 @@ import math
 import sys
 import time
 
-import rclpy
+from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.duration import Duration
 from rclpy.node import Node
 
@@ -31,17 +33,9 @@ from piezo_hysteresis.runtime.compensator_streams import NEXT_SAMPLE_KEY
 from piezo_hysteresis.runtime.trajectory import PickAndPlace, TrajectoryStream
 from piezo_msgs.msg import SampleChunk
 from piezo_ros import qos
-from piezo_ros.messages import chunk_to_msg, chunk_values
-from piezo_ros.node_support import (
-    READY_TOPIC,
-    axis_topics,
-    compensator_status_name,
-    declare,
-    matched_peers,
-    parse_waits,
-    resolve_node_name,
-    run_node,
-)
+from piezo_ros.messages import chunk_to_msg
+from piezo_ros.node_support import axis_topics, compensator_status_name, declare, resolve_node_name, run_node, spin_once
+from piezo_ros.peers import READY_TOPIC, listening, parse_waits
 from trajectory_planner.parameters import SPECS
 
 
@@ -66,7 +60,7 @@ class PlannerNode(Node):
                            for t, n in parse_waits([i for i in p["start_when"] if not i.startswith("ready:")],
                                                    "start_when")]
         self.heard_ready = set()
-        self.start_delay = p["start_delay"] + (p["resume_wait"] if p["resume"] else 0.0)
+        self.start_delay = p["start_delay"]
         self.ready_at = None
         topic = axis_topics(self, self.axis)
         self.topic = topic("desired")
@@ -76,16 +70,14 @@ class PlannerNode(Node):
             from std_msgs.msg import String
             self.create_subscription(String, READY_TOPIC, lambda msg: self.heard_ready.add(msg.data), qos.latched())
         self.next_index = 0
-        self.commanded_up_to = -1          # the last sample the compensator commanded (its topic's history)
-        self._own_subscription = None
+        # Where to resume: the next sample the compensator will command, from its /diagnostics;
+        # None until its status has come (or resume is off).
+        self.resume_at: int | None = None
         self.resume_timeout = p["resume_timeout"] if p["resume"] else 0.0
-        self.heard_compensator = False
+        self._diagnostics = None
         if p["resume"]:
-            from diagnostic_msgs.msg import DiagnosticArray
-            sub = self.create_subscription(SampleChunk, topic("command"), self._on_command, qos.stream())
-            self._own_subscription = sub.topic_name
             self._compensator_status = compensator_status_name(self.axis)
-            self.create_subscription(DiagnosticArray, "/diagnostics", self._on_diagnostics, 10)
+            self._diagnostics = self.create_subscription(DiagnosticArray, "/diagnostics", self._on_diagnostics, 10)
         self.t_start = None
         self.done = False
         period = self.chunk_size * self.sample_time / self.rate_factor
@@ -96,35 +88,29 @@ class PlannerNode(Node):
             f"rate factor {self.rate_factor:g}; waiting for "
             + ", ".join([f"{t}>={n}" for t, n in self.start_when] + [f"{n} ready" for n in sorted(self.wait_ready)]))
 
-    def _on_command(self, msg: SampleChunk) -> None:
-        if self.t_start is None:
-            self.commanded_up_to = max(self.commanded_up_to, int(msg.first_sample_index) + len(chunk_values(msg)) - 1)
-
-    def _on_diagnostics(self, msg) -> None:
+    def _on_diagnostics(self, msg: DiagnosticArray) -> None:
         """The compensator's status of this axis: NEXT_SAMPLE_KEY = the next sample it will command."""
-        if self.t_start is not None:
-            return
         for st in msg.status:
             if st.name != self._compensator_status:
                 continue
             values = {kv.key: kv.value for kv in st.values}
             try:
-                samples = int(values[NEXT_SAMPLE_KEY])
+                self.resume_at = max(self.resume_at or 0, int(values[NEXT_SAMPLE_KEY]))
             except (KeyError, ValueError):
                 continue
-            self.commanded_up_to = max(self.commanded_up_to, samples - 1)
-            self.heard_compensator = True
 
-    def _matched(self, topic: str) -> int:
-        if topic == self._desired_name:
-            return matched_peers(self, topic)          # DDS matches of the desired publisher itself
-        # Another node's topic: the graph's count (this node's own command subscription excluded).
-        return self.count_subscribers(topic) - (topic == self._own_subscription)
+    def _waiting_for(self, topic: str, n: int) -> str | None:
+        """Why ``topic:n`` of start_when is not met yet, or None."""
+        if topic == self._desired_name:           # this node's own publisher: its peers listen
+            if listening(self, [self.publisher], n):
+                return None
+            return f"{topic} has {self.publisher.get_subscription_count()} of {n} subscribers matched"
+        known = self.count_subscribers(topic)     # another node's topic: the graph's count
+        return None if known >= n else f"{topic} has {known} of {n} subscribers"
 
     def _pending(self) -> list[str]:
         """What sample 0 still waits for."""
-        matched = {t: self._matched(t) for t, _ in self.start_when}
-        return ([f"{t} has {matched[t]} of {n} subscribers" for t, n in self.start_when if matched[t] < n]
+        return ([why for why in (self._waiting_for(t, n) for t, n in self.start_when) if why]
                 + [f"{name} not ready" for name in sorted(self.wait_ready - self.heard_ready)])
 
     def _ready(self) -> bool:
@@ -144,10 +130,13 @@ class PlannerNode(Node):
             now = time.monotonic()
             if now < self.ready_at + self.start_delay:
                 return
-            if self.resume_timeout and not self.heard_compensator \
+            if self.resume_timeout and self.resume_at is None \
                     and now < self.ready_at + self.start_delay + self.resume_timeout:
                 return                   # the compensator's first status since this node started
-            first = self.commanded_up_to + 1
+            if self._diagnostics is not None:
+                self.destroy_subscription(self._diagnostics)    # (only the start needs it)
+                self._diagnostics = None
+            first = self.resume_at or 0
             if first > 0:
                 first = int(min(first, self.total))
                 self.stream.skip_to(first)
@@ -177,12 +166,12 @@ class PlannerNode(Node):
                 break
 
 
-def _spin_until_done(node: PlannerNode, executor) -> None:
+def _spin_until_done(node: PlannerNode, executor, stopping) -> None:
     # One executor for the node's life: rclpy.spin_once(node) would add and remove the node
     # (and rebuild its wait set) at every wake-up, one per chunk.
-    while rclpy.ok() and not (node.done and node.exit_when_done):
-        executor.spin_once(timeout_sec=0.1)
-    if node.done and not node.publisher.wait_for_all_acked(Duration(seconds=5.0)):
+    while not stopping() and not (node.done and node.exit_when_done):
+        spin_once(executor, 0.1)
+    if node.done and not stopping() and not node.publisher.wait_for_all_acked(Duration(seconds=5.0)):
         # Reliable delivery of the last chunks did not finish: a subscriber is gone or stuck.
         node.get_logger().warning("not every subscriber acknowledged the last chunks within 5 s")
 
