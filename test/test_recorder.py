@@ -128,5 +128,5 @@ def test_recorder_reports_counts_and_rates_on_diagnostics(tmp_path):
         assert status.name == "piezo_recorder: recorder" and values["messages"] == "42"
         assert values["/rec_diag/a rate [1/s]"] == "42"
     finally:
-        rec.close()
-        rec.destroy_node()
+        rec.destroy_node()                        # closes the bag too
+    assert (tmp_path / "bag" / "metadata.yaml").is_file()

@@ -4,9 +4,9 @@
 
 rosbag2 is not installable from PyPI, so this node subscribes with ``raw=True`` and writes
 the CDR bytes it receives unchanged. The bag is readable by ``ros2 bag info`` and
-PlotJuggler. SIGINT and SIGTERM close it cleanly: the node first drains what is still
-arriving (until ``drain_time`` passes with no message other than /diagnostics), then writes
-the metadata.
+PlotJuggler. SIGINT and SIGTERM close it cleanly (``run_node``: the signal only asks to
+stop): the node first drains what is still arriving (until ``drain_time`` passes with no
+message other than /diagnostics), then writes the metadata.
 
 A SIGKILL gives no chance to close: rosbags' writers keep the mcap summary and the sqlite
 transaction open until close, so an unclosed bag is not readable. With ``split_seconds``
@@ -18,49 +18,28 @@ from __future__ import annotations
 
 import importlib
 import pathlib
-import signal
 import sys
 import time
 from collections import Counter
 
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message
-from rclpy.signals import SignalHandlerOptions
 from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
 from rosbags.rosbag2 import StoragePlugin, Writer
 
 from piezo_hysteresis import ModelError
-from piezo_hysteresis.runtime.parameters import READY_WHEN, Spec
-from piezo_ros import qos
-from piezo_ros.node_support import OK, ReadyAnnouncer, declare, make_executor, publish_diagnostics, status
-
+from piezo_recorder.parameters import SPECS
 from piezo_recordings.bag import typestore
+from piezo_ros import qos
+from piezo_ros.node_support import OK, declare, publish_diagnostics, run_node, spin_once, status
+from piezo_ros.peers import Peers, ReadyAnnouncer
 
-DEFAULT_TOPICS = [
-    "x/desired:piezo_msgs/msg/SampleChunk", "x/command:piezo_msgs/msg/SampleChunk",
-    "x/measured:piezo_msgs/msg/SampleChunk", "x/database:piezo_msgs/msg/Database",
-    "x/weights:piezo_msgs/msg/Weights", "/diagnostics:diagnostic_msgs/msg/DiagnosticArray",
-]
 LATCHED_TYPES = {"piezo_msgs/msg/Weights"}
 #: Types the loop publishes transient_local (piezo_ros.qos); others are recorded volatile.
 DURABLE_TYPES = {"piezo_msgs/msg/SampleChunk", "piezo_msgs/msg/Database", *LATCHED_TYPES}
-
-SPECS = (
-    READY_WHEN,
-    Spec("output", "", "Bag directory to create (must not exist)"),
-    Spec("topics", DEFAULT_TOPICS, "Topics to record as 'topic:package/msg/Type[:volatile|:transient_local]'"),
-    Spec("storage", "mcap", "Storage plugin", choices=("mcap", "sqlite3")),
-    Spec("stop_on_final", [], "Stop once a SampleChunk with final=true has arrived on each of these topics (one per "
-         "axis; [] = never)"),
-    Spec("drain_time", 0.5, "Quiet time (no message but /diagnostics) that ends the drain after a stop request [s]",
-         0.0, 60.0),
-    Spec("split_seconds", 0.0, "Close the bag and start the next part after this long (0 = one bag); "
-         "closed parts survive a SIGKILL [s]", 0.0, 86400.0),
-)
 
 
 def _message_class(msgtype: str):
@@ -94,12 +73,13 @@ class RecorderNode(Node):
         self.last_message = time.monotonic()
         self.store = typestore()
         self.topics = [self._parse_topic(item) for item in p["topics"]]
-        self.writer, self.connections = None, {}
-        self._open_part()
         self.awaiting_final = {self.resolve_topic_name(t) for t in p["stop_on_final"]}
         unknown = self.awaiting_final - {self.resolve_topic_name(t) for t, _, _ in self.topics}
         if unknown:
             raise ModelError(f"stop_on_final names topics that are not recorded: {sorted(unknown)}")
+        self.writer, self.connections = None, {}
+        self._open_part()                # (every parameter checked first: a refused start leaves no bag)
+        peers = Peers(self)
         for topic, msgtype, durable in self.topics:
             depth = 1 if msgtype in LATCHED_TYPES else qos.STREAM_DEPTH
             profile = qos.stream(depth) if durable else QoSProfile(
@@ -110,7 +90,7 @@ class RecorderNode(Node):
             # keep the drain open (it would rarely leave drain_time of quiet).
             periodic = msgtype == "diagnostic_msgs/msg/DiagnosticArray"
             self.create_subscription(msg_class, topic, self._make_callback(topic, watch_final, periodic), profile,
-                                     raw=True)
+                                     raw=True, event_callbacks=peers.subscription_events())
         self.diagnostics_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
         self._last_counts = Counter()
         self.create_timer(1.0, self.publish_diagnostics)
@@ -118,7 +98,7 @@ class RecorderNode(Node):
             self.create_timer(self.split_seconds, self._split)
         self.get_logger().info(f"recording {len(self.topics)} topics to {self.path} ({p['storage']}"
                                + (f", a new part every {self.split_seconds:g} s)" if self.split_seconds > 0 else ")"))
-        self.readiness = ReadyAnnouncer(self, p["ready_when"])
+        self.readiness = ReadyAnnouncer(self, p["ready_when"], peers)
 
     def _open_part(self) -> None:
         """Open the bag (or, when splitting, the next part) and register every topic in it."""
@@ -178,46 +158,32 @@ class RecorderNode(Node):
                     self.stop_requested = True
         return callback
 
-    def close(self) -> None:
-        self.writer.close()
-        summary = ", ".join(f"{topic} {n}" for topic, n in sorted(self.counts.items()))
-        self.get_logger().info(f"bag {self.path} closed: {sum(self.counts.values())} messages ({summary})")
+    def drain(self, executor) -> None:
+        """Take what is already on its way (until ``drain_time`` of quiet, at most 30 s)."""
+        self.last_message = time.monotonic()
+        deadline = time.monotonic() + 30.0
+        while rclpy.ok() and time.monotonic() - self.last_message < self.drain_time and time.monotonic() < deadline:
+            spin_once(executor, 0.02)
+
+    def destroy_node(self):
+        """Close the bag (its metadata written: readable), then the node."""
+        if getattr(self, "writer", None) is not None:
+            self.writer.close()
+            summary = ", ".join(f"{topic} {n}" for topic, n in sorted(self.counts.items()))
+            self.get_logger().info(f"bag {self.path} closed: {sum(self.counts.values())} messages ({summary})")
+            self.writer = None
+        return super().destroy_node()
+
+
+def _record(node: RecorderNode, executor, stopping) -> None:
+    """Record until a signal or the last final chunk, then drain before the bag is closed."""
+    while not stopping() and not node.stop_requested:
+        spin_once(executor, 0.05)
+    node.drain(executor)
 
 
 def main(args=None):
-    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    node = None
-    stop = {"signal": None}
-
-    def request_stop(signum, _frame):
-        stop["signal"] = signum
-
-    signal.signal(signal.SIGINT, request_stop)
-    signal.signal(signal.SIGTERM, request_stop)
-    try:
-        # One executor for the node's life: rclpy.spin_once(node) adds and removes the node (and
-        # rebuilds its wait set) at every wake-up, and the recorder wakes for every message.
-        executor = make_executor()
-        node = RecorderNode()
-        executor.add_node(node)
-        while stop["signal"] is None and not node.stop_requested:
-            executor.spin_once(timeout_sec=0.05)
-        # Drain: take what is already on its way before closing.
-        node.last_message = time.monotonic()
-        deadline = time.monotonic() + 30.0
-        while time.monotonic() - node.last_message < node.drain_time and time.monotonic() < deadline:
-            executor.spin_once(timeout_sec=0.02)
-    except ModelError as exc:
-        print(f"recorder: {exc}", file=sys.stderr)
-        return 2
-    except ExternalShutdownException:
-        pass
-    finally:
-        if node is not None:
-            node.close()
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    return run_node(RecorderNode, "recorder", args, spin=_record)
 
 
 if __name__ == "__main__":
