@@ -36,11 +36,24 @@ small = st.integers(-50, 50)
        vals=st.lists(st.one_of(st.floats(-10, 10), st.floats(allow_nan=True, allow_infinity=True, width=64)),
                      max_size=30))
 def test_command_chunks(channel, step, vals):
+    """Every chunk gets its answer: a chunk that starts before the next sample is a repeat
+    (nothing simulated, counted); any other is simulated after the gap held, one reading per
+    command, finite and inside the converter's range.
+    """
+    core = channel.core
+    expected = core.next_index
     msg = SampleChunk()
-    msg.axis, msg.first_sample_index, msg.sample_time = "x", max(channel.core.next_index + step, 0), 1e-3
+    msg.axis, msg.first_sample_index, msg.sample_time = "x", max(expected + step, 0), 1e-3
     msg.values = vals
+    repeats, gaps = core.repeats, core.gaps
     channel.publisher.clear()
     channel.on_command(msg)
-    for out in channel.publisher:
-        y = np.asarray(out.values)
-        assert y.size == len(vals) and np.all(np.isfinite(y)) and np.all(np.abs(y) <= 10.0)
+    if msg.first_sample_index < expected:
+        assert not channel.publisher and core.repeats == repeats + 1 and core.next_index == expected
+        return
+    (out,) = channel.publisher
+    y = np.asarray(out.values)
+    assert out.first_sample_index == msg.first_sample_index and y.size == len(vals)
+    assert np.all(np.isfinite(y)) and np.all(np.abs(y) <= 10.0)
+    assert core.next_index == msg.first_sample_index + len(vals)
+    assert core.gaps == gaps + (msg.first_sample_index > expected)
