@@ -110,3 +110,57 @@ def test_nothing_takes_a_private_name_from_another_package_or_layer():
                 if private and top in PROJECT and there != here:
                     bad.append(f"{path.relative_to(SRC)}: from {node.module} import {', '.join(private)}")
     assert not bad, "\n".join(bad)
+
+
+def _module_name(path: pathlib.Path, package: str) -> str:
+    rel = path.relative_to(SRC / package).with_suffix("")
+    parts = list(rel.parts)
+    if parts[-1] == "__init__":
+        parts = parts[:-1]
+    return ".".join(parts)
+
+
+def _targets(node, here: str, is_package: bool, modules) -> list[str]:
+    """The package modules an import statement loads: ``from a import b`` is ``a.b`` if that
+    is a module, else ``a``; relative imports resolved against ``here``.
+    """
+    if isinstance(node, ast.Import):
+        return [a.name for a in node.names]
+    module = node.module or ""
+    if node.level:
+        base = here.split(".") if is_package else here.split(".")[:-1]
+        base = base[:len(base) - node.level + 1]
+        module = ".".join(base + ([module] if module else []))
+    return [f"{module}.{a.name}" if f"{module}.{a.name}" in modules else module for a in node.names]
+
+
+@pytest.mark.parametrize("package", sorted(ALLOWED))
+def test_no_import_circle_between_the_modules_of_a_package(package):
+    """Lazy imports inside functions count too (they hide a circle, they do not break it); a
+    module's own parent packages do not (Python imports them first anyway: an ``__init__``
+    re-exporting its modules is the package's face, no circle).
+    """
+    files = {_module_name(p, package): p for p in code_files(package)}
+    graph = {m: set() for m in files}
+    for m, path in files.items():
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, (ast.Import, ast.ImportFrom)):
+                graph[m].update(t for t in _targets(node, m, path.name == "__init__.py", files)
+                                if t in files and t != m and not m.startswith(t + "."))
+    state = {}
+
+    def circle_from(m, trail):
+        if state.get(m) == "done":
+            return None
+        if state.get(m) == "open":
+            return trail[trail.index(m):] + [m]
+        state[m] = "open"
+        for n in sorted(graph[m]):
+            found = circle_from(n, trail + [m])
+            if found:
+                return found
+        state[m] = "done"
+        return None
+    for m in sorted(graph):
+        circle = circle_from(m, [])
+        assert not circle, " -> ".join(circle)
