@@ -303,14 +303,14 @@ def _diagnose_case(name: str, index: int, seed: int, duration: float) -> dict:
     """One blind case of ``duration`` s at 1 kHz through `diagnose` (2 processes, figures):
     what was hidden, what was named, the wall time.
     """
+    from piezo_diagnosis import diagnose
     from piezo_diagnosis.studies.blind import make_case, write_case
-    from piezo_diagnosis.cli import diagnose
     d = pathlib.Path(f"/tmp/piezo-bench-diagnosis/{name}")
     case = make_case(index, seed=seed, duration=duration)
     real, sim = write_case(case, d / "input")
     t0 = time.perf_counter()
-    report = diagnose(real, d / "report", sim=sim, quiet=True, jobs=2)
-    return {"hidden": case["truth"]["effects"], "named": [e["name"] for e in report["effects"]],
+    report = diagnose(real, sim, out=d / "report", jobs=2)
+    return {"hidden": case["truth"]["effects"], "named": [e["name"] for e in report.effects],
             "wall_s": time.perf_counter() - t0}
 
 
