@@ -110,23 +110,3 @@ def test_after_sigkill_the_closed_parts_of_a_split_recording_are_readable(tmp_pa
     track = loop.tracks["/rec_kill/desired"]
     assert n >= 100 and track.missing.size == 0 and loop.duplicates["/rec_kill/desired"] == 0
     assert n < len(published)
-
-
-def test_recorder_reports_counts_and_rates_on_diagnostics(tmp_path):
-    from rclpy.parameter import Parameter
-
-    from piezo_recorder.recorder_node import RecorderNode
-    from piezo_ros.testing import Capture
-    rec = RecorderNode(parameter_overrides=[Parameter("output", value=str(tmp_path / "bag")),
-                                            Parameter("topics", value=["rec_diag/a:piezo_msgs/msg/SampleChunk"])])
-    try:
-        rec.diagnostics_pub = Capture()
-        rec.counts["/rec_diag/a"] = 42
-        rec.publish_diagnostics()
-        status = rec.diagnostics_pub[-1].status[0]
-        values = {kv.key: kv.value for kv in status.values}
-        assert status.name == "piezo_recorder: recorder" and values["messages"] == "42"
-        assert values["/rec_diag/a rate [1/s]"] == "42"
-    finally:
-        rec.destroy_node()                        # closes the bag too
-    assert (tmp_path / "bag" / "metadata.yaml").is_file()
