@@ -57,7 +57,7 @@ def test_ruff_finds_nothing():
 
 
 def test_every_python_file_carries_the_copyright_header():
-    files = tracked("*.py") + [ROOT / "tools" / "pip-ros2" / "ros2"]
+    files = tracked("*.py") + tracked("src/*/scripts/*") + [ROOT / "tools" / "pip-ros2" / "ros2"]
     missing = []
     for path in files:
         lines = path.read_text().splitlines()

@@ -11,6 +11,8 @@ setup(
     data_files=[
         ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
         ("share/" + package_name, ["package.xml"]),
+        # The executables (their own scripts, not console_scripts: scripts/* say why).
+        ("lib/" + package_name, ["scripts/run_loop", "scripts/demo", "scripts/paper_via_ros"]),
         ("share/" + package_name + "/launch", ["launch/loop.launch.py"]),
     ],
     install_requires=["setuptools", "numpy", "tqdm", "matplotlib", "pyyaml"],
@@ -20,9 +22,4 @@ setup(
     description="Bring-up of the tracking loop: launch file, run_loop, demo, tracking report.",
     license="Apache-2.0",
     extras_require={"test": ["pytest"]},
-    entry_points={"console_scripts": [
-        "demo = piezo_bringup.demo:main",
-        "run_loop = piezo_bringup.run_loop:main",
-        "paper_via_ros = piezo_bringup.via_ros:main",
-    ]},
 )

@@ -11,6 +11,8 @@ setup(
     data_files=[
         ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
         ("share/" + package_name, ["package.xml"]),
+        # The executables (their own scripts, not console_scripts: scripts/* say why).
+        ("lib/" + package_name, ["scripts/identifier"]),
         ("share/" + package_name + "/config", ["config/identifier.yaml"]),
     ],
     install_requires=["setuptools"],
@@ -21,5 +23,4 @@ setup(
                 "ProxQP, weights published latched.",
     license="Apache-2.0",
     extras_require={"test": ["pytest"]},
-    entry_points={"console_scripts": ["identifier = piezo_identifier.identifier_node:main"]},
 )

@@ -11,6 +11,8 @@ setup(
     data_files=[
         ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
         ("share/" + package_name, ["package.xml"]),
+        # The executables (their own scripts, not console_scripts: scripts/* say why).
+        ("lib/" + package_name, ["scripts/recorder"]),
         ("share/" + package_name + "/config", ["config/recorder.yaml"]),
     ],
     install_requires=["setuptools", "rosbags"],
@@ -20,7 +22,4 @@ setup(
     description="Node recorder: topics to rosbag2 through rosbags.",
     license="Apache-2.0",
     extras_require={"test": ["pytest"]},
-    entry_points={"console_scripts": [
-        "recorder = piezo_recorder.recorder_node:main",
-    ]},
 )

@@ -11,6 +11,8 @@ setup(
     data_files=[
         ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
         ("share/" + package_name, ["package.xml"]),
+        # The executables (their own scripts, not console_scripts: scripts/* say why).
+        ("lib/" + package_name, ["scripts/stage"]),
         ("share/" + package_name + "/config", ["config/stage.yaml", "config/stage_coupled.yaml"]),
     ],
     install_requires=["setuptools"],
@@ -21,5 +23,4 @@ setup(
                 "with noise and quantisation.",
     license="Apache-2.0",
     extras_require={"test": ["pytest"]},
-    entry_points={"console_scripts": ["stage = piezo_sim.stage_node:main"]},
 )

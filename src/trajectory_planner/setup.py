@@ -11,6 +11,8 @@ setup(
     data_files=[
         ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
         ("share/" + package_name, ["package.xml"]),
+        # The executables (their own scripts, not console_scripts: scripts/* say why).
+        ("lib/" + package_name, ["scripts/planner"]),
         ("share/" + package_name + "/config", ["config/planner.yaml", "config/set_a.yaml", "config/set_b.yaml",
                                                  "config/set_a_unipolar.yaml", "config/set_b_unipolar.yaml",
                                                  "config/set_xyz.yaml"]),
@@ -23,5 +25,4 @@ setup(
                 "Sec. 5.2), published in indexed chunks.",
     license="Apache-2.0",
     extras_require={"test": ["pytest"]},
-    entry_points={"console_scripts": ["planner = trajectory_planner.planner_node:main"]},
 )

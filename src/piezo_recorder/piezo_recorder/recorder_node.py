@@ -158,10 +158,10 @@ class RecorderNode(Node):
                     self.stop_requested = True
         return callback
 
-    def drain(self, executor) -> None:
-        """Take what is already on its way (until ``drain_time`` of quiet, at most 30 s)."""
+    def drain(self, executor, longest: float) -> None:
+        """Take what is already on its way (until ``drain_time`` of quiet, at most ``longest`` s)."""
         self.last_message = time.monotonic()
-        deadline = time.monotonic() + 30.0
+        deadline = time.monotonic() + longest
         while rclpy.ok() and time.monotonic() - self.last_message < self.drain_time and time.monotonic() < deadline:
             spin_once(executor, 0.02)
 
@@ -175,11 +175,17 @@ class RecorderNode(Node):
         return super().destroy_node()
 
 
+#: The longest drain after the last final chunk, and after a stop signal [s]: on Ctrl-C the
+#: other nodes stop too (nothing more is coming), and ros2 launch escalates to SIGTERM after 5 s.
+DRAIN_AFTER_FINAL_S = 30.0
+DRAIN_AFTER_SIGNAL_S = 2.0
+
+
 def _record(node: RecorderNode, executor, stopping) -> None:
     """Record until a signal or the last final chunk, then drain before the bag is closed."""
     while not stopping() and not node.stop_requested:
         spin_once(executor, 0.05)
-    node.drain(executor)
+    node.drain(executor, DRAIN_AFTER_SIGNAL_S if stopping() else DRAIN_AFTER_FINAL_S)
 
 
 def main(args=None):

@@ -7,7 +7,6 @@ rclpy and diagnostic_msgs are imported inside the functions, so the core stays i
 """
 from __future__ import annotations
 
-import signal
 import sys
 
 from piezo_hysteresis._checks import ModelError
@@ -109,13 +108,9 @@ def run_node(factory, name: str, args=None, spin=None) -> int:
     from rclpy.executors import ExternalShutdownException
     from rclpy.signals import SignalHandlerOptions
 
-    stop = {"signal": None}
+    from piezo_ros.stopping import StopRequest
 
-    def request_stop(signum, _frame):
-        stop["signal"] = signum
-
-    for signum in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(signum, request_stop)
+    stop = StopRequest()
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     node = None
     try:
@@ -124,7 +119,7 @@ def run_node(factory, name: str, args=None, spin=None) -> int:
         executor.add_node(node)
 
         def stopping() -> bool:
-            return stop["signal"] is not None or not rclpy.ok()
+            return bool(stop) or not rclpy.ok()
         if spin is None:
             while not stopping():
                 spin_once(executor, 0.1)
@@ -136,10 +131,7 @@ def run_node(factory, name: str, args=None, spin=None) -> int:
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
-        # Ctrl-C on `ros2 launch` reaches every node twice, from the terminal and from launch
-        # shutting its children down: a second signal during the clean-up must not interrupt it.
-        for signum in (signal.SIGINT, signal.SIGTERM):
-            signal.signal(signum, signal.SIG_IGN)
+        stop.ignore_further()         # (a second Ctrl-C must not interrupt the clean-up)
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()
@@ -169,22 +161,44 @@ def resolve_node_name(node, name: str) -> str:
     return node.get_namespace().rstrip("/") + "/" + name
 
 
+def _fixed_names(node) -> set:
+    """The names of ``node``'s parameters declared writable but fixed while it runs (empty lists:
+    see :func:`declare`); the first call installs the callback that refuses changing them.
+    """
+    fixed = getattr(node, "_piezo_fixed_parameters", None)
+    if fixed is None:
+        from rcl_interfaces.msg import SetParametersResult
+        fixed = node._piezo_fixed_parameters = set()
+
+        def refuse(parameters):
+            names = [prm.name for prm in parameters if prm.name in fixed]
+            return SetParametersResult(successful=not names, reason=f"{', '.join(names)}: fixed while the node runs"
+                                       if names else "")
+        node.add_on_set_parameters_callback(refuse)
+    return fixed
+
+
 def declare(node, specs) -> dict:
     """Declare ``specs`` on an rclpy node with descriptors and ranges; return checked values.
 
-    Raises :class:`ModelError` naming the parameter when a value is out of range.
+    Raises :class:`ModelError` naming the parameter when a value is out of range. Every
+    parameter has a value once declared (``ros2 param dump`` and ``get`` answer for all):
+    an empty list, which has no ROS type of its own, is declared a string array and set to
+    [] (writable for that, and held fixed by a callback unless it is live).
     """
     from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+    from rclpy.parameter import Parameter
 
     values = {}
     for spec in specs:
         if node.has_parameter(spec.name):
             # Declared by an earlier configure that failed (a lifecycle node tried again): re-check.
-            value = node.get_parameter(spec.name).value
-            values[spec.name] = spec.check([] if value is None and isinstance(spec.default, list) else value)
+            values[spec.name] = spec.check(node.get_parameter(spec.name).value)
             continue
+        empty_list = isinstance(spec.default, (list, tuple)) and not spec.default
         descriptor = ParameterDescriptor(description=spec.description + (" (retunable while running)" if spec.live
-                                                                          else ""), read_only=not spec.live)
+                                                                          else ""),
+                                         read_only=not (spec.live or empty_list))
         if spec.choices:
             descriptor.additional_constraints = "one of: " + ", ".join(map(str, spec.choices))
         if isinstance(spec.default, float):
@@ -194,11 +208,14 @@ def declare(node, specs) -> dict:
                                                                       to_value=float(spec.max))]
         elif isinstance(spec.default, int) and not isinstance(spec.default, bool) and spec.min is not None:
             descriptor.integer_range = [IntegerRange(from_value=int(spec.min), to_value=int(spec.max), step=1)]
-        if isinstance(spec.default, (list, tuple)) and not spec.default:
-            # An empty list has no ROS type: declared as a string array, unset means empty.
-            from rclpy.parameter import Parameter
+        if empty_list:
             value = node.declare_parameter(spec.name, Parameter.Type.STRING_ARRAY, descriptor).value
-            value = [] if value is None else list(value)
+            if value is None:       # not given: [] (an unset one leaves `ros2 param dump` empty)
+                node.set_parameters([Parameter(spec.name, Parameter.Type.STRING_ARRAY, [])])
+                value = []
+            if not spec.live:
+                _fixed_names(node).add(spec.name)
+            value = list(value)
         else:
             value = node.declare_parameter(spec.name, spec.default, descriptor).value
         values[spec.name] = spec.check(value)
