@@ -11,7 +11,7 @@ BUILD_STAMP := build/.piezo-built
 SOURCES     := $(shell find src test -type f \( -name '*.py' -o -name '*.msg' -o -name 'package.xml' \
                  -o -name 'CMakeLists.txt' -o -name 'setup.cfg' -o -name '*.yaml' \) 2>/dev/null)
 
-.PHONY: all venv build test demo bench load three-axes scale-out ten-khz blind blind-other blind-real blind-proxy diagnose-real verify-ros2 lock clean distclean
+.PHONY: all venv build test demo bench load three-axes scale-out ten-khz blind blind-other blind-real blind-proxy diagnose-real verify-ros2 interrupts lock clean distclean
 all: build
 
 venv: $(VENV_STAMP)
@@ -72,6 +72,13 @@ load: build
 # only the minimal stand-in is installed.
 verify-ros2: build
 	$(IN_ENV) python tools/verify_ros2.py
+
+# Ctrl-C at random moments of run_loop (and of ros2 launch where the real launch is installed),
+# INTERRUPTS trials of each kind, every third beside two busy processes (make test runs 4): about
+# 10 s a trial.
+INTERRUPTS ?= 24
+interrupts: build
+	cd test && PIEZO_INTERRUPTS=$(INTERRUPTS) ../$(IN_ENV) python -m pytest -q -s -p no:cacheprovider test_interrupts.py
 
 REAL_CSV ?= ../shared/data/smarthysteresis_150V_1Hz/piezo_150V_1Hz.csv
 

@@ -27,6 +27,8 @@ import time
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 NODES = [("piezo_sim", "stage"), ("piezo_identifier", "identifier"), ("piezo_compensator", "compensator"),
          ("trajectory_planner", "planner"), ("piezo_recorder", "recorder")]
+#: Trials of Ctrl-C at random moments, each of run_loop and of ros2 launch (test_interrupts.py).
+INTERRUPTS = 12
 OURS = ("lib/piezo_sim/", "lib/piezo_identifier/", "lib/piezo_compensator/", "lib/trajectory_planner/",
         "lib/piezo_recorder/recorder")
 
@@ -134,12 +136,11 @@ def check_launch(axes: str, work: pathlib.Path) -> tuple[bool, str]:
     return closed and not left and not errors, detail + (_bag_line(bag, axes) if closed else "")
 
 
-def check_restart_tests(work: pathlib.Path) -> tuple[bool, str]:
-    tests = ["test_compensator_restart.py", "test_identifier_restart.py", "test_stage_planner_restart.py",
-             "test_live_parameters.py", "test_lifecycle.py"]
-    run = subprocess.run([sys.executable, "-m", "pytest", "-q", "-rf", "-p", "no:cacheprovider", *tests],
-                         cwd=ROOT / "test", capture_output=True, text=True)
-    (work / "restart_tests.log").write_text(run.stdout + run.stderr)
+def check_tests(work: pathlib.Path, name: str, tests: list[str], env: dict | None = None) -> tuple[bool, str]:
+    """The system tests ``tests`` under the real tools; their last line (and what failed)."""
+    run = subprocess.run([sys.executable, "-m", "pytest", "-q", "-rf", "-s", "-p", "no:cacheprovider", *tests],
+                         cwd=ROOT / "test", capture_output=True, text=True, env={**os.environ, **(env or {})})
+    (work / f"{name}.log").write_text(run.stdout + run.stderr)
     failed = [line.split()[1] for line in run.stdout.splitlines() if line.startswith(("FAILED", "ERROR"))]
     last = (run.stdout.strip().splitlines() or ["no output"])[-1] + (f" ({', '.join(failed)})" if failed else "")
     return run.returncode == 0 and not wait_gone(), last
@@ -154,7 +155,8 @@ def main() -> int:
     if leftovers():
         print("verify-ros2: nodes of this project are already running; stop them first:\n  " + "\n  ".join(leftovers()))
         return 1
-    os.environ.setdefault("ROS_DOMAIN_ID", "81")
+    from piezo_ros.testing import isolate_ros
+    isolate_ros()                     # a domain of its own, free on this machine
     work = pathlib.Path(tempfile.mkdtemp(prefix="verify-ros2-"))
     checks = [("ros2 pkg executables lists every node",
                lambda: (all(f"{p} {e}" in subprocess.run(["ros2", "pkg", "executables"], capture_output=True,
@@ -164,8 +166,13 @@ def main() -> int:
             checks.append((f"ros2 run {package} {executable}, {signal.Signals(sig).name} to the group",
                            lambda p=package, e=executable, s=sig: check_ros2_run(p, e, s, work)))
     checks.append(("ros2 run piezo_bringup run_loop (8 s at rate 2)", lambda: check_run_loop(work)))
-    checks.append(("restart tests (compensator, identifier, stage, planner SIGKILLed mid-run) and ros2 param set",
-                   lambda: check_restart_tests(work)))
+    checks.append(("restart tests (compensator, identifier, stage, planner SIGKILLed mid-run), ros2 param set, "
+                   "ros2 lifecycle", lambda: check_tests(work, "restart_tests", [
+                       "test_compensator_restart.py", "test_identifier_restart.py", "test_stage_planner_restart.py",
+                       "test_live_parameters.py", "test_lifecycle.py"])))
+    checks.append((f"Ctrl-C at random moments: {INTERRUPTS} of run_loop and {INTERRUPTS} of ros2 launch, every third "
+                   "under load", lambda: check_tests(work, "interrupts", ["test_interrupts.py"],
+                                                    {"PIEZO_INTERRUPTS": str(INTERRUPTS)})))
     for axes in ("x", "y", "z", "x,y,z"):
         checks.append((f"ros2 launch piezo_bringup loop.launch.py axes:={axes}", lambda a=axes: check_launch(a, work)))
     failed = 0
@@ -177,6 +184,8 @@ def main() -> int:
         print(f"  {'PASS' if ok else 'FAIL'}  {name} ({time.monotonic() - t0:.0f} s){': ' + detail if detail else ''}",
               flush=True)
     print(f"verify-ros2: {len(checks) - failed} of {len(checks)} checks passed")
+    # No ros2 daemon left behind (the tests call ros2cli with --no-daemon; this stops any other).
+    subprocess.run(["ros2", "daemon", "stop"], capture_output=True, text=True, timeout=60)
     return 1 if failed else 0
 
 

@@ -5,8 +5,11 @@
 Starts the same processes with the same parameter files and overrides as
 `ros2 run piezo_bringup run_loop` (both read piezo_bringup.loop_processes). Without
 ``bag:=`` the run gets its own folder in the working directory, as ``ros2 bag record``
-does: ``piezo_run_<date>-<time>/bag`` (the compensator's handover record lands beside it).
+does: ``piezo_run_<date>-<time>/bag``; the compensator's handover record and the nodes'
+parameter overrides (``params/``) land beside the bag. ``--show-args`` lists every
+argument with its meaning and choices.
 """
+import dataclasses
 import os
 import pathlib
 import time
@@ -19,9 +22,35 @@ from launch_ros.actions import Node
 
 from piezo_bringup.loop_processes import LoopConfig, loop_processes, overrides_file
 
-ARGUMENTS = {"bag": "", "axes": "x", "set": "", "duration": "60.0", "database_size": "1000",
-             "window_size": "7", "rate_factor": "1.0", "chunk_size": "", "sample_time": "0.001", "seed": "0",
-             "stage": "bipolar", "initial_weights": "", "coupling": "false"}
+_DEFAULTS = {f.name: f.default for f in dataclasses.fields(LoopConfig)}     # run_loop's too
+
+
+def _default(name: str) -> str:
+    value = _DEFAULTS[name]
+    return str(value).lower() if isinstance(value, bool) else str(value)
+
+
+#: name -> (default, description, choices or None).
+ARGUMENTS = {
+    "bag": ("", "rosbag2 directory to create (must not exist); empty: piezo_run_<date>-<time>/bag here", None),
+    "axes": ("x", "stage axes to run, comma-separated (x, y, z): one planner, compensator and identifier per axis",
+             None),
+    "set": ("", "trajectory set: a {-3,0,3}, b {-3,-1,0,1,3} (per axis, sensor volts) or xyz (3-D points); "
+            "empty: b for one axis, xyz for several", ["", "a", "b", "xyz"]),
+    "duration": (_default("duration"), "simulated seconds of trajectory", None),
+    "database_size": (_default("database_size"), "N_k, samples per database", None),
+    "window_size": (_default("window_size"), "N_t, databases per identification", None),
+    "rate_factor": (_default("rate_factor"), "simulated seconds per wall second (1 = real time)", None),
+    "chunk_size": ("", "samples per message; empty: 10 for one axis, 50 for several", None),
+    "sample_time": (_default("sample_time"), "T_s of every node and the stage [s]", None),
+    "seed": (_default("seed"), "seed of the trajectory's dwells and order and of the stage's noise", None),
+    "stage": (_default("stage"), "simulated stage: bipolar (+-7.5 V, sensor volts) or unipolar (-1 ... 7.5 V, "
+              "sensor um)", ["bipolar", "unipolar"]),
+    "initial_weights": (_default("initial_weights"), "weights file the compensators start compensated from; empty: "
+                        "nominal gain", None),
+    "coupling": (_default("coupling"), "the stage's cross-coupling between axes (piezo_sim config/stage_coupled.yaml)",
+                 ["true", "false"]),
+}
 
 
 def _nodes(context):
@@ -36,6 +65,7 @@ def _nodes(context):
                      chunk_size=int(value["chunk_size"] or (50 if several else 10)), seed=int(value["seed"]),
                      sample_time=float(value["sample_time"]), stage=value["stage"],
                      initial_weights=value["initial_weights"], coupling=value["coupling"].lower() == "true")
+    params_dir = pathlib.Path(cfg.bag).parent / "params"
     nodes = []
     for p in loop_processes(cfg):
         files = [os.path.join(get_package_share_directory(pkg), "config", name) for pkg, name in p.params_files]
@@ -43,10 +73,12 @@ def _nodes(context):
                           output="screen",
                           # Our own file, not a dict: launch_ros writes a dict with yaml.dump, which
                           # leaves axis y unquoted, and rcl reads it as a boolean.
-                          parameters=[*files, pathlib.Path(overrides_file(p.parameters))]))
+                          parameters=[*files, overrides_file(p, params_dir)]))
     return nodes
 
 
 def generate_launch_description():
-    return LaunchDescription([*(DeclareLaunchArgument(k, default_value=v) for k, v in ARGUMENTS.items()),
+    return LaunchDescription([*(DeclareLaunchArgument(k, default_value=default, description=description,
+                                                      **({"choices": choices} if choices else {}))
+                                for k, (default, description, choices) in ARGUMENTS.items()),
                               OpaqueFunction(function=_nodes)])

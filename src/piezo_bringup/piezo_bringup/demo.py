@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import datetime
 import pathlib
+import signal
 import sys
 
 from tqdm import tqdm
@@ -47,6 +48,8 @@ def offline(args) -> int:
 
 
 def main(argv=None) -> int:
+    from piezo_ros.stopping import StopRequest
+    stop = StopRequest()              # a Ctrl-C stops the loop cleanly (run_loop.run)
     ap = parser(__doc__.splitlines()[0], out_help="output directory (default out/demo-<time>)")
     ap.add_argument("--offline", action="store_true", help="run the core offline, without ROS processes")
     args = ap.parse_args(argv)
@@ -61,18 +64,18 @@ def main(argv=None) -> int:
     print(f"running the loop over ROS 2: set {cfg.trajectory_set.upper()}, axes {','.join(cfg.axes)}, "
           f"{cfg.duration:g} s at rate factor {cfg.rate_factor:g}, N_k = {cfg.database_size}, N_t = {cfg.window_size}",
           flush=True)
-    rc = run(cfg, args.out / "logs")
+    rc = run(cfg, args.out / "logs", stop=stop)
+    if stop:
+        print(f"demo: stopped by {signal.Signals(stop.signal).name}; every node stopped, bag in {cfg.bag}")
+        return 0
     if rc != 0:
         return rc
-    from piezo_recordings.bag import read_loop_bag
-    from .tracking_report import plot_path, plot_tracking, report_from_bag
+    from .tracking_report import plot_path, plot_tracking, summarise_run
     reports = {}
-    for axis in cfg.axes:
-        bag = read_loop_bag(cfg.bag, axis)
-        report = reports[axis] = report_from_bag(bag, axis, cfg.database_size, cfg.seed, cfg.stage)
-        lost = {topic: len(m) for topic, m in report.missing.items()}
-        print(f"\naxis {axis}: {sum(n for t, n in bag.counts.items() if t.startswith(f'/{axis}/'))} messages; "
-              f"samples missing per topic: {lost}; {len(bag.databases)} databases, {len(bag.weights)} weight messages")
+    for summary in summarise_run(cfg.bag, cfg.axes, cfg.database_size, cfg.seed, cfg.stage):
+        axis, report = summary.axis, summary.report
+        reports[axis] = report
+        print("\n" + summary.line())
         if report.unmeasured:
             print(f"note: {report.unmeasured} of {report.y.shape[0]} samples were not measured (lost or held); every "
                   "NRMSE below is over the measured samples only, '  nan' where a database has none")

@@ -3,6 +3,7 @@
 """The processes of one tracking run, described once for `run_loop` and for `launch/loop.launch.py`."""
 from __future__ import annotations
 
+import pathlib
 from dataclasses import dataclass, field
 
 import yaml
@@ -163,13 +164,16 @@ _QuotedStrings.add_representer(
 _QuotedStrings.add_representer(dict, _mapping)
 
 
-def overrides_file(values: dict, directory: str | None = None) -> str:
-    """A node's parameter overrides as a ROS parameter file (``/**``), every string quoted;
-    returns its path. For launch: launch_ros writes a parameter dict with ``yaml.dump``,
-    which leaves ``y`` unquoted even as ``ParameterValue(..., value_type=str)``, and the node
-    then dies with InvalidParameterTypeException (BOOL, expecting STRING).
+def overrides_file(process: Process, directory) -> pathlib.Path:
+    """A node's parameter overrides as a ROS parameter file (``/**``), every string quoted, in
+    ``directory`` (the run's own folder: they document the run and are no temporary files left
+    behind); returns its path, ``<directory>/<x__compensator>.yaml``. For launch: launch_ros
+    writes a parameter dict with ``yaml.dump``, which leaves ``y`` unquoted even as
+    ``ParameterValue(..., value_type=str)``, and the node then dies with
+    InvalidParameterTypeException (BOOL, expecting STRING).
     """
-    import tempfile
-    with tempfile.NamedTemporaryFile("w", prefix="piezo_params_", suffix=".yaml", delete=False, dir=directory) as f:
-        yaml.dump({"/**": {"ros__parameters": values}}, f, Dumper=_QuotedStrings, default_flow_style=False)
-    return f.name
+    path = pathlib.Path(directory) / (process.name.replace("/", "__") + ".yaml")
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(yaml.dump({"/**": {"ros__parameters": process.parameters}}, Dumper=_QuotedStrings,
+                              default_flow_style=False))
+    return path

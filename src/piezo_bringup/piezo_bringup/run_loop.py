@@ -6,9 +6,13 @@ Starts the stage, and per axis (``--axes x,y,z``) an identifier, compensator and
 the axis' namespace (``/x/compensator``), and one recorder (each by its executable, as
 launch does, in its own process group, with its shipped YAML), waits until every planner's
 last sample has come back from the stage and the recorder has closed the bag, then stops
-the other nodes with SIGINT to their process groups. Logs: ``<out>/logs/<node>.log``
-(``logs/x/compensator.log``). The same processes
-and parameters as `launch/loop.launch.py` for users with a full ROS 2 install.
+the other nodes with SIGINT to their process groups, and prints a summary (samples per
+topic and lost, the tracking NRMSE from database 3 against uncompensated, where the bag
+is; ``--quiet``: only errors). Exit code 0, also after a Ctrl-C or SIGTERM at any moment
+(every node stopped, the bag closed, the summary of what was recorded); 3 if samples were
+lost; 1 if a node failed. Logs:
+``<out>/logs/<node>.log`` (``logs/x/compensator.log``). The same processes and parameters
+as `launch/loop.launch.py` for users with a full ROS 2 install.
 """
 from __future__ import annotations
 
@@ -20,10 +24,17 @@ import signal
 import subprocess
 import sys
 import time
+import dataclasses
 from dataclasses import dataclass
+
+from piezo_ros.stopping import StopRequest
 
 from . import node_process
 from .loop_processes import LoopConfig, handover_path, loop_processes, ros_value, stage_state_path
+
+#: After the stop request (SIGTERM to every node's group) the loop waits this long for its
+#: nodes, then sends SIGKILL to what is left [s] (within the 5 s ros2 launch allows).
+STOP_WAIT_S = 5.0
 
 
 def _share(package: str) -> pathlib.Path:
@@ -57,9 +68,29 @@ class Restart:
     watch: str = ""
 
 
+def shut_down(procs: dict) -> dict:
+    """Every process stopped, in parallel: SIGTERM to each group, SIGKILL to the groups after
+    STOP_WAIT_S (and to whatever a leader that has exited left behind in its group); returns
+    name -> exit code. SIGTERM, not SIGINT: a node handles both as a request to stop, and one
+    still starting (before its script's first lines) ends quietly instead of with a
+    KeyboardInterrupt traceback.
+    """
+    for p in procs.values():
+        if p.poll() is None:
+            node_process.signal_group(p, signal.SIGTERM)
+    deadline = time.monotonic() + STOP_WAIT_S
+    while time.monotonic() < deadline and any(p.poll() is None for p in procs.values()):
+        time.sleep(0.05)
+    for p in procs.values():
+        node_process.signal_group(p, signal.SIGKILL)
+    return {name: p.wait() for name, p in procs.items()}
+
+
 def run(cfg: LoopConfig, log_dir: pathlib.Path, timeout: float | None = None, quiet: bool = False,
-        restart: Restart | None = None) -> int:
-    """Run the loop; returns 0 when the recorder closed the bag after the final sample."""
+        restart: Restart | None = None, stop: StopRequest | None = None) -> int:
+    """Run the loop; returns 0 when the recorder closed the bag after the final sample, 130 (143)
+    when a SIGINT (SIGTERM) stopped it first (``stop`` asked: the nodes stopped, the bag closed).
+    """
     log_dir.mkdir(parents=True, exist_ok=True)
     # Records left by a compensator or stage killed in an earlier run into the same place are
     # not this run's: the new nodes must start relaxed, not resume them.
@@ -73,6 +104,7 @@ def run(cfg: LoopConfig, log_dir: pathlib.Path, timeout: float | None = None, qu
     logs = {}
     budget = timeout if timeout is not None else cfg.duration / cfg.rate_factor * 1.5 + 60.0
     processes = {process.name: process for process in loop_processes(cfg)}
+    stopped = (lambda: bool(stop)) if stop is not None else (lambda: False)
 
     def start(name):
         process = processes[name]
@@ -81,14 +113,16 @@ def run(cfg: LoopConfig, log_dir: pathlib.Path, timeout: float | None = None, qu
 
     try:
         for name in processes:
+            if stopped():
+                break
             (log_dir / name).parent.mkdir(parents=True, exist_ok=True)
             logs[name] = open(log_dir / f"{name}.log", "w")
             procs[name] = start(name)
-        if not quiet:
+        if not quiet and not stopped():
             print(f"started {', '.join(procs)}; logs in {log_dir}", flush=True)
         started = time.monotonic()
         deadline = started + budget
-        while time.monotonic() < deadline:
+        while time.monotonic() < deadline and not stopped():
             if procs["recorder"].poll() is not None:
                 break
             if restart is not None:
@@ -113,23 +147,25 @@ def run(cfg: LoopConfig, log_dir: pathlib.Path, timeout: float | None = None, qu
                 return 1
             time.sleep(0.2)
         else:
-            print(f"run_loop: no final sample after {budget:.0f} s; stopping (see {log_dir})", file=sys.stderr)
-            return 1
+            if not stopped():
+                print(f"run_loop: no final sample after {budget:.0f} s; stopping (see {log_dir})", file=sys.stderr)
+                return 1
+        if stopped():
+            return 128 + stop.signal
         return procs["recorder"].returncode
     finally:
-        # SIGINT to every group at once (they shut down in parallel), SIGKILL after 10 s;
-        # SIGKILL to a group whose leader has exited takes down whatever it left behind.
-        for p in procs.values():
-            if p.poll() is None:
-                node_process.signal_group(p, signal.SIGINT)
-        for p in procs.values():
-            node_process.stop(p, timeout=10.0)
+        if stop is not None:
+            stop.ignore_further()     # (the nodes' shut-down must not be interrupted)
+        shut_down(procs)
         for fh in logs.values():
             fh.close()
 
 
 def parser(description: str = __doc__.splitlines()[0], out_help: str | None = None) -> argparse.ArgumentParser:
-    """The loop's command-line options; ``--out`` is required unless ``out_help`` describes a default."""
+    """The loop's command-line options (defaults: LoopConfig's); ``--out`` is required unless
+    ``out_help`` describes a default.
+    """
+    default = {f.name: f.default for f in dataclasses.fields(LoopConfig)}
     ap = argparse.ArgumentParser(description=description)
     ap.add_argument("--out", required=out_help is None, type=pathlib.Path,
                     help=out_help or "output directory (bag, logs)")
@@ -138,16 +174,19 @@ def parser(description: str = __doc__.splitlines()[0], out_help: str | None = No
     ap.add_argument("--set", dest="trajectory_set", default=None, type=str.lower, choices=("a", "b", "xyz"),
                     help="trajectory set A {-3,0,3} or B {-3,-1,0,1,3} per axis, or xyz: 3-D pick-and-place between "
                     "five points (default: B for one axis, xyz for several)")
-    ap.add_argument("--duration", type=float, default=60.0, help="simulated seconds (default 60)")
-    ap.add_argument("--database-size", type=int, default=1000, help="N_k (default 1000)")
-    ap.add_argument("--window", type=int, default=7, help="N_t (default 7)")
-    ap.add_argument("--rate-factor", type=float, default=1.0, help="simulated s per wall s (default 1)")
+    ap.add_argument("--duration", type=float, default=default["duration"],
+                    help="simulated seconds (default %(default)g)")
+    ap.add_argument("--database-size", type=int, default=default["database_size"], help="N_k (default %(default)d)")
+    ap.add_argument("--window", type=int, default=default["window_size"], help="N_t (default %(default)d)")
+    ap.add_argument("--rate-factor", type=float, default=default["rate_factor"],
+                    help="simulated s per wall s (default %(default)g)")
     ap.add_argument("--chunk-size", type=int, default=None, help="samples per message (default 10 for one axis, 50 "
                     "for several: eleven processes on two cores fall behind with 10; docs/ros.md)")
-    ap.add_argument("--sample-time", type=float, default=1e-3, help="T_s [s] of every node and the stage (default "
+    ap.add_argument("--sample-time", type=float, default=default["sample_time"],
+                    help="T_s [s] of every node and the stage (default "
                     "0.001; 0.0001 for 10 kHz, with --chunk-size 100 or more)")
-    ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--stage", default="bipolar", choices=("bipolar", "unipolar"),
+    ap.add_argument("--seed", type=int, default=default["seed"])
+    ap.add_argument("--stage", default=default["stage"], choices=("bipolar", "unipolar"),
                     help="simulated stage: bipolar (+-7.5 V, sensor volts) or unipolar (-1 ... 7.5 V, sensor um "
                     "with an offset; config/unipolar.yaml)")
     ap.add_argument("--coupling", action="store_true", help="the stage's axes coupled (piezo_sim "
@@ -168,13 +207,41 @@ def config_from(args) -> LoopConfig:
 
 
 def main(argv=None) -> int:
-    args = parser().parse_args(argv)
+    stop = StopRequest()              # from here a Ctrl-C stops the loop cleanly (nodes, then the bag)
+    ap = parser()
+    ap.add_argument("--quiet", action="store_true", help="no summary, only errors (for scripts)")
+    args = ap.parse_args(argv)
     if (args.out / "bag").exists():
         print(f"run_loop: {args.out / 'bag'} exists already; choose another --out", file=sys.stderr)
         return 2
-    rc = run(config_from(args), args.out / "logs")
-    if rc == 0:
-        print(f"bag written to {args.out / 'bag'}")
+    cfg = config_from(args)
+    rc = run(cfg, args.out / "logs", quiet=args.quiet, stop=stop)
+    bag = pathlib.Path(cfg.bag)
+    if stop:
+        # Asked to stop, and stopped cleanly: exit 0, as ROS nodes and ros2 launch do (ros2run
+        # would call 130 a failure); the summary below says how far the run came.
+        rc = 0
+        if not args.quiet:
+            print(f"run_loop: stopped by {signal.Signals(stop.signal).name}; every node stopped")
+    if not (bag / "metadata.yaml").is_file():
+        if not stop:
+            print(f"run_loop: no closed bag at {bag} (see {args.out / 'logs'})", file=sys.stderr)
+        return rc or (0 if stop else 1)
+    from .tracking_report import summarise_run
+    try:
+        summaries = summarise_run(bag, cfg.axes, cfg.database_size, cfg.seed, cfg.stage)
+    except KeyError:                              # a bag closed before the first sample came
+        summaries = []
+        if not args.quiet:
+            print("run_loop: the bag holds no samples (stopped before the first one)")
+    if not args.quiet:
+        for s in summaries:
+            print(s.line())
+        print(f"bag: {bag}")
+    lost = sum(s.lost_total for s in summaries)
+    if rc == 0 and lost:
+        print(f"run_loop: {lost} samples lost (see the bag and {args.out / 'logs'})", file=sys.stderr)
+        return 3
     return rc
 
 

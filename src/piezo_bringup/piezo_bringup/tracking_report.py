@@ -85,6 +85,52 @@ def report_from_bag(bag: LoopBag, axis: str, database_size: int, seed: int = 0, 
                           1e-3, missing)
 
 
+@dataclass
+class AxisSummary:
+    """What a run left in its bag for one axis: messages, samples lost, tracking."""
+
+    axis: str
+    messages: int
+    lost: dict               # topic -> samples lost (never recorded) within the desired samples sent
+    databases: int
+    weights: int
+    samples: int             # desired samples sent
+    report: TrackingReport
+
+    @property
+    def lost_total(self) -> int:
+        return sum(self.lost.values())
+
+    def line(self) -> str:
+        """One line: messages, losses, NRMSE from database 3 against uncompensated."""
+        comp, unc = self.report.nrmse(3), self.report.nrmse_uncompensated(3)
+        tracking = (f"NRMSE from database 3: {comp:.4f} vs {unc:.4f} uncompensated ({unc / comp:.0f} x)"
+                    if np.isfinite(comp) and np.isfinite(unc) and comp > 0 else
+                    "NRMSE from database 3: n/a (fewer than four databases measured)")
+        lost = ", ".join(f"{t} {n}" for t, n in self.lost.items()) if self.lost_total else "none"
+        return (f"axis {self.axis}: {self.samples} samples, {self.messages} messages, {self.databases} databases, "
+                f"{self.weights} weight messages; samples lost: {lost}; {tracking}")
+
+
+def summarise_run(bag_path, axes, database_size: int, seed: int = 0, stage: str = "bipolar") -> list[AxisSummary]:
+    """Every axis of a recorded run (``bag_path`` closed), from the bag alone."""
+    from piezo_recordings.bag import read_loop_bag
+    out = []
+    for axis in axes:
+        bag = read_loop_bag(bag_path, axis)
+        report = report_from_bag(bag, axis, database_size, seed, stage)
+        sent = report.y_desired.shape[0]
+        lost = {}
+        for name in ("desired", "command", "measured"):
+            track = bag.tracks.get(f"/{axis}/{name}")
+            present = np.zeros(sent, dtype=bool) if track is None else np.pad(
+                track.present[:sent], (0, max(0, sent - track.present.shape[0])))
+            lost[name] = int(np.count_nonzero(~present))
+        out.append(AxisSummary(axis, sum(n for t, n in bag.counts.items() if t.startswith(f"/{axis}/")), lost,
+                               len(bag.databases), len(bag.weights), sent, report))
+    return out
+
+
 def plot_tracking(report: TrackingReport, path: pathlib.Path, title: str) -> pathlib.Path:
     """Tracking (top), tracking error (middle), NRMSE per database (bottom), like the paper's Fig. 6."""
     import matplotlib

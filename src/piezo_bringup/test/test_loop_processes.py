@@ -13,7 +13,7 @@ from piezo_bringup.loop_processes import LoopConfig, loop_processes, overrides_f
 def test_overrides_files_quote_every_string(tmp_path, axis):
     """rcl reads a bare y as a boolean (launch_ros' own dict files failed with axis:=y)."""
     for process in loop_processes(LoopConfig(bag=str(tmp_path / "bag"), axes=(axis,))):
-        path = overrides_file(process.parameters, directory=str(tmp_path))
+        path = overrides_file(process, tmp_path)
         text = open(path).read()
         assert yaml.safe_load(text) == {"/**": {"ros__parameters": process.parameters}}
         unquoted = [line for line in text.splitlines()

@@ -1,0 +1,128 @@
+# Copyright 2026 The piezo_mpi authors
+# SPDX-License-Identifier: Apache-2.0
+"""Ctrl-C at random moments of a run: while it starts, while data flows, while it closes.
+
+Each trial starts ``run_loop`` (and, where the real launch is installed, ``ros2 launch``) as a
+terminal does, in a session of its own, and sends SIGINT to its process group at a moment
+drawn at random (seeded) over its start-up, its run and its end; some trials beside two busy
+processes. Each must end with exit 0 (stopped cleanly, or finished first), print no
+traceback anywhere (its output, every node's log), leave the bag absent (stopped before the
+recorder made it) or closed and readable, and leave no process or temporary file behind.
+
+``make test`` runs a few trials; ``make interrupts`` (and ``make verify-ros2`` with the real
+tools) runs PIEZO_INTERRUPTS of each kind, 24 by default there.
+"""
+import os
+import pathlib
+import random
+import shutil
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+
+import pytest
+
+from piezo_bringup.node_process import executable_path
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+TRIALS = int(os.environ.get("PIEZO_INTERRUPTS", "4"))
+#: run_loop: 4 simulated s at rate 2 after about 4-6 s of start-up on these machines; the
+#: moments are drawn over all of it and a little beyond.
+RUN_ARGS = ["--duration", "4", "--rate-factor", "2"]
+LATEST_S = 10.0
+BAD = ("Traceback", "KeyboardInterrupt", "Exception", "RCLError", "escalating to SIG", "process has died")
+OURS = ("lib/piezo_sim/", "lib/piezo_identifier/", "lib/piezo_compensator/", "lib/trajectory_planner/",
+        "lib/piezo_recorder/", "lib/piezo_bringup/")
+
+
+def _leftovers() -> list[str]:
+    out = subprocess.run(["ps", "-eo", "pid=,args="], capture_output=True, text=True).stdout
+    return [line.strip() for line in out.splitlines() if any(k in line for k in OURS) and str(ROOT / "install") in line]
+
+
+def _busy(n: int) -> list[subprocess.Popen]:
+    return [subprocess.Popen([sys.executable, "-c", "while True: pass"]) for _ in range(n)]
+
+
+def _real_launch() -> bool:
+    ros2 = shutil.which("ros2")
+    try:
+        import launch_ros  # noqa: F401
+    except ImportError:
+        return False
+    return ros2 is not None and "pip-ros2" not in ros2
+
+
+def _command(kind: str, out: pathlib.Path) -> list[str]:
+    if kind == "run_loop":
+        return [str(executable_path("piezo_bringup", "run_loop")), "--out", str(out), *RUN_ARGS]
+    return ["ros2", "launch", "piezo_bringup", "loop.launch.py", f"bag:={out / 'bag'}", "duration:=4.0",
+            "rate_factor:=2.0"]
+
+
+def _trial(kind: str, out: pathlib.Path, after: float, load: int) -> list[str]:
+    """One interrupted run; the problems seen (empty: all well)."""
+    busy = _busy(load)
+    temp_before = set(os.listdir(tempfile.gettempdir()))
+    try:
+        with open(out.parent / f"{out.name}.out", "w") as log:
+            p = subprocess.Popen(_command(kind, out), stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
+            time.sleep(after)
+            os.killpg(p.pid, signal.SIGINT)                       # Ctrl-C in its terminal
+            try:
+                rc = p.wait(timeout=30)
+            except subprocess.TimeoutExpired:
+                os.killpg(p.pid, signal.SIGKILL)
+                return ["still running 30 s after the Ctrl-C"]
+    finally:
+        for b in busy:
+            b.kill()
+            b.wait()
+    problems = []
+    deadline = time.monotonic() + 10.0
+    while (left := _leftovers()) and time.monotonic() < deadline:
+        time.sleep(0.2)
+    if left:
+        problems.append(f"{len(left)} processes left: {left[:2]}")
+        for line in left:
+            os.kill(int(line.split()[0]), signal.SIGKILL)
+    if rc != 0:
+        problems.append(f"exit {rc}")
+    texts = [(out.parent / f"{out.name}.out").read_text(errors="replace")]
+    texts += [f.read_text(errors="replace") for f in out.rglob("*.log")]
+    bad = [line for text in texts for line in text.splitlines() if any(b in line for b in BAD)]
+    if bad:
+        problems.append(f"{len(bad)} error lines, first: {bad[0][:200]}")
+    bag = out / "bag"
+    if bag.exists():
+        if not (bag / "metadata.yaml").is_file():
+            problems.append("the bag was not closed")
+        else:
+            from piezo_recordings.bag import read_loop_bag
+            try:
+                read_loop_bag(bag, "x")
+            except Exception as exc:       # noqa: BLE001 -- reported as the trial's problem
+                problems.append(f"the bag is not readable: {exc}")
+    new_temp = [n for n in set(os.listdir(tempfile.gettempdir())) - temp_before if n.startswith("piezo")]
+    if new_temp:
+        problems.append(f"temporary files left: {new_temp}")
+    return problems
+
+
+@pytest.mark.parametrize("kind", ["run_loop", "launch"])
+def test_ctrl_c_at_random_moments_leaves_nothing_behind(kind, tmp_path):
+    if kind == "launch" and not _real_launch():
+        pytest.skip("ros2 launch is not installed here (the real launch: make verify-ros2)")
+    rng = random.Random(f"{kind}-{TRIALS}")
+    failures = []
+    for i in range(TRIALS):
+        after = rng.uniform(0.0, LATEST_S)
+        load = 2 if i % 3 == 2 else 0                              # every third trial beside two busy processes
+        problems = _trial(kind, tmp_path / f"trial_{i:02d}", after, load)
+        print(f"{kind} trial {i}: Ctrl-C after {after:.2f} s{' under load' if load else ''}: "
+              f"{'; '.join(problems) or 'clean'}", flush=True)
+        if problems:
+            failures.append(f"trial {i} ({after:.2f} s{', load' if load else ''}): {'; '.join(problems)}")
+    assert not failures, "\n".join(failures)
