@@ -9,7 +9,6 @@ hop to the recorder), and the CPU share of every node process over 60 % of the r
 planner's first sample.
 Usage (inside `source env.sh`): python bench/chunk_size.py [SECONDS [CHUNK ...]]
 """
-import os
 import pathlib
 import shutil
 import sys
@@ -25,7 +24,8 @@ def measure(seconds, chunk=10, rate_factor=1.0, sample_time=1e-3, database_size=
 
     ``on_bag(bag)``, if given, adds its dict of figures (read from the run's bag) to the result.
     """
-    os.environ.setdefault("ROS_DOMAIN_ID", "79")
+    from piezo_ros.testing import isolate_ros
+    isolate_ros()                     # a domain of its own, free on this machine
     out = pathlib.Path(tempfile.mkdtemp(prefix=f"loop-{chunk}-{rate_factor:g}-"))
     cfg = LoopConfig(bag=str(out / "bag"), duration=seconds, rate_factor=rate_factor, chunk_size=chunk,
                      sample_time=sample_time, database_size=database_size)

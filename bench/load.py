@@ -13,7 +13,6 @@ database 3 on (over the measured samples) and the wall time.
 from __future__ import annotations
 
 import argparse
-import os
 import pathlib
 import subprocess
 import sys
@@ -56,7 +55,8 @@ def main() -> int:
     ap.add_argument("--duration", type=float, default=60.0)
     ap.add_argument("--out", type=pathlib.Path, default=None)
     args = ap.parse_args()
-    os.environ.setdefault("ROS_DOMAIN_ID", "79")
+    from piezo_ros.testing import isolate_ros
+    isolate_ros()                     # a domain of its own, free on this machine
     base = args.out or pathlib.Path(tempfile.mkdtemp(prefix="piezo-load-"))
     print("| busy processes | desired / command / measured missing | databases | NRMSE from db 3 | wall |")
     print("|---|---|---|---|---|")

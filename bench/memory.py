@@ -11,7 +11,6 @@ by design in the first 100 s (qos.py: 1000 chunks, 10 s; 100 databases, 100 s at
 so growth after that is what would be a leak. Usage (inside `source env.sh`): python bench/memory.py [SECONDS [RATE]]
 """
 import json
-import os
 import pathlib
 import sys
 import tempfile
@@ -32,7 +31,8 @@ def rss_mib(pid):
 
 
 def measure(seconds=600.0, rate_factor=5.0):
-    os.environ.setdefault("ROS_DOMAIN_ID", "78")
+    from piezo_ros.testing import isolate_ros
+    isolate_ros()                     # a domain of its own, free on this machine
     out = pathlib.Path(tempfile.mkdtemp(prefix="loop-memory-"))
     cfg = LoopConfig(bag=str(out / "bag"), duration=seconds, rate_factor=rate_factor, window_size=7)
     samples = {n: [] for n in NODES}

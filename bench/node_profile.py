@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import collections
 import json
-import os
 import pathlib
 import subprocess
 import sys
@@ -60,7 +59,8 @@ def summarise(raw: pathlib.Path) -> dict:
 
 
 def measure(rate_factor: float = 5.0, seconds: float = 40.0, profile_s: float = 5.0) -> dict:
-    os.environ.setdefault("ROS_DOMAIN_ID", "77")
+    from piezo_ros.testing import isolate_ros
+    isolate_ros()                     # a domain of its own, free on this machine
     out = pathlib.Path(tempfile.mkdtemp(prefix="node-profile-"))
     cfg = LoopConfig(bag=str(out / "bag"), duration=seconds, rate_factor=rate_factor, chunk_size=10)
     probe = LoopProbe(cfg, out)

@@ -8,7 +8,6 @@ processes at rate factor 2, and offline through the same core objects; prints bo
 third database on, the uncompensated NRMSE, the factor, and the largest difference of any
 measured sample. Usage (inside `source env.sh`): python bench/ros_vs_offline.py [SEEDS...]
 """
-import os
 import pathlib
 import sys
 import tempfile
@@ -24,7 +23,8 @@ from piezo_bringup.tracking_report import report_from_bag
 
 def main():
     seeds = [int(s) for s in sys.argv[1:]] or [0, 1, 2, 3]
-    os.environ.setdefault("ROS_DOMAIN_ID", "78")
+    from piezo_ros.testing import isolate_ros
+    isolate_ros()                     # a domain of its own, free on this machine
     print("seed  ROS NRMSE  offline NRMSE  uncompensated  factor  max|y_ros - y_offline| [V]")
     for seed in seeds:
         out = pathlib.Path(tempfile.mkdtemp(prefix=f"ros-vs-offline-{seed}-"))

@@ -54,7 +54,8 @@ def main() -> int:
     ap.add_argument("--rates", default="1,2,3,4")
     ap.add_argument("--chunks", default="50,10")
     args = ap.parse_args()
-    os.environ.setdefault("ROS_DOMAIN_ID", "88")
+    from piezo_ros.testing import isolate_ros
+    isolate_ros()                     # a domain of its own, free on this machine
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     rows = []
     for chunk in map(int, args.chunks.split(",")):

@@ -1,7 +1,6 @@
 # Copyright 2026 The piezo_mpi authors
 # SPDX-License-Identifier: Apache-2.0
 """Shared set-up of the system tests: the five-process loop on its own ROS domain, and its bag."""
-import os
 import pathlib
 import re
 import subprocess
@@ -18,15 +17,14 @@ SETTINGS = dict(axes=("x",), trajectory_set="b", duration=24.0, database_size=10
                 rate_factor=2.0, seed=0)
 
 
-def run_loop_and_read_bag(out: pathlib.Path, domain_id: int, restart: Restart | None = None, **changes
+def run_loop_and_read_bag(out: pathlib.Path, restart: Restart | None = None, **changes
                           ) -> tuple[LoopBag, dict[str, str]]:
-    """Run the loop into ``out`` (loopback only) and return its bag and each process's log.
+    """Run the loop into ``out`` (on this test process' own domain, conftest.py) and return its
+    bag and each process's log.
 
     ``changes`` override SETTINGS (e.g. stage="unipolar"). Fails with the tail of every log
     if the loop did not finish cleanly (or the restart asked for did not happen).
     """
-    os.environ["ROS_DOMAIN_ID"] = str(domain_id)
-    os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
     cfg = LoopConfig(bag=str(out / "bag"), **{**SETTINGS, **changes})
     rc = run(cfg, out / "logs", timeout=180.0, quiet=True, restart=restart)
     # Keyed by node: "stage", "recorder", "x/compensator", ...
@@ -42,10 +40,9 @@ class LoopInThread:
     `ros2 lifecycle set`): :meth:`wait_for` a line in a node's log, act, then :meth:`finish`.
     """
 
-    def __init__(self, out: pathlib.Path, domain_id: int, **changes):
-        self.out, self.domain_id, self._result = out, domain_id, {}
-        self._thread = threading.Thread(target=lambda: self._result.update(
-            run=run_loop_and_read_bag(out, domain_id=domain_id, **changes)))
+    def __init__(self, out: pathlib.Path, **changes):
+        self.out, self._result = out, {}
+        self._thread = threading.Thread(target=lambda: self._result.update(run=run_loop_and_read_bag(out, **changes)))
         self._thread.start()
 
     @property
@@ -62,13 +59,14 @@ class LoopInThread:
             time.sleep(0.1)
         raise AssertionError(f"the loop ended or {timeout:.0f} s passed before {pattern!r} in {log}")
 
-    def ros2(self, *args: str) -> str:
-        """The `ros2` on PATH (ros2cli, or the pip stand-in) on this loop's domain; its output."""
-        env = {**os.environ, "ROS_DOMAIN_ID": str(self.domain_id), "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"}
-        # Into a file, not a pipe: ros2cli's first call spawns its daemon, which inherits the
-        # pipe and keeps it open, so reading a pipe to its end waited until the timeout.
+    def ros2(self, verb: str, sub: str, *args: str) -> str:
+        """``ros2 <verb> <sub> --no-daemon ...`` (ros2cli, or the pip stand-in) on this loop's
+        domain; its output. No daemon: ros2cli's would outlive the test (one per domain).
+        """
+        # Into a file, not a pipe (a daemon, had one been spawned, would inherit it and keep it open).
         with tempfile.TemporaryFile("w+") as out:
-            subprocess.run(["ros2", *args], env=env, stdout=out, stderr=subprocess.STDOUT, timeout=60)
+            subprocess.run(["ros2", verb, sub, "--no-daemon", *args], stdout=out, stderr=subprocess.STDOUT,
+                           timeout=60)
             out.seek(0)
             return out.read()
 

@@ -22,6 +22,8 @@
   <test_depend>piezo_sim</test_depend>
   <test_depend>trajectory_planner</test_depend>
   <test_depend>rclpy</test_depend>
+  <test_depend>rcl_interfaces</test_depend>
+  <test_depend>launch_ros</test_depend>
   <test_depend>python3-pytest</test_depend>
   <test_depend>python3-numpy</test_depend>
 

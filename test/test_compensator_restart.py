@@ -34,7 +34,7 @@ SETTLE = 10                           # samples after the outage left out of the
 
 @pytest.fixture(scope="module")
 def restarted_run(tmp_path_factory):
-    return run_loop_and_read_bag(tmp_path_factory.mktemp("compensator-restart"), domain_id=76,
+    return run_loop_and_read_bag(tmp_path_factory.mktemp("compensator-restart"),
                                  restart=Restart("x/compensator", KILL_AFTER, DOWN_S))
 
 

@@ -23,7 +23,7 @@ DOWN_S = 3.0                          # wall seconds: about 6 databases at rate 
 
 @pytest.fixture(scope="module")
 def restarted_run(tmp_path_factory):
-    return run_loop_and_read_bag(tmp_path_factory.mktemp("restart"), domain_id=74,
+    return run_loop_and_read_bag(tmp_path_factory.mktemp("restart"),
                                  restart=Restart("x/identifier", KILL_AFTER, DOWN_S))
 
 

@@ -15,7 +15,6 @@ import pytest
 
 from loop_fixture import SETTINGS, LoopInThread
 
-DOMAIN_ID = 84
 DURATION = 60.0                       # simulated s (30 s at rate 2): the calls took 9-14 s with the pip
 #                                       stand-in, 30 s with ros2cli; a final chunk while inactive would end no run
 SLEW_STEP = 1.0                       # compensator.yaml: 1000 V/s at T_s = 1 ms
@@ -35,7 +34,7 @@ def lifecycle(loop: LoopInThread, *args: str) -> str:
 
 @pytest.fixture(scope="module")
 def paused_run(tmp_path_factory):
-    loop = LoopInThread(tmp_path_factory.mktemp("lifecycle"), DOMAIN_ID, duration=DURATION)
+    loop = LoopInThread(tmp_path_factory.mktemp("lifecycle"), duration=DURATION)
     loop.wait_for("x/compensator", r"weights of database 3 \(window")
     started = time.monotonic()
     answers = {"state": lifecycle(loop, "get", "/x/compensator"),

@@ -21,7 +21,7 @@ def loaded_run(tmp_path_factory):
     hogs = [subprocess.Popen([sys.executable, "-c", "while True: pass"]) for _ in range(BUSY)]
     try:
         time.sleep(1.0)
-        return run_loop_and_read_bag(tmp_path_factory.mktemp("load"), domain_id=80, duration=DURATION,
+        return run_loop_and_read_bag(tmp_path_factory.mktemp("load"), duration=DURATION,
                                      rate_factor=1.0)
     finally:
         for h in hogs:

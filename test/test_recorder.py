@@ -1,15 +1,12 @@
 # Copyright 2026 The piezo_mpi authors
 # SPDX-License-Identifier: Apache-2.0
 """The recorder process closes a complete, readable bag on SIGINT and on SIGTERM."""
-import os
 import signal
 import subprocess
 import time
 
 import pytest
 
-os.environ["ROS_DOMAIN_ID"] = "72"
-os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 
 import rclpy  # noqa: E402
 import rclpy.qos  # noqa: E402

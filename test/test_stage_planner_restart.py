@@ -33,13 +33,13 @@ def stage_restarted(tmp_path_factory):
     # In real time: the compensator (feedforward) goes on commanding while the stage is down,
     # and on a slow machine the new stage's start-up alone took 10 s, longer than the rest of
     # a run at rate factor 2.
-    return run_loop_and_read_bag(tmp_path_factory.mktemp("stage-restart"), domain_id=82, rate_factor=1.0,
+    return run_loop_and_read_bag(tmp_path_factory.mktemp("stage-restart"), rate_factor=1.0,
                                  restart=Restart("stage", KILL_AFTER, DOWN_S, watch="x/compensator"))
 
 
 @pytest.fixture(scope="module")
 def planner_restarted(tmp_path_factory):
-    return run_loop_and_read_bag(tmp_path_factory.mktemp("planner-restart"), domain_id=83,
+    return run_loop_and_read_bag(tmp_path_factory.mktemp("planner-restart"),
                                  restart=Restart("x/planner", KILL_AFTER, DOWN_S, watch="x/compensator"))
 
 

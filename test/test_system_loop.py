@@ -21,7 +21,7 @@ MIN_FACTOR = 5.0
 
 @pytest.fixture(scope="module")
 def loop_bag(tmp_path_factory):
-    bag, logs = run_loop_and_read_bag(tmp_path_factory.mktemp("loop"), domain_id=71)
+    bag, logs = run_loop_and_read_bag(tmp_path_factory.mktemp("loop"))
     return bag, "\n".join(f"--- {name}\n{text[-2000:]}" for name, text in logs.items())
 
 

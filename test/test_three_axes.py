@@ -23,7 +23,7 @@ MIN_FACTOR = 5.0          # as for one axis (test_system_loop.py)
 @pytest.fixture(scope="module")
 def three_axis_run(tmp_path_factory):
     out = tmp_path_factory.mktemp("three-axes")
-    _, logs = run_loop_and_read_bag(out, domain_id=78, axes=AXES, trajectory_set="xyz", duration=DURATION,
+    _, logs = run_loop_and_read_bag(out, axes=AXES, trajectory_set="xyz", duration=DURATION,
                                    chunk_size=50)
     return {axis: read_loop_bag(out / "bag", axis) for axis in AXES}, logs
 

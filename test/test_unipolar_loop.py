@@ -16,7 +16,7 @@ N_K = SETTINGS["database_size"]
 
 @pytest.fixture(scope="module")
 def unipolar_bag(tmp_path_factory):
-    bag, _ = run_loop_and_read_bag(tmp_path_factory.mktemp("unipolar"), domain_id=74, stage="unipolar")
+    bag, _ = run_loop_and_read_bag(tmp_path_factory.mktemp("unipolar"), stage="unipolar")
     return bag
 
 
@@ -52,7 +52,7 @@ def test_a_run_started_from_a_weights_file_is_compensated_from_database_0(tmp_pa
     donor = run_config(Config(N_K, 7), trajectory("B", 1, 20.0, "unipolar"), 1, stage="unipolar")
     path = save_weights(tmp_path / "weights.yaml", [r.weights for r in donor.results if r.ok][-1],
                         {"source": "offline unipolar run, seed 1"})
-    bag, _ = run_loop_and_read_bag(tmp_path / "run", domain_id=75, stage="unipolar", duration=6.0,
+    bag, _ = run_loop_and_read_bag(tmp_path / "run", stage="unipolar", duration=6.0,
                                    initial_weights=str(path))
     report = report_from_bag(bag, "x", N_K, seed=0, stage="unipolar")
     compensated = report.per_database(report.y)

@@ -8,7 +8,7 @@ from hypothesis import strategies as st
 
 from piezo_ros.testing import Capture, isolate_ros, ros_context
 
-isolate_ros(66)
+isolate_ros()
 
 from rclpy.parameter import Parameter  # noqa: E402
 

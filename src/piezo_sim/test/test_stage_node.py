@@ -6,7 +6,7 @@ import pytest
 
 from piezo_ros.testing import Capture, isolate_ros, ros_context
 
-isolate_ros(63)
+isolate_ros()
 
 from rclpy.parameter import Parameter  # noqa: E402
 

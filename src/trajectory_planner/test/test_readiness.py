@@ -9,7 +9,7 @@ import pytest
 
 from piezo_ros.testing import isolate_ros, ros_context
 
-isolate_ros(65)
+isolate_ros()
 
 import rclpy  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
