@@ -1,6 +1,7 @@
 # Weights of a modified Prandtl-Ishlinskii model identified from a window of databases,
 # with the model structure they belong to, so that a receiver can check that they fit
-# its operators before swapping them in (paper Eq. 5, 6 and 8; ERRATA.md item 4).
+# its operators before swapping them in (paper Eq. 5, 6 and 8, in the identified form with
+# the drive and output referred to the centres of their ranges: docs/model.md).
 #
 # Units: x is the amplifier input voltage [V]; y is the displacement sensor output in the
 # unit of `output_unit` (the simulated XYZ200M strain gauge reports volts).
