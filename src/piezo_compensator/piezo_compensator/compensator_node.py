@@ -133,10 +133,21 @@ class CompensatorNode(ManagedNode):
             self._resume(*choice)
             self.release_desired()
 
-    def _resume(self, found: Handover, note: str) -> None:
-        """Continue from ``found``: the stage holds its last command and has its operator state."""
+    def _resume(self, found: Handover, note: str, resend: bool = False) -> None:
+        """Continue from ``found``: the stage holds its last command and has its operator state.
+
+        ``resend``: the stage has not said where it stopped, so the record's last chunk may
+        never have reached it; it is sent again (a repeat for a stage that had it).
+        """
         self.takeover = None
         reason = self.streams.take_over(found)
+        if resend and found.last_chunk is not None:
+            now = self.get_clock().now()
+            out = chunk_to_msg(SampleChunk(), self.axis, found.last_chunk_first, found.last_chunk, self.sample_time)
+            out.header.stamp = now.to_msg()
+            out.header.frame_id = self.frame_id
+            self.streams.resent(found.last_chunk_first, found.last_chunk, now.nanoseconds)
+            self.command_pub.publish(out)
         self.get_logger().warning(
             f"resuming from {self._handover_path} ({found.age_s:.1f} s old): the predecessor commanded samples up "
             f"to {found.next_sample_index - 1}; the amplifier holds {found.last_command:.4f} V; weights of "
@@ -179,7 +190,7 @@ class CompensatorNode(ManagedNode):
                 choice = self.takeover.expired(time.monotonic())
                 if choice is None:
                     return              # the stage's report of its held input decides where to resume
-                self._resume(*choice)
+                self._resume(*choice, resend=True)
             if not self.peers.listening([self.command_pub]):
                 return
             queue.open()
@@ -203,7 +214,7 @@ class CompensatorNode(ManagedNode):
             # ahead of the stage (its previous slot then matches the stage's report), never behind.
             core = self.core
             self.handover.write(core.next_sample_index, core.last_command, core.peek_state(),
-                                core.weights_in_effect, core.weights_database)
+                                core.weights_in_effect, core.weights_database, x)
         self.command_pub.publish(out)
 
     def on_measured(self, msg: SampleChunk) -> None:

@@ -318,14 +318,27 @@ def test_a_last_chunk_that_never_reached_the_stage_is_not_taken_as_commanded(tmp
         n.destroy_node()
 
 
-def test_without_the_stage_s_report_the_record_is_trusted_after_handover_wait(tmp_path):
+def test_without_the_stage_s_report_the_record_is_trusted_and_its_last_chunk_sent_again(tmp_path):
+    """The handover race: killed after the record of its last chunk was written and before the
+    chunk left the process, the predecessor's record is one chunk ahead of a stage that may
+    not have it. Without the stage's report the successor sends that chunk again, the same
+    samples and commands: a stage that had it takes it for a repeat, one that had not
+    simulates it, and either way the stage ends where the record says.
+    """
     path = tmp_path / "x.handover"
     killed = handover_node(path)
-    killed.on_desired(chunk(0, np.full(200, 0.5)))
+    killed.on_desired(chunk(0, np.full(150, 0.5)))
+    killed.on_desired(chunk(150, np.linspace(0.5, 0.8, 50)))       # its record written; sent or not
+    last = np.array(killed.command_pub[-1].values)
     successor = handover_node(path, handover_wait=0.0)
     successor.on_desired(chunk(250, np.full(10, 0.5)))
     assert successor.streams.resumed_at == 200 and successor.streams.desired_gaps == 1
-    assert [m.first_sample_index for m in successor.command_pub] == [250]
+    resent, live = successor.command_pub
+    assert resent.first_sample_index == 150 and live.first_sample_index == 250
+    np.testing.assert_array_equal(resent.values, last)
+    # The stage's measurements of the resent samples pair with them (and precede the resume point).
+    successor.on_measured(chunk(150, np.full(50, 0.6)))
+    assert successor.streams.history.unpaired == 0 and not successor.database_pub
     for n in (killed, successor):
         n.destroy_node()
 

@@ -83,13 +83,20 @@ class Peers:
     def on_change(self, callback) -> None:
         self._callbacks.append(callback)
 
-    def publisher_events(self):
+    def publisher_events(self, on_match=None):
+        """Event callbacks for a publisher; ``on_match(info)`` is called at each of its own matches too."""
         from rclpy.event_handler import PublisherEventCallbacks
-        return PublisherEventCallbacks(matched=lambda _info: self._changed())
+        return PublisherEventCallbacks(matched=lambda info: self._matched(info, on_match))
 
-    def subscription_events(self):
+    def subscription_events(self, on_match=None):
+        """Event callbacks for a subscription; ``on_match(info)`` as for a publisher."""
         from rclpy.event_handler import SubscriptionEventCallbacks
-        return SubscriptionEventCallbacks(matched=lambda _info: self._changed())
+        return SubscriptionEventCallbacks(matched=lambda info: self._matched(info, on_match))
+
+    def _matched(self, info, on_match) -> None:
+        if on_match is not None:
+            on_match(info)
+        self._changed()
 
     def listening(self, endpoints, at_least: int = 1) -> bool:
         return listening(self.node, endpoints, at_least)

@@ -36,7 +36,13 @@ class AxisChannel:
         self.inactive = 0               # chunks that came while the node was deactivated: not simulated
         self.publisher = node.create_publisher(SampleChunk, f"{axis}/measured", qos.stream(),
                                                event_callbacks=node.peers.publisher_events())
-        self.held_publisher = node.create_publisher(SampleChunk, f"{axis}/held_input", qos.latched())
+        # A latched report reaches a reader that matched after it was written only unreliably
+        # (late-joiner history, eProsima/Fast-DDS#3822: a restarted compensator missed it and
+        # trusted its record): the newest report goes out again at every new match.
+        self.last_held: tuple[int, float] | None = None
+        self.held_publisher = node.create_publisher(
+            SampleChunk, f"{axis}/held_input", qos.latched(),
+            event_callbacks=node.peers.publisher_events(on_match=self._held_matched))
         self.core = StageAxis(axis, plant, self.publish_held, KeyedLog(node), born_ns=node.born_ns,
                               stale_tolerance_ns=node.stale_tolerance_ns, max_hold=node.max_hold_simulated,
                               coupled=self.coupled_displacement)
@@ -58,8 +64,13 @@ class AxisChannel:
         out.header.frame_id = self.node.frame_id
         self.publisher.publish(out)
 
+    def _held_matched(self, info) -> None:
+        if info.current_count_change > 0 and self.last_held is not None:
+            self.publish_held(*self.last_held)
+
     def publish_held(self, last_commanded: int, value: float) -> None:
         """On held_input: the last sample commanded and the input the amplifier holds since."""
+        self.last_held = (int(last_commanded), float(value))
         out = chunk_to_msg(SampleChunk(), self.axis, last_commanded, np.array([value]),
                            self.core.plant.params.sample_time_s, False)
         out.header.stamp = self.node.get_clock().now().to_msg()

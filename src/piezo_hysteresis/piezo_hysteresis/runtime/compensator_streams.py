@@ -99,6 +99,12 @@ class CompensatorStreams:
         self.resumed_at = found.next_sample_index
         return reason
 
+    def resent(self, first: int, x: np.ndarray, sent_ns: int) -> None:
+        """A predecessor's last chunk, commanded again after a takeover (Takeover.expired): its
+        measurements pair with it (the core skips them: they precede the resume point).
+        """
+        self.history.store(int(first), np.asarray(x, dtype=np.float64), sent_ns)
+
     # desired -> commands ------------------------------------------------------------
     def command(self, first: int, y_desired: np.ndarray, sent_ns: int) -> np.ndarray | None:
         """Commands x for desired samples first .. first + n - 1 (shape (n,)), or None if done before.

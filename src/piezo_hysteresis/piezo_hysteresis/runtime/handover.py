@@ -32,7 +32,9 @@ from piezo_hysteresis.model.state import OperatorState
 from piezo_hysteresis.model.structure import ModelStructure
 from piezo_hysteresis.model.weights import MPIWeights
 
-MAGIC = b"PIEZOCK2"     # 2: the operating range and the offset weight joined the record
+MAGIC = b"PIEZOCK3"     # 2: the operating range and the offset weight joined the record; 3: the last chunk
+#: The longest command chunk a record keeps (the planner's largest chunk_size) [samples].
+LAST_CHUNK_MAX = 10_000
 
 
 HEADER = np.dtype([("magic", "S8"), ("axis", "S8"), ("n_play", "<u4"), ("n_superposition", "<u4"),
@@ -51,7 +53,9 @@ def _dtype(structure: ModelStructure) -> np.dtype:
                      ("weights_database", "<i8"), ("has_weights", "<u4"), ("play_state", "<f8", (s.n_play,)),
                      ("creep_state", "<f8", (s.n_creep, s.n_eigenvalues)),
                      ("play_weights", "<f8", (s.n_play,)), ("superposition_weights", "<f8", (s.n_superposition,)),
-                     ("creep_weights", "<f8", (s.n_creep,)), ("offset_weight", "<f8")])
+                     ("creep_weights", "<f8", (s.n_creep,)), ("offset_weight", "<f8"),
+                     ("last_chunk_first", "<u8"), ("last_chunk_count", "<u4"),
+                     ("last_chunk", "<f8", (LAST_CHUNK_MAX,))])
     return np.dtype([("header", HEADER), ("structure", stored), ("slots", slot, (2,))])
 
 
@@ -70,6 +74,9 @@ class Handover:
     #: between (or before the middleware sent it); the stage's report of the input it holds
     #: tells which of the two records is the stage's.
     previous: "Handover | None" = None
+    #: That last chunk: its first sample index and its commands [V] (None: not recorded).
+    last_chunk_first: int = 0
+    last_chunk: np.ndarray | None = None
 
 
 class HandoverWriter:
@@ -79,9 +86,9 @@ class HandoverWriter:
     :func:`read_handover`).
     """
 
-    _ARRAYS = ("play_state", "creep_state", "play_weights", "superposition_weights", "creep_weights")
+    _ARRAYS = ("play_state", "creep_state", "play_weights", "superposition_weights", "creep_weights", "last_chunk")
     _SCALARS = ("next_sample_index", "last_command", "written_ns", "weights_database", "has_weights",
-                "offset_weight")
+                "offset_weight", "last_chunk_first", "last_chunk_count")
 
     def __init__(self, path: str | os.PathLike, structure: ModelStructure, axis: str):
         self.path = pathlib.Path(path)
@@ -108,10 +115,17 @@ class HandoverWriter:
         self._map.flush()
 
     def write(self, next_sample_index: int, last_command: float, state: OperatorState,
-              weights: MPIWeights | None, weights_database: int) -> None:
+              weights: MPIWeights | None, weights_database: int, chunk: np.ndarray | None = None) -> None:
+        """The record after the command chunk ``chunk`` (samples ``chunk_first`` ..
+        ``next_sample_index - 1``, about to be published; its last LAST_CHUNK_MAX samples kept).
+        """
         target = self._target
         v = self._views[target]
         v["next_sample_index"][0] = next_sample_index
+        kept = np.zeros(0) if chunk is None else np.asarray(chunk, dtype=np.float64)[-LAST_CHUNK_MAX:]
+        v["last_chunk"][:kept.shape[0]] = kept
+        v["last_chunk_count"][0] = kept.shape[0]
+        v["last_chunk_first"][0] = next_sample_index - kept.shape[0]
         v["last_command"][0] = last_command
         v["written_ns"][0] = time.time_ns()
         v["play_state"][...] = state.play
@@ -231,8 +245,13 @@ def _slot(slot, structure: ModelStructure, path: pathlib.Path) -> tuple[Handover
     last = float(slot["last_command"])
     if not np.isfinite(last):
         return None, f"{path}: unusable record (last command {last})"
+    count = int(slot["last_chunk_count"])
+    chunk = np.array(slot["last_chunk"][:count]) if 0 < count <= LAST_CHUNK_MAX else None
+    if chunk is not None and not np.all(np.isfinite(chunk)):
+        chunk = None
     return Handover(int(slot["next_sample_index"]), last, state, weights,
-                    int(slot["weights_database"]) if weights is not None else -1, age), "resumed"
+                    int(slot["weights_database"]) if weights is not None else -1, age,
+                    last_chunk_first=int(slot["last_chunk_first"]), last_chunk=chunk), "resumed"
 
 
 class Takeover:
@@ -259,9 +278,15 @@ class Takeover:
         return choice
 
     def expired(self, now_s: float) -> tuple[Handover, str] | None:
-        """The record as written once the wait is over (None before, or when already decided)."""
+        """The record as written once the wait is over (None before, or when already decided).
+
+        Without the stage's report nothing says whether the record's last chunk left the
+        predecessor: the successor sends it again (``Handover.last_chunk``, the same samples and
+        commands). A stage that had it takes it for a repeat; one that had not simulates it, and
+        both end where the record says.
+        """
         if self.decided or now_s < self.deadline:
             return None
         self.decided = True
         return self.found, (f"; the stage did not report the input it holds within {self.wait_s:g} s: "
-                            "trusting the record")
+                            "trusting the record, its last chunk sent again")
