@@ -20,3 +20,15 @@ def stream(depth: int = STREAM_DEPTH):
 
 def latched():
     return stream(depth=1)
+
+
+#: Readiness announcements (peers.READY_TOPIC) a reader keeps until its executor takes them:
+#: one per node of the loop and more. With a depth of 1, one node's announcement, repeated in
+#: step with the others' (a composed loop's timers fire together), was overwritten by theirs
+#: time after time: the planner once waited 15 s for a node that had announced itself.
+ANNOUNCEMENT_DEPTH = 100
+
+
+def announcements():
+    """For a reader of the latched announcements of many writers (the planner's)."""
+    return stream(depth=ANNOUNCEMENT_DEPTH)

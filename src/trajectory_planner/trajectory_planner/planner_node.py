@@ -68,7 +68,8 @@ class PlannerNode(Node):
         self._desired_name = self.publisher.topic_name
         if self.wait_ready:
             from std_msgs.msg import String
-            self.create_subscription(String, READY_TOPIC, lambda msg: self.heard_ready.add(msg.data), qos.latched())
+            self.create_subscription(String, READY_TOPIC, lambda msg: self.heard_ready.add(msg.data),
+                                     qos.announcements())
         self.next_index = 0
         # Where to resume: the next sample the compensator will command, from its /diagnostics;
         # None until its status has come (or resume is off).
