@@ -2,12 +2,19 @@
 # SPDX-License-Identifier: Apache-2.0
 """Ctrl-C at random moments of a run: while it starts, while data flows, while it closes.
 
-Each trial starts ``run_loop`` (and, where the real launch is installed, ``ros2 launch``) as a
-terminal does, in a session of its own, and sends SIGINT to its process group at a moment
-drawn at random (seeded) over its start-up, its run and its end; some trials beside two busy
-processes. Each must end with exit 0 (stopped cleanly, or finished first), print no
-traceback anywhere (its output, every node's log), leave the bag absent (stopped before the
-recorder made it) or closed and readable, and leave no process or temporary file behind.
+Each trial starts ``run_loop`` (every second one ``--composed``: the nodes in one process; and,
+where the real launch is installed, ``ros2 launch``) as a terminal does, in a session of its
+own, and sends SIGINT to its process group at a moment drawn at random (seeded) over its
+start-up, its run and its end; some trials beside two busy processes. Each must end with
+exit 0 (stopped cleanly, or finished first), print no traceback anywhere (its output, every
+node's log), leave the bag absent (stopped before the recorder made it) or closed and
+readable, and leave no process or temporary file behind.
+
+One moment is not ours: a Ctrl-C in the first few tenths of a second of ``ros2 launch``
+reaches ros2cli while Python imports it, before launch has read our launch file (the same
+traceback ends ``ros2 topic list`` there). Such a trial is told apart -- the traceback
+runs from ros2cli's own ``import`` and nothing of the run was made -- and reported, not
+counted as ours.
 
 ``make test`` runs a few trials; ``make interrupts`` (and ``make verify-ros2`` with the real
 tools) runs PIEZO_INTERRUPTS of each kind, 24 by default there.
@@ -55,27 +62,41 @@ def _real_launch() -> bool:
     return ros2 is not None and "pip-ros2" not in ros2
 
 
-def _command(kind: str, out: pathlib.Path) -> list[str]:
+def _command(kind: str, out: pathlib.Path, composed: bool = False) -> list[str]:
     if kind == "run_loop":
-        return [str(executable_path("piezo_bringup", "run_loop")), "--out", str(out), *RUN_ARGS]
+        return [str(executable_path("piezo_bringup", "run_loop")), "--out", str(out), *RUN_ARGS,
+                *(["--composed"] if composed else [])]
     return ["ros2", "launch", "piezo_bringup", "loop.launch.py", f"bag:={out / 'bag'}", "duration:=4.0",
             "rate_factor:=2.0"]
 
 
-def _trial(kind: str, out: pathlib.Path, after: float, load: int) -> list[str]:
-    """One interrupted run; the problems seen (empty: all well)."""
+def _ros2cli_importing(output: str, out: pathlib.Path) -> bool:
+    """Whether the Ctrl-C hit ros2cli while it imported: the traceback starts at the ``ros2``
+    script's import of ros2cli, ends in KeyboardInterrupt, and the launch file (which makes
+    the run's folder) never ran.
+    """
+    lines = output.strip().splitlines()
+    return (not out.exists() and len(lines) >= 3 and lines[0].startswith("Traceback")
+            and lines[2].strip() == "from ros2cli.cli import main" and lines[-1] == "KeyboardInterrupt")
+
+
+def _trial(kind: str, out: pathlib.Path, after: float, load: int, composed: bool = False) -> tuple[list[str], str]:
+    """One interrupted run; the problems seen (empty: all well), and a note on a Ctrl-C that
+    reached ros2cli before anything of ours ran ("" otherwise).
+    """
     busy = _busy(load)
     temp_before = set(os.listdir(tempfile.gettempdir()))
     try:
         with open(out.parent / f"{out.name}.out", "w") as log:
-            p = subprocess.Popen(_command(kind, out), stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
+            p = subprocess.Popen(_command(kind, out, composed), stdout=log, stderr=subprocess.STDOUT,
+                                 start_new_session=True)
             time.sleep(after)
             os.killpg(p.pid, signal.SIGINT)                       # Ctrl-C in its terminal
             try:
                 rc = p.wait(timeout=30)
             except subprocess.TimeoutExpired:
                 os.killpg(p.pid, signal.SIGKILL)
-                return ["still running 30 s after the Ctrl-C"]
+                return ["still running 30 s after the Ctrl-C"], ""
     finally:
         for b in busy:
             b.kill()
@@ -91,6 +112,8 @@ def _trial(kind: str, out: pathlib.Path, after: float, load: int) -> list[str]:
     if rc != 0:
         problems.append(f"exit {rc}")
     texts = [(out.parent / f"{out.name}.out").read_text(errors="replace")]
+    if kind == "launch" and problems == [f"exit {rc}"] and _ros2cli_importing(texts[0], out):
+        return [], "ros2cli itself interrupted while importing (before launch read the launch file)"
     texts += [f.read_text(errors="replace") for f in out.rglob("*.log")]
     bad = [line for text in texts for line in text.splitlines() if any(b in line for b in BAD)]
     if bad:
@@ -108,7 +131,7 @@ def _trial(kind: str, out: pathlib.Path, after: float, load: int) -> list[str]:
     new_temp = [n for n in set(os.listdir(tempfile.gettempdir())) - temp_before if n.startswith("piezo")]
     if new_temp:
         problems.append(f"temporary files left: {new_temp}")
-    return problems
+    return problems, ""
 
 
 @pytest.mark.parametrize("kind", ["run_loop", "launch"])
@@ -116,13 +139,18 @@ def test_ctrl_c_at_random_moments_leaves_nothing_behind(kind, tmp_path):
     if kind == "launch" and not _real_launch():
         pytest.skip("ros2 launch is not installed here (the real launch: make verify-ros2)")
     rng = random.Random(f"{kind}-{TRIALS}")
-    failures = []
+    failures, upstream = [], 0
     for i in range(TRIALS):
         after = rng.uniform(0.0, LATEST_S)
         load = 2 if i % 3 == 2 else 0                              # every third trial beside two busy processes
-        problems = _trial(kind, tmp_path / f"trial_{i:02d}", after, load)
-        print(f"{kind} trial {i}: Ctrl-C after {after:.2f} s{' under load' if load else ''}: "
-              f"{'; '.join(problems) or 'clean'}", flush=True)
+        composed = kind == "run_loop" and i % 2 == 1               # every second run_loop trial composed
+        problems, note = _trial(kind, tmp_path / f"trial_{i:02d}", after, load, composed)
+        upstream += bool(note)
+        print(f"{kind}{' --composed' if composed else ''} trial {i}: Ctrl-C after {after:.2f} s"
+              f"{' under load' if load else ''}: "
+              f"{'; '.join(problems) or note or 'clean'}", flush=True)
         if problems:
             failures.append(f"trial {i} ({after:.2f} s{', load' if load else ''}): {'; '.join(problems)}")
+    print(f"{kind}: {TRIALS - len(failures) - upstream} clean, {len(failures)} failed, {upstream} that reached "
+          "only ros2cli's start-up", flush=True)
     assert not failures, "\n".join(failures)

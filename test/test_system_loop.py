@@ -1,10 +1,12 @@
 # Copyright 2026 The piezo_mpi authors
 # SPDX-License-Identifier: Apache-2.0
-"""The whole loop as separate processes, judged from its rosbag2 alone (issue 3).
+"""The whole loop as separate processes, judged from its rosbag2 alone (issue 3); composed in one
+process, the same samples (issue 29).
 
 Stage, identifier, compensator, recorder and planner run as five processes on their own
 ROS_DOMAIN_ID, loopback only; 24 s of trajectory set B at rate factor 2.
 """
+import numpy as np
 import pytest
 
 from loop_fixture import SETTINGS, run_loop_and_read_bag
@@ -54,3 +56,18 @@ def test_tracking_beats_uncompensated_after_the_third_database(loop_bag):
     print(f"NRMSE from database 3: compensated {report.nrmse(3):.5f}, uncompensated "
           f"{report.nrmse_uncompensated(3):.5f}, factor {factor:.1f}")
     assert factor > MIN_FACTOR
+
+
+def test_composed_in_one_process_the_loop_gives_the_same_samples(loop_bag, tmp_path_factory):
+    """``run_loop --composed``: the same nodes on one executor in one process (issue 29, item 7)."""
+    separate, _ = loop_bag
+    composed, logs = run_loop_and_read_bag(tmp_path_factory.mktemp("composed"), composed=True)
+    assert list(logs) == ["loop"]                       # one process, one log
+    for topic in ("/x/desired", "/x/command", "/x/measured"):
+        assert composed.tracks[topic].missing.size == 0, topic
+        np.testing.assert_array_equal(composed.tracks[topic].values, separate.tracks[topic].values, err_msg=topic)
+    fields = ("database_index", "status", "play_weights", "superposition_weights", "creep_weights")
+    assert len(composed.weights) == len(separate.weights)
+    for a, b in zip(composed.weights, separate.weights):
+        for name in fields:
+            np.testing.assert_array_equal(getattr(a, name), getattr(b, name), err_msg=name)

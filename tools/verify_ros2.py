@@ -114,11 +114,11 @@ def _bag_line(bag: pathlib.Path, axes: str) -> str:
     return f"; bag: {sum(next(iter(loops.values())).counts.values())} messages, missing {missing}"
 
 
-def check_launch(axes: str, work: pathlib.Path) -> tuple[bool, str]:
-    log = work / f"launch_{axes.replace(',', '')}.log"
-    bag = work / f"launch_{axes.replace(',', '')}" / "bag"
+def check_launch(axes: str, work: pathlib.Path, composed: bool = False) -> tuple[bool, str]:
+    name = f"launch_{axes.replace(',', '')}{'_composed' if composed else ''}"
+    log, bag = work / f"{name}.log", work / name / "bag"
     p = start(["ros2", "launch", "piezo_bringup", "loop.launch.py", f"bag:={bag}", f"axes:={axes}", "duration:=8.0",
-               "rate_factor:=2.0"], log)
+               "rate_factor:=2.0", f"composed:={str(composed).lower()}"], log)
     closed = wait_for(log, "closed:", 180.0)
     time.sleep(1.0)
     os.killpg(p.pid, signal.SIGINT)                      # Ctrl-C, as a user ends a launch
@@ -175,6 +175,8 @@ def main() -> int:
                                                     {"PIEZO_INTERRUPTS": str(INTERRUPTS)})))
     for axes in ("x", "y", "z", "x,y,z"):
         checks.append((f"ros2 launch piezo_bringup loop.launch.py axes:={axes}", lambda a=axes: check_launch(a, work)))
+    checks.append(("ros2 launch piezo_bringup loop.launch.py axes:=x,y,z composed:=true",
+                   lambda: check_launch("x,y,z", work, composed=True)))
     failed = 0
     print(f"verify-ros2 with {shutil.which('ros2')} (logs in {work}):", flush=True)
     for name, check in checks:

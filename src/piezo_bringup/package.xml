@@ -16,6 +16,7 @@
   <exec_depend>trajectory_planner</exec_depend>
   <exec_depend>piezo_recorder</exec_depend>
   <exec_depend>piezo_ros</exec_depend>
+  <exec_depend>rclpy</exec_depend>
   <exec_depend>launch</exec_depend>
   <exec_depend>launch_ros</exec_depend>
   <exec_depend>ament_index_python</exec_depend>

@@ -12,7 +12,8 @@ setup(
         ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
         ("share/" + package_name, ["package.xml"]),
         # The executables (their own scripts, not console_scripts: scripts/* say why).
-        ("lib/" + package_name, ["scripts/run_loop", "scripts/demo", "scripts/paper_via_ros"]),
+        ("lib/" + package_name, ["scripts/run_loop", "scripts/demo", "scripts/paper_via_ros",
+                                 "scripts/loop_process"]),
         ("share/" + package_name + "/launch", ["launch/loop.launch.py"]),
     ],
     install_requires=["setuptools", "numpy", "tqdm", "matplotlib", "pyyaml"],

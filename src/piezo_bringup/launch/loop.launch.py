@@ -20,6 +20,7 @@ from launch.actions import DeclareLaunchArgument, OpaqueFunction
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 
+from piezo_bringup.composed import write_description
 from piezo_bringup.loop_processes import LoopConfig, loop_processes, overrides_file
 
 _DEFAULTS = {f.name: f.default for f in dataclasses.fields(LoopConfig)}     # run_loop's too
@@ -50,6 +51,8 @@ ARGUMENTS = {
                         "nominal gain", None),
     "coupling": (_default("coupling"), "the stage's cross-coupling between axes (piezo_sim config/stage_coupled.yaml)",
                  ["true", "false"]),
+    "composed": (_default("composed"), "every node in one process on one executor (piezo_bringup loop_process)",
+                 ["true", "false"]),
 }
 
 
@@ -64,8 +67,14 @@ def _nodes(context):
                      window_size=int(value["window_size"]), rate_factor=float(value["rate_factor"]),
                      chunk_size=int(value["chunk_size"] or (50 if several else 10)), seed=int(value["seed"]),
                      sample_time=float(value["sample_time"]), stage=value["stage"],
-                     initial_weights=value["initial_weights"], coupling=value["coupling"].lower() == "true")
+                     initial_weights=value["initial_weights"], coupling=value["coupling"].lower() == "true",
+                     composed=value["composed"].lower() == "true")
     params_dir = pathlib.Path(cfg.bag).parent / "params"
+    if cfg.composed:
+        description = write_description(loop_processes(cfg), params_dir / "loop.yaml")
+        # (no name: a node-name remap would rename every node of the process)
+        return [Node(package="piezo_bringup", executable="loop_process", output="screen",
+                     arguments=[str(description)])]
     nodes = []
     for p in loop_processes(cfg):
         files = [os.path.join(get_package_share_directory(pkg), "config", name) for pkg, name in p.params_files]

@@ -28,6 +28,7 @@ class LoopConfig:
     stage: str = "bipolar"           # or "unipolar": config/unipolar.yaml for every node, set_<x>_unipolar.yaml
     initial_weights: str = ""        # a weights file the compensator starts compensated from
     coupling: bool = False           # the stage's cross-coupling on (piezo_sim config/stage_coupled.yaml)
+    composed: bool = False           # every node in one process on one executor (composed.py)
     # Further identifier parameters; the default keeps the paper's hard window of N_t databases.
     identifier_options: dict = field(default_factory=lambda: {"forgetting_factor": 1.0})
 

@@ -4,9 +4,10 @@
 
 Starts the stage, and per axis (``--axes x,y,z``) an identifier, compensator and planner in
 the axis' namespace (``/x/compensator``), and one recorder (each by its executable, as
-launch does, in its own process group, with its shipped YAML), waits until every planner's
-last sample has come back from the stage and the recorder has closed the bag, then stops
-the other nodes with SIGINT to their process groups, and prints a summary (samples per
+launch does, in its own process group, with its shipped YAML; ``--composed``: all of them
+in one process on one executor, ``loop_process``), waits until every planner's last sample
+has come back from the stage and the recorder has closed the bag, then stops the other
+nodes (SIGTERM to their process groups, SIGKILL after STOP_WAIT_S), and prints a summary (samples per
 topic and lost, the tracking NRMSE from database 3 against uncompensated, where the bag
 is; ``--quiet``: only errors). Exit code 0, also after a Ctrl-C or SIGTERM at any moment
 (every node stopped, the bag closed, the summary of what was recorded); 3 if samples were
@@ -30,7 +31,8 @@ from dataclasses import dataclass
 from piezo_ros.stopping import StopRequest
 
 from . import node_process
-from .loop_processes import LoopConfig, handover_path, loop_processes, ros_value, stage_state_path
+from .composed import write_description
+from .loop_processes import LoopConfig, Process, handover_path, loop_processes, ros_value, stage_state_path
 
 #: After the stop request (SIGTERM to every node's group) the loop waits this long for its
 #: nodes, then sends SIGKILL to what is left [s] (within the 5 s ros2 launch allows).
@@ -104,22 +106,32 @@ def run(cfg: LoopConfig, log_dir: pathlib.Path, timeout: float | None = None, qu
     logs = {}
     budget = timeout if timeout is not None else cfg.duration / cfg.rate_factor * 1.5 + 60.0
     processes = {process.name: process for process in loop_processes(cfg)}
+    arguments = {name: node_arguments(process) for name, process in processes.items()}
+    if cfg.composed:
+        if restart is not None:
+            raise ValueError("a restart of one node needs the nodes in processes of their own (composed=False)")
+        # One process (composed.py) runs them all: it stands for the recorder, ending when the bag is closed.
+        description = write_description(processes.values(), log_dir.parent / "params" / "loop.yaml")
+        processes = {"recorder": Process("loop", "piezo_bringup", "loop_process", (), {})}
+        arguments = {"recorder": [str(description)]}
     stopped = (lambda: bool(stop)) if stop is not None else (lambda: False)
 
     def start(name):
         process = processes[name]
-        return node_process.start(process.package, process.executable, node_arguments(process),
+        return node_process.start(process.package, process.executable, arguments[name],
                                   stdout=logs[name], stderr=subprocess.STDOUT, env=env)
 
     try:
-        for name in processes:
+        for name, process in processes.items():
             if stopped():
                 break
-            (log_dir / name).parent.mkdir(parents=True, exist_ok=True)
-            logs[name] = open(log_dir / f"{name}.log", "w")
+            (log_dir / process.name).parent.mkdir(parents=True, exist_ok=True)
+            logs[name] = open(log_dir / f"{process.name}.log", "w")
             procs[name] = start(name)
         if not quiet and not stopped():
-            print(f"started {', '.join(procs)}; logs in {log_dir}", flush=True)
+            print(f"started {', '.join(processes[n].name for n in procs)}"
+                  + (f" ({', '.join(p.name for p in loop_processes(cfg))} in one process)" if cfg.composed else "")
+                  + f"; logs in {log_dir}", flush=True)
         started = time.monotonic()
         deadline = started + budget
         while time.monotonic() < deadline and not stopped():
@@ -192,6 +204,8 @@ def parser(description: str = __doc__.splitlines()[0], out_help: str | None = No
     ap.add_argument("--coupling", action="store_true", help="the stage's axes coupled (piezo_sim "
                     "config/stage_coupled.yaml: 1 %% of x on z, 0.5 %% of z on y)")
     ap.add_argument("--initial-weights", type=pathlib.Path, help="weights file the compensator starts from")
+    ap.add_argument("--composed", action="store_true", help="every node in one process on one executor "
+                    "(piezo_bringup loop_process), as ROS users compose nodes; the same samples")
     return ap
 
 
@@ -203,7 +217,7 @@ def config_from(args) -> LoopConfig:
                       rate_factor=args.rate_factor, chunk_size=args.chunk_size or (50 if several else 10),
                       sample_time=args.sample_time, seed=args.seed, stage=args.stage,
                       initial_weights=str(args.initial_weights.resolve()) if args.initial_weights else "",
-                      coupling=args.coupling)
+                      coupling=args.coupling, composed=args.composed)
 
 
 def main(argv=None) -> int:

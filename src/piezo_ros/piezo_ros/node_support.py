@@ -104,6 +104,16 @@ def run_node(factory, name: str, args=None, spin=None) -> int:
     spins on one executor (:func:`make_executor`) for its life; ``spin(node, executor,
     stopping)`` replaces the loop for nodes with their own (``stopping()``: a signal came).
     """
+    own = None if spin is None else (lambda nodes, executor, stopping: spin(nodes[name], executor, stopping))
+    return run_nodes([(name, factory)], name, args, spin=own)
+
+
+def run_nodes(factories, name: str, args=None, spin=None) -> int:
+    """:func:`run_node` for several nodes in one process on one executor (a composed loop).
+
+    ``factories``: ``[(key, factory), ...]``, built in that order and destroyed in the
+    reverse one; ``spin(nodes, executor, stopping)`` gets them as ``{key: node}``.
+    """
     import rclpy
     from rclpy.executors import ExternalShutdownException
     from rclpy.signals import SignalHandlerOptions
@@ -112,19 +122,22 @@ def run_node(factory, name: str, args=None, spin=None) -> int:
 
     stop = StopRequest()
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    node = None
+    nodes: dict = {}
     try:
         executor = make_executor()
-        node = factory()
-        executor.add_node(node)
+        for key, factory in factories:
+            if stop:
+                break                 # (a node's start-up takes seconds: a Ctrl-C meanwhile ends it)
+            nodes[key] = factory()
+            executor.add_node(nodes[key])
 
         def stopping() -> bool:
             return bool(stop) or not rclpy.ok()
         if spin is None:
             while not stopping():
                 spin_once(executor, 0.1)
-        else:
-            spin(node, executor, stopping)
+        elif not stop:
+            spin(nodes, executor, stopping)
     except ModelError as exc:
         print(f"{name}: {exc}", file=sys.stderr)
         return 2
@@ -132,7 +145,7 @@ def run_node(factory, name: str, args=None, spin=None) -> int:
         pass
     finally:
         stop.ignore_further()         # (a second Ctrl-C must not interrupt the clean-up)
-        if node is not None:
+        for node in reversed(list(nodes.values())):
             node.destroy_node()
         rclpy.try_shutdown()
     return 0
