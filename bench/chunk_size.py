@@ -19,8 +19,11 @@ from loop_probe import NODES, LoopProbe, latency_ms
 from piezo_recordings.bag import read_loop_bag
 from piezo_bringup.loop_processes import LoopConfig
 
-def measure(seconds, chunk=10, rate_factor=1.0, sample_time=1e-3, database_size=1000, on_bag=None):
+def measure(seconds, chunk=10, rate_factor=1.0, sample_time=1e-3, database_size=1000, on_bag=None,
+            composed=False):
     """One run of the loop; returns rc, missing samples, latencies [ms] and CPU [% of a core].
+
+    ``composed``: every node in one process (``run_loop --composed``; its CPU under "loop_process").
 
     ``on_bag(bag)``, if given, adds its dict of figures (read from the run's bag) to the result.
     """
@@ -28,13 +31,14 @@ def measure(seconds, chunk=10, rate_factor=1.0, sample_time=1e-3, database_size=
     isolate_ros()                     # a domain of its own, free on this machine
     out = pathlib.Path(tempfile.mkdtemp(prefix=f"loop-{chunk}-{rate_factor:g}-"))
     cfg = LoopConfig(bag=str(out / "bag"), duration=seconds, rate_factor=rate_factor, chunk_size=chunk,
-                     sample_time=sample_time, database_size=database_size)
+                     sample_time=sample_time, database_size=database_size, composed=composed)
     cpu = {}
     probe = LoopProbe(cfg, out)
 
     rc = probe.run(probe.cpu_sampler(seconds, cpu))
     bag = read_loop_bag(out / "bag")
     result = {"seconds": seconds, "chunk": chunk, "rate_factor": rate_factor, "sample_time": sample_time, "rc": rc,
+              "composed": composed,
               "missing": int(sum(t.missing.size for t in bag.tracks.values())),
               "desired_to_command": latency_ms(bag, "/x/desired", "/x/command"),
               "command_to_measured": latency_ms(bag, "/x/command", "/x/measured"),

@@ -37,7 +37,7 @@ class LoopProbe:
             process = POPEN(*args, **kwargs)
             cmd = args[0]                                   # [<prefix>/lib/PKG/EXE, --ros-args, ...]
             namespace = next((a.split(":=", 1)[1] for a in cmd if str(a).startswith("__ns:=")), "/")
-            exe = pathlib.Path(cmd[0]).name
+            exe = pathlib.Path(cmd[0]).name             # (a composed loop: "loop_process", every node)
             # One axis: the node's name (as NODES); several: with its axis (x/compensator).
             several = len(self.cfg.axes) > 1 and namespace != "/"
             self.started.append((f"{namespace.strip('/')}/{exe}" if several else exe, process))
@@ -59,10 +59,13 @@ class LoopProbe:
         """Block until every node runs and the planner has published sample 0 (after discovery
         and its start delay), so that measurements skip the idle start-up.
         """
-        log = self.out / "logs" / self.cfg.axes[0] / "planner.log"
+        if self.cfg.composed:               # one process, one log (piezo_bringup loop_process)
+            log, processes = self.out / "logs" / "loop.log", 1
+        else:
+            log, processes = self.out / "logs" / self.cfg.axes[0] / "planner.log", len(loop_processes(self.cfg))
         deadline = time.monotonic() + timeout
         while time.monotonic() < deadline:
-            if (len(self.started) == len(loop_processes(self.cfg)) and log.exists()
+            if (len(self.started) == processes and log.exists()
                     and "starting at sample 0" in log.read_text(errors="replace")):
                 return True
             time.sleep(0.02)

@@ -381,11 +381,14 @@ def issue17_targets(results) -> list[str]:
         if run and run["rc"] == 0 and run["missing"] == 0:
             one_khz.insert(0, {**run, "executor": executor,
                                "cpu_summed": float(np.nansum(list(run["cpu"].values())))})
+    one_khz += [r for r in (results.get("composed") or {}).get("rows", []) if r["composed"] and r["rc"] == 0
+                and r["missing"] == 0]
     if one_khz:
         best = min(one_khz, key=lambda r: r["cpu_summed"])
         rows.append(("1 kHz loop, CPU summed over the processes",
                      ", ".join(f"{r['cpu_summed']:.1f} % (chunks of {r['chunk']}"
-                               + (", EventsExecutor" if r.get("executor") == "events" else "") + ")"
+                               + (", EventsExecutor" if r.get("executor") == "events" else "")
+                               + (", composed" if r.get("composed") else "") + ")"
                                for r in one_khz), "≤ 20 %", best["cpu_summed"] <= 20.0))
     if "offline" in results:
         o = results["offline"]["simulated_per_wall"]["median"]
@@ -434,39 +437,41 @@ def write_markdown(results, path):
     for added in results.get("added", []):
         lines += [f"Items {', '.join(added['items'])} re-measured on {added['date']} with `{added['command']}`.", ""]
     lines += issue17_targets(results)
-    c = results["compensator"]
-    lines += ["## 1. Compensator Γ⁻¹ per sample (node code path, chunks of 10)", "",
-              "| | min | median | max |", "|---|---|---|---|",
-              f"| ours, mean [µs] | {c['ours_us']['min']:.2f} | {c['ours_us']['median']:.2f} | "
-              f"{c['ours_us']['max']:.2f} |",
-              f"| ours, p99 [µs] | {c['ours_p99_us']['min']:.2f} | {c['ours_p99_us']['median']:.2f} | "
-              f"{c['ours_p99_us']['max']:.2f} |",
-              f"| straightforward numpy per sample [µs] | {c['baseline_us']['min']:.2f} | "
-              f"{c['baseline_us']['median']:.2f} | {c['baseline_us']['max']:.2f} |",
-              f"| ratio ours / baseline | {c['ratio']['min']:.2f} | {c['ratio']['median']:.2f} | "
-              f"{c['ratio']['max']:.2f} |",
-              *([f"| handover record write per chunk of 10 [µs] | {c['handover_us_per_chunk']['min']:.2f} | "
-                 f"{c['handover_us_per_chunk']['median']:.2f} | {c['handover_us_per_chunk']['max']:.2f} |",
-                 f"| ratio handover write / the chunk's commands | {c['handover_vs_chunk']['min']:.2f} | "
-                 f"{c['handover_vs_chunk']['median']:.2f} | {c['handover_vs_chunk']['max']:.2f} |"]
-                if "handover_us_per_chunk" in c else []),
-              *([f"| limit: the same recursion in C (gcc -O3 -march=native), whole signal [µs] | "
-                 f"{c['c_us']['min']:.3f} | {c['c_us']['median']:.3f} | {c['c_us']['max']:.3f} |",
-                 f"| ratio ours / C | {c['ours_vs_c']['min']:.1f} | {c['ours_vs_c']['median']:.1f} | "
-                 f"{c['ours_vs_c']['max']:.1f} |"] if "c_us" in c else []),
-              "", f"Target: at most {c['target_us']:g} µs per sample"
-              + (f" and {c['target_vs_c']:g}x the C recursion (largest difference of its commands from ours: "
-                 f"{c['c_max_difference']:.1e} V)" if "c_us" in c else "") + ".", ""]
-    lines += ["## 2. Regressor Φ and A_i for one database", "",
-              "| N_k | ours [ms] min / median / max | per-sample loop [ms] (median) | ratio (min / median / max) |",
-              "|---|---|---|---|"]
-    for k, r in results["regressor"].items():
-        o = r["ours_ms"]
-        lines.append(f"| {k[2:]} | {o['min']:.2f} / {o['median']:.2f} / {o['max']:.2f} | "
-                     f"{r['per_sample_loop_ms']['median']:.1f} | "
-                     f"{r['ratio']['min']:.3f} / {r['ratio']['median']:.3f} / {r['ratio']['max']:.3f} |")
-    lines += ["", "Target: at most 10 ms for N_k = 4000.", ""]
-    for n_k, qp in results["qp"].items():
+    c = results.get("compensator")
+    if c:
+        lines += ["## 1. Compensator Γ⁻¹ per sample (node code path, chunks of 10)", "",
+                  "| | min | median | max |", "|---|---|---|---|",
+                  f"| ours, mean [µs] | {c['ours_us']['min']:.2f} | {c['ours_us']['median']:.2f} | "
+                  f"{c['ours_us']['max']:.2f} |",
+                  f"| ours, p99 [µs] | {c['ours_p99_us']['min']:.2f} | {c['ours_p99_us']['median']:.2f} | "
+                  f"{c['ours_p99_us']['max']:.2f} |",
+                  f"| straightforward numpy per sample [µs] | {c['baseline_us']['min']:.2f} | "
+                  f"{c['baseline_us']['median']:.2f} | {c['baseline_us']['max']:.2f} |",
+                  f"| ratio ours / baseline | {c['ratio']['min']:.2f} | {c['ratio']['median']:.2f} | "
+                  f"{c['ratio']['max']:.2f} |",
+                  *([f"| handover record write per chunk of 10 [µs] | {c['handover_us_per_chunk']['min']:.2f} | "
+                     f"{c['handover_us_per_chunk']['median']:.2f} | {c['handover_us_per_chunk']['max']:.2f} |",
+                     f"| ratio handover write / the chunk's commands | {c['handover_vs_chunk']['min']:.2f} | "
+                     f"{c['handover_vs_chunk']['median']:.2f} | {c['handover_vs_chunk']['max']:.2f} |"]
+                    if "handover_us_per_chunk" in c else []),
+                  *([f"| limit: the same recursion in C (gcc -O3 -march=native), whole signal [µs] | "
+                     f"{c['c_us']['min']:.3f} | {c['c_us']['median']:.3f} | {c['c_us']['max']:.3f} |",
+                     f"| ratio ours / C | {c['ours_vs_c']['min']:.1f} | {c['ours_vs_c']['median']:.1f} | "
+                     f"{c['ours_vs_c']['max']:.1f} |"] if "c_us" in c else []),
+                  "", f"Target: at most {c['target_us']:g} µs per sample"
+                  + (f" and {c['target_vs_c']:g}x the C recursion (largest difference of its commands from ours: "
+                     f"{c['c_max_difference']:.1e} V)" if "c_us" in c else "") + ".", ""]
+    if "regressor" in results:
+        lines += ["## 2. Regressor Φ and A_i for one database", "",
+                  "| N_k | ours [ms] min / median / max | per-sample loop [ms] (median) | ratio (min / median / max) |",
+                  "|---|---|---|---|"]
+        for k, r in results["regressor"].items():
+            o = r["ours_ms"]
+            lines.append(f"| {k[2:]} | {o['min']:.2f} / {o['median']:.2f} / {o['max']:.2f} | "
+                         f"{r['per_sample_loop_ms']['median']:.1f} | "
+                         f"{r['ratio']['min']:.3f} / {r['ratio']['median']:.3f} / {r['ratio']['max']:.3f} |")
+        lines += ["", "Target: at most 10 ms for N_k = 4000.", ""]
+    for n_k, qp in results.get("qp", {}).items():
         lines += [f"## 3. QP solvers on the {qp['problems']} recorded QPs of a set B run ({n_k}, N_t = 7)", "",
                   "| solver | median [ms] | min | max | vs ProxQP cold | max constraint violation | failed |",
                   "|---|---|---|---|---|---|---|"]
@@ -476,9 +481,10 @@ def write_markdown(results, path):
                          f"{r['median_vs_proxqp_cold']:.2f} | {viol} | {r['failed']} |")
         lines += [f"- {name}: {r['reason']}" for name, r in qp["solvers"].items() if r.get("reason")]
         lines.append("")
-    s = results["identifier_step"]["Nk4000_Nt7_ms"]
-    lines += [f"Identifier's whole per-database step, N_k = 4000, N_t = 7: {s['min']:.2f} / {s['median']:.2f} / "
-              f"{s['max']:.2f} ms (target {results['identifier_step']['target_ms']:g} ms).", ""]
+    if "identifier_step" in results:
+        s = results["identifier_step"]["Nk4000_Nt7_ms"]
+        lines += [f"Identifier's whole per-database step, N_k = 4000, N_t = 7: {s['min']:.2f} / {s['median']:.2f} / "
+                  f"{s['max']:.2f} ms (target {results['identifier_step']['target_ms']:g} ms).", ""]
     if "ros" in results:
         r = results["ros"]
         lines += ["## 4. ROS loop (five processes, chunks of 10)", "",
@@ -508,11 +514,12 @@ def write_markdown(results, path):
                 shares = " | ".join(f"{100 * v['shares'].get(k, 0.0):.0f} %" for k in kinds)
                 lines.append(f"| {name} | {shares} |")
             lines.append("")
-    o = results["offline"]["simulated_per_wall"]
-    lines += ["## 5. Offline paper experiment", "",
-              f"All {results['offline']['configurations']} configurations, {results['offline']['duration_s']:g} s "
-              f"each: {o['min']:.1f} / {o['median']:.1f} / {o['max']:.1f} simulated seconds per wall second "
-              "(target 50).", ""]
+    if "offline" in results:
+        o = results["offline"]["simulated_per_wall"]
+        lines += ["## 5. Offline paper experiment", "",
+                  f"All {results['offline']['configurations']} configurations, {results['offline']['duration_s']:g} s "
+                  f"each: {o['min']:.1f} / {o['median']:.1f} / {o['max']:.1f} simulated seconds per wall second "
+                  "(target 50).", ""]
     if "diagnosis" in results:
         dg = results["diagnosis"]
         w = dg["wall_s"]
@@ -555,6 +562,14 @@ def write_markdown(results, path):
                   f"LocalCluster of 1 worker {w['1']:.1f} s, of 2 workers {w['2']:.1f} s: "
                   f"{so['speed_up_2_over_1']:.2f}x over one worker. results.json equal to the serial run's "
                   f"(timings apart): 1 worker {so['identical_1_serial']}, 2 workers {so['identical_2_serial']}.", ""]
+    if "composed" in results:
+        sys.path.insert(0, str(HERE))
+        import composed  # noqa: E402  (bench helper)
+        lines += ["## 10. The loop composed in one process (`bench/composed.py`)", "",
+                  "One axis, set B, 1 kHz in real time; per chunk size the five processes (`run_loop`), then the "
+                  "same nodes in one process on one executor (`run_loop --composed`), side by side in one run. CPU "
+                  "in % of one core over 60 % of each run.", "", *composed.table(results["composed"]["rows"]), "",
+                  *composed.profile_lines(results["composed"]["profile"]), ""]
     if "profile" in results:
         lines += ["## Profile (pyinstrument, `bench/hotspots.py`)", "",
                   "Functions with the most self time in each hot path; call trees in out/profile/.", "",
@@ -597,8 +612,16 @@ ITEMS = {
     "memory": ("7. memory over 10 simulated minutes", {"memory": lambda s, q: _memory(q)}),
     "ten_khz": ("8. the loop at 10 kHz, and at 1 kHz in large chunks", {"ten_khz": lambda s, q: _ten_khz(q)}),
     "scale_out": ("9. the blind study on Dask: serial, 1 and 2 workers", {"scale_out": lambda s, q: _scale_out(q)}),
+    "composed": ("10. the loop composed in one process beside the separate processes",
+                 {"composed": lambda s, q: _composed(q)}),
 }
-ROS_ITEMS = ("ros", "memory", "ten_khz")
+ROS_ITEMS = ("ros", "memory", "ten_khz", "composed")
+
+
+def _composed(quick):
+    sys.path.insert(0, str(HERE))
+    import composed  # noqa: E402  (bench helper)
+    return {"rows": composed.measure_all(15.0 if quick else 30.0), "profile": composed.profile()}
 
 
 def _ten_khz(quick):
@@ -623,7 +646,9 @@ def main():
     args = ap.parse_args()
     structure = default_structure()
     if args.only:
-        results = json.loads((HERE / "results.json").read_text())
+        # Merged into the last full run's results; without one (a fresh clone), these items alone.
+        existing = HERE / "results.json"
+        results = json.loads(existing.read_text()) if existing.is_file() else {"machine": machine()}
         names = [n for n in ITEMS if n in args.only]
     else:
         results = {"machine": machine()}
