@@ -3,6 +3,7 @@
 """Shared set-up of the system tests: the five-process loop on its own ROS domain, and its bag."""
 import pathlib
 import re
+import shutil
 import subprocess
 import tempfile
 import threading
@@ -35,6 +36,22 @@ def run_loop_and_read_bag(out: pathlib.Path, restart: Restart | None = None, **c
     return read_loop_bag(out / "bag", "x"), logs
 
 
+def ros2_is_the_stand_in() -> bool:
+    """Whether the ``ros2`` on PATH is tools/pip-ros2 (env.sh's, where ros2cli is not installed)."""
+    return "pip-ros2" in (shutil.which("ros2") or "")
+
+
+def ros2(verb: str, sub: str, *args: str) -> str:
+    """``ros2 <verb> <sub> --no-daemon ...`` (ros2cli, or the pip stand-in) on this test
+    process's domain; its output. No daemon: ros2cli's would outlive the test (one per domain).
+    """
+    # Into a file, not a pipe (a daemon, had one been spawned, would inherit it and keep it open).
+    with tempfile.TemporaryFile("w+") as out:
+        subprocess.run(["ros2", verb, sub, "--no-daemon", *args], stdout=out, stderr=subprocess.STDOUT, timeout=60)
+        out.seek(0)
+        return out.read()
+
+
 class LoopInThread:
     """The loop run in a thread, for tests that act on it while it runs (`ros2 param set`,
     `ros2 lifecycle set`): :meth:`wait_for` a line in a node's log, act, then :meth:`finish`.
@@ -60,15 +77,8 @@ class LoopInThread:
         raise AssertionError(f"the loop ended or {timeout:.0f} s passed before {pattern!r} in {log}")
 
     def ros2(self, verb: str, sub: str, *args: str) -> str:
-        """``ros2 <verb> <sub> --no-daemon ...`` (ros2cli, or the pip stand-in) on this loop's
-        domain; its output. No daemon: ros2cli's would outlive the test (one per domain).
-        """
-        # Into a file, not a pipe (a daemon, had one been spawned, would inherit it and keep it open).
-        with tempfile.TemporaryFile("w+") as out:
-            subprocess.run(["ros2", verb, sub, "--no-daemon", *args], stdout=out, stderr=subprocess.STDOUT,
-                           timeout=60)
-            out.seek(0)
-            return out.read()
+        """:func:`ros2` on this loop's domain (this test process's)."""
+        return ros2(verb, sub, *args)
 
     def finish(self) -> tuple[LoopBag, dict[str, str]]:
         assert self.running, "the loop ended before the test had acted on it"

@@ -13,10 +13,12 @@ import time
 import numpy as np
 import pytest
 
-from loop_fixture import SETTINGS, LoopInThread
+from loop_fixture import SETTINGS, LoopInThread, ros2_is_the_stand_in
 
-DURATION = 60.0                       # simulated s (30 s at rate 2): the calls took 9-14 s with the pip
-#                                       stand-in, 30 s with ros2cli; a final chunk while inactive would end no run
+#: The loop [simulated s; half of it at rate 2]: the five calls took 9-14 s with the pip stand-in,
+#: 30 s with ros2cli 0.32 (--no-daemon, in make verify-ros2); a final chunk
+#: while the compensator is inactive would end no run.
+DURATION = 60.0 if ros2_is_the_stand_in() else 120.0
 SLEW_STEP = 1.0                       # compensator.yaml: 1000 V/s at T_s = 1 ms
 
 

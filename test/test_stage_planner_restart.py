@@ -9,8 +9,8 @@ a real actuator keeps its state through a driver restart) with the outage simula
 input held, which it reports (held_input) so that the compensator's operator memory follows.
 So one block of samples is not measured, none is measured twice, and tracking goes on.
 
-Planner: the new planner reads from the compensator's command history which samples were
-commanded and continues with the next one; the trajectory goes on where it stopped, no
+Planner: the new planner reads from the compensator's live ``/diagnostics`` (``samples``: the
+next sample it will command) where to resume and continues with that sample; the trajectory goes on where it stopped, no
 sample is lost or repeated on any stream, every database is whole (the simulated plant's
 time stood still), and the loop stays compensated.
 """
