@@ -3,10 +3,13 @@
 """Each test process takes a ROS domain of its own (piezo_ros.testing.free_domain_id)."""
 import subprocess
 import sys
+import threading
 
 from piezo_ros.testing import DOMAINS, free_domain_id
 
-_PICK = "from piezo_ros.testing import free_domain_id; import sys; print(free_domain_id()); sys.stdin.read()"
+# flush: a pipe is block-buffered, and the child waits on its stdin with the id unsent otherwise.
+_PICK = ("from piezo_ros.testing import free_domain_id; import sys; print(free_domain_id(), flush=True); "
+         "sys.stdin.read()")
 
 
 def test_processes_alive_at_once_get_different_domains_and_one_process_keeps_its_own():
@@ -14,11 +17,18 @@ def test_processes_alive_at_once_get_different_domains_and_one_process_keeps_its
     assert mine in DOMAINS and free_domain_id() == mine
     others = [subprocess.Popen([sys.executable, "-c", _PICK], stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
               for _ in range(4)]
+    # A child that never answers fails the test instead of hanging it: killed after 60 s, its
+    # readline returns "".
+    watchdog = threading.Timer(60.0, lambda: [p.kill() for p in others])
+    watchdog.start()
     try:
-        taken = [int(p.stdout.readline()) for p in others]       # all four alive, each holding its domain
+        taken = [p.stdout.readline() for p in others]            # all four alive, each holding its domain
     finally:
+        watchdog.cancel()
         for p in others:
             p.communicate("")
+    assert all(t.strip().isdigit() for t in taken), taken
+    taken = [int(t) for t in taken]
     assert len({mine, *taken}) == 5 and all(d in DOMAINS for d in taken)
 
 
