@@ -11,7 +11,7 @@ BUILD_STAMP := build/.piezo-built
 SOURCES     := $(shell find src test -type f \( -name '*.py' -o -name '*.msg' -o -name 'package.xml' \
                  -o -name 'CMakeLists.txt' -o -name 'setup.cfg' -o -name '*.yaml' \) 2>/dev/null)
 
-.PHONY: all venv build test demo bench load three-axes scale-out ten-khz blind blind-other blind-real blind-proxy diagnose-real verify-ros2 interrupts lock clean distclean
+.PHONY: all venv build test demo bench load three-axes scale-out ten-khz blind blind-other blind-imperfect blind-real blind-proxy diagnose-real verify-ros2 interrupts lock clean distclean
 all: build
 
 venv: $(VENV_STAMP)
@@ -95,6 +95,11 @@ blind: build
 	$(IN_ENV) ros2 run piezo_diagnosis blind --cases $(BLIND_CASES) --seed 0 $(SCALE_OUT) --out out/blind
 blind-other: build
 	$(IN_ENV) ros2 run piezo_diagnosis blind --cases 36 --seed 0 --simulator other $(SCALE_OUT) --out out/blind-other
+# The own-family study with the simulation 5-30 % off in every stage parameter (nothing else
+# missing in the none cases: they must stay silent).
+blind-imperfect: build
+	$(IN_ENV) ros2 run piezo_diagnosis blind --cases 36 --seed 0 --mismatch 0.05,0.3 $(SCALE_OUT) \
+	    --out out/blind-imperfect
 blind-real: build
 	$(IN_ENV) ros2 run piezo_diagnosis blind_real --recording $(REAL_CSV) --cases 21 --seed 0 $(SCALE_OUT) \
 	    --out out/blind-real

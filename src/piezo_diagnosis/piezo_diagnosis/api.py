@@ -63,8 +63,9 @@ def diagnose(real, sim=None, *, axis: str = "x", out=None, figures: bool = True,
     sim_rec = recording(sim, axis) if sim is not None else None
     signals = prepare(real_rec, sim_rec, axis)
     if progress is not None:
-        progress(f"{len(signals.t)} samples at {1 / signals.sample_time:.0f} Hz; holdout is the last "
-                 f"{100 * (1 - config.train_fraction):.0f} %")
+        progress(f"{len(signals.t)} samples at {1 / signals.sample_time:.0f} Hz; the training part holds "
+                 f"{100 * config.train_fraction:.0f} % of the samples and at least "
+                 f"{100 * config.min_train_travel:.0f} % of the drive's travel, the rest is held out")
     report = run(signals, axis, config, max(1, int(jobs)), progress)
     if out is not None:
         write(report, out, figures, sources={"real": _name(real, real_rec), "sim": _name(sim, sim_rec)})

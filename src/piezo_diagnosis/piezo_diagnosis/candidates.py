@@ -6,12 +6,14 @@ Every candidate is one physical effect a simulation may leave out, with free par
 bounds from the recording (sample time, duration, fastest drive rate, output span) and
 start values. Its *signature* is the change it makes to the nominal prediction:
 
-- drive-side effects (delay, amplifier bandwidth, slew limit) modify the drive and pass it
+- drive-side effects (amplifier bandwidth, slew limit) modify the drive and pass it
   through the nominal's model of the stage (the MPI identified on the recording, or the
-  surrogate of the user's simulator): ``N(E_theta[x]) - N(x)``;
+  surrogate of the user's simulator): ``N(E_theta[x]) - N(x)``; a pure delay commutes with
+  a time-invariant stage, and delays the user's simulation itself;
 - rate-dependent hysteresis widens the play thresholds with the drive rate inside that model;
 - output-side effects (actuator dynamics, long creep, saturation, drift, cross-coupling)
-  act on the nominal prediction itself: ``O_theta[y_N] - y_N``.
+  act on the nominal prediction itself: ``O_theta[y_N] - y_N`` (on its noise-free surrogate
+  where the simulation is a measurement with noise of its own: ``Nominal.effect_output``).
 
 The stage physics of :mod:`piezo_hysteresis.sim.effects` is the same code the simulated stage
 runs, so a fitted effect written to ``sim_params.yaml`` simulates what was seen.
@@ -138,18 +140,41 @@ def _through(transform):
     return signature
 
 
+def _delay(nominal, v, c, n):
+    """Signature of a pure delay: ``nominal.delay_difference`` (a model identified on the
+    recording takes the delayed drive; the user's simulation is delayed itself).
+    """
+    return nominal.delay_difference(v["delay_s"] / c.sample_time, n)
+
+
+def shifted(y: np.ndarray, samples: float) -> np.ndarray:
+    """``y(k - samples)`` for a fractional number of samples: the band-limited (sinc)
+    interpolation, a phase shift of the spectrum of ``y``'s even extension (continuous at
+    both ends, so the shift does not wrap one end into the other).
+
+    An all-pass: unlike linear or spline interpolation, which are low-passes of their own
+    (linear interpolation damps 100 Hz at 1 kHz by 5 % at a fraction of 0.37), it leaves the
+    spread of the output and of its noise the same at every fraction, so a fitted delay is
+    not drawn towards half samples where interpolation would smooth a noisy simulation most.
+    """
+    n = y.shape[0]
+    extended = np.concatenate([y, y[::-1]])
+    phase = np.exp(-2j * np.pi * np.fft.rfftfreq(2 * n) * samples)
+    return np.fft.irfft(np.fft.rfft(extended) * phase, 2 * n)[:n]
+
+
 def _rate_play(nominal, v, c, n):
     return nominal.rate_dependent_difference(v["rate_gain_s_per_v"], n)
 
 
 def _resonance(nominal, v, c, n):
-    y0 = nominal.prediction[:n]
+    y0 = nominal.effect_output[:n]
     dyn = effects.SecondOrderDynamics(v["resonance_hz"], v["damping_ratio"], c.sample_time)
     return dyn(y0 - y0[0]) + y0[0] - y0
 
 
 def _long_creep(nominal, v, c, n):
-    y0 = nominal.prediction[:n]
+    y0 = nominal.effect_output[:n]
     a = math.exp(-c.sample_time / v["time_constant_s"])
     from scipy import signal
     lp = signal.lfilter([1.0 - a], [1.0, -a], y0 - y0[0])[0:n] + y0[0]
@@ -157,7 +182,7 @@ def _long_creep(nominal, v, c, n):
 
 
 def _saturation(nominal, v, c, n):
-    y0 = nominal.prediction[:n]
+    y0 = nominal.effect_output[:n]
     level = v["limit"]
     return (np.minimum(y0, level) if level > 0.5 * (c.y_min + c.y_max) else np.maximum(y0, level)) - y0
 
@@ -175,7 +200,7 @@ CANDIDATES: tuple[Candidate, ...] = (
     Candidate("time_delay", "drive",
               lambda c: [Param("delay_s", 0.05 * c.sample_time, 50 * c.sample_time, log=True)],
               lambda c: _grid(delay_s=np.array([0.5, 2.0, 6.0, 20.0]) * c.sample_time),
-              _through(delayed), key="delay_s", drive=delayed),
+              _delay, key="delay_s", drive=delayed),
     Candidate("amplifier_bandwidth", "drive",
               lambda c: [Param("cutoff_hz", 0.2 / c.duration, 0.45 / c.sample_time, log=True)],
               lambda c: _grid(cutoff_hz=np.array([0.002, 0.01, 0.05, 0.2]) / c.sample_time),

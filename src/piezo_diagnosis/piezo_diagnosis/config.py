@@ -11,7 +11,9 @@ class DiagnosisConfig:
     """Decision thresholds and method settings; none was tuned on a blind study's scores.
 
     The split
-        ``train_fraction``: the first part every fit sees; the rest is held out.
+        ``train_fraction``: the first part every fit sees; the rest is held out;
+        ``min_train_travel``: but the first part holds at least this share of the drive's travel
+        (a recording that opens with a hold).
     Accepting an effect (all must hold, on the held-out part unless said)
         ``alpha``: the improvement is significant against the sensor noise (per test; several
         candidates are tried per round); ``block_alpha``: and consistent over ``holdout_blocks``
@@ -38,9 +40,15 @@ class DiagnosisConfig:
         ``min_creep_time_constant``: its shortest creep time constant [s]: creep elements of a
         few samples act like an input lag and would absorb the delays, low-passes and rate
         effects the diagnosis is to find (the paper's structure starts at T_s).
+    The simulation
+        ``sim_noise_share``: a simulation whose own noise floor is above this fraction of its
+        calibrated residual's is a measurement (a second real run): output-side effects then act
+        on its noise-free surrogate, since smoothing its noise would count as an improvement
+        (at 0.1 that gain is below 1 % of the noise variance).
     """
 
     train_fraction: float = 0.65
+    min_train_travel: float = 0.5
     alpha: float = 1e-3
     block_alpha: float = 1.0
     holdout_blocks: int = 10
@@ -58,3 +66,4 @@ class DiagnosisConfig:
     backfit_iterations: int = 3
     backfit_tolerance: float = 0.02
     min_creep_time_constant: float = 0.02
+    sim_noise_share: float = 0.1

@@ -42,11 +42,11 @@ def run(signals: Signals, axis: str = "x", config: DiagnosisConfig = DiagnosisCo
     """Diagnose ``signals`` (a recording of ``axis``, with or without its simulation)."""
     t0 = time.perf_counter()
     progress = progress or (lambda msg: None)
-    split = Split.of(signals.y.shape[0], config.train_fraction)
+    split = Split.on_excitation(signals.x, config.train_fraction, config.min_train_travel)
     train = split.train
     progress("nominal model: " + ("the simulation, and a free-weight MPI of the recording" if signals.y_sim is not
                                   None else "a free-weight MPI identified on the training part"))
-    choice = choose_nominal(signals, split, axis, config, progress)
+    choice = choose_nominal(signals, split, axis, config, progress, jobs)
     plain = plain_play_baseline(signals.x, signals.y, train, config.lead_margin)
     noise = noise_floor(signals.y[train] - choice.nominal.prediction[train])
     state = RecordingState.under(signals, split, noise, choice.nominal, config)

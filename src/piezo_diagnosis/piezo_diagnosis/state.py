@@ -35,6 +35,29 @@ class Split:
     def of(cls, n: int, train_fraction: float) -> "Split":
         return cls(n, int(round(train_fraction * n)))
 
+    @classmethod
+    def on_excitation(cls, x: np.ndarray, train_fraction: float, min_travel: float = 0.5) -> "Split":
+        """The training part holds ``train_fraction`` of the samples, and at least ``min_travel``
+        of the drive's travel (its total variation sum |x[k+1] - x[k]|).
+
+        A recording that opens with a long hold (or rests while it rings after the switch-on)
+        has its split moved on until the training part has seen as much excitation as the
+        held-out part, so that no fit is made on a hold alone and none extrapolates to a drive
+        it has seen less of than it is judged on; one that ends with a dwell keeps its share of
+        samples, so the dwell is in both parts.
+
+        Parameters
+        ----------
+        x : ndarray, shape (N,)
+            The drive; it must not be constant.
+        """
+        n = x.shape[0]
+        travel = np.cumsum(np.abs(np.diff(x)))
+        if not travel.size or not travel[-1] > 0:
+            raise ValueError("the drive never moves: no excitation to split")
+        by_travel = int(np.searchsorted(travel, min_travel * travel[-1])) + 1
+        return cls(n, max(int(round(train_fraction * n)), min(by_travel, n - 1)))
+
     @property
     def train(self) -> slice:
         return slice(0, self.n_train)

@@ -6,7 +6,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy import stats
+from scipy import signal, stats
 from statsmodels.stats.diagnostic import acorr_ljungbox
 
 
@@ -20,11 +20,32 @@ def ljung_box_p(residual: np.ndarray, lags: int = 20, decimate: int = 1) -> floa
 
 
 def noise_floor(residual: np.ndarray) -> float:
-    """Sensor noise rms from first differences (robust: MAD), blind to slow model error."""
-    d = np.diff(np.asarray(residual, dtype=np.float64))
+    """Sensor noise rms of a model's residual, blind to its model error: the smaller of two
+    estimates that are both right for white noise and fail in different places.
+
+    - First differences (robust: MAD): blind to slow model error, not to fast error (under a
+      100 Hz drive at 1 kHz a lag's residual changes a lot from one sample to the next);
+    - the median level of the residual's spectrum (Welch): blind to error in a minority of
+      frequencies (the lines of a periodic drive and their harmonics, slow structure), not to
+      broadband error.
+    """
+    r = np.asarray(residual, dtype=np.float64)
+    d = np.diff(r)
     if d.size == 0:
         return 0.0
-    return float(1.4826 * np.median(np.abs(d - np.median(d))) / math.sqrt(2))
+    by_differences = float(1.4826 * np.median(np.abs(d - np.median(d))) / math.sqrt(2))
+    return min(by_differences, spectral_noise_floor(r))
+
+
+def spectral_noise_floor(residual: np.ndarray, segment: int = 256) -> float:
+    """White-noise rms from the median of the residual's Welch spectrum (one-sided, fs = 1:
+    white noise of rms sigma has the density 2 sigma^2), DC and Nyquist left out.
+    """
+    r = np.asarray(residual, dtype=np.float64)
+    if r.size < 2 * segment:
+        return math.inf
+    _, density = signal.welch(r, nperseg=segment, detrend="linear")
+    return float(math.sqrt(np.median(density[1:-1]) / 2.0))
 
 
 def improvement_p_value(y: np.ndarray, before: np.ndarray, after: np.ndarray, noise_rms: float) -> float:

@@ -57,6 +57,13 @@ def test_another_simulator_subset(tmp_path):
     assert s["heldout_never_rises"]
 
 
+def test_an_imperfect_simulation_with_nothing_missing_stays_silent(tmp_path):
+    """Every stage parameter of the simulation 5-30 % off, no effect hidden (the none cases)."""
+    s = run_study(tmp_path, [9, 10, 21], seed=3, duration=30.0, jobs=2, progress=False, mismatch=(0.05, 0.3))
+    _print(tmp_path)
+    assert s["none_cases"] == 3 and s["false_alarms"] == 0
+
+
 def test_effects_concealed_in_the_real_recording(tmp_path):
     if not RECORDING.is_file():
         pytest.skip(f"real recording not present at {RECORDING} (it lives in the workplace's shared/data)")

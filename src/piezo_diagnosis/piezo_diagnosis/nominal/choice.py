@@ -6,7 +6,10 @@ The candidates that may stand for the stage are fitted on the training part: the
 free-weight MPI, the project's stage model of the axis re-calibrated, and the user's
 simulation (or, without one, a richer MPI). The one predicting the held-out part best is
 the nominal if it beats the reference (the simulation; the paper's 11/11 MPI without one)
-as an effect must: otherwise the reference stays. A free-weight model that wins is a finding
+as an effect must: otherwise the reference stays. A simulation is judged re-fitted in its
+own directions, and another model replaces it only if it also beats the simulation with the
+one candidate effect that helps it most: a missing lag makes any simulation look worse than a
+model identified on the recording, which absorbs part of it. A free-weight model that wins is a finding
 of its own (the simulation's hysteresis differs from the recording's, or the loop needs
 more operators); the stage model re-calibrated is parameter mismatch, not physics.
 """
@@ -19,7 +22,7 @@ from ..candidates import Candidate
 from ..config import DiagnosisConfig
 from ..judge import Trial, compare, decide
 from ..signals import Signals
-from ..state import HeldOut, Split
+from ..state import HeldOut, RecordingState, Split
 from ..statistics import noise_floor
 from .mpi import MPINominal
 from .protocol import Nominal
@@ -43,8 +46,8 @@ class NominalChoice:
     sim_as_given: float | None                # held-out NRMSE of the simulation as given, or None
 
 
-def choose_nominal(signals: Signals, split: Split, axis: str, config: DiagnosisConfig, progress=None
-                   ) -> NominalChoice:
+def choose_nominal(signals: Signals, split: Split, axis: str, config: DiagnosisConfig, progress=None,
+                   jobs: int = 1) -> NominalChoice:
     """Fit the models that may stand for the stage on the training part and choose among them."""
     progress = progress or (lambda msg: None)
     train = split.train
@@ -62,24 +65,31 @@ def choose_nominal(signals: Signals, split: Split, axis: str, config: DiagnosisC
     heldout = HeldOut(y, split, noise_floor(y[train] - options["mpi"].prediction[train]))
     holdout_nrmse = heldout.nrmse
     if signals.y_sim is not None:
-        options["sim"] = SimNominal.fit(x, y, signals.y_sim, train, ts, axis=axis, **mpi_options)
+        options["sim"] = SimNominal.fit(x, y, signals.y_sim, train, ts, axis=axis,
+                                        measured_above=config.sim_noise_share, **mpi_options)
         sim_as_given = holdout_nrmse(signals.y_sim)
     else:
         options["mpi21"] = MPINominal.fit(x, y, train, ts, n_play=21, n_superposition=21,
                                           n_eigenvalues=options["mpi"].weights.structure.n_eigenvalues,
                                           **mpi_options)
-    summary = {k: {"name": o.name, "nrmse_holdout": holdout_nrmse(o.prediction)} for k, o in options.items()}
+    reference = "sim" if signals.y_sim is not None else "mpi"
+    # Each model as it is judged: identified models as identified; the user's simulation
+    # re-fitted in its own directions (gain, offset, its surrogate's weights), so that
+    # ordinary parameter mismatch does not count against it.
+    judged = {k: o.prediction for k, o in options.items()}
+    if reference == "sim":
+        judged["sim"] = RecordingState.under(signals, split, heldout.noise_rms, options["sim"], config).prediction
+    summary = {k: {"name": o.name, "nrmse_holdout": holdout_nrmse(judged[k])} for k, o in options.items()}
     # The best free-weight MPI of the recording, for the weights file (the compensator's initial_weights).
     mpi_key = min((k for k in ("mpi21", "mpi") if k in options), key=lambda k: summary[k]["nrmse_holdout"])
     best = min(options, key=lambda k: summary[k]["nrmse_holdout"])
-    reference = "sim" if signals.y_sim is not None else "mpi"
     base, challenger = options[reference], options[best]
-    r_base = y[train] - base.prediction[train]
-    r_ch = y[train] - challenger.prediction[train]
+    r_base = y[train] - judged[reference][train]
+    r_ch = y[train] - judged[best][train]
     extra = max(1, challenger.jacobian(slice(0, 2)).shape[1] - base.jacobian(slice(0, 2)).shape[1])
-    evidence = compare(heldout, base.prediction, challenger.prediction, float(r_base @ r_base),
+    evidence = compare(heldout, judged[reference], judged[best], float(r_base @ r_base),
                        float(r_ch @ r_ch), extra, config)
-    tr = Trial(HYSTERESIS_MODEL, {}, challenger.prediction, evidence=evidence)
+    tr = Trial(HYSTERESIS_MODEL, {}, judged[best], evidence=evidence)
     chosen = dict(options=summary, mpi=options[mpi_key], mpi_key=mpi_key, sim_as_given=sim_as_given)
     if best == reference:
         name = base.name.split(" (")[0]
@@ -88,18 +98,48 @@ def choose_nominal(signals: Signals, split: Split, axis: str, config: DiagnosisC
     tr = decide(tr, config)
     if not tr.passed:
         return NominalChoice(base, None, tr, **chosen)
+    if reference == "sim":
+        rival = best_single_effect(signals, split, base, heldout.noise_rms, config, jobs, progress)
+        if rival is not None:
+            r_rival = y[train] - rival.prediction[train]
+            extra_rival = max(1, extra - len(rival.values))
+            against = decide(Trial(HYSTERESIS_MODEL, {}, judged[best], evidence=compare(
+                heldout, rival.prediction, judged[best], float(r_rival @ r_rival), float(r_ch @ r_ch), extra_rival,
+                config)), config)
+            if not against.passed:
+                # A missing lag makes any simulation look worse than a model identified on the
+                # recording, which absorbs part of it: that is no finding about the hysteresis.
+                return NominalChoice(base, None, _with_reason(tr, (
+                    f"the simulation stays: the {challenger.name} predicts the held-out part better than the "
+                    f"simulation alone (NRMSE {evidence.nrmse_after:.4g} vs {evidence.nrmse_before:.4g}), but not "
+                    f"better than the simulation with {rival.name} ({against.nrmse_after:.4g} vs "
+                    f"{against.nrmse_before:.4g}: {against.reason}); it would absorb part of that effect")), **chosen)
     if best == "stage":
         # The same family with other parameters: re-calibration, not missing physics.
         return NominalChoice(challenger, None, _with_reason(
             tr, "accepted: the stage model re-calibrated on the recording (parameter mismatch, not physics)"), **chosen)
     label = ("the simulation's hysteresis (or creep) differs from the recording's: a free-weight MPI identified "
-             "on the recording predicts it better" if reference == "sim" else
+             "on the recording predicts it better, also than the simulation with any one effect"
+             if reference == "sim" else
              "the loop shape needs more operators than the paper's 11/11: an MPI with 21 play and 21 "
              "superposition operators predicts it better")
     finding = {"name": "hysteresis_model", "explanation": label, "nrmse_before": evidence.nrmse_before,
                "nrmse_after": evidence.nrmse_after, "p_value": evidence.p_value, "nominal_before": base.name,
                "nominal_after": challenger.name}
     return NominalChoice(challenger, finding, tr, **chosen)
+
+
+def best_single_effect(signals: Signals, split: Split, sim: Nominal, noise_rms: float, config: DiagnosisConfig,
+                       jobs: int = 1, progress=None) -> Trial | None:
+    """The candidate effect that, alone on the simulation, predicts the held-out part best (it
+    passed its own tests), or None: what a free-weight MPI must beat before it replaces the user's model.
+    """
+    from ..candidates import CANDIDATES
+    from ..judge import trials
+    (progress or (lambda msg: None))("is the simulation worse only for want of one effect? trying each on it")
+    state = RecordingState.under(signals, split, noise_rms, sim, config).with_recording_facts(signals, config)
+    passing = [tr for tr in trials(state, list(CANDIDATES), [], config, jobs) if tr.passed]
+    return max(passing, key=lambda tr: tr.score) if passing else None
 
 
 def _with_reason(tr: Trial, reason: str) -> Trial:

@@ -28,6 +28,13 @@ class Nominal(Protocol):
         """(N,) the drive the prediction is for [V]."""
 
     @property
+    def effect_output(self) -> np.ndarray:
+        """(N,) the output the output-side effects act on: the prediction itself where it is
+        noise-free; a simulation that is a measurement (a second real run) gives its
+        noise-free surrogate instead, so that no effect gains by smoothing that noise.
+        """
+
+    @property
     def output_centre(self) -> float:
         """The output at the centre of the drive range from rest (the sensor offset)."""
 
@@ -40,6 +47,13 @@ class Nominal(Protocol):
 
     def surrogate_difference(self, drive: np.ndarray, n: int | None = None) -> np.ndarray:
         """(n,) change of the prediction over the first n samples when the drive is ``drive``."""
+
+    def delay_difference(self, samples: float, n: int | None = None) -> np.ndarray:
+        """(n,) change of the prediction over the first n samples when the stage acts ``samples``
+        (fractional) later. A model identified on the recording takes the delayed drive; the
+        user's simulation is itself delayed, which a time-invariant stage allows, whatever its
+        surrogate's error.
+        """
 
     def rate_dependent_difference(self, rate_gain: float, n: int | None = None) -> np.ndarray:
         """(n,) change when the play thresholds widen with the drive rate, r_i (1 + c |dx/dt|)."""

@@ -3,6 +3,7 @@
 """The user's simulation as the nominal model (:class:`SimNominal`)."""
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import ClassVar
 
@@ -10,9 +11,27 @@ import numpy as np
 
 from piezo_hysteresis.metrics import nrmse_centred
 
+from ..statistics import noise_floor
 from .mpi import MPINominal
 from .protocol import Nominal
 from .stage import StageNominal
+
+
+def calibration(y_sim: np.ndarray, y: np.ndarray) -> tuple[float, float]:
+    """Gain and offset taking ``y_sim`` to ``y`` (shape (n,) each): the geometric-mean
+    (reduced major axis) line, gain = sign(cov) std(y) / std(y_sim).
+
+    Not least squares: a least-squares gain shrinks by the correlation of the two signals, so
+    a simulation that lags the recording by a phase phi would be calibrated down by cos(phi)
+    (0.65 for 1.4 ms at 100 Hz) and every effect then tried on a nominal that is too small.
+    A lag, a low-pass or noise leave the spread of the output alone.
+    """
+    ys, yr = y_sim - y_sim.mean(), y - y.mean()
+    spread = float(np.std(ys))
+    if not spread > 0:
+        raise ValueError("the simulation is constant on the training part: it cannot be calibrated")
+    gain = math.copysign(float(np.std(yr)) / spread, float(ys @ yr) or 1.0)
+    return gain, float(y.mean() - gain * y_sim.mean())
 
 
 @dataclass
@@ -30,14 +49,18 @@ class SimNominal:
     surrogate: Nominal                       # MPINominal or StageNominal fitted to (x, y_sim)
     surrogate_error: float                   # NRMSE (about the mean) of the surrogate against y_sim
     prediction: np.ndarray
+    #: The simulation's own noise floor over the calibrated residual's (sqrt of the sum of both
+    #: noise variances when the simulation is a measurement, ~0 for a simulation).
+    noise_share: float = 0.0
+    #: Above this share the simulation is treated as a measurement (DiagnosisConfig.sim_noise_share).
+    measured_above: float = 0.1
     name: str = "the simulation as given, calibrated (gain and offset on the training part)"
     reidentifiable: ClassVar[bool] = False   # the user's model, not one identified on the recording
 
     @classmethod
     def fit(cls, x: np.ndarray, y: np.ndarray, y_sim: np.ndarray, train: slice, sample_time: float,
-            progress=None, axis: str = "x", **mpi_options) -> "SimNominal":
-        design = np.column_stack([y_sim[train], np.ones(train.stop - train.start)])
-        gain, offset = np.linalg.lstsq(design, y[train], rcond=None)[0]
+            progress=None, axis: str = "x", measured_above: float = 0.1, **mpi_options) -> "SimNominal":
+        gain, offset = calibration(y_sim[train], y[train])
         # The simulator is known on the whole drive: its surrogate may use all of it.
         whole = slice(0, x.shape[0])
         options = [MPINominal.fit(x, y_sim, whole, sample_time, progress=progress, **mpi_options)]
@@ -47,7 +70,22 @@ class SimNominal:
             pass
         errors = [nrmse_centred(y_sim, o.prediction) for o in options]
         best = int(np.argmin(errors))
-        return cls(y_sim, float(gain), float(offset), options[best], errors[best], gain * y_sim + offset)
+        prediction = gain * y_sim + offset
+        own = abs(gain) * noise_floor(y_sim - options[best].prediction)
+        both = noise_floor(y[train] - prediction[train])
+        return cls(y_sim, float(gain), float(offset), options[best], errors[best], prediction,
+                   noise_share=own / both if both > 0 else 0.0, measured_above=measured_above)
+
+    @property
+    def measured(self) -> bool:
+        """The simulation carries measurement noise of its own (it is a second real run)."""
+        return self.noise_share > self.measured_above
+
+    @property
+    def effect_output(self) -> np.ndarray:
+        if self.measured:
+            return self.gain * self.surrogate.prediction + self.offset
+        return self.prediction
 
     @property
     def x(self) -> np.ndarray:
@@ -63,22 +101,33 @@ class SimNominal:
 
     def describe(self) -> dict:
         return {"surrogate_nrmse": self.surrogate_error, "surrogate": self.surrogate.name,
-                "calibration": {"gain": self.gain, "offset": self.offset}}
+                "calibration": {"gain": self.gain, "offset": self.offset},
+                "simulation_noise_share": self.noise_share, "simulation_is_a_measurement": self.measured}
 
     def through(self, drive, y, train, sample_time, label, n_eigenvalues=None) -> "SimNominal":
         raise TypeError("the user's simulation is not identified on the recording: it cannot be identified again")
 
     def jacobian(self, rows: slice | None = None) -> np.ndarray:
-        """Gain and offset, and the directions of the simulator's surrogate weights (scaled by
-        the gain): a simulation whose hysteresis parameters are a little off is re-calibrated,
-        not reported as missing physics.
+        """The offset and the directions of the simulator's surrogate weights (scaled by the
+        gain): a simulation whose hysteresis parameters are a little off is re-calibrated, not
+        reported as missing physics. The gain moves along the surrogate's own output (its
+        weights scaled), not along ``y_sim``: a simulation that is a second real run has noise
+        of its own, and a re-fit that could trade ``y_sim`` for its noise-free surrogate would
+        favour the effects passed through the surrogate over those acting on ``y_sim`` (a
+        delay) by removing that noise.
         """
-        ys = self.y_sim if rows is None else self.y_sim[rows]
-        return np.column_stack([ys, np.ones(ys.shape[0]), self.gain * self.surrogate.jacobian(rows)])
+        j = self.surrogate.jacobian(rows)
+        return np.column_stack([np.ones(j.shape[0]), self.gain * j])
 
     def surrogate_difference(self, drive: np.ndarray, n: int | None = None) -> np.ndarray:
         """The simulator's change for a modified drive, through its surrogate (scaled by the gain)."""
         return self.gain * self.surrogate.surrogate_difference(drive, n)
+
+    def delay_difference(self, samples: float, n: int | None = None) -> np.ndarray:
+        """The calibrated simulation shifted by ``samples`` (band-limited: ``candidates.shifted``)."""
+        from ..candidates import shifted
+        y = self.prediction if n is None else self.prediction[:n]
+        return shifted(y, samples) - y
 
     def rate_dependent_difference(self, rate_gain: float, n: int | None = None) -> np.ndarray:
         return self.gain * self.surrogate.rate_dependent_difference(rate_gain, n)

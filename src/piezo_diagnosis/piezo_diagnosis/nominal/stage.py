@@ -9,6 +9,7 @@ from typing import ClassVar
 
 import numpy as np
 
+from piezo_hysteresis.sim.effects import TimeDelay
 from piezo_hysteresis.sim.stage import DEFAULT_AXES, noise_free_output
 
 from .stage_model import StageModel, fit, nominal_free
@@ -68,6 +69,10 @@ class StageNominal:
         return self.model.x
 
     @property
+    def effect_output(self) -> np.ndarray:
+        return self.prediction
+
+    @property
     def output_centre(self) -> float:
         return float(self.params.sensor_offset)
 
@@ -98,6 +103,11 @@ class StageNominal:
     def surrogate_difference(self, drive: np.ndarray, n: int | None = None) -> np.ndarray:
         n = self.x.shape[0] if n is None else n
         return noise_free_output(self.params, drive[:n], fast=True) - self.prediction[:n]
+
+    def delay_difference(self, samples: float, n: int | None = None) -> np.ndarray:
+        """The drive delayed as the stage's physics delays it (``effects.TimeDelay``)."""
+        x = self.x if n is None else self.x[:n]
+        return self.surrogate_difference(TimeDelay(samples, 1.0, initial=float(x[0]))(x), n)
 
     def rate_dependent_difference(self, rate_gain: float, n: int | None = None) -> np.ndarray:
         n = self.x.shape[0] if n is None else n

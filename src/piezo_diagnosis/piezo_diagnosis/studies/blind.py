@@ -41,6 +41,8 @@ NOMINAL_FIELDS = ("stroke_um", "hysteresis_weight", "hysteresis_decay_v", "asymm
 #: Per case index modulo 12: the nine effects, two cases without effect, one mixture.
 CATEGORIES = EFFECTS + ("none", "none", "mixture")
 RATIO_RANGE = (0.5, 12.0)
+#: The relative error of each nominal parameter of the true stage against the simulation's.
+MISMATCH = (0.02, 0.05)
 
 
 def _loguniform(rng, lo, hi):
@@ -107,16 +109,19 @@ def drive(rng, n: int, balanced: bool = False) -> np.ndarray:
     return x
 
 
-def make_case(index: int, seed: int, duration: float = 30.0, simulator: str = "own") -> dict:
+def make_case(index: int, seed: int, duration: float = 30.0, simulator: str = "own",
+              mismatch: tuple[float, float] = MISMATCH, category: str | None = None) -> dict:
     """Draw case ``index`` of study ``seed``; returns the signals and the truth.
 
-    ``simulator``: "own" -- the simulation is the project's stage with its nominal parameters a
-    few per cent off; "other" -- a Bouc-Wen actuator (another hysteresis family,
-    generators.py) fitted by least squares to the true stage's response without the effect,
-    noise-free: it differs from the recording by far more than the effect.
+    ``simulator``: "own" -- the simulation is the project's stage with its nominal parameters
+    ``mismatch`` (a range of relative errors, each field's drawn in it with a random sign) off;
+    "other" -- a Bouc-Wen actuator (another hysteresis family, generators.py) fitted by least
+    squares to the true stage's response without the effect, noise-free: it differs from the
+    recording by far more than the effect. ``category``: the case's effect category (one of
+    :data:`CATEGORIES`) instead of the one its index gives.
     """
     rng = np.random.default_rng([seed, index])
-    category = CATEGORIES[index % len(CATEGORIES)]
+    category = category or CATEGORIES[index % len(CATEGORIES)]
     if category == "mixture":
         names = [str(v) for v in rng.choice(EFFECTS, size=2, replace=False)]
     elif category == "none":
@@ -128,8 +133,8 @@ def make_case(index: int, seed: int, duration: float = 30.0, simulator: str = "o
     noise = _loguniform(rng, 2e-3, 8e-3)
     base = dataclasses.replace(DEFAULT_AXES["x"], sensor_noise=noise)
     other = dataclasses.replace(DEFAULT_AXES["y"], sensor_noise=noise)
-    mismatch = {f: getattr(base, f) * (1 + rng.choice([-1, 1]) * rng.uniform(0.02, 0.05)) for f in NOMINAL_FIELDS}
-    true = dataclasses.replace(base, **mismatch, sensor_offset=rng.uniform(-5e-3, 5e-3))
+    off = {f: getattr(base, f) * (1 + rng.choice([-1, 1]) * rng.uniform(*mismatch)) for f in NOMINAL_FIELDS}
+    true = dataclasses.replace(base, **off, sensor_offset=rng.uniform(-5e-3, 5e-3))
     other_true = dataclasses.replace(other, **{f: getattr(other, f) * (1 + rng.uniform(-0.05, 0.05))
                                                for f in NOMINAL_FIELDS})
     other_plant = AxisPlant(dataclasses.replace(other_true, seed=int(rng.integers(2**31))))
@@ -190,7 +195,7 @@ def make_case(index: int, seed: int, duration: float = 30.0, simulator: str = "o
         "ratio_to_noise": {nm: contributions[nm] / noise for nm in order},
         "noise_rms": noise, "nominal_error_rms": nominal_error, "simulator": simulator,
         "sim_error_rms": sim_error,
-        "nominal_mismatch": {k: v / getattr(base, k) - 1 for k, v in mismatch.items()},
+        "nominal_mismatch": {k: v / getattr(base, k) - 1 for k, v in off.items()},
     }
     t = np.arange(n) * SAMPLE_TIME
     return {"t": t, "x": x, "y_real": y_real, "y_sim": y_sim, "x_other": x_other, "y_other": y_other,
@@ -211,10 +216,10 @@ def write_case(case: dict, directory: pathlib.Path) -> tuple[pathlib.Path, pathl
 
 
 def run_case(args) -> dict:
-    index, seed, out, duration, simulator = args
+    index, seed, out, duration, simulator, mismatch = args
     directory = out / f"case_{index:03d}"
     try:
-        case = make_case(index, seed, duration, simulator)
+        case = make_case(index, seed, duration, simulator, mismatch)
     except RuntimeError as exc:          # no concealed draw: counted, not hidden
         return {"index": index, "generator_failed": str(exc)}
     real, sim = write_case(case, directory / "input")
@@ -229,12 +234,12 @@ def run_case(args) -> dict:
 
 
 def run_study(out: pathlib.Path, cases, seed: int = 0, duration: float = 30.0, jobs: int = 2, progress=True,
-              simulator: str = "own", scheduler: str | None = None) -> dict:
+              simulator: str = "own", scheduler: str | None = None, mismatch: tuple[float, float] = MISMATCH) -> dict:
     """Generate, diagnose and score the cases on ``jobs`` local Dask workers (0: in this process) or
     on the cluster at ``scheduler``; writes ``out/results.json`` and ``out/summary.md``.
     """
     out.mkdir(parents=True, exist_ok=True)
-    work = [(i, seed, out, duration, simulator) for i in cases]
+    work = [(i, seed, out, duration, simulator, tuple(mismatch)) for i in cases]
     results = scale_out.map_in_order(run_case, work, jobs, scheduler, desc="blind cases", progress=progress)
     failed = [r for r in results if "generator_failed" in r]
     results = [r for r in results if "generator_failed" not in r]
@@ -250,6 +255,16 @@ def run_study(out: pathlib.Path, cases, seed: int = 0, duration: float = 30.0, j
     return summary
 
 
+def _range(text: str) -> tuple[float, float]:
+    try:
+        lo, hi = (float(v) for v in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r}: give two numbers LO,HI") from None
+    if not 0 <= lo <= hi < 1:
+        raise argparse.ArgumentTypeError(f"{text!r}: need 0 <= LO <= HI < 1")
+    return lo, hi
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="blind", description=__doc__.splitlines()[0])
     ap.add_argument("--cases", type=int, default=72)
@@ -259,11 +274,14 @@ def main(argv=None) -> int:
     scale_out.add_arguments(ap)
     ap.add_argument("--simulator", default="own", choices=("own", "other"),
                     help="own: the stage a few per cent off; other: a Bouc-Wen actuator fitted to the same drive")
+    ap.add_argument("--mismatch", type=_range, default=MISMATCH, metavar="LO,HI",
+                    help="relative error of each nominal stage parameter against the simulation's "
+                         f"(default {MISMATCH[0]:g},{MISMATCH[1]:g}; an imperfect simulation: 0.05,0.3)")
     ap.add_argument("--out", type=pathlib.Path, required=True)
     args = ap.parse_args(argv)
     scale_out.check_arguments(ap, args)
     s = run_study(args.out, range(args.first, args.first + args.cases), args.seed, args.duration, args.jobs,
-                  simulator=args.simulator, scheduler=args.scheduler)
+                  simulator=args.simulator, scheduler=args.scheduler, mismatch=args.mismatch)
     print(json.dumps({k: v for k, v in s.items() if k != "confusion"}, indent=2))
     return 1 if s["failures"] else 0
 

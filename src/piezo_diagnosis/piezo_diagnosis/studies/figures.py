@@ -71,9 +71,9 @@ def blind_figure(summary: dict, results: list[dict], path: pathlib.Path, title: 
     ax.set_ylabel("hidden")
     ax.set_title("confusion (one effect or none per case)", fontsize=10)
     single = [r for r in results if len(r["hidden"]) == 1]
-    sizes = np.array([r["min_ratio"] for r in single])
-    right = np.array([r["names_right"] for r in single])
-    _rate_by_size(bx, sizes, right, np.array([r["named_or_equivalent"] for r in single]) & ~right,
+    sizes = np.array([r["min_ratio"] for r in single], dtype=float)
+    right = np.array([r["names_right"] for r in single], dtype=bool)      # (a study of none cases: empty)
+    _rate_by_size(bx, sizes, right, np.array([r["named_or_equivalent"] for r in single], dtype=bool) & ~right,
                   "equivalent to the named (a tie)")
     bx.set_title(f"names right by size; false alarms {summary['false_alarms']}/{summary['none_cases']}",
                  fontsize=10)

@@ -1,0 +1,132 @@
+# Copyright 2026 The piezo_mpi authors
+# SPDX-License-Identifier: Apache-2.0
+"""A lag between two recordings of one drive measured as a model-free shift would measure it,
+and recordings as they come: a hold before the excitation, a drive that never moves (ROS-free).
+"""
+import numpy as np
+import pytest
+
+from piezo_diagnosis import diagnose, statistics
+from piezo_diagnosis.candidates import shifted
+from piezo_diagnosis.nominal.sim import calibration
+from piezo_diagnosis.state import Split
+from piezo_hysteresis.sim.stage import DEFAULT_AXES, noise_free_output
+from piezo_recordings.recording import RecordingError
+
+NOISE = 3e-3
+
+
+def band_limited_delay(y, samples):
+    """``y(k - samples)`` by the phase of the DFT of the signal and its mirror image; written
+    here, apart from the diagnosis' own ``shifted``, so that the test checks it.
+    """
+    ext = np.concatenate([y, y[::-1]])
+    spectrum = np.fft.rfft(ext) * np.exp(-2j * np.pi * np.fft.rfftfreq(ext.size) * samples)
+    return np.fft.irfft(spectrum, ext.size)[:y.size]
+
+
+def sine_recording(freq, rate, periods, hold_s=0.0, seed=0):
+    """A sine drive ramped in over 3 periods after ``hold_s`` of rest, and the stage's output."""
+    rng = np.random.default_rng(seed)
+    n = int(round((hold_s + periods / freq) * rate))
+    t = np.arange(n) / rate
+    s = t - hold_s
+    x = np.where(s > 0, 6.0 * np.sin(2 * np.pi * freq * s) * np.clip(s * freq / 3, 0, 1), 0.0)
+    return t, x, noise_free_output(DEFAULT_AXES["x"], x), rng
+
+
+def delay_found(real, sim, t, x, rate):
+    report = diagnose({"t": t, "x": x, "y": real}, {"t": t, "x": x, "y": sim}, figures=False)
+    found = {e["name"]: e["params"] for e in report.effects}
+    assert set(found) == {"time_delay"}, (found, report.verdict)
+    return found["time_delay"]["delay_s"] * rate
+
+
+@pytest.mark.parametrize("freq,rate,periods", [(1.0, 1000.0, 20), (10.0, 1000.0, 60), (100.0, 10000.0, 300)])
+def test_a_recording_and_its_own_delayed_copy_give_the_lag_within_5_percent(freq, rate, periods):
+    """The user's simulation is a real run; the recording diagnosed is the same run 1.37
+    samples later. The estimate agrees with the shift itself, whatever the surrogate's error.
+    """
+    t, x, y, rng = sine_recording(freq, rate, periods)
+    run = y + NOISE * rng.standard_normal(y.size)
+    lag = 1.37
+    assert delay_found(band_limited_delay(run, lag), run, t, x, rate) == pytest.approx(lag, rel=0.05)
+
+
+@pytest.mark.parametrize("freq,rate,periods", [(10.0, 1000.0, 60), (100.0, 10000.0, 300)])
+def test_two_runs_with_noise_of_their_own_give_the_lag_within_5_percent(freq, rate, periods):
+    """Two runs of one drive, each with its own sensor noise, one measured 4.4 samples later
+    (0.44 ms at 10 kHz): a low-pass or a resonance that smooths the first run's noise does not
+    beat the delay.
+    """
+    t, x, y, rng = sine_recording(freq, rate, periods)
+    lag = 4.4
+    first = y + NOISE * rng.standard_normal(y.size)
+    second = band_limited_delay(y, lag) + NOISE * rng.standard_normal(y.size)
+    assert delay_found(second, first, t, x, rate) == pytest.approx(lag, rel=0.05)
+
+
+def test_the_shift_is_an_all_pass_at_every_fraction():
+    rng = np.random.default_rng(3)
+    noise = rng.standard_normal(20000)
+    spreads = [np.std(shifted(noise, d)[100:-100]) for d in (0.0, 0.25, 0.5, 1.37, 4.4)]
+    assert np.allclose(spreads, spreads[0], rtol=0.02)
+    k = np.arange(4000)
+    assert np.allclose(shifted(np.sin(0.05 * k), 2.5)[200:-200], np.sin(0.05 * (k - 2.5))[200:-200], atol=1e-6)
+
+
+def test_the_calibration_of_a_lagging_simulation_keeps_its_gain():
+    """A least-squares gain would shrink by cos(phase): 0.65 for 1.37 ms at 100 Hz."""
+    k = np.arange(20000)
+    sim = 3.0 * np.sin(2 * np.pi * 0.1 * k) + 1.0
+    real = 2.0 * (shifted(sim, 1.37) - 1.0) + 0.5
+    gain, offset = calibration(sim, real)
+    assert gain == pytest.approx(2.0, rel=1e-3) and offset == pytest.approx(0.5 - 2.0, abs=1e-2)
+
+
+def test_the_noise_floor_is_not_fooled_by_a_fast_residual():
+    """Under a 100 Hz drive at 1 kHz a lag's residual changes a lot from sample to sample:
+    first differences see it, the spectrum's median does not.
+    """
+    rng = np.random.default_rng(5)
+    k = np.arange(12000)
+    lines = 0.5 * np.sin(2 * np.pi * 0.1 * k) + 0.1 * np.sin(2 * np.pi * 0.3 * k)
+    residual = lines + 2e-3 * rng.standard_normal(k.size)
+    assert statistics.noise_floor(residual) == pytest.approx(2e-3, rel=0.05)
+
+
+# ------------------------------------------------------------------ the split and holds
+def test_the_split_gives_the_training_part_its_share_of_the_excitation():
+    k = np.arange(10000)
+    steady = np.sin(2 * np.pi * k / 500)
+    assert Split.on_excitation(steady, 0.65).n_train == pytest.approx(6500, abs=250)
+    held_first = np.where(k < 7000, 0.0, np.sin(2 * np.pi * k / 500))
+    split = Split.on_excitation(held_first, 0.65)
+    moved = np.abs(np.diff(held_first))
+    assert moved[:split.n_train].sum() == pytest.approx(0.5 * moved.sum(), rel=0.01)   # as much as is held out
+    dwell_last = np.where(k < 4000, np.sin(2 * np.pi * k / 500), 0.0)
+    assert Split.on_excitation(dwell_last, 0.65).n_train == 6500       # the dwell is in both parts
+    with pytest.raises(ValueError, match="never moves"):
+        Split.on_excitation(np.zeros(5000), 0.65)
+
+
+def test_a_recording_that_starts_with_a_long_hold_is_diagnosed():
+    """The hold takes 70 % of the recording (a sample split would train on the hold alone);
+    the recorded run lags the simulated one by 2 samples.
+    """
+    rate, hold = 1000.0, 7.0
+    rng = np.random.default_rng(1)
+    t = np.arange(int(10.0 * rate)) / rate
+    s = np.clip(t - hold, 0.0, None)
+    # Held at the lowest drive, then loops from there whose upper turning point rises.
+    x = -6.0 + 6.0 * (1.0 - np.cos(2 * np.pi * 20.0 * s)) * np.clip(0.3 + s / 3.0, 0.0, 1.0) * (s > 0)
+    y = noise_free_output(DEFAULT_AXES["x"], x)
+    sim = y + NOISE * rng.standard_normal(y.size)
+    real = band_limited_delay(y, 2.0) + NOISE * rng.standard_normal(y.size)
+    assert delay_found(real, sim, t, x, rate) == pytest.approx(2.0, rel=0.05)
+
+
+def test_a_drive_that_never_moves_is_a_clear_error():
+    t = np.arange(5000) * 1e-3
+    with pytest.raises(RecordingError, match="constant"):
+        diagnose({"t": t, "x": np.full(t.size, -90.0), "y": np.zeros(t.size)})
