@@ -39,6 +39,7 @@ def delay_found(real, sim, t, x, rate):
     report = diagnose({"t": t, "x": x, "y": real}, {"t": t, "x": x, "y": sim}, figures=False)
     found = {e["name"]: e["params"] for e in report.effects}
     assert set(found) == {"time_delay"}, (found, report.verdict)
+    print(f"delay found: {found['time_delay']['delay_s'] * rate:.4f} samples at {rate:g} Hz")
     return found["time_delay"]["delay_s"] * rate
 
 
