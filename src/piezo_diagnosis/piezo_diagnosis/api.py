@@ -18,6 +18,7 @@ from piezo_recordings.recording import Recording
 from . import files
 from .config import DiagnosisConfig
 from .diagnosis import run
+from .experiment_design import write_csv
 from .report import Report
 from .signals import load, prepare
 
@@ -47,8 +48,8 @@ def diagnose(real, sim=None, *, axis: str = "x", out=None, figures: bool = True,
     axis : str
         The stage axis recorded (the bag's topics and the project's stage model of it).
     out : path, optional
-        Also write report.json, sim_params.yaml, weights.yaml and, with ``figures``,
-        report.md and its figures there.
+        Also write report.json, sim_params.yaml, weights.yaml, next_experiment.csv (when the
+        report leaves candidates tied) and, with ``figures``, report.md and its figures there.
     jobs : int
         Processes for the candidates' fits within a round.
     progress : callable, optional
@@ -79,6 +80,8 @@ def write(report: Report, out, figures: bool = True, sources: dict | None = None
     files.write_json(report, out / "report.json")
     files.write_sim_params(report, out / "sim_params.yaml")
     files.write_weights(report, out / "weights.yaml")
+    if report.next_experiment is not None:
+        write_csv(report.next_experiment, out / "next_experiment.csv")
     if figures:
         from .figures import write_figures
         files.write_markdown(report, write_figures(report, out), out / "report.md", sources or {})

@@ -18,13 +18,16 @@
    bound. Candidates the held-out data cannot tell from the winner are equivalent.
 4. Review (:mod:`.review`): the accepted effects estimated on the whole recording, the
    candidates the held-out part could not confirm, the effects those may stand in for.
-5. Verdict (:mod:`.verdict`) and the report (:mod:`.report`).
+5. Verdict (:mod:`.verdict`) and the report (:mod:`.report`), with the drive that would settle
+   what it leaves tied (:mod:`.experiment_design`).
 """
 from __future__ import annotations
 
+import dataclasses
 import time
 
 from .config import DiagnosisConfig
+from .experiment_design import design
 from .localise import where
 from .nominal.choice import choose_nominal
 from .nominal.plain import plain_play_baseline
@@ -66,8 +69,11 @@ def run(signals: Signals, axis: str = "x", config: DiagnosisConfig = DiagnosisCo
     conclusion = conclude(selection.state, effects, possible, choice.finding, selection.state.prediction,
                           nominal_prediction, plain, config)
     predictions = Predictions(signals, split.holdout, nominal_prediction, conclusion.final_prediction, plain)
-    return build_report(axis, choice, selection, conclusion, possible, predictions, localisation,
-                        time.perf_counter() - t0)
+    report = build_report(axis, choice, selection, conclusion, possible, predictions, localisation,
+                          time.perf_counter() - t0)
+    # The experiment that would settle what this recording left tied.
+    return dataclasses.replace(report, next_experiment=design(signals.x, signals.sample_time, report.effects,
+                                                              report.unconfirmed))
 
 
 class Diagnosis:

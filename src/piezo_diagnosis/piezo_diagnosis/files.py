@@ -135,6 +135,16 @@ def write_markdown(report: Report, figures: dict, path: pathlib.Path, sources: d
             params = ", ".join(f"{k} = {fmt(v) if not isinstance(v, str) else v}" for k, v in u["params"].items())
             lines.append(f"| {u['name']} | {params} | {100 * u['train_nrmse_fall']:.2f} % | {fmt(u['delta_bic'], 4)} "
                          f"| {100 * u['heldout_nrmse_fall']:.2f} % |")
+    if s.get("next_experiment"):
+        n = s["next_experiment"]
+        lines += ["", "## The experiment that settles it", "",
+                  f"`next_experiment.csv` (header `t,x`, {n['samples']} samples, {n['duration_s']:.3g} s at this "
+                  f"recording's sample time, x {fmt(n['x_min'])} .. {fmt(n['x_max'])} V, slew at most "
+                  f"{fmt(n['max_slew_v_per_s'])} V/s: inside what this recording's drive did) has a step with dwells, "
+                  "the same amplitude at the recording's rate and at three times it, and a dwell after no step. "
+                  "Record the stage under it, open loop, with its simulation beside it, and diagnose that recording. "
+                  "What it tells apart:", ""]
+        lines += [f"- {r}" for r in n["reasons"]]
     lines += ["", "## Candidates", "", "| candidate | score (held-out NRMSE fall) | p-value | BIC change | decision |",
               "|---|---|---|---|---|"]
     for c in s["candidates"]:

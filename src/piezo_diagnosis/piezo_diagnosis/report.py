@@ -75,6 +75,8 @@ class Report:
     mpi_weights: object = field(default=None, repr=False)     # MPIWeights: the best free-weight MPI of the recording
     mpi_name: str = ""
     mpi_nrmse_holdout: float = float("nan")
+    #: The drive that would settle the report's ties (experiment_design.Design), or None.
+    next_experiment: object = field(default=None, repr=False)
 
     @property
     def mismatch(self) -> bool:
@@ -93,6 +95,8 @@ class Report:
                "baseline": self.baseline, "final": self.final, "elapsed_s": self.elapsed_s}
         if self.sim_as_given is not None:
             out["sim_as_given"] = self.sim_as_given
+        if self.next_experiment is not None:
+            out["next_experiment"] = self.next_experiment.to_dict()
         return _clean(out)
 
 

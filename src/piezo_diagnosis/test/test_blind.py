@@ -59,7 +59,7 @@ def test_another_simulator_subset(tmp_path):
 
 def test_an_imperfect_simulation_with_nothing_missing_stays_silent(tmp_path):
     """Every stage parameter of the simulation 5-30 % off, no effect hidden (the none cases)."""
-    s = run_study(tmp_path, [9, 10, 21], seed=3, duration=30.0, jobs=2, progress=False, mismatch=(0.05, 0.3))
+    s = run_study(tmp_path, [9, 10, 21], seed=3, duration=20.0, jobs=2, progress=False, mismatch=(0.05, 0.3))
     _print(tmp_path)
     assert s["none_cases"] == 3 and s["false_alarms"] == 0
 

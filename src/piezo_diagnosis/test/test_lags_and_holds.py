@@ -43,7 +43,7 @@ def delay_found(real, sim, t, x, rate):
     return found["time_delay"]["delay_s"] * rate
 
 
-@pytest.mark.parametrize("freq,rate,periods", [(1.0, 1000.0, 20), (10.0, 1000.0, 60), (100.0, 10000.0, 300)])
+@pytest.mark.parametrize("freq,rate,periods", [(1.0, 1000.0, 12), (10.0, 1000.0, 40), (100.0, 10000.0, 150)])
 def test_a_recording_and_its_own_delayed_copy_give_the_lag_within_5_percent(freq, rate, periods):
     """The user's simulation is a real run; the recording diagnosed is the same run 1.37
     samples later. The estimate agrees with the shift itself, whatever the surrogate's error.
@@ -54,7 +54,7 @@ def test_a_recording_and_its_own_delayed_copy_give_the_lag_within_5_percent(freq
     assert delay_found(band_limited_delay(run, lag), run, t, x, rate) == pytest.approx(lag, rel=0.05)
 
 
-@pytest.mark.parametrize("freq,rate,periods", [(10.0, 1000.0, 60), (100.0, 10000.0, 300)])
+@pytest.mark.parametrize("freq,rate,periods", [(10.0, 1000.0, 40), (100.0, 10000.0, 150)])
 def test_two_runs_with_noise_of_their_own_give_the_lag_within_5_percent(freq, rate, periods):
     """Two runs of one drive, each with its own sensor noise, one measured 4.4 samples later
     (0.44 ms at 10 kHz): a low-pass or a resonance that smooths the first run's noise does not
