@@ -3,7 +3,7 @@
 """Shared set-up of the system tests: the five-process loop on its own ROS domain, and its bag."""
 import pathlib
 import re
-import shutil
+import signal
 import subprocess
 import tempfile
 import threading
@@ -18,27 +18,41 @@ SETTINGS = dict(axes=("x",), trajectory_set="b", duration=24.0, database_size=10
                 rate_factor=2.0, seed=0)
 
 
-def run_loop_and_read_bag(out: pathlib.Path, restart: Restart | None = None, **changes
+def run_loop_and_read_bag(out: pathlib.Path, restart: Restart | None = None, stop=None, **changes
                           ) -> tuple[LoopBag, dict[str, str]]:
     """Run the loop into ``out`` (on this test process' own domain, conftest.py) and return its
     bag and each process's log.
 
     ``changes`` override SETTINGS (e.g. stage="unipolar"). Fails with the tail of every log
-    if the loop did not finish cleanly (or the restart asked for did not happen).
+    if the loop did not finish cleanly (or the restart asked for did not happen). ``stop``:
+    a :class:`StopWhenDone` the test sets to end the loop early (every node stopped, the bag
+    closed: exit 130, as a Ctrl-C).
     """
     cfg = LoopConfig(bag=str(out / "bag"), **{**SETTINGS, **changes})
-    rc = run(cfg, out / "logs", timeout=180.0, quiet=True, restart=restart)
+    rc = run(cfg, out / "logs", timeout=180.0, quiet=True, restart=restart, stop=stop)
     # Keyed by node: "stage", "recorder", "x/compensator", ...
     logs = {str(p.relative_to(out / "logs").with_suffix("")): p.read_text()
             for p in sorted((out / "logs").rglob("*.log"))}
     restarted = restart is None or restart.state == "restarted"
-    assert rc == 0 and restarted, "\n".join(f"--- {name}\n{text[-2000:]}" for name, text in logs.items())
+    clean = rc == 0 or (stop is not None and stop and rc == 128 + stop.signal)
+    assert clean and restarted, "\n".join(f"--- {name}\n{text[-2000:]}" for name, text in logs.items())
     return read_loop_bag(out / "bag", "x"), logs
 
 
-def ros2_is_the_stand_in() -> bool:
-    """Whether the ``ros2`` on PATH is tools/pip-ros2 (env.sh's, where ros2cli is not installed)."""
-    return "pip-ros2" in (shutil.which("ros2") or "")
+class StopWhenDone:
+    """run_loop's stop request set by a test thread instead of a signal (``run(stop=...)``)."""
+
+    def __init__(self):
+        self.signal: int | None = None
+
+    def __bool__(self) -> bool:
+        return self.signal is not None
+
+    def set(self) -> None:
+        self.signal = signal.SIGINT
+
+    def ignore_further(self) -> None:
+        """Nothing to take back: no signal handler was installed."""
 
 
 def ros2(verb: str, sub: str, *args: str) -> str:
@@ -55,11 +69,18 @@ def ros2(verb: str, sub: str, *args: str) -> str:
 class LoopInThread:
     """The loop run in a thread, for tests that act on it while it runs (`ros2 param set`,
     `ros2 lifecycle set`): :meth:`wait_for` a line in a node's log, act, then :meth:`finish`.
+
+    The loop is long (``duration``, simulated seconds; 150 s of wall time at rate 2) and
+    :meth:`finish` stops it a few seconds after the test has acted: the `ros2` calls took
+    9-14 s on an idle machine and 112 s beside a second clone's `make test`, and a loop of a
+    fixed length ended before them.
     """
 
-    def __init__(self, out: pathlib.Path, **changes):
+    def __init__(self, out: pathlib.Path, duration: float = 300.0, **changes):
         self.out, self._result = out, {}
-        self._thread = threading.Thread(target=lambda: self._result.update(run=run_loop_and_read_bag(out, **changes)))
+        self._stop = StopWhenDone()
+        self._thread = threading.Thread(target=lambda: self._result.update(
+            run=run_loop_and_read_bag(out, stop=self._stop, duration=duration, **changes)))
         self._thread.start()
 
     @property
@@ -80,8 +101,11 @@ class LoopInThread:
         """:func:`ros2` on this loop's domain (this test process's)."""
         return ros2(verb, sub, *args)
 
-    def finish(self) -> tuple[LoopBag, dict[str, str]]:
+    def finish(self, after_s: float = 6.0) -> tuple[LoopBag, dict[str, str]]:
+        """Let the loop run ``after_s`` more wall seconds, stop it and return its bag and logs."""
         assert self.running, "the loop ended before the test had acted on it"
+        time.sleep(after_s)
+        self._stop.set()
         self._thread.join()
         assert "run" in self._result, "the loop did not finish (see the assertion above in the thread's output)"
         return self._result["run"]

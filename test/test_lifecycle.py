@@ -13,12 +13,8 @@ import time
 import numpy as np
 import pytest
 
-from loop_fixture import SETTINGS, LoopInThread, ros2_is_the_stand_in
+from loop_fixture import SETTINGS, LoopInThread
 
-#: The loop [simulated s; half of it at rate 2]: the five calls took 9-14 s with the pip stand-in,
-#: 30 s with ros2cli 0.32 (--no-daemon, in make verify-ros2); a final chunk
-#: while the compensator is inactive would end no run.
-DURATION = 60.0 if ros2_is_the_stand_in() else 120.0
 SLEW_STEP = 1.0                       # compensator.yaml: 1000 V/s at T_s = 1 ms
 
 
@@ -36,7 +32,7 @@ def lifecycle(loop: LoopInThread, *args: str) -> str:
 
 @pytest.fixture(scope="module")
 def paused_run(tmp_path_factory):
-    loop = LoopInThread(tmp_path_factory.mktemp("lifecycle"), duration=DURATION)
+    loop = LoopInThread(tmp_path_factory.mktemp("lifecycle"))
     loop.wait_for("x/compensator", r"weights of database 3 \(window")
     started = time.monotonic()
     answers = {"state": lifecycle(loop, "get", "/x/compensator"),
@@ -69,6 +65,7 @@ def test_while_inactive_the_amplifier_holds_and_the_loop_goes_on_after(paused_ru
     assert bag.tracks["/x/desired"].missing.size == 0
     x = bag.tracks["/x/command"].values
     assert abs(x[missing[-1] + 1] - x[missing[0] - 1]) <= SLEW_STEP + 1e-9       # from the held input
-    # Databases go on after the pause, and weights with them.
-    after = int(missing[-1]) // SETTINGS["database_size"] + 1
-    assert {i for i, _, _ in bag.databases} >= set(range(after, int(DURATION * 1000) // SETTINGS["database_size"]))
+    # Databases go on after the pause until the loop was stopped (6 s later: 12 at rate 2).
+    n_k = SETTINGS["database_size"]
+    after, last = int(missing[-1]) // n_k + 1, x.shape[0] // n_k
+    assert last - after >= 5 and {i for i, _, _ in bag.databases} >= set(range(after, last))

@@ -33,7 +33,7 @@ def param_set(loop: LoopInThread, node: str, name: str, value: str) -> str:
 
 @pytest.fixture(scope="module")
 def retuned_run(tmp_path_factory):
-    loop = LoopInThread(tmp_path_factory.mktemp("live-parameters"), duration=40.0)
+    loop = LoopInThread(tmp_path_factory.mktemp("live-parameters"))
     loop.wait_for("x/compensator", r"weights of database 3 \(window")
     answers = {"slew": param_set(loop, "/x/compensator", "slew_rate", str(SLEW)),
                "bad_slew": param_set(loop, "/x/compensator", "slew_rate", "-5.0"),

@@ -56,7 +56,7 @@ def test_every_message_published_before_the_signal_is_in_the_bag(tmp_path, signu
             node_process.signal_group(recorder, signal.SIGKILL)
     assert recorder.returncode == 0, out
     loop = read_loop_bag(bag, "x")
-    assert loop.counts["/rec_test/desired"] == N_MESSAGES, out
+    assert loop.counts.get("/rec_test/desired", 0) == N_MESSAGES, out
     assert loop.tracks["/rec_test/desired"].missing.size == 0
     assert (bag / "metadata.yaml").is_file()
 

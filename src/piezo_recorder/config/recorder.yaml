@@ -4,7 +4,7 @@
     output: ""                  # bag directory to create; required
     storage: mcap
     # stop_on_final: ["/x/measured", "/y/measured"]   # stop after the last sample of each axis (default: never)
-    drain_time: 0.5             # [s]
+    drain_time: 1.0             # [s]
     topics:
       - "x/desired:piezo_msgs/msg/SampleChunk"
       - "x/command:piezo_msgs/msg/SampleChunk"

@@ -20,7 +20,7 @@ SPECS = (
     Spec("storage", "mcap", "Storage plugin", choices=("mcap", "sqlite3")),
     Spec("stop_on_final", [], "Stop once a SampleChunk with final=true has arrived on each of these topics (one per "
          "axis; [] = never)"),
-    Spec("drain_time", 0.5, "Quiet time (no message but /diagnostics) that ends the drain after a stop request [s]",
+    Spec("drain_time", 1.0, "Quiet time (no message but /diagnostics) that ends the drain after a stop request [s]",
          0.0, 60.0),
     Spec("split_seconds", 0.0, "Close the bag and start the next part after this long (0 = one bag); "
          "closed parts survive a SIGKILL [s]", 0.0, 86400.0),

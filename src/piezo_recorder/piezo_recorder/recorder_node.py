@@ -177,8 +177,10 @@ class RecorderNode(Node):
 
 #: The longest drain after the last final chunk, and after a stop signal [s]: on Ctrl-C the
 #: other nodes stop too (nothing more is coming), and ros2 launch escalates to SIGTERM after 5 s.
+#: (2 s of drain with 0.5 s of quiet lost all 300 chunks published right before the signal once
+#: in four runs beside a second clone's make test: none had arrived within the 0.5 s.)
 DRAIN_AFTER_FINAL_S = 30.0
-DRAIN_AFTER_SIGNAL_S = 2.0
+DRAIN_AFTER_SIGNAL_S = 3.0
 
 
 def _record(node: RecorderNode, executor, stopping) -> None:

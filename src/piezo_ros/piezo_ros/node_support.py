@@ -136,7 +136,10 @@ def run_nodes(factories, name: str, args=None, spin=None) -> int:
         if spin is None:
             while not stopping():
                 spin_once(executor, 0.1)
-        elif not stop:
+        elif len(nodes) == len(factories):
+            # Also when the stop came since the last node was built: its own loop sees it and
+            # does what it must before the end (the recorder drains what is on its way; a
+            # signal right after a publisher's last message had closed its bag with none of them).
             spin(nodes, executor, stopping)
     except ModelError as exc:
         print(f"{name}: {exc}", file=sys.stderr)
