@@ -71,9 +71,9 @@ class LoopInThread:
     `ros2 lifecycle set`): :meth:`wait_for` a line in a node's log, act, then :meth:`finish`.
 
     The loop is long (``duration``, simulated seconds; 150 s of wall time at rate 2) and
-    :meth:`finish` stops it a few seconds after the test has acted: the `ros2` calls took
-    9-14 s on an idle machine and 112 s beside a second clone's `make test`, and a loop of a
-    fixed length ended before them.
+    :meth:`finish` stops it a few databases after the test has acted: the `ros2` calls took
+    9-14 s on an idle machine and 32-112 s beside a second clone's `make test`, and a loop of
+    a fixed length ended before them.
     """
 
     def __init__(self, out: pathlib.Path, duration: float = 300.0, **changes):
@@ -101,10 +101,25 @@ class LoopInThread:
         """:func:`ros2` on this loop's domain (this test process's)."""
         return ros2(verb, sub, *args)
 
-    def finish(self, after_s: float = 6.0) -> tuple[LoopBag, dict[str, str]]:
-        """Let the loop run ``after_s`` more wall seconds, stop it and return its bag and logs."""
+    def databases_seen(self) -> set[int]:
+        """The databases the identifier has logged so far. Its log is throttled per kind of
+        message (published, held back): not every database is in it, but it goes on with the loop.
+        """
+        log = self.out / "logs" / "x" / "identifier.log"
+        return {int(i) for i in re.findall(r"database (\d+):", log.read_text())} if log.exists() else set()
+
+    def finish(self, more_databases: int = 4, timeout: float = 120.0) -> tuple[LoopBag, dict[str, str]]:
+        """Let the loop go on until the identifier has logged ``more_databases`` databases past
+        the last it had logged (samples, not wall seconds: a loaded machine runs the loop
+        slower), stop it and return its bag and logs.
+        """
         assert self.running, "the loop ended before the test had acted on it"
-        time.sleep(after_s)
+        last = max(self.databases_seen(), default=-1)
+        deadline = time.monotonic() + timeout
+        while (self.running and len({i for i in self.databases_seen() if i > last}) < more_databases
+               and time.monotonic() < deadline):
+            time.sleep(0.2)
+        assert self.running, "the loop ended before it had gone on after the test's last action"
         self._stop.set()
         self._thread.join()
         assert "run" in self._result, "the loop did not finish (see the assertion above in the thread's output)"

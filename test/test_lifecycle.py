@@ -65,7 +65,8 @@ def test_while_inactive_the_amplifier_holds_and_the_loop_goes_on_after(paused_ru
     assert bag.tracks["/x/desired"].missing.size == 0
     x = bag.tracks["/x/command"].values
     assert abs(x[missing[-1] + 1] - x[missing[0] - 1]) <= SLEW_STEP + 1e-9       # from the held input
-    # Databases go on after the pause until the loop was stopped (6 s later: 12 at rate 2).
+    # Databases go on after the pause until the loop was stopped (four logged databases later;
+    # the last complete one may have been on its way at the stop).
     n_k = SETTINGS["database_size"]
-    after, last = int(missing[-1]) // n_k + 1, x.shape[0] // n_k
-    assert last - after >= 5 and {i for i, _, _ in bag.databases} >= set(range(after, last))
+    after, last = int(missing[-1]) // n_k + 1, x.shape[0] // n_k - 1
+    assert last - after >= 3 and {i for i, _, _ in bag.databases} >= set(range(after, last)), bag.databases
