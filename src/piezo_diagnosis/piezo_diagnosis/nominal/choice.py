@@ -77,8 +77,10 @@ def choose_nominal(signals: Signals, split: Split, axis: str, config: DiagnosisC
     # re-fitted in its own directions (gain, offset, its surrogate's weights), so that
     # ordinary parameter mismatch does not count against it.
     judged = {k: o.prediction for k, o in options.items()}
+    sim_state = None
     if reference == "sim":
-        judged["sim"] = RecordingState.under(signals, split, heldout.noise_rms, options["sim"], config).prediction
+        sim_state = RecordingState.under(signals, split, heldout.noise_rms, options["sim"], config)
+        judged["sim"] = sim_state.prediction
     summary = {k: {"name": o.name, "nrmse_holdout": holdout_nrmse(judged[k])} for k, o in options.items()}
     # The best free-weight MPI of the recording, for the weights file (the compensator's initial_weights).
     mpi_key = min((k for k in ("mpi21", "mpi") if k in options), key=lambda k: summary[k]["nrmse_holdout"])
@@ -99,7 +101,7 @@ def choose_nominal(signals: Signals, split: Split, axis: str, config: DiagnosisC
     if not tr.passed:
         return NominalChoice(base, None, tr, **chosen)
     if reference == "sim":
-        rival = best_single_effect(signals, split, base, heldout.noise_rms, config, jobs, progress)
+        rival = best_single_effect(sim_state.with_recording_facts(signals, config), config, jobs, progress)
         if rival is not None:
             r_rival = y[train] - rival.prediction[train]
             extra_rival = max(1, extra - len(rival.values))
@@ -129,15 +131,15 @@ def choose_nominal(signals: Signals, split: Split, axis: str, config: DiagnosisC
     return NominalChoice(challenger, finding, tr, **chosen)
 
 
-def best_single_effect(signals: Signals, split: Split, sim: Nominal, noise_rms: float, config: DiagnosisConfig,
-                       jobs: int = 1, progress=None) -> Trial | None:
-    """The candidate effect that, alone on the simulation, predicts the held-out part best (it
-    passed its own tests), or None: what a free-weight MPI must beat before it replaces the user's model.
+def best_single_effect(state: RecordingState, config: DiagnosisConfig, jobs: int = 1, progress=None
+                       ) -> Trial | None:
+    """The candidate effect that, alone on the simulation (``state``: the recording under it),
+    predicts the held-out part best (it passed its own tests), or None: what another model must
+    beat before it replaces the user's.
     """
     from ..candidates import CANDIDATES
     from ..judge import trials
     (progress or (lambda msg: None))("is the simulation worse only for want of one effect? trying each on it")
-    state = RecordingState.under(signals, split, noise_rms, sim, config).with_recording_facts(signals, config)
     passing = [tr for tr in trials(state, list(CANDIDATES), [], config, jobs) if tr.passed]
     return max(passing, key=lambda tr: tr.score) if passing else None
 
