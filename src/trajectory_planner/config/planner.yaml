@@ -13,6 +13,7 @@
     duration: 60.0              # [s] 0 = endless
     rate_factor: 1.0            # 1 = real time; > 1 faster for tests
     chunk_size: 10              # samples per message (docs/ros.md: chosen by measurement)
+    max_lead: 4.0               # [s] at most this far ahead of the compensator's next command (0 = no bound)
     start_when: ["desired:1"]   # topic:n matched subscribers, or ready:NODE (the handshake), before sample 0
     start_delay: 0.0            # [s] further wait after start_when (not needed with the handshake)
     exit_when_done: true

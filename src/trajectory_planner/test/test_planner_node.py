@@ -69,7 +69,7 @@ def test_waits_for_subscribers(clock):
     node = make(start_when=["desired:3"])
     clock.now += 1.0
     node._tick()
-    assert not node.publisher and node.t_start is None
+    assert not node.publisher and not node.pacer.started
     node.destroy_node()
 
 
@@ -99,7 +99,7 @@ def _compensator_status(axis, samples):
 def test_a_restarted_planner_resumes_where_the_compensators_status_says(clock):
     # The compensator's live /diagnostics say it has commanded samples 0..249; the planner
     # has no other source (and no subscription to the compensator's commands).
-    node = make(resume=True)
+    node = make(resume=True, max_lead=0.0)
     assert not [s for s in node.subscriptions if s.topic_name.endswith("/command")]
     node._tick()
     assert not node.publisher                        # waits for the compensator's status
@@ -109,7 +109,7 @@ def test_a_restarted_planner_resumes_where_the_compensators_status_says(clock):
     clock.now += 0.02
     node._tick()
     assert node.publisher and node.publisher[0].first_sample_index == 250
-    # Once started it listens no more: only the start needs the compensator's status.
+    # Once started it listens no more: without max_lead only the start needs the status.
     assert not [s for s in node.subscriptions if s.topic_name == "/diagnostics"]
     node.destroy_node()
 
@@ -125,4 +125,33 @@ def test_without_the_compensators_status_the_planner_starts_at_0_after_the_timeo
     clock.now += 0.02
     node._tick()
     assert node.publisher and node.publisher[0].first_sample_index == 0
+    node.destroy_node()
+
+
+def test_the_planner_waits_for_a_compensator_further_behind_than_max_lead(clock):
+    # At 10x, 0.5 s of wall time is 5000 samples; the compensator reports sample 1000 as its
+    # next: with a 2 s lead nothing past sample 2999 goes out, and after the wait the clock
+    # goes on from there (no burst of the samples the wait delayed).
+    node = make(rate_factor=10.0, duration=10.0, max_lead=2.0, resume=False)
+    node._tick()
+    node._on_diagnostics(_compensator_status("x", 1000))
+    clock.now += 0.5
+    node._tick()
+    assert node.next_index == 3000 and node.pacer.held_back == 1
+    node._on_diagnostics(_compensator_status("x", 2000))
+    clock.now += 0.05                 # 500 samples of wall time after the wait
+    node._tick()
+    assert node.next_index == 3500
+    firsts = [m.first_sample_index for m in node.publisher]
+    assert firsts == list(range(0, 3500, 10))
+    node.destroy_node()
+
+
+def test_without_max_lead_the_compensators_status_does_not_hold_the_planner(clock):
+    node = make(rate_factor=10.0, duration=10.0, max_lead=0.0, resume=False)
+    node._tick()
+    assert not [s for s in node.subscriptions if s.topic_name == "/diagnostics"]
+    clock.now += 0.5
+    node._tick()
+    assert node.next_index == 5000
     node.destroy_node()

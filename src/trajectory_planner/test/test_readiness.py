@@ -69,11 +69,11 @@ def test_the_planner_waits_for_every_node_it_is_told_to(monkeypatch):
     ReadyAnnouncer(a, [])
     assert spin_until([planner, a], lambda: "/a" in planner.heard_ready)
     planner._tick()
-    assert planner.t_start is None                     # b has not announced
+    assert not planner.pacer.started                     # b has not announced
     b = rclpy.create_node("b")
     ReadyAnnouncer(b, [])
     assert spin_until([planner, b], lambda: "/b" in planner.heard_ready)
     planner._tick()
-    assert planner.t_start is not None
+    assert planner.pacer.started
     for n in (planner, a, b):
         n.destroy_node()

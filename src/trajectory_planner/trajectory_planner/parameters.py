@@ -22,6 +22,9 @@ SPECS = (
     Spec("duration", 60.0, "Length of the run [s]; 0 = endless", 0.0, 1e6),
     Spec("rate_factor", 1.0, "Simulated seconds per wall second (1 = real time)", 0.01, 100.0),
     Spec("chunk_size", 10, "Samples per message", 1, 10000),
+    Spec("max_lead", 4.0, "Publish at most this much trajectory past the next sample the compensator reports it "
+         "will command (its /diagnostics), then wait: a loop slower than its rate factor is delayed, not "
+         "truncated by the streams' depth [s]; 0 = no bound", 0.0, 100.0),
     Spec("start_when", ["desired:1"], "Before sample 0, wait until each 'topic:n' has n subscribers matched to this "
          "node's endpoint on it (the graph's count for other topics), and each 'ready:NODE' has announced on "
          "/loop_ready that its own endpoints are matched (the readiness handshake)"),

@@ -2,10 +2,11 @@
 # SPDX-License-Identifier: Apache-2.0
 """`ros2 run trajectory_planner planner`: pick-and-place y_d(k) in chunks, paced by a rate factor.
 
-Timers on these machines drop missed periods (gaps of 10-28 ms were seen), so the node
-never assumes one chunk per tick: on every tick it publishes every chunk that is due by
-the wall clock (times the rate factor) and not yet sent. Sample indices are therefore
-consecutive whatever the timer does, and a rate factor > 1 runs faster than real time.
+On every tick the node publishes every chunk due by the wall clock times the rate factor
+(:class:`~piezo_hysteresis.runtime.pacing.Pacer`: timers here drop missed periods), so the
+sample indices are consecutive whatever the timer does, and it publishes at most
+``max_lead`` seconds of samples past the next sample the compensator reports it will
+command (the streams' depth is finite: a loop slower than its rate factor lost chunks).
 
 A planner started again mid-run (after a crash) resumes instead of starting over: the
 compensator's live ``/diagnostics`` (the next sample it will command, once a second) say
@@ -30,6 +31,7 @@ from rclpy.node import Node
 
 from piezo_hysteresis import ModelError
 from piezo_hysteresis.runtime.compensator_streams import NEXT_SAMPLE_KEY
+from piezo_hysteresis.runtime.pacing import Pacer
 from piezo_hysteresis.runtime.trajectory import PickAndPlace, TrajectoryStream
 from piezo_msgs.msg import SampleChunk
 from piezo_ros import qos
@@ -54,6 +56,16 @@ class PlannerNode(Node):
                                   p["start"])
         self.stream = TrajectoryStream(trajectory)
         self.total = math.inf if p["duration"] == 0 else int(round(p["duration"] / self.sample_time))
+        max_lead = int(round(p["max_lead"] / self.sample_time))
+        self.pacer = Pacer(self.sample_time, self.rate_factor, self.chunk_size, self.total,
+                           max(max_lead, self.chunk_size) if max_lead else 0)
+        # The compensator's status comes once a second: by then the planner may be rate_factor
+        # seconds further on. Beyond the streams' depth the bound would come too late.
+        reach = (max_lead + self.rate_factor / self.sample_time) / self.chunk_size
+        if max_lead and reach > qos.STREAM_DEPTH:
+            self.get_logger().warning(
+                f"max_lead {p['max_lead']:g} s at rate factor {self.rate_factor:g} reaches {reach:.0f} chunks "
+                f"ahead, more than the streams keep ({qos.STREAM_DEPTH}): a slow compensator may lose chunks")
         self.wait_ready = {resolve_node_name(self, item.split(":", 1)[1]) for item in p["start_when"]
                            if item.startswith("ready:")}
         self.start_when = [(t if t.startswith("/") else self.resolve_topic_name(t), n)
@@ -70,16 +82,15 @@ class PlannerNode(Node):
             from std_msgs.msg import String
             self.create_subscription(String, READY_TOPIC, lambda msg: self.heard_ready.add(msg.data),
                                      qos.announcements())
-        self.next_index = 0
         # Where to resume: the next sample the compensator will command, from its /diagnostics;
         # None until its status has come (or resume is off).
         self.resume_at: int | None = None
         self.resume_timeout = p["resume_timeout"] if p["resume"] else 0.0
         self._diagnostics = None
-        if p["resume"]:
+        if p["resume"] or max_lead:
             self._compensator_status = compensator_status_name(self.axis)
             self._diagnostics = self.create_subscription(DiagnosticArray, "/diagnostics", self._on_diagnostics, 10)
-        self.t_start = None
+        self._keep_listening = bool(max_lead)
         self.done = False
         period = self.chunk_size * self.sample_time / self.rate_factor
         self.timer = self.create_timer(period, self._tick)
@@ -96,9 +107,12 @@ class PlannerNode(Node):
                 continue
             values = {kv.key: kv.value for kv in st.values}
             try:
-                self.resume_at = max(self.resume_at or 0, int(values[NEXT_SAMPLE_KEY]))
+                next_sample = int(values[NEXT_SAMPLE_KEY])
             except (KeyError, ValueError):
                 continue
+            self.pacer.consumer_at(next_sample)
+            if not self.pacer.started:
+                self.resume_at = max(self.resume_at or 0, next_sample)
 
     def _waiting_for(self, topic: str, n: int) -> str | None:
         """Why ``topic:n`` of start_when is not met yet, or None."""
@@ -120,51 +134,49 @@ class PlannerNode(Node):
             self.get_logger().info("waiting: " + "; ".join(pending), throttle_duration_sec=5.0)
         return not pending
 
+    @property
+    def next_index(self) -> int:
+        return self.pacer.next_index
+
     def _tick(self):
         if self.done:
             return
-        if self.t_start is None:
+        now = time.monotonic()
+        if not self.pacer.started:
             if self.ready_at is None:
                 if not self._ready():
                     return
-                self.ready_at = time.monotonic()
-            now = time.monotonic()
+                self.ready_at = now
             if now < self.ready_at + self.start_delay:
                 return
             if self.resume_timeout and self.resume_at is None \
                     and now < self.ready_at + self.start_delay + self.resume_timeout:
                 return                   # the compensator's first status since this node started
-            if self._diagnostics is not None:
+            if self._diagnostics is not None and not self._keep_listening:
                 self.destroy_subscription(self._diagnostics)    # (only the start needs it)
                 self._diagnostics = None
-            first = self.resume_at or 0
+            first = int(min(self.resume_at or 0, self.total))
             if first > 0:
-                first = int(min(first, self.total))
                 self.stream.skip_to(first)
-                self.next_index = first
                 self.get_logger().warning(f"the compensator has commanded samples up to {first - 1} (a planner "
                                           f"restarted mid-run): resuming at sample {first}")
             else:
                 self.get_logger().info("subscribers ready: starting at sample 0")
-            # The clock is anchored so that the first sample due now is next_index.
-            self.t_start = time.monotonic() - self.next_index * self.sample_time / self.rate_factor
-        due = int((time.monotonic() - self.t_start) * self.rate_factor / self.sample_time) + 1
-        due = min(due, self.total)
-        while self.next_index < due:
-            count = int(min(self.chunk_size, self.total - self.next_index))
-            if self.next_index + count > due and self.next_index + count < self.total:
-                break  # publish whole chunks only, except the last one
-            final = self.next_index + count >= self.total
-            msg = chunk_to_msg(SampleChunk(), self.axis, self.next_index,
-                               self.stream.chunk(self.next_index, count), self.sample_time, final)
+            self.pacer.start(now, first)
+        held_back = self.pacer.held_back
+        for first, count, final in self.pacer.due(now):
+            msg = chunk_to_msg(SampleChunk(), self.axis, first, self.stream.chunk(first, count), self.sample_time,
+                               final)
             msg.header.stamp = self.get_clock().now().to_msg()
             msg.header.frame_id = self.frame_id
             self.publisher.publish(msg)
-            self.next_index += count
             if final:
                 self.done = True
                 self.get_logger().info(f"published all {self.next_index} samples")
-                break
+        if self.pacer.held_back > held_back:
+            self.get_logger().info(
+                f"waiting for the compensator: it commands sample {self.pacer.consumer_next} next, the trajectory "
+                f"is published up to {self.next_index - 1} (max_lead)", throttle_duration_sec=5.0)
 
 
 def _spin_until_done(node: PlannerNode, executor, stopping) -> None:
