@@ -9,7 +9,7 @@ thresholds in :class:`DiagnosisConfig`.
 """
 from piezo_recordings.recording import Recording, RecordingError  # noqa: F401
 
-from .api import diagnose  # noqa: F401
+from .api import diagnose, diagnose_jointly  # noqa: F401
 from .config import DiagnosisConfig  # noqa: F401
 from .diagnosis import Diagnosis, run  # noqa: F401
 from .report import Report  # noqa: F401

@@ -7,6 +7,7 @@ report = diagnose("rec.csv", sim="sim.csv")                      # CSV files or 
 report = diagnose({"t": t, "x": x, "y": y}, axis="x")            # arrays (a dict, a DataFrame)
 report.verdict, report.effects, report.to_dict()                 # report.json as a dict
 diagnose("rec.csv", out="out/diag")                              # and the files the command writes
+diagnose_jointly(["a.csv", "b.csv"], sims=["a_sim.csv", "b_sim.csv"])   # several recordings, one stage
 """
 from __future__ import annotations
 
@@ -70,6 +71,37 @@ def diagnose(real, sim=None, *, axis: str = "x", out=None, figures: bool = True,
     report = run(signals, axis, config, max(1, int(jobs)), progress)
     if out is not None:
         write(report, out, figures, sources={"real": _name(real, real_rec), "sim": _name(sim, sim_rec)})
+    return report
+
+
+def diagnose_jointly(reals, sims=None, *, axis: str = "x", out=None, config: DiagnosisConfig = DiagnosisConfig(),
+                     jobs: int = 1, progress=None):
+    """Several recordings of one stage diagnosed together (:mod:`.joint`): the effects' parameters
+    shared, each recording with its own nominal, offset and noise floor. ``sims`` pairs with
+    ``reals`` by order (or None: each recording's own MPI is its nominal). Returns the
+    :class:`~.joint.JointReport`; with ``out``, writes report.json and report.md there.
+    """
+    from . import joint_files
+    from .joint import run_joint
+    from piezo_recordings.recording import RecordingError
+    reals = list(reals)
+    if sims is not None and len(list(sims)) != len(reals):
+        raise RecordingError(f"{len(reals)} recordings but {len(list(sims))} simulations: they pair by order")
+    sims = list(sims) if sims is not None else [None] * len(reals)
+    signals, sources = [], []
+    for real, sim in zip(reals, sims):
+        real_rec = recording(real, axis)
+        sim_rec = recording(sim, axis) if sim is not None else None
+        try:
+            signals.append(prepare(real_rec, sim_rec, axis))
+        except RecordingError as exc:
+            raise RecordingError(f"{_name(real, real_rec)}: {exc}") from exc
+        sources.append(_name(real, real_rec))
+    if len(signals) < 2:
+        raise RecordingError("a joint diagnosis needs at least two recordings")
+    report = run_joint(signals, axis, config, sources, progress, max(1, int(jobs)))
+    if out is not None:
+        joint_files.write(report, out)
     return report
 
 
