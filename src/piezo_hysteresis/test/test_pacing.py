@@ -47,3 +47,12 @@ def test_a_resumed_run_starts_at_its_sample_and_an_endless_one_never_ends():
 def test_impossible_pacing_is_refused(args):
     with pytest.raises(ValueError):
         Pacer(*args)
+
+
+def test_an_inactive_consumer_holds_nothing_back():
+    pacer = Pacer(1e-3, 1.0, 10, 10000, max_lead=100)
+    pacer.start(0.0)
+    pacer.consumer_at(0, active=False)
+    assert pacer.due(1.0)[-1][0] == 990                 # a second of samples: not bound while inactive
+    pacer.consumer_at(1000, active=True)
+    assert pacer.due(2.0)[-1][0] + 10 == 1100           # active again: the bound holds

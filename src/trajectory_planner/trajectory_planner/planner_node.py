@@ -1,6 +1,10 @@
 # Copyright 2026 The piezo_mpi authors
 # SPDX-License-Identifier: Apache-2.0
-"""`ros2 run trajectory_planner planner`: pick-and-place y_d(k) in chunks, paced by a rate factor.
+"""`ros2 run trajectory_planner planner`: y_d(k) in chunks, paced by a rate factor.
+
+The trajectory (``pattern``, :mod:`trajectory_planner.patterns`): the paper's pick-and-place
+(the default), a raster, Lissajous or spiral scan, or a user's file; refused with the reason
+before anything moves if the stage cannot follow it.
 
 On every tick the node publishes every chunk due by the wall clock times the rate factor
 (:class:`~piezo_hysteresis.runtime.pacing.Pacer`: timers here drop missed periods), so the
@@ -32,13 +36,13 @@ from rclpy.node import Node
 from piezo_hysteresis import ModelError
 from piezo_hysteresis.runtime.compensator_streams import NEXT_SAMPLE_KEY
 from piezo_hysteresis.runtime.pacing import Pacer
-from piezo_hysteresis.runtime.trajectory import PickAndPlace, TrajectoryStream
 from piezo_msgs.msg import SampleChunk
 from piezo_ros import qos
 from piezo_ros.messages import chunk_to_msg
 from piezo_ros.node_support import axis_topics, compensator_status_name, declare, resolve_node_name, run_node, spin_once
 from piezo_ros.peers import READY_TOPIC, listening, parse_waits
 from trajectory_planner.parameters import SPECS
+from trajectory_planner.patterns import trajectory_from
 
 
 
@@ -51,10 +55,7 @@ class PlannerNode(Node):
         self.axis, self.sample_time, self.frame_id = p["axis"], p["sample_time"], p["frame_id"]
         self.chunk_size, self.rate_factor = p["chunk_size"], p["rate_factor"]
         self.exit_when_done = p["exit_when_done"]
-        trajectory = PickAndPlace(tuple(p["final_states"]), (p["move_time_min"], p["move_time_max"]),
-                                  (p["dwell_time_min"], p["dwell_time_max"]), p["order"], p["seed"], self.sample_time,
-                                  p["start"])
-        self.stream = TrajectoryStream(trajectory)
+        self.stream, what = trajectory_from(p)
         self.total = math.inf if p["duration"] == 0 else int(round(p["duration"] / self.sample_time))
         max_lead = int(round(p["max_lead"] / self.sample_time))
         self.pacer = Pacer(self.sample_time, self.rate_factor, self.chunk_size, self.total,
@@ -75,7 +76,7 @@ class PlannerNode(Node):
         self.start_delay = p["start_delay"]
         self.ready_at = None
         topic = axis_topics(self, self.axis)
-        self.topic = topic("desired")
+        self.topic = topic(p["output_topic"])
         self.publisher = self.create_publisher(SampleChunk, self.topic, qos.stream())
         self._desired_name = self.publisher.topic_name
         if self.wait_ready:
@@ -95,7 +96,7 @@ class PlannerNode(Node):
         period = self.chunk_size * self.sample_time / self.rate_factor
         self.timer = self.create_timer(period, self._tick)
         self.get_logger().info(
-            f"axis {self.axis}: {len(trajectory.final_states)} final states {trajectory.final_states}, "
+            f"axis {self.axis}: {what}, "
             f"{'endless' if self.total == math.inf else f'{self.total} samples'}, chunk {self.chunk_size}, "
             f"rate factor {self.rate_factor:g}; waiting for "
             + ", ".join([f"{t}>={n}" for t, n in self.start_when] + [f"{n} ready" for n in sorted(self.wait_ready)]))
@@ -110,7 +111,9 @@ class PlannerNode(Node):
                 next_sample = int(values[NEXT_SAMPLE_KEY])
             except (KeyError, ValueError):
                 continue
-            self.pacer.consumer_at(next_sample)
+            # Deactivated (ros2 lifecycle), the compensator commands nothing on purpose and the stage
+            # holds its input while the trajectory's time goes on: no reason to wait for it.
+            self.pacer.consumer_at(next_sample, active=values.get("lifecycle_state", "active") == "active")
             if not self.pacer.started:
                 self.resume_at = max(self.resume_at or 0, next_sample)
 

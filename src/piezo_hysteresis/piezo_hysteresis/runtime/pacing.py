@@ -46,6 +46,7 @@ class Pacer:
         self.chunk_size, self.total, self.max_lead = int(chunk_size), total, int(max_lead)
         self.next_index = 0
         self.consumer_next: int | None = None     # the consumer's next sample (None: not heard)
+        self.consumer_active = True
         self.held_back = 0                        # calls on which the lead bound stopped publishing
         self._t_start: float | None = None
 
@@ -62,13 +63,16 @@ class Pacer:
         self.next_index = int(first)
         self._anchor(now)
 
-    def consumer_at(self, next_sample: int) -> None:
-        """The consumer will command ``next_sample`` next (its reports only move forward)."""
+    def consumer_at(self, next_sample: int, active: bool = True) -> None:
+        """The consumer will command ``next_sample`` next (its reports only move forward); an
+        inactive one (paused on purpose) holds nothing back until it reports active again.
+        """
         self.consumer_next = max(self.consumer_next or 0, int(next_sample))
+        self.consumer_active = bool(active)
 
     def lead_limit(self) -> float:
         """The first sample that may not be published yet because of the lead bound (inf: none)."""
-        if not self.max_lead or self.consumer_next is None:
+        if not self.max_lead or self.consumer_next is None or not self.consumer_active:
             return math.inf
         return self.consumer_next + self.max_lead
 
