@@ -70,14 +70,19 @@ def _command(kind: str, out: pathlib.Path, composed: bool = False) -> list[str]:
             "rate_factor:=2.0"]
 
 
-def _ros2cli_importing(output: str, out: pathlib.Path) -> bool:
-    """Whether the Ctrl-C hit ros2cli while it imported: the traceback starts at the ``ros2``
-    script's import of ros2cli, ends in KeyboardInterrupt, and the launch file (which makes
-    the run's folder) never ran.
+def _ros2cli_starting(output: str, out: pathlib.Path) -> bool:
+    """Whether the Ctrl-C hit ros2cli's own start-up: one traceback from the ``ros2`` script
+    ending in KeyboardInterrupt, its frames only in ros2cli and the standard library (its
+    imports, building its argument parser: both seen), and the launch file (which makes the
+    run's folder) never ran.
     """
     lines = output.strip().splitlines()
+    frames = [line.strip() for line in lines if line.strip().startswith('File "')]
+    ours = ("launch", "piezo", "rclpy")
     return (not out.exists() and len(lines) >= 3 and lines[0].startswith("Traceback")
-            and lines[2].strip() == "from ros2cli.cli import main" and lines[-1] == "KeyboardInterrupt")
+            and lines[-1] == "KeyboardInterrupt" and output.count("Traceback") == 1 and bool(frames)
+            and frames[0].endswith("in <module>") and "/bin/ros2" in frames[0]
+            and not any(word in frame.split('"')[1] for frame in frames[1:] for word in ours))
 
 
 def _trial(kind: str, out: pathlib.Path, after: float, load: int, composed: bool = False) -> tuple[list[str], str]:
@@ -112,8 +117,8 @@ def _trial(kind: str, out: pathlib.Path, after: float, load: int, composed: bool
     if rc != 0:
         problems.append(f"exit {rc}")
     texts = [(out.parent / f"{out.name}.out").read_text(errors="replace")]
-    if kind == "launch" and problems == [f"exit {rc}"] and _ros2cli_importing(texts[0], out):
-        return [], "ros2cli itself interrupted while importing (before launch read the launch file)"
+    if kind == "launch" and problems == [f"exit {rc}"] and _ros2cli_starting(texts[0], out):
+        return [], "ros2cli itself interrupted while starting (before launch read the launch file)"
     texts += [f.read_text(errors="replace") for f in out.rglob("*.log")]
     bad = [line for text in texts for line in text.splitlines() if any(b in line for b in BAD)]
     if bad:
