@@ -33,7 +33,9 @@ NODES = {   # node name -> (its specs, its own files: defaults, variant files: v
     "stage": ((AUTOSTART, *STAGE, *(s for a in AXES for s in axis_specs(a))), [("piezo_sim", "stage.yaml")],
               [("piezo_sim", "stage_coupled.yaml"), ("piezo_ros", "unipolar.yaml")]),
     "planner": (PLANNER, [("trajectory_planner", "planner.yaml")],
-                [("trajectory_planner", p.name) for p in sorted((SRC / "trajectory_planner" / "config").glob("set*"))]),
+                [("trajectory_planner", p.name) for pattern in ("set*", "scan*")
+                 for p in sorted((SRC / "trajectory_planner" / "config").glob(pattern))]
+                + [("piezo_ros", "unipolar.yaml")]),
     "recorder": (RECORDER, [("piezo_recorder", "recorder.yaml")], []),
 }
 SHIPPED = sorted({f for _, own, variants in NODES.values() for f in (*own, *variants)})

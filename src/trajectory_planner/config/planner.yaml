@@ -20,3 +20,6 @@
     resume: true                # started mid-run (a restart): continue after the compensator's last command
     resume_timeout: 3.0         # [s] longest wait for the compensator's /diagnostics (where to resume)
     final_states: [-3.0, -1.0, 0.0, 1.0, 3.0]
+    pattern: pick_and_place     # or raster, lissajous, spiral (scan_*.yaml), file (trajectory_file)
+    y_limits: [-10.0, 10.0]     # [sensor V] the stage's output range: a trajectory outside is refused
+    max_rate: 1333.0            # [sensor V/s] 1000 V/s slew x 4/3 V/V: a faster trajectory is refused

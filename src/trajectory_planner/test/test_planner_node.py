@@ -155,3 +155,38 @@ def test_without_max_lead_the_compensators_status_does_not_hold_the_planner(cloc
     node._tick()
     assert node.next_index == 5000
     node.destroy_node()
+
+
+def test_each_axis_planner_plays_its_own_coordinate_of_one_raster(clock):
+    from piezo_hysteresis.runtime.scans import Raster
+    options = dict(pattern="raster", scan_axes=["x", "y"], scan_centre=[0.0, 0.5], scan_amplitude=[2.0, 1.0],
+                   line_rate=20.0, lines=4, duration=2.0, ramp_time=0.2)
+    fast, slow = make(axis="x", **options), make(axis="y", **options)
+    scan = Raster(("x", "y"), (0.0, 0.5), (2.0, 1.0), 1e-3, ramp_time=0.2, line_rate=20.0, lines=4)
+    for node in (fast, slow):
+        node._tick()
+    clock.now += 2.5
+    for node in (fast, slow):
+        node._tick()
+        values = np.concatenate([m.values for m in node.publisher])
+        np.testing.assert_allclose(values, scan.values(0, 2000)[node.axis], atol=1e-12)
+        node.destroy_node()
+
+
+def test_a_trajectory_the_stage_cannot_follow_is_refused_before_anything_moves(clock, tmp_path):
+    with pytest.raises(ModelError, match="faster than the compensator's slew limit"):
+        make(pattern="raster", scan_amplitude=[4.0, 3.0], line_rate=200.0)   # 2 A f = 1600 V/s > 1333
+    with pytest.raises(ModelError, match="outside the stage's range"):
+        make(pattern="lissajous", scan_amplitude=[12.0, 1.0])
+    with pytest.raises(ModelError, match="do not include this planner's axis"):
+        make(axis="z", pattern="spiral")
+    with pytest.raises(ModelError, match="needs trajectory_file"):
+        make(pattern="file")
+    path = tmp_path / "y.csv"
+    path.write_text("t,y\n0,0\n0.001,0.5\n0.002,1\n")
+    node = make(pattern="file", trajectory_file=str(path), duration=0.005)
+    node._tick()
+    clock.now += 0.1
+    node._tick()
+    np.testing.assert_allclose(np.concatenate([m.values for m in node.publisher]), [0, 0.5, 1, 1, 1])
+    node.destroy_node()
