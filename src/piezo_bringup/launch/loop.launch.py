@@ -21,7 +21,7 @@ from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 
 from piezo_bringup.composed import write_description
-from piezo_bringup.loop_processes import LoopConfig, loop_processes, overrides_file
+from piezo_bringup.loop_processes import TRAJECTORY_SETS, LoopConfig, loop_processes, overrides_file
 
 _DEFAULTS = {f.name: f.default for f in dataclasses.fields(LoopConfig)}     # run_loop's too
 
@@ -36,8 +36,14 @@ ARGUMENTS = {
     "bag": ("", "rosbag2 directory to create (must not exist); empty: piezo_run_<date>-<time>/bag here", None),
     "axes": ("x", "stage axes to run, comma-separated (x, y, z): one planner, compensator and identifier per axis",
              None),
-    "set": ("", "trajectory set: a {-3,0,3}, b {-3,-1,0,1,3} (per axis, sensor volts) or xyz (3-D points); "
-            "empty: b for one axis, xyz for several", ["", "a", "b", "xyz"]),
+    "set": ("", "trajectory set: a {-3,0,3}, b {-3,-1,0,1,3} (per axis, sensor volts), xyz (3-D points), or a "
+            "raster, lissajous or spiral scan of the axes; empty: b for one axis, xyz for several",
+            ["", *TRAJECTORY_SETS]),
+    "trajectory": ("", "a y_d of your own (CSV t,y at the sample time) every axis tracks instead of the set", None),
+    "drive": ("", "a drive x of your own (CSV t,x [V] at the sample time, e.g. next_experiment.csv) sent open loop "
+              "to the stage and recorded (no compensator, no identifier)", None),
+    "stage_params": ("", "a further parameter file for the simulated stage (e.g. diagnose's sim_params.yaml)", None),
+    "line_rate": ("0.0", "set:=raster: lines per second (0.1-200); 0: scan_raster.yaml's", None),
     "duration": (_default("duration"), "simulated seconds of trajectory", None),
     "database_size": (_default("database_size"), "N_k, samples per database", None),
     "window_size": (_default("window_size"), "N_t, databases per identification", None),
@@ -63,6 +69,10 @@ def _nodes(context):
     several = "," in value["axes"]
     trajectory_set = value["set"].lower() or ("xyz" if several else "b")
     cfg = LoopConfig(bag=value["bag"], axes=value["axes"], trajectory_set=trajectory_set,
+                     trajectory_file=os.path.abspath(value["trajectory"]) if value["trajectory"] else "",
+                     drive_file=os.path.abspath(value["drive"]) if value["drive"] else "",
+                     stage_params=os.path.abspath(value["stage_params"]) if value["stage_params"] else "",
+                     line_rate=float(value["line_rate"]),
                      duration=float(value["duration"]), database_size=int(value["database_size"]),
                      window_size=int(value["window_size"]), rate_factor=float(value["rate_factor"]),
                      chunk_size=int(value["chunk_size"] or (50 if several else 10)), seed=int(value["seed"]),

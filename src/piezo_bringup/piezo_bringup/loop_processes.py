@@ -11,13 +11,23 @@ import yaml
 from piezo_experiments.params_files import MODEL_FILE, variant_files
 
 
+#: The planner's trajectory sets (trajectory_planner config/set_*.yaml, scan_*.yaml).
+SCANS = ("raster", "lissajous", "spiral")
+TRAJECTORY_SETS = ("a", "b", "xyz", *SCANS)
+
+
 @dataclass(frozen=True)
 class LoopConfig:
     """A tracking run: which axes, which trajectory set, the identifier's N_k and N_t, pacing."""
 
     bag: str
     axes: tuple = ("x",)             # one planner, compensator and identifier per axis (namespace /<axis>)
-    trajectory_set: str = "b"        # "a" = {-3, 0, 3}, "b" = {-3, -1, 0, 1, 3} on each axis; "xyz": 3-D points
+    trajectory_set: str = "b"        # "a" = {-3, 0, 3}, "b" = {-3, -1, 0, 1, 3} on each axis; "xyz": 3-D points;
+                                     # "raster", "lissajous", "spiral": a scan of the (first two) axes
+    trajectory_file: str = ""        # a user's y_d (CSV t,y), played by every axis' planner instead of the set
+    drive_file: str = ""             # a drive x (CSV t,x) sent open loop to the stage: no compensator, no identifier
+    stage_params: str = ""           # a further parameter file for the simulated stage (diagnose's sim_params.yaml)
+    line_rate: float = 0.0           # a raster's lines per second (0: scan_raster.yaml's)
     duration: float = 60.0           # simulated seconds
     database_size: int = 1000        # N_k
     window_size: int = 7             # N_t
@@ -38,8 +48,15 @@ class LoopConfig:
         if not axes or len(set(axes)) != len(axes) or any(a not in ("x", "y", "z") for a in axes):
             raise ValueError(f"axes {self.axes!r}: one or more of x, y, z, each once")
         object.__setattr__(self, "axes", axes)
-        if self.trajectory_set not in ("a", "b", "xyz"):
-            raise ValueError(f"trajectory set {self.trajectory_set!r}: choose a, b or xyz")
+        if self.trajectory_set not in TRAJECTORY_SETS:
+            raise ValueError(f"trajectory set {self.trajectory_set!r}: choose one of {', '.join(TRAJECTORY_SETS)}")
+        if self.trajectory_set in SCANS and (len(axes) > 2 or self.stage == "unipolar"):
+            raise ValueError(f"the {self.trajectory_set} scan moves one or two axes in sensor volts of the bipolar "
+                             "stage; give --axes x,y (or one axis) and the bipolar stage")
+        if self.drive_file and self.trajectory_file:
+            raise ValueError("a drive (open loop) and a trajectory (tracked) at once: give one of them")
+        if self.line_rate and not 0.1 <= self.line_rate <= 200.0:
+            raise ValueError(f"line rate {self.line_rate!r} Hz: between 0.1 and 200")
         if not 1e-5 <= self.sample_time <= 1.0:
             raise ValueError(f"sample time {self.sample_time!r} s: between 1e-5 and 1 s")
         if self.trajectory_set == "xyz" and self.stage == "unipolar":
@@ -70,15 +87,46 @@ def stage_state_path(cfg: LoopConfig) -> str:
     return f"{cfg.bag}.stage.{{axis}}.state"
 
 
+def _drive_planner(cfg: LoopConfig, axis: str, ts: dict) -> Process:
+    """A planner that plays the drive file's x on the axis' command topic (an open-loop experiment,
+    e.g. the diagnosis' next_experiment.csv), checked against the amplifier's range and slew.
+    """
+    planner = {"axis": axis, "duration": cfg.duration, "rate_factor": cfg.rate_factor, "chunk_size": cfg.chunk_size,
+               "pattern": "file", "trajectory_file": cfg.drive_file, "trajectory_column": "x",
+               "output_topic": "command", "resume": False, "max_lead": 0.0,
+               "start_when": [f"/{axis}/command:2", "ready:/stage", "ready:/recorder"], "start_delay": 0.0,
+               **DRIVE_LIMITS[cfg.stage], **ts}
+    return Process(f"{axis}/planner", "trajectory_planner", "planner", (("trajectory_planner", "planner.yaml"),),
+                   planner, f"/{axis}")
+
+
+#: The amplifier's input range and slew (the compensator's x_min, x_max, slew_rate) that an
+#: open-loop drive is checked against, per stage variant.
+DRIVE_LIMITS = {"bipolar": {"y_limits": [-7.5, 7.5], "max_rate": 1000.0},
+                "unipolar": {"y_limits": [-1.0, 7.5], "max_rate": 1000.0}}
+
+
 def loop_processes(cfg: LoopConfig) -> list[Process]:
     """Stage, identifier, compensator, recorder and planner, in start order."""
     if not cfg.bag:
         # The handover record goes beside the bag: without one it would land in the working directory.
         raise ValueError("no bag path: the recorder needs one, and the handover record goes beside it")
     variant = variant_files(cfg.stage)
-    trajectory_file = f"set_{cfg.trajectory_set}{'_unipolar' if cfg.stage == 'unipolar' else ''}.yaml"
+    if cfg.trajectory_set in SCANS:
+        trajectory_file = f"scan_{cfg.trajectory_set}.yaml"
+    else:
+        trajectory_file = f"set_{cfg.trajectory_set}{'_unipolar' if cfg.stage == 'unipolar' else ''}.yaml"
+    pattern = {}
+    if cfg.trajectory_file:
+        pattern = {"pattern": "file", "trajectory_file": cfg.trajectory_file}
+    elif cfg.trajectory_set in SCANS:
+        others = [a for a in ("x", "y", "z") if a not in cfg.axes]
+        pattern = {"scan_axes": list(cfg.axes) if len(cfg.axes) == 2 else [cfg.axes[0], others[0]],
+                   **({"line_rate": cfg.line_rate} if cfg.line_rate else {})}
     types = {"desired": "SampleChunk", "command": "SampleChunk", "measured": "SampleChunk", "database": "Database",
              "weights": "Weights"}
+    if cfg.drive_file:
+        types = {"command": "SampleChunk", "measured": "SampleChunk"}
     recorder_topics = [f"/{a}/{t}:piezo_msgs/msg/{m}" for a in cfg.axes for t, m in types.items()]
     recorder_topics.append("/diagnostics:diagnostic_msgs/msg/DiagnosticArray")
     # The readiness handshake (node_support.ReadyAnnouncer): each node announces on /loop_ready
@@ -86,14 +134,16 @@ def loop_processes(cfg: LoopConfig) -> list[Process]:
     # planner holds sample 0 until it has heard the nodes of its axis, the stage and the
     # recorder, and its own publisher is matched. This replaces a fixed start delay: in one
     # CI run the identifier got database 0 2.3 s late because discovery was still going on.
-    stage_ready = [w for a in cfg.axes for w in (f"/{a}/command:1", f"/{a}/measured:2")]
+    stage_ready = [w for a in cfg.axes for w in (f"/{a}/command:1", f"/{a}/measured:{1 if cfg.drive_file else 2}")]
     recorder_ready = [f"/{a}/{t}:1" for a in cfg.axes for t in types]
     coupled = (("piezo_sim", "stage_coupled.yaml"),) if cfg.coupling else ()
     # The sample time is given only when it is not the 1 ms of the nodes' files (model.yaml, planner.yaml,
     # the stage's default), so a user's files keep theirs otherwise.
     ts = {"sample_time": cfg.sample_time} if cfg.sample_time != 1e-3 else {}
     stage_ts = {f"{a}.sample_time_s": cfg.sample_time for a in cfg.axes} if ts else {}
-    stage = Process("stage", "piezo_sim", "stage", (("piezo_sim", "stage.yaml"), *variant, *coupled),
+    # (an absolute path joins to itself under any package's share/config)
+    extra = (("piezo_sim", str(pathlib.Path(cfg.stage_params).resolve())),) if cfg.stage_params else ()
+    stage = Process("stage", "piezo_sim", "stage", (("piezo_sim", "stage.yaml"), *variant, *coupled, *extra),
                     {"axes": list(cfg.axes), "seed": cfg.seed, "ready_when": stage_ready,
                      "state_file": stage_state_path(cfg), **stage_ts})
     # After the final measured chunks the last databases and their weights are still on their
@@ -102,6 +152,8 @@ def loop_processes(cfg: LoopConfig) -> list[Process]:
                        {"output": cfg.bag, "topics": recorder_topics,
                         "stop_on_final": [f"/{a}/measured" for a in cfg.axes], "drain_time": 2.0,
                         "ready_when": recorder_ready})
+    if cfg.drive_file:
+        return [stage, recorder, *(_drive_planner(cfg, a, ts) for a in cfg.axes)]
     per_axis = []
     for a in cfg.axes:
         compensator = {"axis": a, "database_size": cfg.database_size, "handover_file": handover_path(cfg, a),
@@ -125,7 +177,7 @@ def loop_processes(cfg: LoopConfig) -> list[Process]:
         start_when = [f"/{a}/desired:2", f"ready:/{a}/identifier", f"ready:/{a}/compensator", "ready:/stage",
                       "ready:/recorder"]
         planner = {"axis": a, "duration": cfg.duration, "rate_factor": cfg.rate_factor, "chunk_size": cfg.chunk_size,
-                   "seed": cfg.seed, "start_when": start_when, "start_delay": 0.0, **ts}
+                   "seed": cfg.seed, "start_when": start_when, "start_delay": 0.0, **pattern, **ts}
         per_axis.append([
             Process(f"{a}/identifier", "piezo_identifier", "identifier",
                     (("piezo_identifier", "identifier.yaml"), MODEL_FILE, *variant), identifier, f"/{a}"),
@@ -178,3 +230,20 @@ def overrides_file(process: Process, directory) -> pathlib.Path:
     path.write_text(yaml.dump({"/**": {"ros__parameters": process.parameters}}, Dumper=_QuotedStrings,
                               default_flow_style=False))
     return path
+
+
+def check_trajectories(processes) -> None:
+    """Every planner's trajectory built from the parameters it will get (its files, then the run's)
+    and checked as the node checks it (trajectory_planner.patterns): an impossible one is refused
+    here, with the reason, before any process starts. Raises ModelError.
+    """
+    from piezo_experiments.params_files import read_parameters
+    from trajectory_planner.parameters import SPECS
+    from trajectory_planner.patterns import trajectory_from
+    for process in processes:
+        if process.executable != "planner":
+            continue
+        values = {spec.name: spec.default for spec in SPECS}
+        values.update(read_parameters("/" + process.name, process.params_files))
+        values.update(process.parameters)
+        trajectory_from(values)

@@ -28,11 +28,13 @@ import time
 import dataclasses
 from dataclasses import dataclass
 
+from piezo_hysteresis import ModelError
 from piezo_ros.stopping import StopRequest
 
 from . import node_process
 from .composed import write_description
-from .loop_processes import LoopConfig, Process, handover_path, loop_processes, ros_value, stage_state_path
+from .loop_processes import (TRAJECTORY_SETS, LoopConfig, Process, check_trajectories, handover_path, loop_processes,
+                             ros_value, stage_state_path)
 
 #: After the stop request (SIGTERM to every node's group) the loop waits this long for its
 #: nodes, then sends SIGKILL to what is left [s] (within the 5 s ros2 launch allows).
@@ -183,9 +185,20 @@ def parser(description: str = __doc__.splitlines()[0], out_help: str | None = No
                     help=out_help or "output directory (bag, logs)")
     ap.add_argument("--axes", default="x", help="axes to run, comma-separated: x, y, z (default x); one planner, "
                     "compensator and identifier per axis, namespaced /<axis>")
-    ap.add_argument("--set", dest="trajectory_set", default=None, type=str.lower, choices=("a", "b", "xyz"),
-                    help="trajectory set A {-3,0,3} or B {-3,-1,0,1,3} per axis, or xyz: 3-D pick-and-place between "
-                    "five points (default: B for one axis, xyz for several)")
+    ap.add_argument("--set", dest="trajectory_set", default=None, type=str.lower, choices=TRAJECTORY_SETS,
+                    help="trajectory set A {-3,0,3} or B {-3,-1,0,1,3} per axis, xyz: 3-D pick-and-place between "
+                    "five points, or a raster, lissajous or spiral scan of the (two) axes (trajectory_planner "
+                    "config/scan_*.yaml) (default: B for one axis, xyz for several)")
+    ap.add_argument("--trajectory", type=pathlib.Path, metavar="FILE", help="track a y_d of your own: a CSV with "
+                    "header t,y at the loop's sample time, played by every axis (instead of --set)")
+    ap.add_argument("--drive", type=pathlib.Path, metavar="FILE", help="send a drive open loop: a CSV with header "
+                    "t,x [V] at the loop's sample time (e.g. the diagnosis' next_experiment.csv) goes to every "
+                    "axis' stage input as it is, checked against the amplifier's range and slew; recorded for "
+                    "diagnose (no compensator, no identifier)")
+    ap.add_argument("--stage-params", type=pathlib.Path, metavar="FILE", help="a further parameter file for the "
+                    "simulated stage, e.g. the sim_params.yaml diagnose writes (its effects switched on)")
+    ap.add_argument("--line-rate", type=float, default=0.0, help="--set raster: lines per second (0.1-200; default "
+                    "scan_raster.yaml's 10)")
     ap.add_argument("--duration", type=float, default=default["duration"],
                     help="simulated seconds (default %(default)g)")
     ap.add_argument("--database-size", type=int, default=default["database_size"], help="N_k (default %(default)d)")
@@ -212,7 +225,15 @@ def parser(description: str = __doc__.splitlines()[0], out_help: str | None = No
 def config_from(args) -> LoopConfig:
     several = "," in args.axes
     trajectory_set = args.trajectory_set or ("xyz" if several else "b")
+    files = {}
+    for name in ("trajectory", "drive", "stage_params"):
+        path = getattr(args, name)
+        if path is not None and not path.is_file():
+            raise ValueError(f"--{name.replace('_', '-')} {path}: no such file")
+        files[name] = str(path.resolve()) if path is not None else ""
     return LoopConfig(bag=str(args.out / "bag"), axes=args.axes, trajectory_set=trajectory_set,
+                      trajectory_file=files["trajectory"], drive_file=files["drive"],
+                      stage_params=files["stage_params"], line_rate=args.line_rate,
                       duration=args.duration, database_size=args.database_size, window_size=args.window,
                       rate_factor=args.rate_factor, chunk_size=args.chunk_size or (50 if several else 10),
                       sample_time=args.sample_time, seed=args.seed, stage=args.stage,
@@ -228,7 +249,16 @@ def main(argv=None) -> int:
     if (args.out / "bag").exists():
         print(f"run_loop: {args.out / 'bag'} exists already; choose another --out", file=sys.stderr)
         return 2
-    cfg = config_from(args)
+    try:
+        cfg = config_from(args)
+    except ValueError as exc:
+        print(f"run_loop: {exc}", file=sys.stderr)
+        return 2
+    try:
+        check_trajectories(loop_processes(cfg))
+    except ModelError as exc:
+        print(f"run_loop: refused before anything moved: {exc}", file=sys.stderr)
+        return 2
     rc = run(cfg, args.out / "logs", quiet=args.quiet, stop=stop)
     bag = pathlib.Path(cfg.bag)
     if stop:
@@ -241,6 +271,18 @@ def main(argv=None) -> int:
         if not stop:
             print(f"run_loop: no closed bag at {bag} (see {args.out / 'logs'})", file=sys.stderr)
         return rc or (0 if stop else 1)
+    if cfg.drive_file:
+        from .tracking_report import summarise_drive
+        try:
+            lines, lost = summarise_drive(bag, cfg.axes)
+        except KeyError:
+            lines, lost = ["run_loop: the bag holds no samples (stopped before the first one)"], 0
+        if not args.quiet:
+            print("\n".join([*lines, f"bag: {bag}"]))
+        if rc == 0 and lost:
+            print(f"run_loop: {lost} samples lost (see the bag and {args.out / 'logs'})", file=sys.stderr)
+            return 3
+        return rc
     from .tracking_report import summarise_run
     try:
         summaries = summarise_run(bag, cfg.axes, cfg.database_size, cfg.seed, cfg.stage)

@@ -131,6 +131,25 @@ def summarise_run(bag_path, axes, database_size: int, seed: int = 0, stage: str 
     return out
 
 
+def summarise_drive(bag_path, axes) -> tuple[list[str], int]:
+    """An open-loop run (``run_loop --drive``): per axis the samples commanded and the measured
+    ones lost; (lines, samples lost in all).
+    """
+    from piezo_recordings.bag import read_loop_bag
+    lines, lost_total = [], 0
+    for axis in axes:
+        bag = read_loop_bag(bag_path, axis)
+        command, measured = bag.tracks[f"/{axis}/command"], bag.tracks.get(f"/{axis}/measured")
+        sent = command.values.shape[0]
+        got = 0 if measured is None else int(np.count_nonzero(measured.present[:sent]))
+        lost = int(command.missing.size) + sent - got
+        lost_total += lost
+        lines.append(f"axis {axis}: drive of {sent} samples sent open loop, {got} measured; samples lost: "
+                     f"{lost or 'none'}; diagnose it: ros2 run piezo_diagnosis diagnose --real {bag_path} "
+                     f"--axis {axis} --out DIR")
+    return lines, lost_total
+
+
 def plot_tracking(report: TrackingReport, path: pathlib.Path, title: str) -> pathlib.Path:
     """Tracking (top), tracking error (middle), NRMSE per database (bottom), like the paper's Fig. 6."""
     import matplotlib

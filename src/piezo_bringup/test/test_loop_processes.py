@@ -6,7 +6,7 @@ import re
 import pytest
 import yaml
 
-from piezo_bringup.loop_processes import LoopConfig, loop_processes, overrides_file
+from piezo_bringup.loop_processes import LoopConfig, check_trajectories, loop_processes, overrides_file
 
 
 @pytest.mark.parametrize("axis", ["x", "y", "z"])
@@ -65,3 +65,30 @@ def test_a_sample_time_reaches_every_node_and_the_stage_axes(tmp_path):
     assert not any("sample_time" in k for p in default for k in p.parameters)
     with pytest.raises(ValueError, match="sample time"):
         LoopConfig(bag=str(tmp_path / "bag"), sample_time=0.0)
+
+
+def test_an_open_loop_drive_runs_stage_recorder_and_planners_on_the_command_topic(tmp_path):
+    drive = tmp_path / "drive.csv"
+    drive.write_text("t,x\n0,0\n0.001,0.5\n0.002,1.0\n")
+    processes = loop_processes(LoopConfig(bag=str(tmp_path / "bag"), axes=("x", "y"), drive_file=str(drive)))
+    assert [p.name for p in processes] == ["stage", "recorder", "x/planner", "y/planner"]
+    planner = processes[2].parameters
+    assert planner["output_topic"] == "command" and planner["trajectory_column"] == "x"
+    assert planner["y_limits"] == [-7.5, 7.5] and planner["max_rate"] == 1000.0    # the amplifier's, not y's
+    check_trajectories(processes)
+
+
+def test_an_impossible_trajectory_is_refused_before_any_process_starts(tmp_path):
+    from piezo_hysteresis import ModelError
+    fast = tmp_path / "fast.csv"
+    fast.write_text("t,x\n0,0\n0.001,5.0\n0.002,5.0\n")                           # 5000 V/s
+    with pytest.raises(ModelError, match="faster than the compensator's slew limit"):
+        check_trajectories(loop_processes(LoopConfig(bag=str(tmp_path / "b1"), drive_file=str(fast))))
+    far = tmp_path / "far.csv"
+    far.write_text("t,y\n0,0\n0.001,0.01\n0.002,12.0\n")
+    with pytest.raises(ModelError, match="outside the stage's range"):
+        check_trajectories(loop_processes(LoopConfig(bag=str(tmp_path / "b2"), trajectory_file=str(far))))
+    check_trajectories(loop_processes(LoopConfig(bag=str(tmp_path / "b3"), axes=("x", "y"), trajectory_set="raster",
+                                                 line_rate=100.0)))
+    with pytest.raises(ValueError, match="one or two axes"):
+        LoopConfig(bag=str(tmp_path / "b4"), axes=("x", "y", "z"), trajectory_set="spiral")

@@ -46,12 +46,6 @@ def test_a_low_pass_is_named_alone_across_rates_with_its_cutoff():
     assert len(found["recordings"]) == 3
 
 
-def test_a_delay_shared_by_two_rates_is_recovered():
-    found = joint((1.0, 20.0), lambda x: effects.TimeDelay(0.003, 1 / RATE)(x))
-    assert [e["name"] for e in found["effects"]] == ["time_delay"], found["verdict"]
-    assert found["effects"][0]["params"]["delay_s"] == pytest.approx(0.003, rel=0.02)
-
-
 def test_recordings_with_nothing_missing_stay_silent():
     found = joint((2.0, 10.0), None)
     assert found["effects"] == [], found["verdict"]

@@ -1,0 +1,208 @@
+# Copyright 2026 The piezo_mpi authors
+# SPDX-License-Identifier: Apache-2.0
+"""The dynamics around the hysteresis, and their inverse with preview (issue 30).
+
+The simulated stage (``sim/effects.py``) and the diagnosis put three linear elements around
+the MPI actuator Γ::
+
+    u -> delay d -> amplifier low-pass L -> Γ -> mechanics G (resonance) -> y
+
+With y_d known ahead (the planner has it), each is inverted so that y follows y_d:
+
+- the **delay** exactly, by commanding ``d = round(delay / T_s)`` samples ahead;
+- the **first-order low-pass** ``v(k) = a v(k-1) + (1 - a) u(k)`` exactly: it has a direct
+  feed-through, so ``u(k) = (v(k) - a v(k-1)) / (1 - a)`` is causal and, being FIR, stable for
+  every cutoff;
+- the **resonance** (``w_n^2 / (s^2 + 2 zeta w_n s + w_n^2)``, zero-order hold) with the
+  zero-phase-error tracking controller (ZPETC, Tomizuka 1987): sampled, it is
+  ``z^-1 B(z^-1) / A(z^-1)`` with one zero of B near -1 (the sampling zero; at 1 kHz and
+  100 Hz it is at -0.97), whose exact inverse would be a pole near -1 ringing at the Nyquist
+  frequency on any model error. ZPETC cancels A exactly and B's phase with ``B(z) / B(1)^2``:
+  the tracking transfer is ``B(z^-1) B(z) / B(1)^2``, real and positive (no phase error),
+  unity at DC, falling only towards the Nyquist frequency. Two samples of preview; FIR,
+  so stable for every resonance and damping.
+
+The chain a compensator applies to y_d is therefore
+``w = G^-1[y_d]`` (:meth:`Dynamics.output_inverse`) -> ``x* = Γ^-1[w]`` -> ``u = L^-1[x*]``
+(:meth:`Dynamics.drive_inverse`), commanded ``d`` samples early. Amplifier limits and slew
+are applied to u afterwards: they stay hard.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from piezo_hysteresis._checks import ModelError
+
+
+def _sampled_resonance(resonance_hz: float, damping_ratio: float, sample_time: float):
+    """(b, a) of the zero-order-hold resonance, as the simulated stage's SecondOrderDynamics."""
+    from scipy import signal
+    wn = 2 * math.pi * resonance_hz
+    b, a, _ = signal.cont2discrete(([wn**2], [1.0, 2 * damping_ratio * wn, wn**2]), sample_time, method="zoh")
+    b, a = np.ravel(b), np.ravel(a)
+    return b / a[0], a / a[0]
+
+
+@dataclass(frozen=True)
+class Dynamics:
+    """Drive- and output-side dynamics to invert (each 0 = absent).
+
+    Parameters
+    ----------
+    sample_time : float
+        T_s [s].
+    delay_s : float
+        Delay of the drive [s]; inverted to the nearest whole sample.
+    amplifier_cutoff_hz : float
+        First-order amplifier low-pass [Hz].
+    resonance_hz, damping_ratio : float
+        The actuator's mechanics [Hz, -].
+    """
+
+    sample_time: float
+    delay_s: float = 0.0
+    amplifier_cutoff_hz: float = 0.0
+    resonance_hz: float = 0.0
+    damping_ratio: float = 0.0
+
+    def __post_init__(self):
+        ts = float(self.sample_time)
+        if not (math.isfinite(ts) and ts > 0):
+            raise ModelError(f"sample time must be > 0, got {self.sample_time!r}")
+        for name in ("delay_s", "amplifier_cutoff_hz", "resonance_hz", "damping_ratio"):
+            v = float(getattr(self, name))
+            if not (math.isfinite(v) and v >= 0):
+                raise ModelError(f"{name} must be a finite number >= 0, got {v!r}")
+        if self.amplifier_cutoff_hz and self.amplifier_cutoff_hz >= 0.5 / ts:
+            raise ModelError(f"amplifier cutoff {self.amplifier_cutoff_hz} Hz is at or above the Nyquist frequency")
+        if self.resonance_hz:
+            if self.resonance_hz >= 0.5 / ts:
+                raise ModelError(f"resonance {self.resonance_hz} Hz is at or above the Nyquist frequency")
+            if not 0 < self.damping_ratio:
+                raise ModelError("a resonance needs a damping ratio > 0")
+
+    @classmethod
+    def from_effects(cls, effects: dict, sample_time: float) -> "Dynamics":
+        """From the diagnosis' effect names and keys (dynamics.yaml): ``time_delay.delay_s``,
+        ``amplifier_bandwidth.cutoff_hz``, ``actuator_dynamics.resonance_hz`` / ``damping_ratio``.
+        Unknown names are refused (a typo must not pass silently as "no dynamics").
+        """
+        known = {"time_delay", "amplifier_bandwidth", "actuator_dynamics"}
+        unknown = set(effects) - known
+        if unknown:
+            raise ModelError(f"dynamics: unknown effects {sorted(unknown)} (known: {sorted(known)})")
+        get = lambda name, key: float(effects.get(name, {}).get(key, 0.0))   # noqa: E731
+        return cls(sample_time, get("time_delay", "delay_s"), get("amplifier_bandwidth", "cutoff_hz"),
+                   get("actuator_dynamics", "resonance_hz"), get("actuator_dynamics", "damping_ratio"))
+
+    # ------------------------------------------------------------------ shape
+    @property
+    def delay_samples(self) -> int:
+        return int(round(self.delay_s / self.sample_time))
+
+    @property
+    def output_preview(self) -> int:
+        """Samples of y_d ahead the output inverse needs (0 or 2)."""
+        return 2 if self.resonance_hz else 0
+
+    @property
+    def preview(self) -> int:
+        """Samples of y_d beyond the one commanded that the whole chain needs."""
+        return self.delay_samples + self.output_preview
+
+    @property
+    def empty(self) -> bool:
+        return not (self.delay_samples or self.amplifier_cutoff_hz or self.resonance_hz)
+
+    def describe(self) -> str:
+        parts = []
+        if self.delay_s:
+            parts.append(f"delay {1e3 * self.delay_s:.3g} ms ({self.delay_samples} samples ahead)")
+        if self.amplifier_cutoff_hz:
+            parts.append(f"amplifier low-pass {self.amplifier_cutoff_hz:.4g} Hz (exact inverse)")
+        if self.resonance_hz:
+            parts.append(f"resonance {self.resonance_hz:.4g} Hz, damping {self.damping_ratio:.3g} (ZPETC, 2 samples "
+                         "preview)")
+        return ", ".join(parts) or "none"
+
+    # ------------------------------------------------------------------ filters
+    def output_fir(self) -> np.ndarray:
+        """h such that ``w(k) = sum_i h[i] y_d(k + 2 - i)`` (i = 0..3) inverts G with ZPETC; [1] without."""
+        if not self.resonance_hz:
+            return np.array([1.0])
+        b, a = _sampled_resonance(self.resonance_hz, self.damping_ratio, self.sample_time)
+        b1, b2 = b[1], b[2]              # b[0] = 0: the hold's one-sample delay
+        # w = A(z^-1) (b1 y_d(k+1) + b2 y_d(k+2)) / B(1)^2, written as one FIR in y_d(k+2 - i).
+        forward = np.array([b2, b1]) / (b1 + b2) ** 2       # on y_d(k+2), y_d(k+1)
+        return np.convolve(forward, a)                       # times (1 + a1 z^-1 + a2 z^-2)
+
+    def drive_fir(self) -> np.ndarray:
+        """g such that ``u(k) = g[0] x*(k) + g[1] x*(k-1)`` inverts the low-pass; [1] without."""
+        if not self.amplifier_cutoff_hz:
+            return np.array([1.0])
+        a = math.exp(-2 * math.pi * self.amplifier_cutoff_hz * self.sample_time)
+        return np.array([1.0, -a]) / (1.0 - a)
+
+    def tracking_response(self, frequencies_hz: np.ndarray) -> np.ndarray:
+        """The output chain G ∘ G^-1 at these frequencies (complex): 1 where it is exact."""
+        if not self.resonance_hz:
+            return np.ones_like(np.asarray(frequencies_hz, dtype=float), dtype=complex)
+        from scipy import signal
+        b, a = _sampled_resonance(self.resonance_hz, self.damping_ratio, self.sample_time)
+        w = 2 * np.pi * np.asarray(frequencies_hz, dtype=float) * self.sample_time
+        _, g = signal.freqz(b, a, worN=w)
+        _, h = signal.freqz(self.output_fir(), [1.0], worN=w)
+        return g * h * np.exp(2j * w)        # h is applied 2 samples ahead
+
+
+class OutputInverse:
+    """Stateful G^-1 with preview over a stream of y_d chunks.
+
+    ``feed(y)`` takes the next y_d samples and returns w for the samples whose preview is now
+    complete (2 samples behind what was fed); ``flush()`` ends the stream, holding the last
+    y_d for the missing preview. Before the first sample y_d was at rest at ``initial``.
+    """
+
+    def __init__(self, dynamics: Dynamics, initial: float = 0.0):
+        self.h = dynamics.output_fir()
+        self.ahead = dynamics.output_preview
+        self.history = np.full(self.h.size - 1, float(initial))
+        self.started = False
+
+    def feed(self, y: np.ndarray) -> np.ndarray:
+        y = np.asarray(y, dtype=np.float64)
+        if self.h.size == 1:
+            return self.h[0] * y
+        full = np.concatenate([self.history, y])
+        # Output n uses full[n + 3] as y_d(k + 2): the first `ahead` of the stream are for k < 0.
+        w = np.convolve(full, self.h, mode="valid")
+        self.history = full[-(self.h.size - 1):]
+        if not self.started and y.size:
+            self.started = True
+            w = w[self.ahead:]
+        return w
+
+    def flush(self) -> np.ndarray:
+        """w for the last ``ahead`` samples, y_d held at its last value beyond them."""
+        if self.ahead == 0:
+            return np.empty(0)
+        return self.feed(np.full(self.ahead, self.history[-1]))
+
+
+class DriveInverse:
+    """Stateful L^-1 (the amplifier low-pass) over a stream of x* samples (exact, causal, FIR)."""
+
+    def __init__(self, dynamics: Dynamics, initial: float = 0.0):
+        self.g = dynamics.drive_fir()
+        self.last = float(initial)
+
+    def __call__(self, x: np.ndarray) -> np.ndarray:
+        x = np.asarray(x, dtype=np.float64)
+        if self.g.size == 1 or x.size == 0:
+            return x.copy()
+        previous = np.concatenate([[self.last], x[:-1]])
+        self.last = float(x[-1])
+        return self.g[0] * x + self.g[1] * previous

@@ -1,0 +1,53 @@
+# Copyright 2026 The piezo_mpi authors
+# SPDX-License-Identifier: Apache-2.0
+"""The whole path of issue 28 over ROS: a tie under one drive, the experiment the report designs
+run on the simulated stage (``run_loop --drive``), and both recordings diagnosed together.
+
+The stage hides a 3 ms delay of its drive (``--stage-params``); its simulation is the same
+stage without it (another seed: noise of its own). docs/diagnosis.md has the commands.
+"""
+import json
+import subprocess
+
+import numpy as np
+
+from piezo_bringup.node_process import executable_path
+from piezo_diagnosis.cli import main as diagnose
+
+HIDDEN = "stage:\n  ros__parameters:\n    x:\n      delay_s: 0.003\n"
+
+
+def run_drive(out, drive, seconds, hidden=None, seed=0):
+    cmd = [str(executable_path("piezo_bringup", "run_loop")), "--out", str(out), "--drive", str(drive), "--duration",
+           f"{seconds:.3f}", "--rate-factor", "4", "--seed", str(seed), "--quiet"]
+    if hidden is not None:
+        cmd += ["--stage-params", str(hidden)]
+    done = subprocess.run(cmd, capture_output=True, text=True, timeout=180)
+    assert done.returncode == 0, done.stdout + done.stderr
+    return out / "bag"
+
+
+def test_a_tie_is_decided_by_the_designed_drive_run_over_ros(tmp_path):
+    hidden = tmp_path / "hidden.yaml"
+    hidden.write_text(HIDDEN)
+    t = np.arange(12000) * 1e-3
+    sine = tmp_path / "sine.csv"
+    np.savetxt(sine, np.column_stack([t, 4.5 * np.sin(2 * np.pi * t) * np.clip(t / 3, 0, 1)]), delimiter=",",
+               header="t,x", comments="")
+    real1, sim1 = run_drive(tmp_path / "real1", sine, 12.0, hidden), run_drive(tmp_path / "sim1", sine, 12.0, seed=1)
+    assert diagnose(["--real", str(real1), "--sim", str(sim1), "--out", str(tmp_path / "one"), "--no-figures",
+                     "--quiet"]) == 0
+    first = json.loads((tmp_path / "one" / "report.json").read_text())
+    tied = [q["name"] for e in first["effects"] for q in e["equivalent"]] + [u["name"] for u in first["unconfirmed"]]
+    print("one sine:", [e["name"] for e in first["effects"]], "tied with", tied)
+    assert tied, "no tie under the sine: the case no longer tests the path"
+    designed = tmp_path / "one" / "next_experiment.csv"
+    seconds = float(np.loadtxt(designed, delimiter=",", skiprows=1)[-1, 0]) + 1e-3
+    real2 = run_drive(tmp_path / "real2", designed, seconds, hidden)
+    sim2 = run_drive(tmp_path / "sim2", designed, seconds, seed=1)
+    assert diagnose(["--real", str(real1), str(real2), "--sim", str(sim1), str(sim2), "--out", str(tmp_path / "both"),
+                     "--quiet"]) == 0
+    both = json.loads((tmp_path / "both" / "report.json").read_text())
+    print("jointly:", [(e["name"], e["params"], e["equivalent"]) for e in both["effects"]])
+    assert [(e["name"], e["equivalent"]) for e in both["effects"]] == [("time_delay", [])]
+    assert abs(both["effects"][0]["params"]["delay_s"] - 0.003) < 0.05 * 0.003
