@@ -34,8 +34,7 @@ NODES = {   # node name -> (its specs, its own files: defaults, variant files: v
               [("piezo_sim", "stage_coupled.yaml"), ("piezo_ros", "unipolar.yaml")]),
     "planner": (PLANNER, [("trajectory_planner", "planner.yaml")],
                 [("trajectory_planner", p.name) for pattern in ("set*", "scan*")
-                 for p in sorted((SRC / "trajectory_planner" / "config").glob(pattern))]
-                + [("piezo_ros", "unipolar.yaml")]),
+                 for p in sorted((SRC / "trajectory_planner" / "config").glob(pattern))]),
     "recorder": (RECORDER, [("piezo_recorder", "recorder.yaml")], []),
 }
 SHIPPED = sorted({f for _, own, variants in NODES.values() for f in (*own, *variants)})

@@ -20,8 +20,6 @@
     rest_input: 3.25            # [V] the amplifier holds the working point before the run (as the stage's
                                 #     x.rest_input_v); set 0.0 for both to start from an amplifier at 0 V
     nominal_gain: 23.529411765  # [um/V] before the first weights: 200 um stroke over 8.5 V
-    y_limits: [20.0, 220.0]     # planner: the sensor's range [um] (120 um +- 100 um stroke)
-    max_rate: 23529.0           # planner: fastest |dy_d/dt| [um/s]: 1000 V/s slew x 23.5 um/V
     model:
       input_min: 1.55           # [V] 3.25 - 1.7
       input_max: 4.95

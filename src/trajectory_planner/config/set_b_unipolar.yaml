@@ -4,3 +4,5 @@
   ros__parameters:
     final_states: [90.0, 110.0, 120.0, 130.0, 150.0]
     start: 120.0
+    y_limits: [20.0, 220.0]     # [um] the sensor's range (120 um +- the 100 um half-stroke)
+    max_rate: 23529.0           # [um/s] fastest |dy_d/dt|: 1000 V/s slew x 23.5 um/V
