@@ -43,6 +43,8 @@ ARGUMENTS = {
     "drive": ("", "a drive x of your own (CSV t,x [V] at the sample time, e.g. next_experiment.csv) sent open loop "
               "to the stage and recorded (no compensator, no identifier)", None),
     "stage_params": ("", "a further parameter file for the simulated stage (e.g. diagnose's sim_params.yaml)", None),
+    "dynamics": ("", "dynamics.yaml (diagnose writes it): the compensators invert it with the planners' preview",
+                 None),
     "line_rate": ("0.0", "set:=raster: lines per second (0.1-200); 0: scan_raster.yaml's", None),
     "duration": (_default("duration"), "simulated seconds of trajectory", None),
     "database_size": (_default("database_size"), "N_k, samples per database", None),
@@ -72,6 +74,7 @@ def _nodes(context):
                      trajectory_file=os.path.abspath(value["trajectory"]) if value["trajectory"] else "",
                      drive_file=os.path.abspath(value["drive"]) if value["drive"] else "",
                      stage_params=os.path.abspath(value["stage_params"]) if value["stage_params"] else "",
+                     dynamics_file=os.path.abspath(value["dynamics"]) if value["dynamics"] else "",
                      line_rate=float(value["line_rate"]),
                      duration=float(value["duration"]), database_size=int(value["database_size"]),
                      window_size=int(value["window_size"]), rate_factor=float(value["rate_factor"]),

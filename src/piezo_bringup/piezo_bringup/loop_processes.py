@@ -9,6 +9,7 @@ from dataclasses import dataclass, field
 import yaml
 
 from piezo_experiments.params_files import MODEL_FILE, variant_files
+from piezo_hysteresis.runtime.preview import read_dynamics
 
 
 #: The planner's trajectory sets (trajectory_planner config/set_*.yaml, scan_*.yaml).
@@ -27,6 +28,7 @@ class LoopConfig:
     trajectory_file: str = ""        # a user's y_d (CSV t,y), played by every axis' planner instead of the set
     drive_file: str = ""             # a drive x (CSV t,x) sent open loop to the stage: no compensator, no identifier
     stage_params: str = ""           # a further parameter file for the simulated stage (diagnose's sim_params.yaml)
+    dynamics_file: str = ""          # dynamics.yaml: the compensators invert them, the planners send the preview
     line_rate: float = 0.0           # a raster's lines per second (0: scan_raster.yaml's)
     duration: float = 60.0           # simulated seconds
     database_size: int = 1000        # N_k
@@ -172,6 +174,9 @@ def loop_processes(cfg: LoopConfig) -> list[Process]:
             compensator["weights_wait"] = 2.0
         if cfg.initial_weights:
             compensator["initial_weights"] = cfg.initial_weights
+        if cfg.dynamics_file:
+            compensator["dynamics_file"] = cfg.dynamics_file
+            pattern = {**pattern, "preview_samples": read_dynamics(cfg.dynamics_file, cfg.sample_time).preview}
         identifier = {"axis": a, "window_size": cfg.window_size, **cfg.identifier_options, **ts,
                       "ready_when": [f"/{a}/database:1", f"/{a}/weights:2"]}
         start_when = [f"/{a}/desired:2", f"ready:/{a}/identifier", f"ready:/{a}/compensator", "ready:/stage",

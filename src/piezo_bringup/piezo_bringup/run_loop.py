@@ -192,11 +192,14 @@ def parser(description: str = __doc__.splitlines()[0], out_help: str | None = No
     ap.add_argument("--trajectory", type=pathlib.Path, metavar="FILE", help="track a y_d of your own: a CSV with "
                     "header t,y at the loop's sample time, played by every axis (instead of --set)")
     ap.add_argument("--drive", type=pathlib.Path, metavar="FILE", help="send a drive open loop: a CSV with header "
-                    "t,x [V] at the loop's sample time (e.g. the diagnosis' next_experiment.csv) goes to every "
-                    "axis' stage input as it is, checked against the amplifier's range and slew; recorded for "
-                    "diagnose (no compensator, no identifier)")
+                    "t,x [V] at the loop's sample time (e.g. the diagnosis' next_experiment.csv), or a bag of a "
+                    "run whose commands are replayed, goes to every axis' stage input as it is, checked against "
+                    "the amplifier's range and slew; recorded for diagnose (no compensator, no identifier)")
     ap.add_argument("--stage-params", type=pathlib.Path, metavar="FILE", help="a further parameter file for the "
                     "simulated stage, e.g. the sim_params.yaml diagnose writes (its effects switched on)")
+    ap.add_argument("--dynamics", type=pathlib.Path, metavar="FILE", help="dynamics.yaml (diagnose writes it): "
+                    "the compensators invert its delay, amplifier low-pass and resonance with the preview the "
+                    "planners send")
     ap.add_argument("--line-rate", type=float, default=0.0, help="--set raster: lines per second (0.1-200; default "
                     "scan_raster.yaml's 10)")
     ap.add_argument("--duration", type=float, default=default["duration"],
@@ -222,18 +225,39 @@ def parser(description: str = __doc__.splitlines()[0], out_help: str | None = No
     return ap
 
 
+def drive_from_bag(bag: pathlib.Path, csv: pathlib.Path, axis: str) -> pathlib.Path:
+    """The commands of a recorded run as a drive file (t,x): ``--drive BAG`` replays them open
+    loop, e.g. on the stage without the physics a diagnosis looks for (its simulation).
+    """
+    import numpy as np
+
+    from piezo_recordings.bag import read_loop_bag
+    try:
+        track = read_loop_bag(bag, axis).tracks[f"/{axis}/command"]
+    except (KeyError, FileNotFoundError, OSError) as exc:
+        raise ValueError(f"--drive {bag}: no /{axis}/command in it ({exc})") from exc
+    if track.missing.size:
+        raise ValueError(f"--drive {bag}: {track.missing.size} commands missing: not a drive to replay")
+    csv.parent.mkdir(parents=True, exist_ok=True)
+    t = np.arange(track.values.shape[0]) * track.sample_time
+    np.savetxt(csv, np.column_stack([t, track.values]), delimiter=",", header="t,x", comments="", fmt="%.17g")
+    return csv
+
+
 def config_from(args) -> LoopConfig:
     several = "," in args.axes
     trajectory_set = args.trajectory_set or ("xyz" if several else "b")
     files = {}
-    for name in ("trajectory", "drive", "stage_params"):
+    for name in ("trajectory", "drive", "stage_params", "dynamics"):
         path = getattr(args, name)
+        if name == "drive" and path is not None and path.is_dir():
+            path = drive_from_bag(path, args.out / "drive.csv", args.axes.split(",")[0])
         if path is not None and not path.is_file():
             raise ValueError(f"--{name.replace('_', '-')} {path}: no such file")
         files[name] = str(path.resolve()) if path is not None else ""
     return LoopConfig(bag=str(args.out / "bag"), axes=args.axes, trajectory_set=trajectory_set,
                       trajectory_file=files["trajectory"], drive_file=files["drive"],
-                      stage_params=files["stage_params"], line_rate=args.line_rate,
+                      stage_params=files["stage_params"], dynamics_file=files["dynamics"], line_rate=args.line_rate,
                       duration=args.duration, database_size=args.database_size, window_size=args.window,
                       rate_factor=args.rate_factor, chunk_size=args.chunk_size or (50 if several else 10),
                       sample_time=args.sample_time, seed=args.seed, stage=args.stage,
@@ -285,7 +309,7 @@ def main(argv=None) -> int:
         return rc
     from .tracking_report import summarise_run
     try:
-        summaries = summarise_run(bag, cfg.axes, cfg.database_size, cfg.seed, cfg.stage)
+        summaries = summarise_run(bag, cfg.axes, cfg.database_size, cfg.seed, cfg.stage, cfg.stage_params)
     except KeyError:                              # a bag closed before the first sample came
         summaries = []
         if not args.quiet:

@@ -61,27 +61,40 @@ class TrackingReport:
         return int(np.count_nonzero(~np.isfinite(self.y)))
 
 
-def uncompensated_response(y_desired: np.ndarray, axis: str, seed: int, stage: str = "bipolar") -> np.ndarray:
-    """The same stage (same parameters and noise seed) driven by the compensator before any
-    weights: x = x_c + (y_d - y_c) / nominal gain, within the amplifier range and slew limit
-    (the offline 'uncompensated' run; x = y_d / gain for the paper's bipolar stage).
+def stage_fields(stage_params: str, axis: str) -> dict:
+    """The axis' fields a further stage parameter file sets (``run_loop --stage-params``; e.g.
+    diagnose's sim_params.yaml), {} without one: the uncompensated reference runs the same stage.
+    """
+    if not stage_params:
+        return {}
+    from piezo_experiments.params_files import read_parameters
+    values = read_parameters("/stage", [stage_params])
+    return {key.split(".", 1)[1]: value for key, value in values.items() if key.startswith(f"{axis}.")}
+
+
+def uncompensated_response(y_desired: np.ndarray, axis: str, seed: int, stage: str = "bipolar",
+                           fields: dict | None = None) -> np.ndarray:
+    """The same stage (same parameters, ``fields`` changed, same noise seed) driven by the
+    compensator before any weights: x = x_c + (y_d - y_c) / nominal gain, within the amplifier
+    range and slew limit (the offline 'uncompensated' run; x = y_d / gain for the paper's
+    bipolar stage).
     """
     from piezo_experiments.experiment import loop_setup
     params = AMPLIFIERS[stage][axis]
-    params = dataclasses.replace(params, seed=params.seed + 1000 * seed)
+    params = dataclasses.replace(params, seed=params.seed + 1000 * seed, **(fields or {}))
     x = loop_setup(stage).compensator(1000).command(np.asarray(y_desired, dtype=np.float64))
     _, y = AxisPlant(params).run(x)
     return y
 
 
-def report_from_bag(bag: LoopBag, axis: str, database_size: int, seed: int = 0, stage: str = "bipolar"
-                    ) -> TrackingReport:
+def report_from_bag(bag: LoopBag, axis: str, database_size: int, seed: int = 0, stage: str = "bipolar",
+                    fields: dict | None = None) -> TrackingReport:
     desired = bag.tracks[f"/{axis}/desired"]
     measured = bag.tracks[f"/{axis}/measured"]
     n = min(desired.values.shape[0], measured.values.shape[0])
     missing = {topic: track.missing for topic, track in bag.tracks.items()}
     y_d, y = desired.values[:n], measured.values[:n]
-    return TrackingReport(y_d, y, uncompensated_response(y_d, axis, seed, stage), database_size,
+    return TrackingReport(y_d, y, uncompensated_response(y_d, axis, seed, stage, fields), database_size,
                           1e-3, missing)
 
 
@@ -112,13 +125,16 @@ class AxisSummary:
                 f"{self.weights} weight messages; samples lost: {lost}; {tracking}")
 
 
-def summarise_run(bag_path, axes, database_size: int, seed: int = 0, stage: str = "bipolar") -> list[AxisSummary]:
-    """Every axis of a recorded run (``bag_path`` closed), from the bag alone."""
+def summarise_run(bag_path, axes, database_size: int, seed: int = 0, stage: str = "bipolar", stage_params: str = ""
+                  ) -> list[AxisSummary]:
+    """Every axis of a recorded run (``bag_path`` closed), from the bag alone (and the stage's
+    further parameter file, for the uncompensated reference).
+    """
     from piezo_recordings.bag import read_loop_bag
     out = []
     for axis in axes:
         bag = read_loop_bag(bag_path, axis)
-        report = report_from_bag(bag, axis, database_size, seed, stage)
+        report = report_from_bag(bag, axis, database_size, seed, stage, stage_fields(stage_params, axis))
         sent = report.y_desired.shape[0]
         lost = {}
         for name in ("desired", "command", "measured"):

@@ -11,6 +11,7 @@ from __future__ import annotations
 import sys
 import time
 
+import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray
 
 from piezo_compensator.parameters import SPECS
@@ -19,6 +20,7 @@ from piezo_hysteresis.runtime.compensator import FROM_FILE, FeedforwardCompensat
 from piezo_hysteresis.runtime.compensator_streams import CompensatorStreams
 from piezo_hysteresis.runtime.handover import Handover, HandoverWriter, Takeover, read_handover
 from piezo_hysteresis.runtime.parameters import structure_from
+from piezo_hysteresis.runtime.preview import PreviewChain, read_dynamics
 from piezo_hysteresis.runtime.weights_file import load_weights
 from piezo_msgs.msg import Database, SampleChunk, Weights
 from piezo_ros import qos
@@ -52,8 +54,15 @@ class CompensatorNode(ManagedNode):
         self.core = FeedforwardCompensator.from_params(self.structure, p)
         accept_live_parameters(self, SPECS, self._retune)
         # Desired chunks stamped before this node started are replayed history (streams.queue).
+        self.chain = None
+        if p["dynamics_file"]:
+            dynamics = read_dynamics(p["dynamics_file"], self.sample_time)
+            if not dynamics.empty:
+                self.chain = PreviewChain(dynamics, (p["x_min"], p["x_max"]), p["slew_rate"], p["rest_input"])
+            self.get_logger().info(f"dynamics from {p['dynamics_file']}: {dynamics.describe()}; the desired chunks "
+                                   f"must carry {dynamics.preview} samples of preview (the planner's preview_samples)")
         self.streams = CompensatorStreams.from_params(self.core, p, self.get_clock().now().nanoseconds,
-                                                      KeyedLog(self))
+                                                      KeyedLog(self), self.chain)
         self.inactive_desired = 0       # desired chunks that came while deactivated: not commanded
         self._topic = topic = axis_topics(self, self.axis)
         # Each new match may be the one the first command waits for (release_desired).
@@ -94,6 +103,8 @@ class CompensatorNode(ManagedNode):
             self.core.set_slew_rate(changes["slew_rate"])
         except ModelError as exc:
             return str(exc)
+        if self.chain is not None:
+            self.chain.max_step = float(changes["slew_rate"]) * self.sample_time
         self.get_logger().info(f"slew_rate {changes['slew_rate']:g} V/s from sample {self.core.next_sample_index} on")
         return None
 
@@ -203,7 +214,7 @@ class CompensatorNode(ManagedNode):
     def _answer(self, msg: SampleChunk) -> None:
         now = self.get_clock().now()
         first = int(msg.first_sample_index)
-        x = self.streams.command(first, chunk_values(msg), now.nanoseconds)
+        x = self.streams.command(first, chunk_values(msg), now.nanoseconds, np.asarray(msg.preview, dtype=float))
         if x is None:
             return                      # history replayed to a late-matched reader: already done
         out = chunk_to_msg(SampleChunk(), self.axis, first, x, self.sample_time, msg.final)
@@ -242,6 +253,9 @@ class CompensatorNode(ManagedNode):
         message = "; ".join(problems) or ("compensating" if self.core.compensating else "nominal gain")
         values = {**self.streams.counters(), "inactive_desired": self.inactive_desired,
                   "lifecycle_state": self.lifecycle_state}
+        if self.chain is not None:
+            values.update(dynamics=self.chain.dynamics.describe(), short_preview_chunks=self.chain.short_preview,
+                          clipped_after_dynamics=self.chain.clipped)
         publish_diagnostics(self, self.diagnostics_pub, [status(
             compensator_status_name(self.axis), self.frame_id, WARN if problems else OK, message, values)])
 

@@ -34,6 +34,9 @@ SPECS = (
     Spec("causality_tolerance", 0.5, "A measurement stamped more than this before the command this node sent "
          "for its samples answers another command (a predecessor's, replayed after a restart) and goes into no "
          "database [s]; allows for clock offsets between hosts", 0.0, 1e6),
+    Spec("dynamics_file", "", "dynamics.yaml (diagnose writes it, or your own): a delay, an amplifier low-pass and "
+         "a resonance around the hysteresis, inverted with the desired chunks' preview (runtime/preview.py); the "
+         "amplifier limits and slew stay hard. Empty: none"),
     Spec("handover_file", "", "Restart handover record, rewritten after every command chunk (a memory-mapped "
          "file on local disk or tmpfs); a compensator started after its predecessor died resumes from it with "
          "the stage's hysteresis state. Empty: no handover"),

@@ -14,6 +14,7 @@ from __future__ import annotations
 import os
 import pathlib
 
+from piezo_hysteresis.runtime.preview import INVERTIBLE, write_dynamics
 from piezo_recordings.recording import Recording
 
 from . import files
@@ -50,7 +51,9 @@ def diagnose(real, sim=None, *, axis: str = "x", out=None, figures: bool = True,
         The stage axis recorded (the bag's topics and the project's stage model of it).
     out : path, optional
         Also write report.json, sim_params.yaml, weights.yaml, next_experiment.csv (when the
-        report leaves candidates tied) and, with ``figures``, report.md and its figures there.
+        report leaves candidates tied), dynamics.yaml (when a delay, an amplifier low-pass or a
+        resonance was accepted: the compensator's dynamics_file) and, with ``figures``,
+        report.md and its figures there.
     jobs : int
         Processes for the candidates' fits within a round.
     progress : callable, optional
@@ -112,6 +115,10 @@ def write(report: Report, out, figures: bool = True, sources: dict | None = None
     files.write_json(report, out / "report.json")
     files.write_sim_params(report, out / "sim_params.yaml")
     files.write_weights(report, out / "weights.yaml")
+    invertible = {e["name"]: e["params"] for e in report.effects if e["name"] in INVERTIBLE}
+    if invertible:
+        # What the compensator can invert with preview (its dynamics_file), only the accepted effects.
+        write_dynamics(out / "dynamics.yaml", invertible, report.axis, (sources or {}).get("real", ""))
     if report.next_experiment is not None:
         write_csv(report.next_experiment, out / "next_experiment.csv")
     if figures:

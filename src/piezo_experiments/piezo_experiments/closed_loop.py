@@ -15,6 +15,7 @@ import numpy as np
 
 from piezo_hysteresis import RecursiveIdentifier, nrmse
 from piezo_hysteresis.identification.identifier import IdentificationResult
+from piezo_hysteresis.identification.qp import GATED
 from piezo_hysteresis.metrics import nrmse_per_block
 from piezo_hysteresis.runtime.compensator import FeedforwardCompensator
 from piezo_hysteresis.sim.stage import AxisPlant
@@ -74,4 +75,34 @@ def run_closed_loop(y_desired: np.ndarray, plant: AxisPlant, compensator: Feedfo
                     raise RuntimeError(f"identified weights were refused by the compensator: {reason}")
         if progress is not None:
             progress(x.shape[0])
+    return record
+
+
+def run_streams_loop(y_desired: np.ndarray, plant: AxisPlant, streams, identifier: RecursiveIdentifier | None,
+                     chunk: int) -> LoopRecord:
+    """Track ``y_desired`` through a :class:`~piezo_hysteresis.runtime.compensator_streams.CompensatorStreams`
+    (what the compensator node owns: with a dynamics chain, the desired chunks carry their
+    preview as the planner's do), ``chunk`` samples at a time; ``identifier=None``: the
+    weights stay as they are (uncompensated from the nominal gain, or initial weights).
+    """
+    n = y_desired.shape[0]
+    preview = streams.chain.preview if streams.chain is not None else 0
+    x_all, y_all = np.empty(n), np.empty(n)
+    record = LoopRecord(y_desired, x_all, y_all, streams.core.database_size)
+    for k0 in range(0, n, chunk):
+        part = y_desired[k0:k0 + chunk]
+        ahead = y_desired[k0 + part.shape[0]:k0 + part.shape[0] + preview]
+        ahead = np.concatenate([ahead, np.full(preview - ahead.shape[0], y_desired[-1])])
+        u = streams.command(k0, part, 0, ahead)
+        _, y = plant.run(u)
+        x_all[k0:k0 + u.shape[0]], y_all[k0:k0 + u.shape[0]] = u, y
+        for database in streams.measured(k0, y, 0, 0.0):
+            if identifier is None:
+                continue
+            result = identifier.add_database(database.x, database.y, database.first_sample_index,
+                                             database.initial_state)
+            record.results.append(result)
+            gated = result.status == GATED
+            streams.weights(database.index, result.weights if result.ok else None, gated=gated,
+                            invalid="" if result.ok or gated else (result.message or str(result.status)))
     return record

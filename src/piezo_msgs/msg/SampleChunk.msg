@@ -12,3 +12,5 @@ uint64 first_sample_index        # k of values[0]
 float64 sample_time              # T_s [s]
 float64[] values                 # samples k = first_sample_index ... first_sample_index + len - 1 [V]
 bool final                       # true on the last chunk of a run (the planner is done)
+float64[] preview                # desired only, optional: y_d of the samples after this chunk [V], for a
+                                 # compensator that inverts dynamics with preview (empty elsewhere)

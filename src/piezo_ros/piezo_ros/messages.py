@@ -131,13 +131,16 @@ def stamp_ns(stamp) -> int:
     return stamp.sec * 1_000_000_000 + stamp.nanosec
 
 
-def chunk_to_msg(msg, axis: str, first_sample_index: int, values, sample_time: float, final: bool = False):
-    """Fill a SampleChunk message."""
+def chunk_to_msg(msg, axis: str, first_sample_index: int, values, sample_time: float, final: bool = False,
+                 preview=()):
+    """Fill a SampleChunk message (``preview``: the samples after it, desired chunks only)."""
     msg.axis = axis
     msg.first_sample_index = int(first_sample_index)
     msg.sample_time = float(sample_time)
     msg.values = _floats(values)
     msg.final = bool(final)
+    if len(preview):
+        msg.preview = _floats(preview)
     return msg
 
 

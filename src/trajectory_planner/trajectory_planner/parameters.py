@@ -25,6 +25,8 @@ SPECS = (
     Spec("duration", 60.0, "Length of the run [s]; 0 = endless", 0.0, 1e6),
     Spec("rate_factor", 1.0, "Simulated seconds per wall second (1 = real time)", 0.01, 100.0),
     Spec("chunk_size", 10, "Samples per message", 1, 10000),
+    Spec("preview_samples", 0, "Each desired chunk also carries y_d of this many samples after it, for a "
+         "compensator that inverts dynamics with preview (its dynamics_file says how many it needs)", 0, 100_000),
     Spec("max_lead", 4.0, "Publish at most this much trajectory past the next sample the compensator reports it "
          "will command (its /diagnostics), then wait: a loop slower than its rate factor is delayed, not "
          "truncated by the streams' depth [s]; 0 = no bound", 0.0, 100.0),

@@ -36,6 +36,7 @@ from rclpy.node import Node
 from piezo_hysteresis import ModelError
 from piezo_hysteresis.runtime.compensator_streams import NEXT_SAMPLE_KEY
 from piezo_hysteresis.runtime.pacing import Pacer
+from piezo_hysteresis.runtime.trajectory import Lookahead
 from piezo_msgs.msg import SampleChunk
 from piezo_ros import qos
 from piezo_ros.messages import chunk_to_msg
@@ -56,7 +57,9 @@ class PlannerNode(Node):
         self.chunk_size, self.rate_factor = p["chunk_size"], p["rate_factor"]
         self.exit_when_done = p["exit_when_done"]
         self.stream, what = trajectory_from(p)
+        self.preview_samples = p["preview_samples"]
         self.total = math.inf if p["duration"] == 0 else int(round(p["duration"] / self.sample_time))
+        self.source = Lookahead(self.stream, self.total)
         max_lead = int(round(p["max_lead"] / self.sample_time))
         self.pacer = Pacer(self.sample_time, self.rate_factor, self.chunk_size, self.total,
                            max(max_lead, self.chunk_size) if max_lead else 0)
@@ -160,7 +163,7 @@ class PlannerNode(Node):
                 self._diagnostics = None
             first = int(min(self.resume_at or 0, self.total))
             if first > 0:
-                self.stream.skip_to(first)
+                self.source.skip_to(first)
                 self.get_logger().warning(f"the compensator has commanded samples up to {first - 1} (a planner "
                                           f"restarted mid-run): resuming at sample {first}")
             else:
@@ -168,8 +171,8 @@ class PlannerNode(Node):
             self.pacer.start(now, first)
         held_back = self.pacer.held_back
         for first, count, final in self.pacer.due(now):
-            msg = chunk_to_msg(SampleChunk(), self.axis, first, self.stream.chunk(first, count), self.sample_time,
-                               final)
+            values, preview = self.source.chunk(first, count, self.preview_samples)
+            msg = chunk_to_msg(SampleChunk(), self.axis, first, values, self.sample_time, final, preview)
             msg.header.stamp = self.get_clock().now().to_msg()
             msg.header.frame_id = self.frame_id
             self.publisher.publish(msg)

@@ -206,3 +206,23 @@ class DriveInverse:
         previous = np.concatenate([[self.last], x[:-1]])
         self.last = float(x[-1])
         return self.g[0] * x + self.g[1] * previous
+
+
+class DriveForward:
+    """The amplifier low-pass L itself (``v(k) = a v(k-1) + (1 - a) u(k)``): what the actuator's
+    hysteresis gets from commands u, clipped ones included; the identity without a cutoff.
+    """
+
+    def __init__(self, dynamics: Dynamics, initial: float = 0.0):
+        self.a = (math.exp(-2 * math.pi * dynamics.amplifier_cutoff_hz * dynamics.sample_time)
+                  if dynamics.amplifier_cutoff_hz else 0.0)
+        self.last = float(initial)
+
+    def __call__(self, u: np.ndarray) -> np.ndarray:
+        u = np.asarray(u, dtype=np.float64)
+        if not self.a or u.size == 0:
+            return u.copy()
+        from scipy import signal
+        v, zi = signal.lfilter([1.0 - self.a], [1.0, -self.a], u, zi=[self.a * self.last])
+        self.last = float(v[-1])
+        return v

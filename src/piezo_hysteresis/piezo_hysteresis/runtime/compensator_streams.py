@@ -21,6 +21,7 @@ from piezo_hysteresis.runtime.command_history import FOREIGN, CommandHistory
 from piezo_hysteresis.runtime.compensator import Database, FeedforwardCompensator
 from piezo_hysteresis.runtime.stage_holds import StageHolds
 from piezo_hysteresis.runtime.desired_queue import DesiredQueue
+from piezo_hysteresis.runtime.preview import PreviewChain
 
 #: The /diagnostics key of the next sample the compensator will command: the planner reads
 #: it to resume a restarted loop where the commands stopped.
@@ -50,6 +51,10 @@ class CompensatorStreams:
         When this node started [ns]: desired chunks stamped more than ``causality_tolerance_s``
         before it are replayed history (refused by the queue).
     log : Log, optional
+    chain : PreviewChain, optional
+        The dynamics around the hysteresis, inverted with preview (``runtime.preview``): the
+        core then inverts the target d samples ahead, the commands go through the drive-side
+        inverse and the limits, and a measurement pairs with the core sample d earlier.
 
     The defaults are the compensator node's (``piezo_compensator.parameters``): build it
     with :meth:`from_params` from those.
@@ -57,8 +62,10 @@ class CompensatorStreams:
 
     def __init__(self, core: FeedforwardCompensator, *, history_samples: int, causality_tolerance_s: float,
                  weights_wait_s: float, weights_delay: int, measurement_timeout_s: float, max_hold: int,
-                 born_ns: int = 0, log: Log | None = None):
+                 born_ns: int = 0, log: Log | None = None, chain: PreviewChain | None = None):
         self.core = core
+        self.chain = chain
+        self.delay = chain.delay if chain is not None else 0
         tolerance_ns = int(causality_tolerance_s * 1e9)
         self.history = CommandHistory(history_samples, tolerance_ns)
         self.queue = DesiredQueue(history_samples, weights_wait_s, weights_delay, core.database_size, born_ns,
@@ -78,13 +85,13 @@ class CompensatorStreams:
         self._last_measurement: float | None = None   # when it came [s, monotonic]
 
     @classmethod
-    def from_params(cls, core: FeedforwardCompensator, params: dict, born_ns: int = 0, log: Log | None = None
-                    ) -> "CompensatorStreams":
+    def from_params(cls, core: FeedforwardCompensator, params: dict, born_ns: int = 0, log: Log | None = None,
+                    chain: PreviewChain | None = None) -> "CompensatorStreams":
         """From parameter values named as the compensator node's."""
         return cls(core, history_samples=params["history_samples"],
                    causality_tolerance_s=params["causality_tolerance"], weights_wait_s=params["weights_wait"],
                    weights_delay=params["weights_delay"], measurement_timeout_s=params["measurement_timeout"],
-                   max_hold=params["max_hold_simulated"], born_ns=born_ns, log=log)
+                   max_hold=params["max_hold_simulated"], born_ns=born_ns, log=log, chain=chain)
 
     def take_over(self, found) -> str | None:
         """Continue from a predecessor's handover record ``found`` (runtime.handover.Handover):
@@ -106,12 +113,14 @@ class CompensatorStreams:
         self.history.store(int(first), np.asarray(x, dtype=np.float64), sent_ns)
 
     # desired -> commands ------------------------------------------------------------
-    def command(self, first: int, y_desired: np.ndarray, sent_ns: int) -> np.ndarray | None:
+    def command(self, first: int, y_desired: np.ndarray, sent_ns: int, preview: np.ndarray = ()
+                ) -> np.ndarray | None:
         """Commands x for desired samples first .. first + n - 1 (shape (n,)), or None if done before.
 
         Samples already commanded (history replayed to a late reader) are not commanded
         again; a chunk after a gap (lost desired chunks, or a start mid-stream) first
         advances the state through the gap with the input held, as the amplifier did.
+        ``preview``: y_d of the samples after the chunk (what the dynamics chain needs).
         """
         first = int(first)
         core = self.core
@@ -124,9 +133,16 @@ class CompensatorStreams:
             self.log("warning", "desired gap", f"desired chunk starts at {first}, expected "
                      f"{core.next_sample_index}: the stage held its input in between")
             core.skip_to(first, self.max_hold)
-        x = core.command(y_desired)
-        self.history.store(first, x, sent_ns)
-        return x
+            if self.chain is not None:
+                self.chain.reset_target_history()
+        if self.chain is None:
+            x = core.command(y_desired)
+            self.history.store(first, x, sent_ns)
+            return x
+        # The core inverts the target d samples ahead; the actuator's hysteresis gets h.
+        u, h = self.chain.commands(core.command(self.chain.targets(y_desired, np.asarray(preview, dtype=float))))
+        self.history.store(first, h, sent_ns)
+        return u
 
     # measured -> databases ----------------------------------------------------------
     def measured(self, first: int, y: np.ndarray, stamp_ns: int, now_s: float) -> list[Database]:
@@ -137,6 +153,18 @@ class CompensatorStreams:
         """
         first = int(first)
         core = self.core
+        if self.chain is not None:
+            first, y = self.chain.measured(first, y)      # through G^-1 with a resonance
+            if not y.size:
+                return []
+        if self.delay:
+            # y(k) answers the hysteresis input of core sample k - d (runtime.preview).
+            first -= self.delay
+            if first < 0:
+                y = np.asarray(y)[-first:]
+                first = 0
+                if not y.size:
+                    return []
         # A pause this node made itself (holding commands for due weights) is not a silence.
         if self._last_measurement is not None and self.measurement_timeout_s:
             quiet = now_s - max(self._last_measurement, self.queue.released_at)

@@ -3,6 +3,7 @@
 """Pick-and-place trajectories of the paper's Sec. 5.2: quintic moves between final states and dwells."""
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -172,3 +173,37 @@ def pick_and_place_3d(points, axes=("x", "y", "z"), start=None, **options) -> di
             raise ModelError(f"axis {axis}: the points' coordinates {pts[:, k].tolist()} repeat; every axis needs "
                              "distinct ones to move together")
     return {axis: PickAndPlace(tuple(pts[:, k]), start=float(first[k]), **options) for k, axis in enumerate(axes)}
+
+
+class Lookahead:
+    """Consecutive chunks of a trajectory together with the samples after them (their preview,
+    for a compensator that inverts dynamics), from a stream that serves consecutive chunks.
+
+    Beyond the run's ``total`` samples the preview holds the last sample (the stage stops there).
+    """
+
+    def __init__(self, stream, total: float = math.inf):
+        self.stream, self.total = stream, total
+        self._buffer = np.empty(0)
+        self._start = 0                  # sample index of _buffer[0]
+
+    def skip_to(self, index: int) -> None:
+        self.stream.skip_to(index)
+        self._buffer, self._start = np.empty(0), int(index)
+
+    def chunk(self, first: int, count: int, ahead: int = 0) -> tuple[np.ndarray, np.ndarray]:
+        """(y_d of samples first .. first + count - 1, the ``ahead`` samples after them)."""
+        if first != self._start:
+            raise ModelError(f"lookahead chunks are consecutive: expected {self._start}, got {first}")
+        end = first + count + ahead
+        want = int(min(end, self.total))
+        have = self._start + self._buffer.size
+        if want > have:
+            self._buffer = np.concatenate([self._buffer, self.stream.chunk(have, want - have)])
+        values = self._buffer[:count].copy()
+        preview = self._buffer[count:want - first].copy()
+        if preview.size < ahead:
+            last = preview[-1] if preview.size else values[-1]
+            preview = np.concatenate([preview, np.full(ahead - preview.size, last)])
+        self._buffer, self._start = self._buffer[count:], first + count
+        return values, preview
