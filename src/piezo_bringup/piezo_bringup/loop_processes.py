@@ -29,6 +29,7 @@ class LoopConfig:
     drive_file: str = ""             # a drive x (CSV t,x) sent open loop to the stage: no compensator, no identifier
     stage_params: str = ""           # a further parameter file for the simulated stage (diagnose's sim_params.yaml)
     dynamics_file: str = ""          # dynamics.yaml: the compensators invert them, the planners send the preview
+    learning: bool = False           # a scan's fast axis learns a correction across its periods (two lines)
     line_rate: float = 0.0           # a raster's lines per second (0: scan_raster.yaml's)
     duration: float = 60.0           # simulated seconds
     database_size: int = 1000        # N_k
@@ -57,6 +58,8 @@ class LoopConfig:
                              "stage; give --axes x,y (or one axis) and the bipolar stage")
         if self.drive_file and self.trajectory_file:
             raise ValueError("a drive (open loop) and a trajectory (tracked) at once: give one of them")
+        if self.learning and self.trajectory_set != "raster":
+            raise ValueError("learning across lines needs a periodic scan: --set raster")
         if self.line_rate and not 0.1 <= self.line_rate <= 200.0:
             raise ValueError(f"line rate {self.line_rate!r} Hz: between 0.1 and 200")
         if not 1e-5 <= self.sample_time <= 1.0:
@@ -87,6 +90,14 @@ def handover_path(cfg: LoopConfig, axis: str) -> str:
 def stage_state_path(cfg: LoopConfig) -> str:
     """The simulated stage's state record of this run ('{axis}' for each axis; beside the bag)."""
     return f"{cfg.bag}.stage.{{axis}}.state"
+
+
+def _raster_period(cfg: LoopConfig) -> int:
+    """Samples per period of a raster's fast axis (two lines), its line rate from the run or the file."""
+    from piezo_experiments.params_files import read_parameters
+    rate = cfg.line_rate or float(read_parameters("/x/planner", [("trajectory_planner", "scan_raster.yaml")])
+                                  .get("line_rate", 10.0))
+    return int(round(2.0 / rate / cfg.sample_time))
 
 
 def _drive_planner(cfg: LoopConfig, axis: str, ts: dict) -> Process:
@@ -174,6 +185,8 @@ def loop_processes(cfg: LoopConfig) -> list[Process]:
             compensator["weights_wait"] = 2.0
         if cfg.initial_weights:
             compensator["initial_weights"] = cfg.initial_weights
+        if cfg.learning and a == cfg.axes[0]:
+            compensator["learning_period"] = _raster_period(cfg)
         if cfg.dynamics_file:
             compensator["dynamics_file"] = cfg.dynamics_file
             pattern = {**pattern, "preview_samples": read_dynamics(cfg.dynamics_file, cfg.sample_time).preview}

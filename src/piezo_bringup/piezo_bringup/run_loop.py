@@ -200,6 +200,8 @@ def parser(description: str = __doc__.splitlines()[0], out_help: str | None = No
     ap.add_argument("--dynamics", type=pathlib.Path, metavar="FILE", help="dynamics.yaml (diagnose writes it): "
                     "the compensators invert its delay, amplifier low-pass and resonance with the preview the "
                     "planners send")
+    ap.add_argument("--learning", action="store_true", help="--set raster: the fast axis learns a correction "
+                    "across its lines (iterative learning control; with --dynamics)")
     ap.add_argument("--line-rate", type=float, default=0.0, help="--set raster: lines per second (0.1-200; default "
                     "scan_raster.yaml's 10)")
     ap.add_argument("--duration", type=float, default=default["duration"],
@@ -257,7 +259,8 @@ def config_from(args) -> LoopConfig:
         files[name] = str(path.resolve()) if path is not None else ""
     return LoopConfig(bag=str(args.out / "bag"), axes=args.axes, trajectory_set=trajectory_set,
                       trajectory_file=files["trajectory"], drive_file=files["drive"],
-                      stage_params=files["stage_params"], dynamics_file=files["dynamics"], line_rate=args.line_rate,
+                      stage_params=files["stage_params"], dynamics_file=files["dynamics"],
+                      learning=args.learning, line_rate=args.line_rate,
                       duration=args.duration, database_size=args.database_size, window_size=args.window,
                       rate_factor=args.rate_factor, chunk_size=args.chunk_size or (50 if several else 10),
                       sample_time=args.sample_time, seed=args.seed, stage=args.stage,

@@ -19,6 +19,7 @@ from piezo_hysteresis import ModelError, warm_up
 from piezo_hysteresis.runtime.compensator import FROM_FILE, FeedforwardCompensator
 from piezo_hysteresis.runtime.compensator_streams import CompensatorStreams
 from piezo_hysteresis.runtime.handover import Handover, HandoverWriter, Takeover, read_handover
+from piezo_hysteresis.runtime.learning import LineLearning
 from piezo_hysteresis.runtime.parameters import structure_from
 from piezo_hysteresis.runtime.preview import PreviewChain, read_dynamics
 from piezo_hysteresis.runtime.weights_file import load_weights
@@ -61,8 +62,15 @@ class CompensatorNode(ManagedNode):
                 self.chain = PreviewChain(dynamics, (p["x_min"], p["x_max"]), p["slew_rate"], p["rest_input"])
             self.get_logger().info(f"dynamics from {p['dynamics_file']}: {dynamics.describe()}; the desired chunks "
                                    f"must carry {dynamics.preview} samples of preview (the planner's preview_samples)")
+        self.learning = None
+        if p["learning_period"]:
+            self.learning = LineLearning(p["learning_period"], p["learning_gain"],
+                                         p["learning_cutoff"] / self.sample_time, self.sample_time,
+                                         p["learning_lead"], start=3 * self.core.database_size)
+            self.get_logger().info(f"learning across periods of {p['learning_period']} samples (gain "
+                                   f"{p['learning_gain']:g}) from sample {self.learning.start} on")
         self.streams = CompensatorStreams.from_params(self.core, p, self.get_clock().now().nanoseconds,
-                                                      KeyedLog(self), self.chain)
+                                                      KeyedLog(self), self.chain, self.learning)
         self.inactive_desired = 0       # desired chunks that came while deactivated: not commanded
         self._topic = topic = axis_topics(self, self.axis)
         # Each new match may be the one the first command waits for (release_desired).
@@ -253,6 +261,10 @@ class CompensatorNode(ManagedNode):
         message = "; ".join(problems) or ("compensating" if self.core.compensating else "nominal gain")
         values = {**self.streams.counters(), "inactive_desired": self.inactive_desired,
                   "lifecycle_state": self.lifecycle_state}
+        if self.learning is not None:
+            rms = self.learning.rms_per_period
+            values.update(learning_periods=self.learning.periods_learnt, learning_rms=f"{rms[-1]:.3g}" if rms else "",
+                          learning_stopped=self.learning.stopped)
         if self.chain is not None:
             values.update(dynamics=self.chain.dynamics.describe(), short_preview_chunks=self.chain.short_preview,
                           clipped_after_dynamics=self.chain.clipped)

@@ -37,6 +37,14 @@ SPECS = (
     Spec("dynamics_file", "", "dynamics.yaml (diagnose writes it, or your own): a delay, an amplifier low-pass and "
          "a resonance around the hysteresis, inverted with the desired chunks' preview (runtime/preview.py); the "
          "amplifier limits and slew stay hard. Empty: none"),
+    Spec("learning_period", 0, "Learn a correction across the periods of a periodic scan (iterative learning "
+         "control on the measured error, runtime/learning.py): samples per period (a raster's fast axis: two "
+         "lines); 0 = off. Learns from database 3 on; with the dynamics compensated (dynamics_file)", 0, 10_000_000),
+    Spec("learning_gain", 0.5, "Learning gain: the share of a period's repeating error corrected in the next",
+         0.01, 1.0),
+    Spec("learning_cutoff", 0.4, "Learning filter cutoff as a fraction of the sample rate (0.4: 400 Hz at 1 kHz): "
+         "nothing faster is learnt", 0.001, 0.49),
+    Spec("learning_lead", 0, "Samples the error is taken ahead (the loop's remaining lag)", 0, 100_000),
     Spec("handover_file", "", "Restart handover record, rewritten after every command chunk (a memory-mapped "
          "file on local disk or tmpfs); a compensator started after its predecessor died resumes from it with "
          "the stage's hysteresis state. Empty: no handover"),

@@ -21,6 +21,7 @@ from piezo_hysteresis.runtime.command_history import FOREIGN, CommandHistory
 from piezo_hysteresis.runtime.compensator import Database, FeedforwardCompensator
 from piezo_hysteresis.runtime.stage_holds import StageHolds
 from piezo_hysteresis.runtime.desired_queue import DesiredQueue
+from piezo_hysteresis.runtime.learning import LineLearning
 from piezo_hysteresis.runtime.preview import PreviewChain
 
 #: The /diagnostics key of the next sample the compensator will command: the planner reads
@@ -55,6 +56,9 @@ class CompensatorStreams:
         The dynamics around the hysteresis, inverted with preview (``runtime.preview``): the
         core then inverts the target d samples ahead, the commands go through the drive-side
         inverse and the limits, and a measurement pairs with the core sample d earlier.
+    learning : LineLearning, optional
+        A correction learnt across the periods of a periodic scan (``runtime.learning``), added
+        to the target before everything else.
 
     The defaults are the compensator node's (``piezo_compensator.parameters``): build it
     with :meth:`from_params` from those.
@@ -62,8 +66,10 @@ class CompensatorStreams:
 
     def __init__(self, core: FeedforwardCompensator, *, history_samples: int, causality_tolerance_s: float,
                  weights_wait_s: float, weights_delay: int, measurement_timeout_s: float, max_hold: int,
-                 born_ns: int = 0, log: Log | None = None, chain: PreviewChain | None = None):
+                 born_ns: int = 0, log: Log | None = None, chain: PreviewChain | None = None,
+                 learning: LineLearning | None = None):
         self.core = core
+        self.learning = learning
         self.chain = chain
         self.delay = chain.delay if chain is not None else 0
         tolerance_ns = int(causality_tolerance_s * 1e9)
@@ -86,12 +92,12 @@ class CompensatorStreams:
 
     @classmethod
     def from_params(cls, core: FeedforwardCompensator, params: dict, born_ns: int = 0, log: Log | None = None,
-                    chain: PreviewChain | None = None) -> "CompensatorStreams":
+                    chain: PreviewChain | None = None, learning: LineLearning | None = None) -> "CompensatorStreams":
         """From parameter values named as the compensator node's."""
         return cls(core, history_samples=params["history_samples"],
                    causality_tolerance_s=params["causality_tolerance"], weights_wait_s=params["weights_wait"],
                    weights_delay=params["weights_delay"], measurement_timeout_s=params["measurement_timeout"],
-                   max_hold=params["max_hold_simulated"], born_ns=born_ns, log=log, chain=chain)
+                   max_hold=params["max_hold_simulated"], born_ns=born_ns, log=log, chain=chain, learning=learning)
 
     def take_over(self, found) -> str | None:
         """Continue from a predecessor's handover record ``found`` (runtime.handover.Handover):
@@ -135,6 +141,9 @@ class CompensatorStreams:
             core.skip_to(first, self.max_hold)
             if self.chain is not None:
                 self.chain.reset_target_history()
+        if self.learning is not None:
+            preview = self.learning.ahead(first + len(y_desired), preview)
+            y_desired = self.learning.target(first, y_desired)
         if self.chain is None:
             x = core.command(y_desired)
             self.history.store(first, x, sent_ns)
@@ -153,6 +162,8 @@ class CompensatorStreams:
         """
         first = int(first)
         core = self.core
+        if self.learning is not None:
+            self.learning.measured(first, y)               # the tracking error, in command time
         if self.chain is not None:
             first, y = self.chain.measured(first, y)      # through G^-1 with a resonance
             if not y.size:
