@@ -11,7 +11,7 @@ BUILD_STAMP := build/.piezo-built
 SOURCES     := $(shell find src test -type f \( -name '*.py' -o -name '*.msg' -o -name 'package.xml' \
                  -o -name 'CMakeLists.txt' -o -name 'setup.cfg' -o -name '*.yaml' \) 2>/dev/null)
 
-.PHONY: all venv build test demo bench load three-axes scans scale-out ten-khz blind blind-other blind-imperfect blind-real blind-proxy diagnose-real verify-ros2 interrupts lock clean distclean
+.PHONY: all venv build test demo bench load three-axes scans paths scale-out ten-khz blind blind-other blind-imperfect blind-real blind-proxy diagnose-real verify-ros2 interrupts lock clean distclean
 all: build
 
 venv: $(VENV_STAMP)
@@ -58,6 +58,11 @@ ten-khz: build
 # (item 9 of make bench, with 4 cases; about 5 min with the default 6)
 scale-out: build
 	$(IN_ENV) python bench/scale_out.py
+
+# The tie-to-decision path over ROS (issue 28): a tie under one drive, the designed experiment
+# run open loop, both recordings diagnosed together (about 1 min; its parts are in make test).
+paths: build
+	cd test && $(IN_ENV) python -m pytest -q -s -p no:cacheprovider path_tie_to_decision.py
 
 # Raster scans at 10, 50, 100 lines/s on stages with a delay, an amplifier low-pass and a
 # resonance: uncompensated, MPI alone, MPI + dynamics with preview (issue 30; about 1 min).

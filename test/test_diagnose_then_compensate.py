@@ -13,12 +13,12 @@ from piezo_bringup.tracking_report import summarise_run
 from piezo_diagnosis.cli import main as diagnose
 
 HIDDEN = "stage:\n  ros__parameters:\n    x:\n      delay_s: 0.003\n"
-SECONDS = 8.0
+SECONDS = 6.0
 
 
 def run_loop(out, *args):
     cmd = [str(executable_path("piezo_bringup", "run_loop")), "--out", str(out), "--duration", str(SECONDS),
-           "--rate-factor", "3", "--quiet", *map(str, args)]
+           "--rate-factor", "4", "--quiet", *map(str, args)]
     done = subprocess.run(cmd, capture_output=True, text=True, timeout=180)
     assert done.returncode == 0, done.stdout + done.stderr
     return out / "bag"

@@ -5,6 +5,9 @@ run on the simulated stage (``run_loop --drive``), and both recordings diagnosed
 
 The stage hides a 3 ms delay of its drive (``--stage-params``); its simulation is the same
 stage without it (another seed: noise of its own). docs/diagnosis.md has the commands.
+``make paths`` runs it (about a minute; not in make test, which has its parts: the tie and the
+designed drive offline in test_experiment_design.py, the joint diagnosis in test_joint.py,
+``run_loop --drive`` in test_diagnose_then_compensate.py).
 """
 import json
 import subprocess
