@@ -62,7 +62,7 @@ scale-out: build
 # The tie-to-decision path over ROS (issue 28): a tie under one drive, the designed experiment
 # run open loop, both recordings diagnosed together (about 1 min; its parts are in make test).
 paths: build
-	cd test && $(IN_ENV) python -m pytest -q -s -p no:cacheprovider path_tie_to_decision.py
+	cd test && ../$(IN_ENV) python -m pytest -q -s -p no:cacheprovider path_tie_to_decision.py
 
 # Raster scans at 10, 50, 100 lines/s on stages with a delay, an amplifier low-pass and a
 # resonance: uncompensated, MPI alone, MPI + dynamics with preview (issue 30; about 1 min).
