@@ -232,7 +232,9 @@ class CompensatorNode(ManagedNode):
             # Written before the chunk is published: a kill in between leaves the record one chunk
             # ahead of the stage (its previous slot then matches the stage's report), never behind.
             core = self.core
-            self.handover.write(core.next_sample_index, core.last_command, core.peek_state(),
+            # What the amplifier holds: with dynamics the command after their inverse, not the core's.
+            last = self.chain.last_command if self.chain is not None else core.last_command
+            self.handover.write(core.next_sample_index, last, core.peek_state(),
                                 core.weights_in_effect, core.weights_database, x)
         self.command_pub.publish(out)
 

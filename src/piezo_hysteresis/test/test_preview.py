@@ -101,3 +101,10 @@ def test_lookahead_serves_consecutive_chunks_with_the_samples_after_them():
     np.testing.assert_array_equal(got[-1][1], np.full(25, whole[-1]))   # past the run's end: the last held
     with pytest.raises(ModelError, match="consecutive"):
         source.chunk(5, 10)
+
+
+def test_after_a_takeover_the_commands_are_slew_limited_from_the_input_the_amplifier_holds():
+    s = streams(Dynamics(TS, amplifier_cutoff_hz=50.0), slew=100.0)
+    s.chain.resume(3.0)                                    # a predecessor left the amplifier at 3 V
+    u = s.command(0, np.zeros(10), 0, ())
+    assert abs(u[0] - 3.0) <= 100.0 * TS + 1e-12 and np.max(np.abs(np.diff(u))) <= 100.0 * TS + 1e-12

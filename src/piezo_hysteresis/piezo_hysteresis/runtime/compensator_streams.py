@@ -109,6 +109,8 @@ class CompensatorStreams:
                                   found.weights_database)
         if reason is None and weights is not None:
             self.accepted_database = found.weights_database
+        if self.chain is not None:
+            self.chain.resume(found.last_command)
         self.resumed_at = found.next_sample_index
         return reason
 
@@ -225,6 +227,8 @@ class CompensatorStreams:
         if due is None:
             return
         held_from, value, resumed_at = due
+        if self.chain is not None:
+            self.chain.resume(value)                       # the amplifier's input now
         next_command = self.core.next_sample_index
         try:
             reason = self.core.follow_hold(held_from, value, resumed_at,

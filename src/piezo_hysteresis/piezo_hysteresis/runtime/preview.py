@@ -112,6 +112,15 @@ class PreviewChain:
         out_first, self._out_next = self._out_next, self._out_next + out.shape[0]
         return out_first, out
 
+    def resume(self, held: float) -> None:
+        """The amplifier holds ``held`` [V] (a predecessor's last command, or a stage that held
+        its input): the next commands are slew-limited from there, and the low-pass is at rest
+        there.
+        """
+        held = min(max(float(held), self.x_limits[0]), self.x_limits[1])
+        self.last_command = held
+        self.forward.last = held
+
     def reset_target_history(self) -> None:
         """After a gap in y_d: the next chunk's first sample stands for the one before it."""
         self.previous_y = None
