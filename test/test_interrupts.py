@@ -72,13 +72,13 @@ def _command(kind: str, out: pathlib.Path, composed: bool = False) -> list[str]:
 
 def _ros2cli_starting(output: str, out: pathlib.Path) -> bool:
     """Whether the Ctrl-C hit ros2cli's own start-up: one traceback from the ``ros2`` script
-    ending in KeyboardInterrupt, its frames only in ros2cli and the standard library (its
-    imports, building its argument parser: both seen), and the launch file (which makes the
-    run's folder) never ran.
+    ending in KeyboardInterrupt, no frame of ours in it (seen: ros2cli importing rclpy and
+    yaml, building its argument parser, loading its command extensions), and the launch file
+    (which makes the run's folder) never ran.
     """
     lines = output.strip().splitlines()
     frames = [line.strip() for line in lines if line.strip().startswith('File "')]
-    ours = ("launch", "piezo", "rclpy")
+    ours = ("piezo",)
     return (not out.exists() and len(lines) >= 3 and lines[0].startswith("Traceback")
             and lines[-1] == "KeyboardInterrupt" and output.count("Traceback") == 1 and bool(frames)
             and frames[0].endswith("in <module>") and "/bin/ros2" in frames[0]
