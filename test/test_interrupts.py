@@ -22,6 +22,7 @@ tools) runs PIEZO_INTERRUPTS of each kind, 24 by default there.
 import os
 import pathlib
 import random
+import re
 import shutil
 import signal
 import subprocess
@@ -85,9 +86,20 @@ def _ros2cli_starting(output: str, out: pathlib.Path) -> bool:
             and not any(word in frame.split('"')[1] for frame in frames[1:] for word in ours))
 
 
+def _status_lost_by_launch(line: str, output: str) -> bool:
+    """Whether ``line`` is launch reporting a node "died with exit code 255" only because its
+    asyncio child watcher found the pid already reaped: CPython 3.10/3.11 logs "Unknown child
+    process pid N, will report returncode 255" for it (seen once in 12 trials under load with
+    the real launch; the node had stopped on the SIGINT like the others).
+    """
+    found = re.search(r"process has died \[pid (\d+), exit code 255", line)
+    return bool(found) and f"Unknown child process pid {found.group(1)}, will report returncode 255" in output
+
+
 def _trial(kind: str, out: pathlib.Path, after: float, load: int, composed: bool = False) -> tuple[list[str], str]:
-    """One interrupted run; the problems seen (empty: all well), and a note on a Ctrl-C that
-    reached ros2cli before anything of ours ran ("" otherwise).
+    """One interrupted run; the problems seen (empty: all well), and a note on what went wrong
+    upstream of us (a Ctrl-C that reached ros2cli before anything of ours ran, launch losing a
+    node's exit status; "" otherwise).
     """
     busy = _busy(load)
     temp_before = set(os.listdir(tempfile.gettempdir()))
@@ -121,6 +133,12 @@ def _trial(kind: str, out: pathlib.Path, after: float, load: int, composed: bool
         return [], "ros2cli itself interrupted while starting (before launch read the launch file)"
     texts += [f.read_text(errors="replace") for f in out.rglob("*.log")]
     bad = [line for text in texts for line in text.splitlines() if any(b in line for b in BAD)]
+    note = ""
+    if kind == "launch" and bad and all(_status_lost_by_launch(line, texts[0]) for line in bad):
+        # (the node's own log and the bag are still checked: only launch's report of it is not ours)
+        bad, note = [], "launch's asyncio lost a node's exit status (CPython's child-watcher race, upstream)"
+        if problems == [f"exit {rc}"]:
+            problems = []
     if bad:
         problems.append(f"{len(bad)} error lines, first: {bad[0][:200]}")
     bag = out / "bag"
@@ -136,7 +154,7 @@ def _trial(kind: str, out: pathlib.Path, after: float, load: int, composed: bool
     new_temp = [n for n in set(os.listdir(tempfile.gettempdir())) - temp_before if n.startswith("piezo")]
     if new_temp:
         problems.append(f"temporary files left: {new_temp}")
-    return problems, ""
+    return problems, note
 
 
 @pytest.mark.parametrize("kind", ["run_loop", "launch"])
@@ -150,12 +168,12 @@ def test_ctrl_c_at_random_moments_leaves_nothing_behind(kind, tmp_path):
         load = 2 if i % 3 == 2 else 0                              # every third trial beside two busy processes
         composed = kind == "run_loop" and i % 2 == 1               # every second run_loop trial composed
         problems, note = _trial(kind, tmp_path / f"trial_{i:02d}", after, load, composed)
-        upstream += bool(note)
+        upstream += bool(note) and not problems
         print(f"{kind}{' --composed' if composed else ''} trial {i}: Ctrl-C after {after:.2f} s"
               f"{' under load' if load else ''}: "
               f"{'; '.join(problems) or note or 'clean'}", flush=True)
         if problems:
             failures.append(f"trial {i} ({after:.2f} s{', load' if load else ''}): {'; '.join(problems)}")
-    print(f"{kind}: {TRIALS - len(failures) - upstream} clean, {len(failures)} failed, {upstream} that reached "
-          "only ros2cli's start-up", flush=True)
+    print(f"{kind}: {TRIALS - len(failures) - upstream} clean, {len(failures)} failed, {upstream} upstream (ros2cli's "
+          "start-up, or launch losing an exit status)", flush=True)
     assert not failures, "\n".join(failures)
