@@ -40,6 +40,8 @@ def test_a_low_pass_is_named_alone_across_rates_with_its_cutoff():
     found = joint((1.0, 5.0, 20.0), lambda x: effects.FirstOrderLowPass(40.0, 1 / RATE)(x))
     assert [e["name"] for e in found["effects"]] == ["amplifier_bandwidth"], found["verdict"]
     effect = found["effects"][0]
+    print("jointly:", effect["params"], "per recording", effect["score_per_recording"], "across",
+          effect["score_across_recordings"], {n: t["reason"][:90] for n, t in found["tried"].items()})
     assert effect["params"]["cutoff_hz"] == pytest.approx(40.0, rel=0.05)
     assert len(effect["score_per_recording"]) == len(effect["score_across_recordings"]) == 3
     assert min(effect["score_across_recordings"]) > 0.3           # fitted on two rates, predicts the third
