@@ -42,9 +42,11 @@ def test_weights_stop_while_down_and_resume_for_new_databases(restarted_run):
     assert indices and max(indices) == n_db - 1, indices            # weights for the last database
     # While the identifier was down some databases got no weights, or the restarted one
     # republished old ones from the replayed history (the compensator ignores those).
-    republished = any(b <= a for a, b in zip(indices, indices[1:]))
+    republished = [w for prev, w in zip(bag.weights, bag.weights[1:]) if w.database_index <= prev.database_index]
     assert republished or set(range(n_db)) - set(indices), indices
-    if republished:
+    # Solved weights of an old database are ignored as stale; a republished gated answer changes
+    # nothing and is logged as gated (the compensator checks the gate first: seen in a CI run).
+    if any(w.status == w.STATUS_SOLVED for w in republished):
         assert "ignored" in logs["x/compensator"]
     assert "rejected" not in logs["x/compensator"]
 

@@ -20,10 +20,8 @@ import sys
 
 import numpy as np
 
-from piezo_compensator.parameters import SPECS
 from piezo_experiments.closed_loop import run_streams_loop
 from piezo_experiments.experiment import Config, loop_setup
-from piezo_experiments.params_files import with_defaults
 from piezo_hysteresis.metrics import nrmse
 from piezo_hysteresis.model.dynamics import Dynamics
 from piezo_hysteresis.runtime.compensator import FeedforwardCompensator
@@ -61,8 +59,8 @@ def track(case: dict, line_rate: float, compensation: str, seconds: float = 12.0
     ts, n_k = case["sample_time"], case["database_size"]
     physics = {k: case[k] for k in ("delay_s", "amplifier_cutoff_hz", "resonance_hz", "damping_ratio")}
     setup = loop_setup()
-    params = with_defaults(SPECS, {**setup.params, "database_size": n_k, "sample_time": ts,
-                                   "measurement_timeout": 0.0})
+    # (compensator.yaml, as the node reads it; the simulated stage's time runs with its commands)
+    params = {**setup.params, "database_size": n_k, "sample_time": ts, "measurement_timeout": 0.0}
     structure = dataclasses.replace(setup.structure, sample_time=ts)
     y_d = Raster(("x", "y"), (0.0, 0.0), (2.5, 2.5), ts, ramp_time=0.5, line_rate=line_rate).values(
         0, int(round(seconds / ts)))["x"]
