@@ -14,7 +14,6 @@
   <test_depend>piezo_experiments</test_depend>
   <test_depend>piezo_bringup</test_depend>
   <test_depend>piezo_recorder</test_depend>
-  <test_depend>piezo_diagnosis</test_depend>
   <test_depend>python3-yaml</test_depend>
   <!-- The loop these tests start runs the nodes of every package (and colcon then tests
        them first: the identifier's fuzz test, run beside these loops, once took 24 min). -->

@@ -10,7 +10,17 @@ import yaml
 
 from piezo_bringup.node_process import executable_path
 from piezo_bringup.tracking_report import summarise_run
-from piezo_diagnosis.cli import main as diagnose
+
+
+def diagnose(argv) -> int:
+    """``ros2 run piezo_diagnosis diagnose ARGV`` as a process (the workspace tests depend on no
+    package's tests: a test dependency on piezo_diagnosis made colcon run them after its 6 min).
+    """
+    done = subprocess.run([str(executable_path("piezo_diagnosis", "diagnose")), *argv], capture_output=True,
+                          text=True, timeout=300)
+    print(done.stdout, done.stderr)
+    return done.returncode
+
 
 HIDDEN = "stage:\n  ros__parameters:\n    x:\n      delay_s: 0.003\n"
 SECONDS = 6.0
