@@ -34,11 +34,10 @@ import time
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import least_squares
 
 from .candidates import CANDIDATES, Candidate, Context
 from .config import DiagnosisConfig
-from .judge import Evidence, compare, decide, phase_evidence, predict, signature
+from .judge import Evidence, compare, decide, least_squares_from_starts, phase_evidence, predict, signature
 from .nominal.choice import choose_nominal
 from .selection import report_params
 from .signals import Signals
@@ -139,8 +138,6 @@ def fit_shared(states, cand: Candidate, held: list, config: DiagnosisConfig, ctx
     """
     on = range(len(states)) if on is None else on
     params = cand.params(ctx)
-    lo = np.array([p.to_z(p.lower) for p in params])
-    hi = np.array([p.to_z(p.upper) for p in params])
     fixed = {}
     for i in on:
         st = states[i]
@@ -157,22 +154,12 @@ def fit_shared(states, cand: Candidate, held: list, config: DiagnosisConfig, ctx
             fixed[i] + cand.signature(states[i].nominal, v, states[i].context, states[i].split.n_train))
             / states[i].noise_rms for i in on])
 
-    best = None
-    for start in cand.starts(ctx):
-        z0 = np.array([p.to_z(min(max(start[p.key], p.lower), p.upper)) for p in params])
-        z0 = np.clip(z0, lo + 1e-9 * (hi - lo), hi - 1e-9 * (hi - lo))
-        try:
-            sol = least_squares(residual, z0, bounds=(lo, hi), method="trf", diff_step=1e-3, max_nfev=60)
-        except (ValueError, FloatingPointError):
-            continue
-        if best is None or sol.cost < best.cost:
-            best = sol
+    starts = [np.array([p.to_z(min(max(start[p.key], p.lower), p.upper)) for p in params])
+              for start in cand.starts(ctx)]
+    best, at_bound = least_squares_from_starts(residual, [(cand.name, p) for p in params], starts, config)
     if best is None:
         return None, None, None
-    tol = config.bound_tolerance * (hi - lo)
-    at_bound = "; ".join(f"{cand.name} {p.key} = {p.from_z(z):.4g} is at its bound [{p.lower:.4g}, {p.upper:.4g}]"
-                         for p, z, a, b, t in zip(params, best.x, lo, hi, tol) if z <= a + t or z >= b - t)
-    return values_of(best.x), 2.0 * float(best.cost), at_bound
+    return values_of(best.x), 2.0 * float(best.cost), "; ".join(at_bound)
 
 
 def pooled(states, befores, afters, sse_before: float, sse_after: float, k: int, config: DiagnosisConfig

@@ -183,8 +183,6 @@ def fit_values(state: RecordingState, cands: list[Candidate], starts: list[dict]
     profile = profile or state.profile
     ctx = state.context
     params = [(c, p) for c in cands for p in c.params(ctx)]
-    lo = np.array([p.to_z(p.lower) for _, p in params])
-    hi = np.array([p.to_z(p.upper) for _, p in params])
     n = fixed_train.shape[0]
 
     def values_of(z):
@@ -200,9 +198,25 @@ def fit_values(state: RecordingState, cands: list[Candidate], starts: list[dict]
             s += c.signature(state.nominal, vals[c.name], ctx, n)
         return profile.residual(s)
 
+    best, at_bound = least_squares_from_starts(
+        residual, [(c.name, p) for c, p in params],
+        [np.array([p.to_z(min(max(start[c.name][p.key], p.lower), p.upper)) for c, p in params]) for start in starts],
+        config)
+    if best is None:
+        return None, None, None
+    return values_of(best.x), 2.0 * float(best.cost), at_bound[-1] if at_bound else ""
+
+
+def least_squares_from_starts(residual, params: list, starts: list, config: DiagnosisConfig):
+    """The bounded least-squares fit of ``residual`` over ``params`` ((effect name, Param) pairs,
+    searched in their z scale) from each start (z vectors); the best solution (None if every
+    start failed) and, for each parameter that ended within ``config.bound_tolerance`` of a
+    bound, why ("NAME KEY = V is at its bound [LO, HI]").
+    """
+    lo = np.array([p.to_z(p.lower) for _, p in params])
+    hi = np.array([p.to_z(p.upper) for _, p in params])
     best = None
-    for start in starts:
-        z0 = np.array([p.to_z(min(max(start[c.name][p.key], p.lower), p.upper)) for c, p in params])
+    for z0 in starts:
         z0 = np.clip(z0, lo + 1e-9 * (hi - lo), hi - 1e-9 * (hi - lo))
         try:
             sol = least_squares(residual, z0, bounds=(lo, hi), method="trf", diff_step=1e-3, max_nfev=60)
@@ -211,13 +225,10 @@ def fit_values(state: RecordingState, cands: list[Candidate], starts: list[dict]
         if best is None or sol.cost < best.cost:
             best = sol
     if best is None:
-        return None, None, None
-    at_bound = ""
+        return None, []
     tol = config.bound_tolerance * (hi - lo)
-    for (c, p), zi, a, b, t in zip(params, best.x, lo, hi, tol):
-        if zi <= a + t or zi >= b - t:
-            at_bound = f"{c.name} {p.key} = {p.from_z(zi):.4g} is at its bound [{p.lower:.4g}, {p.upper:.4g}]"
-    return values_of(best.x), 2.0 * float(best.cost), at_bound
+    return best, [f"{name} {p.key} = {p.from_z(z):.4g} is at its bound [{p.lower:.4g}, {p.upper:.4g}]"
+                  for (name, p), z, a, b, t in zip(params, best.x, lo, hi, tol) if z <= a + t or z >= b - t]
 
 
 def predict(state: RecordingState, effects: list[tuple[str, dict]]) -> tuple[np.ndarray, np.ndarray]:
