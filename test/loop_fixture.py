@@ -124,3 +124,24 @@ class LoopInThread:
         self._thread.join()
         assert "run" in self._result, "the loop did not finish (see the assertion above in the thread's output)"
         return self._result["run"]
+
+
+def run_loop_command(out: pathlib.Path, *args, timeout: float = 180.0) -> pathlib.Path:
+    """``ros2 run piezo_bringup run_loop --out OUT --quiet ARGS`` as a user runs it; its bag (asserts exit 0)."""
+    from piezo_bringup.node_process import executable_path
+    done = subprocess.run([str(executable_path("piezo_bringup", "run_loop")), "--out", str(out), "--quiet",
+                           *map(str, args)], capture_output=True, text=True, timeout=timeout)
+    assert done.returncode == 0, done.stdout + done.stderr
+    return out / "bag"
+
+
+def diagnose_command(*args, timeout: float = 300.0) -> int:
+    """``ros2 run piezo_diagnosis diagnose ARGS`` as a process (the workspace tests depend on no
+    package's tests: a test dependency on piezo_diagnosis made colcon run them after its 6 min);
+    its exit code, its output printed.
+    """
+    from piezo_bringup.node_process import executable_path
+    done = subprocess.run([str(executable_path("piezo_diagnosis", "diagnose")), *map(str, args)],
+                          capture_output=True, text=True, timeout=timeout)
+    print(done.stdout, done.stderr)
+    return done.returncode

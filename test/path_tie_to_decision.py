@@ -10,33 +10,19 @@ designed drive offline in test_experiment_design.py, the joint diagnosis in test
 ``run_loop --drive`` in test_diagnose_then_compensate.py).
 """
 import json
-import subprocess
 
 import numpy as np
 
-from piezo_bringup.node_process import executable_path
+from loop_fixture import diagnose_command, run_loop_command
 
-
-def diagnose(argv) -> int:
-    """``ros2 run piezo_diagnosis diagnose ARGV`` as a process (the workspace tests depend on no
-    package's tests: a test dependency on piezo_diagnosis made colcon run them after its 6 min).
-    """
-    done = subprocess.run([str(executable_path("piezo_diagnosis", "diagnose")), *argv], capture_output=True,
-                          text=True, timeout=300)
-    print(done.stdout, done.stderr)
-    return done.returncode
 
 HIDDEN = "stage:\n  ros__parameters:\n    x:\n      delay_s: 0.003\n"
 
 
 def run_drive(out, drive, seconds, hidden=None, seed=0):
-    cmd = [str(executable_path("piezo_bringup", "run_loop")), "--out", str(out), "--drive", str(drive), "--duration",
-           f"{seconds:.3f}", "--rate-factor", "4", "--seed", str(seed), "--quiet"]
-    if hidden is not None:
-        cmd += ["--stage-params", str(hidden)]
-    done = subprocess.run(cmd, capture_output=True, text=True, timeout=180)
-    assert done.returncode == 0, done.stdout + done.stderr
-    return out / "bag"
+    extra = ("--stage-params", hidden) if hidden is not None else ()
+    return run_loop_command(out, "--drive", drive, "--duration", f"{seconds:.3f}", "--rate-factor", 4, "--seed", seed,
+                            *extra)
 
 
 def test_a_tie_is_decided_by_the_designed_drive_run_over_ros(tmp_path):
@@ -47,8 +33,7 @@ def test_a_tie_is_decided_by_the_designed_drive_run_over_ros(tmp_path):
     np.savetxt(sine, np.column_stack([t, 4.5 * np.sin(2 * np.pi * t) * np.clip(t / 3, 0, 1)]), delimiter=",",
                header="t,x", comments="")
     real1, sim1 = run_drive(tmp_path / "real1", sine, 12.0, hidden), run_drive(tmp_path / "sim1", sine, 12.0, seed=1)
-    assert diagnose(["--real", str(real1), "--sim", str(sim1), "--out", str(tmp_path / "one"), "--no-figures",
-                     "--quiet"]) == 0
+    assert diagnose_command("--real", real1, "--sim", sim1, "--out", tmp_path / "one", "--no-figures", "--quiet") == 0
     first = json.loads((tmp_path / "one" / "report.json").read_text())
     tied = [q["name"] for e in first["effects"] for q in e["equivalent"]] + [u["name"] for u in first["unconfirmed"]]
     print("one sine:", [e["name"] for e in first["effects"]], "tied with", tied)
@@ -57,8 +42,7 @@ def test_a_tie_is_decided_by_the_designed_drive_run_over_ros(tmp_path):
     seconds = float(np.loadtxt(designed, delimiter=",", skiprows=1)[-1, 0]) + 1e-3
     real2 = run_drive(tmp_path / "real2", designed, seconds, hidden)
     sim2 = run_drive(tmp_path / "sim2", designed, seconds, seed=1)
-    assert diagnose(["--real", str(real1), str(real2), "--sim", str(sim1), str(sim2), "--out", str(tmp_path / "both"),
-                     "--quiet"]) == 0
+    assert diagnose_command("--real", real1, real2, "--sim", sim1, sim2, "--out", tmp_path / "both", "--quiet") == 0
     both = json.loads((tmp_path / "both" / "report.json").read_text())
     print("jointly:", [(e["name"], e["params"], e["equivalent"]) for e in both["effects"]])
     assert [(e["name"], e["equivalent"]) for e in both["effects"]] == [("time_delay", [])]

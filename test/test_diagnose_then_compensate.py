@@ -4,22 +4,10 @@
 its commands replayed open loop on the stage without the delay (the simulation), the
 diagnosis of the two, and the scan run again with the dynamics.yaml it wrote.
 """
-import subprocess
-
 import yaml
 
-from piezo_bringup.node_process import executable_path
+from loop_fixture import diagnose_command, run_loop_command
 from piezo_bringup.tracking_report import summarise_run
-
-
-def diagnose(argv) -> int:
-    """``ros2 run piezo_diagnosis diagnose ARGV`` as a process (the workspace tests depend on no
-    package's tests: a test dependency on piezo_diagnosis made colcon run them after its 6 min).
-    """
-    done = subprocess.run([str(executable_path("piezo_diagnosis", "diagnose")), *argv], capture_output=True,
-                          text=True, timeout=300)
-    print(done.stdout, done.stderr)
-    return done.returncode
 
 
 HIDDEN = "stage:\n  ros__parameters:\n    x:\n      delay_s: 0.003\n"
@@ -27,11 +15,7 @@ SECONDS = 6.0
 
 
 def run_loop(out, *args):
-    cmd = [str(executable_path("piezo_bringup", "run_loop")), "--out", str(out), "--duration", str(SECONDS),
-           "--rate-factor", "4", "--quiet", *map(str, args)]
-    done = subprocess.run(cmd, capture_output=True, text=True, timeout=180)
-    assert done.returncode == 0, done.stdout + done.stderr
-    return out / "bag"
+    return run_loop_command(out, "--duration", SECONDS, "--rate-factor", 4, *args)
 
 
 def test_a_scan_tracks_better_with_the_dynamics_its_diagnosis_found(tmp_path):
@@ -40,8 +24,8 @@ def test_a_scan_tracks_better_with_the_dynamics_its_diagnosis_found(tmp_path):
     scan = ("--set", "raster", "--line-rate", "20", "--stage-params", hidden)
     first = run_loop(tmp_path / "first", *scan)
     simulation = run_loop(tmp_path / "sim", "--drive", first, "--seed", "1")      # its commands, no delay
-    assert diagnose(["--real", str(first), "--sim", str(simulation), "--out", str(tmp_path / "diag"), "--no-figures",
-                     "--quiet"]) == 0
+    assert diagnose_command("--real", first, "--sim", simulation, "--out", tmp_path / "diag", "--no-figures",
+                            "--quiet") == 0
     found = yaml.safe_load((tmp_path / "diag" / "dynamics.yaml").read_text())["effects"]
     print("dynamics.yaml:", found)
     assert set(found) == {"time_delay"} and abs(found["time_delay"]["delay_s"] - 0.003) < 1e-4
