@@ -37,8 +37,10 @@ import numpy as np
 from piezo_hysteresis._checks import ModelError
 
 
-def _sampled_resonance(resonance_hz: float, damping_ratio: float, sample_time: float):
-    """(b, a) of the zero-order-hold resonance, as the simulated stage's SecondOrderDynamics."""
+def sampled_resonance(resonance_hz: float, damping_ratio: float, sample_time: float):
+    """(b, a) of ``w_n^2 / (s^2 + 2 zeta w_n s + w_n^2)`` held by a zero-order hold, a[0] = 1
+    (the simulated stage's SecondOrderDynamics and its inverse here use the same).
+    """
     from scipy import signal
     wn = 2 * math.pi * resonance_hz
     b, a, _ = signal.cont2discrete(([wn**2], [1.0, 2 * damping_ratio * wn, wn**2]), sample_time, method="zoh")
@@ -133,7 +135,7 @@ class Dynamics:
         """h such that ``w(k) = sum_i h[i] y_d(k + 2 - i)`` (i = 0..3) inverts G with ZPETC; [1] without."""
         if not self.resonance_hz:
             return np.array([1.0])
-        b, a = _sampled_resonance(self.resonance_hz, self.damping_ratio, self.sample_time)
+        b, a = sampled_resonance(self.resonance_hz, self.damping_ratio, self.sample_time)
         b1, b2 = b[1], b[2]              # b[0] = 0: the hold's one-sample delay
         # w = A(z^-1) (b1 y_d(k+1) + b2 y_d(k+2)) / B(1)^2, written as one FIR in y_d(k+2 - i).
         forward = np.array([b2, b1]) / (b1 + b2) ** 2       # on y_d(k+2), y_d(k+1)
@@ -151,7 +153,7 @@ class Dynamics:
         if not self.resonance_hz:
             return np.ones_like(np.asarray(frequencies_hz, dtype=float), dtype=complex)
         from scipy import signal
-        b, a = _sampled_resonance(self.resonance_hz, self.damping_ratio, self.sample_time)
+        b, a = sampled_resonance(self.resonance_hz, self.damping_ratio, self.sample_time)
         w = 2 * np.pi * np.asarray(frequencies_hz, dtype=float) * self.sample_time
         _, g = signal.freqz(b, a, worN=w)
         _, h = signal.freqz(self.output_fir(), [1.0], worN=w)

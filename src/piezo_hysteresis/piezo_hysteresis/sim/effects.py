@@ -25,6 +25,7 @@ import numpy as np
 
 from piezo_hysteresis import _kernels
 from piezo_hysteresis._checks import ModelError
+from piezo_hysteresis.model.dynamics import sampled_resonance
 
 
 def _signal():
@@ -178,10 +179,7 @@ class SecondOrderDynamics:
         ts = _positive(sample_time, "sample time")
         if wn * ts / (2 * math.pi) >= 0.5:
             raise ModelError(f"resonance_hz {resonance_hz} is at or above the Nyquist frequency {0.5 / ts} Hz")
-        b, a, _ = _signal().cont2discrete(([wn**2], [1.0, 2 * zeta * wn, wn**2]), ts, method="zoh")
-        self.b, self.a = np.ravel(b), np.ravel(a)
-        self.b = self.b / self.a[0]
-        self.a = self.a / self.a[0]
+        self.b, self.a = sampled_resonance(resonance_hz, zeta, ts)
         self.zi = np.zeros(max(len(self.a), len(self.b)) - 1)
 
     def __call__(self, u: np.ndarray) -> np.ndarray:
