@@ -13,14 +13,16 @@ TS = 1e-3
 P = 100
 
 
-def run(learning, periods, plant, noise=1e-3, seed=0):
-    """A loop of ``periods`` periods in chunks of 10: target -> plant(target, k) + noise."""
+def run(learning, periods, plant, noise=1e-3, seed=0, chunk=10):
+    """A loop of ``periods`` periods in chunks: target -> plant(target, k) + noise; a chunk is
+    commanded in full before any of it is measured.
+    """
     rng = np.random.default_rng(seed)
     k = np.arange(periods * P)
     y_d = np.sin(2 * np.pi * k / P)
-    for first in range(0, k.size, 10):
-        target = learning.target(first, y_d[first:first + 10])
-        y = plant(target, first) + noise * rng.standard_normal(10)
+    for first in range(0, k.size, chunk):
+        target = learning.target(first, y_d[first:first + chunk])
+        y = plant(target, first) + noise * rng.standard_normal(target.size)
         learning.measured(first, y)
     return np.asarray(learning.rms_per_period)
 
@@ -33,6 +35,20 @@ def test_a_repeating_error_is_learnt_down_to_the_sensor_noise():
     print(f"rms per period: first {rms[0]:.4f}, 10th {rms[9]:.4f}, last {rms[-1]:.4f} (noise 0.0010)")
     assert rms[0] > 0.1 and rms[-1] < 0.003 and not learning.stopped
     assert learning.periods_to_settle(tolerance=0.5) < 30
+
+
+def test_a_loop_that_commands_periods_ahead_of_what_it_measures_learns_as_fast():
+    """Chunks of five periods: all five are measured with the correction the chunk was commanded
+    with. Updating the newest correction once per period would add the same error five times
+    (gain 0.5 acting as 2.5: diverges); the update is built on the correction each period had.
+    """
+    phase = 2 * np.pi * np.arange(P) / P
+    disturbance = 0.2 * np.sin(3 * phase) + 0.1 * np.cos(7 * phase)
+    ahead = LineLearning(P, 0.5, 200.0, TS)
+    rms = run(ahead, 80, lambda target, first: target - disturbance[(first + np.arange(target.size)) % P],
+              chunk=5 * P)
+    print(f"commanded five periods ahead: rms first {rms[0]:.4f}, last {rms[-1]:.4f}")
+    assert not ahead.stopped and rms[0] > 0.1 and rms[-1] < 0.003
 
 
 def test_a_loop_the_learning_cannot_follow_is_stopped_and_its_correction_dropped():

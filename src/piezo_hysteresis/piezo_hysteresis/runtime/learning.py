@@ -11,6 +11,12 @@ Systems 2006)::
     c_{j+1}(k) = Q[ c_j(k) + gain * e_j(k + lead) ],     e_j = y_d - y over period j
     target(k)  = y_d(k) + c(k mod P)
 
+where c_j is the correction period j was *commanded with*, kept per sample when the target is
+made: a loop commands ahead of what it measures (a chunk of 100 samples spans five periods of
+20), and an update built on the newest correction instead would add the same error once per
+period measured before the correction shows (measured: gain 0.5 in chunks of five periods
+acted as 2.5 and diverged at 1 kHz and 100 lines/s).
+
 ``gain`` in (0, 1] (0.5: half the repeating error a period), ``lead`` the loop's lag in
 samples (0 with the dynamics compensated; the delay otherwise), Q a zero-phase Butterworth
 low-pass (forward and backward over three periods end to end, the middle one kept) at
@@ -54,6 +60,9 @@ class LineLearning:
     max_correction : float
         Largest |c| [output unit] (a bound, not a tuning knob: a correction that grows to it
         says the learning diverges, and is counted).
+    history : int
+        Samples of y_d and of the correction they were commanded with that are kept until
+        measured (at least four periods): more than the loop ever commands ahead.
     start : int
         The first sample learnt from (the compensator passes three databases: while the first
         weights come in the error changes from period to period for a reason of its own, and
@@ -64,7 +73,8 @@ class LineLearning:
     """
 
     def __init__(self, period: int, gain: float, cutoff_hz: float, sample_time: float, lead: int = 0,
-                 max_correction: float = math.inf, divergence: float = 3.0, start: int = 0):
+                 max_correction: float = math.inf, divergence: float = 3.0, start: int = 0,
+                 history: int = 1 << 16):
         if int(period) < 4:
             raise ModelError(f"a learning period needs at least 4 samples, got {period}")
         if not 0 < float(gain) <= 1:
@@ -81,11 +91,15 @@ class LineLearning:
         self.stopped = ""                           # why the learning ended, or ""
         self.sos = signal.butter(2, float(cutoff_hz) * 2 * float(sample_time), output="sos")
         self.correction = np.zeros(self.period)
-        # y_d by sample index until measured: a ring of four periods (slot k mod 4P keeps sample k)
-        self._ring_index = np.full(4 * self.period, -1, dtype=np.int64)
-        self._ring_value = np.zeros(4 * self.period)
+        # y_d and the correction it was commanded with, by sample index until measured: a ring
+        # (slot k mod its length keeps sample k)
+        ring = max(4 * self.period, int(history))
+        self._ring_index = np.full(ring, -1, dtype=np.int64)
+        self._ring_value = np.zeros(ring)
+        self._ring_applied = np.zeros(ring)
         self._error = np.full(self.period, np.nan)  # the period being measured
         self._spread = np.zeros(self.period)        # its y_d
+        self._applied = np.zeros(self.period)       # the correction it was commanded with
         self._relative: list[float] = []            # rms error / std of y_d, per period
         self._period_index: int | None = None
         self.periods_learnt = 0
@@ -98,8 +112,9 @@ class LineLearning:
         y = np.asarray(y_desired, dtype=np.float64)
         idx = int(first) + np.arange(y.shape[0])
         slot = idx % self._ring_index.shape[0]
-        self._ring_index[slot], self._ring_value[slot] = idx, y
-        return y + self.correction[idx % self.period]
+        applied = self.correction[idx % self.period]
+        self._ring_index[slot], self._ring_value[slot], self._ring_applied[slot] = idx, y, applied
+        return y + applied
 
     def ahead(self, first: int, preview: np.ndarray) -> np.ndarray:
         """The correction added to a preview of samples first .. first + n - 1 (not kept)."""
@@ -116,7 +131,9 @@ class LineLearning:
         keep = idx >= self.start
         y, idx = y[keep], idx[keep]
         slot = idx % self._ring_index.shape[0]
-        desired = np.where(self._ring_index[slot] == idx, self._ring_value[slot], np.nan)
+        known = self._ring_index[slot] == idx
+        desired = np.where(known, self._ring_value[slot], np.nan)
+        applied = np.where(known, self._ring_applied[slot], np.nan)
         error = desired - y                                   # nan where y_d or y is unknown
         periods = idx // self.period
         for j in np.unique(periods):
@@ -127,6 +144,7 @@ class LineLearning:
             phases = idx[part] % self.period
             self._error[phases] = error[part]
             self._spread[phases] = desired[part]
+            self._applied[phases] = applied[part]
             if phases[-1] == self.period - 1:
                 self._learn()
 
@@ -147,7 +165,7 @@ class LineLearning:
             self.correction = np.zeros(self.period)
             return
         from scipy import signal
-        update = self.correction + self.gain * np.roll(e, -self.lead)
+        update = self._applied + self.gain * np.roll(e, -self.lead)
         filtered = signal.sosfiltfilt(self.sos, np.tile(update, 3))[self.period:2 * self.period]
         if np.max(np.abs(filtered)) > self.max_correction:
             self.saturated += 1
