@@ -59,10 +59,13 @@ ten-khz: build
 scale-out: build
 	$(IN_ENV) python bench/scale_out.py
 
-# The tie-to-decision path over ROS (issue 28): a tie under one drive, the designed experiment
-# run open loop, both recordings diagnosed together (about 1 min; its parts are in make test).
+# The paths over ROS: the tie-to-decision path (issue 28: a tie under one drive, the designed
+# experiment run open loop, both recordings diagnosed together; its parts are in make test) and
+# diagnose-then-compensate (issue 30, also in make test), its figure in out/paths (about 2 min).
 paths: build
-	cd test && ../$(IN_ENV) python -m pytest -q -s -p no:cacheprovider path_tie_to_decision.py
+	mkdir -p out/paths
+	cd test && PIEZO_FIGURES=$(CURDIR)/out/paths ../$(IN_ENV) python -m pytest -q -s -p no:cacheprovider \
+		path_tie_to_decision.py test_diagnose_then_compensate.py
 
 # Raster scans at 10, 50, 100 lines/s on stages with a delay, an amplifier low-pass and a
 # resonance: uncompensated, MPI alone, MPI + dynamics with preview (issue 30; about 1 min).

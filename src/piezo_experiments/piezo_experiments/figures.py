@@ -143,3 +143,53 @@ def recording_figure(rec, mpi, plain, lead_in: int, train_end: int, path: pathli
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
+
+
+def scan_figure(runs: dict, y_desired: np.ndarray, sample_time: float, period_samples: int, title: str,
+                path: pathlib.Path, start: int = 0, periods_shown: int = 2) -> pathlib.Path:
+    """Runs of one scan side by side: the last ``periods_shown`` periods tracked, their error,
+    and the error's amplitude spectrum from sample ``start`` on (Welch, one period's frequency
+    resolution at least: a scan's error sits at the line rate's harmonics).
+
+    Parameters
+    ----------
+    runs : dict
+        label -> measured y, shape (N,) (NaN where a sample was lost); drawn in this order.
+    y_desired : ndarray, shape (N,)
+        The scan's y_d.
+    period_samples : int
+        Samples per period of the scan (a raster: two lines).
+    """
+    from scipy import signal
+    plt = _plt()
+    fig, (track, error, spectrum) = plt.subplots(3, 1, figsize=(10, 8.5),
+                                                 gridspec_kw={"height_ratios": [3, 2, 2.2]})
+    n = y_desired.shape[0]
+    last = slice(max(n - periods_shown * period_samples, 0), n)
+    t = np.arange(n) * sample_time
+    track.plot(t[last], y_desired[last], color="k", lw=1.0, ls="--", label="desired $y_d$")
+    segment = max(period_samples, min(n - start, 8 * period_samples))
+    for (label, y), colour in zip(runs.items(), ("tab:orange", "tab:blue", "tab:green", "tab:red")):
+        e = y_desired - y
+        track.plot(t[last], y[last], color=colour, lw=1.0, label=label)
+        error.plot(t[last], 1e3 * e[last], color=colour, lw=1.0, label=label)
+        part = e[start:]
+        part = np.where(np.isfinite(part), part, 0.0)       # a lost sample counts as no error
+        f, psd = signal.welch(part, fs=1.0 / sample_time, nperseg=min(segment, part.size), scaling="spectrum")
+        spectrum.semilogy(f[1:], 1e3 * np.sqrt(2 * psd[1:]), color=colour, lw=1.0,
+                          label=f"{label}: rms {1e3 * np.sqrt(np.mean(part ** 2)):.2f} mV")
+    track.set_ylabel("y [V]")
+    track.set_title(title, fontsize=10)
+    track.legend(loc="upper right", fontsize=8)
+    error.set_ylabel("$y_d - y$ [mV]")
+    error.set_xlabel("t [s]")
+    spectrum.set_xlabel("frequency [Hz]")
+    spectrum.set_ylabel("error amplitude [mV]")
+    spectrum.set_title("amplitude spectrum of the error" + (f" from sample {start}" if start else ""), fontsize=9)
+    spectrum.legend(loc="upper right", fontsize=8)
+    fig.tight_layout()
+    path = pathlib.Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path

@@ -22,6 +22,7 @@ import numpy as np
 
 from piezo_experiments.closed_loop import run_streams_loop
 from piezo_experiments.experiment import Config, loop_setup
+from piezo_experiments.figures import scan_figure
 from piezo_hysteresis.metrics import nrmse
 from piezo_hysteresis.model.dynamics import Dynamics
 from piezo_hysteresis.runtime.compensator import FeedforwardCompensator
@@ -80,29 +81,17 @@ def track(case: dict, line_rate: float, compensation: str, seconds: float = 12.0
 
 
 def figure(path: pathlib.Path, case_name: str = "1 kHz", line_rate: float = 50.0) -> pathlib.Path:
-    """The last four lines of a raster: desired, the MPI alone, the MPI with the dynamics."""
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    """The last two periods of a raster and the error's spectrum from database 3: the MPI alone,
+    with the dynamics, and with the learning on top.
+    """
     case = PHYSICS[case_name]
-    fig, (top, bottom) = plt.subplots(2, 1, figsize=(10, 6), sharex=True, gridspec_kw={"height_ratios": [3, 2]})
-    for compensation, colour in (("MPI", "tab:orange"), ("MPI + dynamics", "tab:blue")):
-        y_d, y, _, _ = track(case, line_rate, compensation)
-        last = slice(-int(round(4 / line_rate / case["sample_time"])), None)
-        t = np.arange(y_d.size)[last] * case["sample_time"]
-        if compensation == "MPI":
-            top.plot(t, y_d[last], color="k", lw=1.0, label="desired")
-        top.plot(t, y[last], color=colour, lw=1.0, label=compensation)
-        bottom.plot(t, 1e3 * (y[last] - y_d[last]), color=colour, lw=1.0, label=compensation)
-    top.set_ylabel("y [V]")
-    top.legend(loc="upper right")
-    top.set_title(f"raster, {line_rate:g} lines/s, {case_name} stage with delay, amplifier low-pass and resonance")
-    bottom.set_ylabel("error [mV]")
-    bottom.set_xlabel("t [s]")
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    runs = {}
+    for compensation in COMPENSATIONS[1:]:
+        y_d, y, n_k, _ = track(case, line_rate, compensation)
+        runs[compensation] = y
+    title = f"raster, {line_rate:g} lines/s, {case_name} stage with delay, amplifier low-pass and resonance"
+    return scan_figure(runs, y_d, case["sample_time"], int(round(2 / line_rate / case["sample_time"])), title,
+                       path, start=3 * n_k)
 
 
 def study(progress=print) -> dict:
