@@ -20,10 +20,11 @@ from piezo_recordings.bag import read_loop_bag
 from piezo_bringup.loop_processes import LoopConfig
 
 def measure(seconds, chunk=10, rate_factor=1.0, sample_time=1e-3, database_size=1000, on_bag=None,
-            composed=False):
+            composed=False, **loop_options):
     """One run of the loop; returns rc, missing samples, latencies [ms] and CPU [% of a core].
 
     ``composed``: every node in one process (``run_loop --composed``; its CPU under "loop_process").
+    ``loop_options``: further :class:`LoopConfig` fields (a scan, its dynamics, the stage's parameters).
 
     ``on_bag(bag)``, if given, adds its dict of figures (read from the run's bag) to the result.
     """
@@ -31,7 +32,7 @@ def measure(seconds, chunk=10, rate_factor=1.0, sample_time=1e-3, database_size=
     isolate_ros()                     # a domain of its own, free on this machine
     out = pathlib.Path(tempfile.mkdtemp(prefix=f"loop-{chunk}-{rate_factor:g}-"))
     cfg = LoopConfig(bag=str(out / "bag"), duration=seconds, rate_factor=rate_factor, chunk_size=chunk,
-                     sample_time=sample_time, database_size=database_size, composed=composed)
+                     sample_time=sample_time, database_size=database_size, composed=composed, **loop_options)
     cpu = {}
     probe = LoopProbe(cfg, out)
 

@@ -570,6 +570,15 @@ def write_markdown(results, path):
                   "same nodes in one process on one executor (`run_loop --composed`), side by side in one run. CPU "
                   "in % of one core over 60 % of each run.", "", *composed.table(results["composed"]["rows"]), "",
                   *composed.profile_lines(results["composed"]["profile"]), ""]
+    if "scan_loop" in results:
+        sys.path.insert(0, str(HERE))
+        import scan_loop  # noqa: E402  (bench helper)
+        lines += ["## 11. A raster with the dynamics compensated (`bench/scan_loop.py`)", "",
+                  f"A raster at {scan_loop.LINE_RATE:g} lines/s in real time on the simulated stage with the physics "
+                  "of `make scans` switched on (a delay, an amplifier low-pass, a resonance); per stage the MPI "
+                  "alone, then the MPI with the dynamics inverted with preview (`--dynamics`), side by side in one "
+                  "run. CPU in % of one core over 60 % of each run.", "",
+                  *scan_loop.table(results["scan_loop"]["rows"]), ""]
     if "profile" in results:
         lines += ["## Profile (pyinstrument, `bench/hotspots.py`)", "",
                   "Functions with the most self time in each hot path; call trees in out/profile/.", "",
@@ -614,8 +623,10 @@ ITEMS = {
     "scale_out": ("9. the blind study on Dask: serial, 1 and 2 workers", {"scale_out": lambda s, q: _scale_out(q)}),
     "composed": ("10. the loop composed in one process beside the separate processes",
                  {"composed": lambda s, q: _composed(q)}),
+    "scan_loop": ("11. a raster with the dynamics compensated, at 1 and 10 kHz",
+                  {"scan_loop": lambda s, q: _scan_loop(q)}),
 }
-ROS_ITEMS = ("ros", "memory", "ten_khz", "composed")
+ROS_ITEMS = ("ros", "memory", "ten_khz", "composed", "scan_loop")
 
 
 def _composed(quick):
@@ -628,6 +639,12 @@ def _ten_khz(quick):
     sys.path.insert(0, str(HERE))
     import ten_khz  # noqa: E402  (bench helper)
     return {"rows": ten_khz.measure_all(15.0 if quick else 60.0)}
+
+
+def _scan_loop(quick):
+    sys.path.insert(0, str(HERE))
+    import scan_loop  # noqa: E402  (bench helper)
+    return {"rows": scan_loop.measure_all(10.0 if quick else 30.0)}
 
 
 def _scale_out(quick):
