@@ -105,7 +105,8 @@ class Candidate:
     unavailable: Callable[[Context], str] = field(default=lambda c: "")
     key: str = ""                                      # the parameter the blind studies score
     #: Where the held-out part must show the effect, if anywhere in particular: (values, context)
-    #: -> (drive phase, seconds of it needed), or None (see ``judge.phase_evidence``).
+    #: -> (drive phase, seconds of it needed) or ("band", (lo, hi) Hz), or None (see
+    #: ``judge.phase_evidence``).
     evidence: Callable | None = None
     #: A drive-side effect that is a transform of the drive: (values, context, x) -> E_theta[x]
     #: (the diagnosis may re-identify the nominal on it), or None.
@@ -173,6 +174,15 @@ def _resonance(nominal, v, c, n):
     return dyn(y0 - y0[0]) + y0[0] - y0
 
 
+def resonance_band(resonance_hz: float, damping_ratio: float) -> tuple[float, float]:
+    """Where a mode shows [Hz]: f_r / (1 + b) ... f_r (1 + b), b = max(0.3, 2 zeta) (the
+    half-power width of a lightly damped peak is about 2 zeta f_r; an overdamped mode bends
+    the response over an octave or more).
+    """
+    b = max(0.3, 2.0 * damping_ratio)
+    return resonance_hz / (1.0 + b), resonance_hz * (1.0 + b)
+
+
 def _long_creep(nominal, v, c, n):
     y0 = nominal.effect_output[:n]
     a = math.exp(-c.sample_time / v["time_constant_s"])
@@ -217,7 +227,9 @@ CANDIDATES: tuple[Candidate, ...] = (
               lambda c: [Param("resonance_hz", min(2.0, 0.01 / c.sample_time), 0.45 / c.sample_time, log=True),
                          Param("damping_ratio", 0.02, 3.0, log=True)],
               lambda c: _grid(resonance_hz=np.array([0.01, 0.04, 0.15]) / c.sample_time, damping_ratio=[0.1, 0.5]),
-              _resonance, key="resonance_hz"),
+              _resonance, key="resonance_hz",
+              # A resonance rings, or answers a drive, near its own frequency; below it, it lags.
+              evidence=lambda v, c: ("band", resonance_band(v["resonance_hz"], v["damping_ratio"]))),
     Candidate("long_creep", "output",
               # Slower than the nominal's fastest creep element: a faster "creep" is a lag, for
               # the delay, low-pass and resonance candidates to name.

@@ -103,6 +103,8 @@ def write_markdown(report: Report, figures: dict, path: pathlib.Path, sources: d
               "and its parameters are not at a bound. Candidates the held-out data cannot tell from the winner are "
               "listed as equivalent, with the drive that would separate them; so is a candidate the held-out part "
               "does not confirm but on top of which the effect no longer passes (both explain the same thing). "
+              "An effect that shows only in one phase of the drive (creep: while it rests) or one band (a "
+              "resonance: near its frequency) must improve the held-out part there, or it is listed as possible. "
               "Effects are reported only if the final model also beats the plain play-operator fit.", ""]
     lines += ["## Accepted effects", ""]
     if s["effects"]:
@@ -122,7 +124,8 @@ def write_markdown(report: Report, figures: dict, path: pathlib.Path, sources: d
                                  if not isinstance(v, str))
             lines.append(f"- {e['name']}: parameters estimated on the {e.get('estimated_on', 'training part')} "
                          f"once the held-out part had accepted it (training part alone: {training or '-'}); "
-                         f"chosen by {e.get('chosen_by') or 'held-out error'}.")
+                         f"chosen by {e.get('chosen_by') or 'held-out error'}"
+                         + (f". Evidence: {e['evidence']}." if e.get("evidence") else "."))
     else:
         lines.append("None.")
     if s.get("unconfirmed"):

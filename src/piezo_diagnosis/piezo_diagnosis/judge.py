@@ -64,6 +64,7 @@ class Trial:
     train_score: float = 0.0                  # relative fall of the training NRMSE (fitted rows)
     at_bound: str = ""                        # a parameter at its bound (not physical), or ""
     unconfirmable: str = ""                   # the held-out part lacks the phase that shows the effect, or ""
+    shown: str = ""                           # where the held-out part shows it, for effects that show somewhere
     passed: bool = False
     reason: str = ""
     chosen_by: str = ""                       # accepted: what decided it among the round's passing ones
@@ -143,28 +144,66 @@ def decide(tr: Trial, config: DiagnosisConfig) -> Trial:
 
 def phase_evidence(state: RecordingState, cand: Candidate, values: dict, before: np.ndarray, after: np.ndarray,
                    config: DiagnosisConfig) -> str:
-    """Why the held-out part cannot confirm ``cand``, or "" when it can.
+    """Why the held-out part cannot confirm ``cand``, or "" when it can (:func:`where_shown`)."""
+    return where_shown(state, cand, values, before, after, config)[0]
+
+
+def where_shown(state: RecordingState, cand: Candidate, values: dict, before: np.ndarray, after: np.ndarray,
+                config: DiagnosisConfig) -> tuple[str, str]:
+    """(why the held-out part cannot confirm ``cand`` or "", where it shows it or "").
 
     Some effects have a signature of their own only in one phase of the drive: creep is the
     output moving on while the drive rests. Elsewhere they act like another effect (a
     first-order element under a drive that never rests is a lag at the drive frequency),
     so a held-out improvement counts for them only if the held-out part has that phase for
     long enough (the effect's own time scale) and the improvement is significant there.
+
+    Others show only in a band of frequencies: a resonance is the stage ringing, or answering
+    a drive, near its own frequency; under slower drives a second-order element is a lag too.
+    Its improvement must then be significant within the band (:func:`band_evidence`).
     """
     if cand.evidence is None:
-        return ""
-    phase, seconds = cand.evidence(values, state.context)
+        return "", ""
+    phase, need = cand.evidence(values, state.context)
+    if phase == "band":
+        return band_evidence(state, need, before, after, config)
+    seconds = need
     ho = state.split.holdout
     where = np.flatnonzero(state.phases[ho] == phase) + ho.start
     have = where.size * state.sample_time
     if have < seconds:
         return (f"it shows while the drive is in {phase}s, and the held-out part has {have:.3g} s of them, "
-                f"less than its time scale ({seconds:.3g} s); elsewhere it acts like a lag")
+                f"less than its time scale ({seconds:.3g} s); elsewhere it acts like a lag"), ""
     p = improvement_p_value(state.y[where], before[where], after[where], state.noise_rms)
     if p >= config.alpha:
         return (f"its held-out improvement is not in the {phase}s, where it shows (p = {p:.2g} >= "
-                f"{config.alpha:g} there); elsewhere it acts like a lag")
-    return ""
+                f"{config.alpha:g} there); elsewhere it acts like a lag"), ""
+    return "", f"in the held-out {phase}s ({have:.3g} s of them; p = {p:.2g} there)"
+
+
+def band_evidence(state: RecordingState, band: tuple[float, float], before: np.ndarray, after: np.ndarray,
+                  config: DiagnosisConfig) -> tuple[str, str]:
+    """(why the held-out part cannot confirm an effect that shows in ``band`` = (lo, hi) [Hz]
+    or "", where it shows it or "").
+
+    The held-out recording and both predictions are projected onto the band (its DFT bins;
+    an orthogonal projection, so white sensor noise stays white with the same rms there and
+    :func:`improvement_p_value` holds as it is), and the improvement must be significant there.
+    """
+    lo, hi = band
+    ho = state.split.holdout
+    n = ho.stop - ho.start
+    f = np.fft.rfftfreq(n, state.sample_time)
+    keep = (f >= lo) & (f <= hi)
+    if not keep.any():
+        return f"the held-out part has no frequency between {lo:.3g} and {hi:.3g} Hz, where it shows", ""
+    project = lambda v: np.fft.irfft(np.fft.rfft(v[ho]) * keep, n)   # noqa: E731
+    p = improvement_p_value(project(state.y), project(before), project(after), state.noise_rms)
+    if p >= config.alpha:
+        return (f"its held-out improvement is not between {lo:.3g} and {hi:.3g} Hz, where it shows (p = {p:.2g} "
+                f">= {config.alpha:g} there): a resonance needs the drive to excite it or the stage to ring "
+                "after a move; elsewhere it acts like a lag"), ""
+    return "", f"between {lo:.3g} and {hi:.3g} Hz of the held-out part (p = {p:.2g} there)"
 
 
 def signature(state: RecordingState, name: str, values: dict, n: int) -> np.ndarray:
@@ -272,10 +311,11 @@ def trial(state: RecordingState, cand: Candidate, fixed_spec: list, config: Diag
         return Trial(cand, reason="fit failed from every start")
     prediction, _ = predict(state, [*fixed_spec, (cand.name, values[cand.name])])
     k = len(cand.params(state.context))
+    why_not, shown = where_shown(state, cand, values[cand.name], before, prediction, config)
     return decide(Trial(cand, values[cand.name], prediction, sse,
                         compare(state.heldout, before, prediction, sse_before, sse, k, config),
                         train_score=state.train_score(before, prediction), at_bound=at_bound,
-                        unconfirmable=phase_evidence(state, cand, values[cand.name], before, prediction, config)),
+                        unconfirmable=why_not, shown=shown),
                   config)
 
 

@@ -100,13 +100,21 @@ class Report:
         return _clean(out)
 
 
+def evidence_sentence(tr) -> str:
+    """What supports an accepted effect, in the report's words."""
+    ev = tr.evidence
+    text = (f"the held-out error falls by {100 * ev.score:.1f} % (p = {ev.p_value:.2g} against the sensor noise, "
+            f"{ev.block_p:.2g} over blocks of the held-out part), training BIC change {ev.delta_bic:+.4g}")
+    return text + (f"; it shows {tr.shown}" if tr.shown else "")
+
+
 def effect_entry(e: Effect) -> dict:
     """One accepted effect as report.json gives it."""
     tr = e.trial
     out = {"name": e.name, "side": tr.candidate.side, "params": e.params, "nrmse_before": tr.nrmse_before,
            "nrmse_after": tr.nrmse_after, "p_value": tr.p_value, "chosen_by": tr.chosen_by,
            "nominal_identified_again": tr.backfit is not None, "inside_nominal": tr.inside_nominal,
-           "equivalent": list(e.equivalent)}
+           "equivalent": list(e.equivalent), "evidence": evidence_sentence(tr)}
     if e.params_training is not None:
         out["params_training"] = e.params_training
         out["estimated_on"] = e.estimated_on

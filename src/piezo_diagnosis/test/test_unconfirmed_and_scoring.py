@@ -2,7 +2,7 @@
 # SPDX-License-Identifier: Apache-2.0
 """The diagnosis' decisions on given trial outcomes (ROS-free, no fit), through the functions of
 its parts: which of the passing candidates is named and which are equivalent
-(``selection.choose``), what a creep needs to be confirmed (``judge.phase_evidence``), the
+(``selection.choose``), what a creep and a resonance need to be confirmed (``judge.phase_evidence``), the
 "possible, not confirmed" tier (``review.unconfirmed``), a joint re-fit at a bound
 (``selection.refit_jointly``); and the semi-real study's scorer.
 """
@@ -180,6 +180,27 @@ def test_a_creep_needs_held_out_dwells_to_be_confirmed():
     assert "not in the dwells" in phase_evidence(state, creep, values, before, moves_only, CONFIG)
     # Other candidates need no particular phase.
     assert phase_evidence(state, BY_NAME["time_delay"], {"delay_s": 0.002}, before, x, CONFIG) == ""
+
+
+def test_a_resonance_needs_its_improvement_near_its_frequency():
+    """A 60 Hz mode ringing after moves is confirmed where it rings; one that only lags a 1 Hz
+    sine (its improvement all at 1 Hz, far below its band) is not, however large the improvement.
+    """
+    rng = np.random.default_rng(2)
+    t = np.arange(20000) * 1e-3
+    resonance = BY_NAME["actuator_dynamics"]
+    values = {"resonance_hz": 60.0, "damping_ratio": 0.05}
+    sine = np.sin(2 * np.pi * t)
+    lagged = np.sin(2 * np.pi * (t - 0.004))
+    state = _state(lagged + 0.01 * rng.standard_normal(t.size), sine)
+    why = phase_evidence(state, resonance, values, sine, lagged, CONFIG)
+    assert "not between 46.2 and 78 Hz" in why and "lag" in why
+    ringing = np.zeros(t.size)
+    for start in range(0, t.size, 2000):                                 # a decaying 60 Hz ring every 2 s
+        s = np.arange(t.size - start) * 1e-3
+        ringing[start:] += 0.05 * np.exp(-2 * np.pi * 60 * 0.05 * s) * np.sin(2 * np.pi * 60 * s)
+    state = _state(sine + ringing + 0.01 * rng.standard_normal(t.size), sine)
+    assert phase_evidence(state, resonance, values, sine, sine + ringing, CONFIG) == ""
 
 
 def test_a_joint_refit_that_pushes_a_parameter_to_its_bound_keeps_the_rounds_values(monkeypatch):
