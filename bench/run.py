@@ -45,6 +45,7 @@ HERE = pathlib.Path(__file__).resolve().parent
 IDENTIFIER_STEP_MS = 3.0
 DIAGNOSIS_60S_S = 15.0
 DIAGNOSIS_1E5_S = 60.0    # [s] for 10^5 samples
+JOINT_3X60S_S = 45.0      # [s] issue 28: three 60 s, 1 kHz recordings diagnosed together
 
 
 def spread(values):
@@ -316,12 +317,34 @@ def _diagnose_case(name: str, index: int, seed: int, duration: float) -> dict:
 
 def bench_diagnosis(repeats, duration=60.0):
     """Wall time of `diagnose` (2 processes, figures included) on 60 s, 1 kHz blind cases
-    (a study seed of their own), and on one of 10^5 samples (issue 17's second bound).
+    (a study seed of their own), on one of 10^5 samples (issue 17's second bound), and of
+    three 60 s recordings diagnosed together (issue 28's bound).
     """
     per_case = [_diagnose_case(f"case_{index}", index, 900, duration) for index in range(repeats)]
     long_case = {**_diagnose_case("case_long", 0, 901, 100.0), "samples": 100_000, "target_s": DIAGNOSIS_1E5_S}
     return {"wall_s": spread(c["wall_s"] for c in per_case), "duration_s": duration, "samples": int(duration * 1000),
-            "cases": per_case, "target_s": DIAGNOSIS_60S_S, "long_case": long_case}
+            "cases": per_case, "target_s": DIAGNOSIS_60S_S, "long_case": long_case, "joint": bench_joint(duration)}
+
+
+def bench_joint(duration=60.0):
+    """Three recordings of one stage hiding a 3 ms delay (sines at 1, 5 and 20 Hz, ``duration``
+    s each at 1 kHz) diagnosed together, 2 processes as `diagnose` defaults to.
+    """
+    from piezo_diagnosis import diagnose_jointly
+    from piezo_hysteresis.sim import effects
+    from piezo_hysteresis.sim.stage import DEFAULT_AXES, noise_free_output
+    pairs = []
+    for i, f in enumerate((1.0, 5.0, 20.0)):
+        rng = np.random.default_rng(i)
+        t = np.arange(int(duration * 1000)) / 1000.0
+        x = 6.0 * np.sin(2 * np.pi * f * t) * np.clip(t * f / 3, 0, 1)
+        real = noise_free_output(DEFAULT_AXES["x"], effects.TimeDelay(0.003, 1e-3)(x))
+        real = real + 3e-3 * rng.standard_normal(t.size)
+        pairs.append(({"t": t, "x": x, "y": real}, {"t": t, "x": x, "y": noise_free_output(DEFAULT_AXES["x"], x)}))
+    t0 = time.perf_counter()
+    report = diagnose_jointly([a for a, _ in pairs], [b for _, b in pairs], jobs=2).to_dict()
+    return {"wall_s": time.perf_counter() - t0, "recordings": 3, "duration_s": duration, "target_s": JOINT_3X60S_S,
+            "named": {e["name"]: e["params"] for e in report["effects"]}}
 
 
 # ------------------------------------------------------------------------- 4. ROS loop
@@ -410,6 +433,10 @@ def issue17_targets(results) -> list[str]:
         if long_case:
             rows.append(("diagnosis of 10^5 samples (100 s at 1 kHz, figures)", f"{long_case['wall_s']:.1f} s",
                          f"≤ {DIAGNOSIS_1E5_S:g} s", long_case["wall_s"] <= DIAGNOSIS_1E5_S))
+        joint = results["diagnosis"].get("joint")
+        if joint:
+            rows.append(("three 60 s, 1 kHz recordings diagnosed together (issue 28)", f"{joint['wall_s']:.1f} s",
+                         f"≤ {joint['target_s']:g} s", joint["wall_s"] <= joint["target_s"]))
     so = results.get("scale_out")
     if so:
         w = so["wall_s"]
@@ -534,6 +561,11 @@ def write_markdown(results, path):
             lines += ["", f"10^5 samples (a 100 s case, seed 901): {c['wall_s']:.1f} s wall "
                           f"(target {c['target_s']:g} s); hidden {c['hidden'] or 'none'}, "
                           f"named {c['named'] or 'none'}."]
+        if "joint" in dg:
+            c = dg["joint"]
+            lines += ["", f"Three recordings of {c['duration_s']:g} s at 1 kHz (sines at 1, 5 and 20 Hz, a 3 ms delay "
+                          f"hidden) diagnosed together, 2 processes: {c['wall_s']:.1f} s wall (target "
+                          f"{c['target_s']:g} s); named {c['named'] or 'none'}."]
         lines.append("")
     if "memory" in results:
         mem = results["memory"]

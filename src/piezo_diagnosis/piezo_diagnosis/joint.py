@@ -35,11 +35,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .candidates import CANDIDATES, Candidate, Context
+from .candidates import BY_NAME, CANDIDATES, Candidate, Context
 from .config import DiagnosisConfig
-from .judge import Evidence, compare, decide, least_squares_from_starts, phase_evidence, predict, signature
+from .forked import try_candidates
+from .judge import Evidence, compare, decide, least_squares_from_starts, phase_evidence, signature
 from .nominal.choice import choose_nominal
 from .selection import report_params
+from .shared_nominal import SharedDirections, calibrate_together
 from .signals import Signals
 from .state import RecordingState, Split
 from .statistics import improvement_p_value, improvement_p_value_blocks, noise_floor
@@ -60,6 +62,7 @@ class JointTrial:
     unconfirmable: str = ""
     passed: bool = False
     reason: str = ""
+    held: tuple = ()                        # the effects accepted before, fitted again beside it: (name, values)
 
     @property
     def name(self) -> str:
@@ -82,6 +85,8 @@ class JointReport:
     equivalent: dict                        # accepted name -> [names the pooled held-out part cannot tell from it]
     tried: dict                             # name -> last JointTrial
     seconds: float
+    shared_gain: float | None = None        # the simulation's one gain for all recordings, or None
+    directions_shared: bool = False         # the nominal's parameters shared (else each recording's own)
 
     @property
     def verdict(self) -> str:
@@ -97,6 +102,7 @@ class JointReport:
                                "nrmse_holdout_nominal": nominal.holdout_nrmse(nominal.prediction),
                                "nrmse_holdout_final": final.holdout_nrmse(final.prediction)})
         return {"verdict": self.verdict, "recordings": recordings,
+                "nominal": {"shared_gain": self.shared_gain, "directions_shared": self.directions_shared},
                 "effects": [dict(_trial_dict(e, self.states[0]), equivalent=self.equivalent.get(e.name, []))
                             for e in self.effects],
                 "tried": {name: _trial_dict(tr, self.states[0]) for name, tr in self.tried.items()},
@@ -132,31 +138,91 @@ def shared_context(states) -> Context:
 
 
 # --------------------------------------------------------------------------- fitting
-def fit_shared(states, cand: Candidate, held: list, config: DiagnosisConfig, ctx: Context, on=None):
-    """``cand``'s parameters by least squares over the recordings ``on`` (indices; all by default),
-    the ``held`` effects ((name, values)) fixed. Returns (values, pooled SSE, at_bound) or (None,) * 3.
+#: Starts a joint fit searches from (the lowest-cost ones; least_squares_from_starts).
+JOINT_STARTS_KEPT = 2
+
+
+def directions_of(states, config: DiagnosisConfig) -> dict:
+    """The shared-directions profiles the fits need: over all recordings, and over each set of
+    all but one (the across-recordings check); keyed by the tuple of indices.
     """
-    on = range(len(states)) if on is None else on
-    params = cand.params(ctx)
-    fixed = {}
-    for i in on:
-        st = states[i]
-        fixed[i] = np.zeros(st.split.n_train)
-        for name, values in held:
-            fixed[i] += signature(st, name, values, st.split.n_train)
+    everyone = tuple(range(len(states)))
+    subsets = [everyone] + [tuple(j for j in everyone if j != i) for i in everyone] if len(states) > 2 else \
+        [everyone] + [(j,) for j in everyone]
+    return {on: SharedDirections([states[i] for i in on], config.profile_rcond) for on in subsets}
+
+
+def effects_signature(state: RecordingState, effects: list, n: int) -> np.ndarray:
+    """(n,) the change ``effects`` ((name, values)) make to the state's nominal together.
+
+    Transforms of the drive act one after the other (a delay of a low-passed drive: the
+    delay acts on the attenuated signal), so two or more of them are composed and passed
+    through the nominal once; one alone keeps its own signature (a delay shifts the user's
+    simulation itself); the output-side effects add their signatures.
+    """
+    drives = [(BY_NAME[name], values) for name, values in effects if BY_NAME[name].drive is not None]
+    composed = len(drives) > 1
+    total = np.zeros(n)
+    for name, values in effects:
+        if not (composed and BY_NAME[name].drive is not None):
+            total += signature(state, name, values, n)
+    if composed:
+        x = state.nominal.x[:n]
+        for cand, values in drives:
+            x = cand.drive(values, state.context, x)
+        total += state.nominal.surrogate_difference(x, n)
+    return total
+
+
+def signatures(states, effects: list, n_of=lambda s: s.split.n) -> list[np.ndarray]:
+    """Per recording, the change of ``effects`` ((name, values)) over its first n samples."""
+    return [effects_signature(s, effects, n_of(s)) for s in states]
+
+
+def _train(s) -> int:
+    return s.split.n_train
+
+
+def fit_shared(states, directions: dict, cand: Candidate, held: list, config: DiagnosisConfig, ctx: Context,
+               on=None):
+    """``cand``'s parameters and those of the ``held`` effects ((name, values), their values the
+    starts) by least squares over the recordings ``on`` (indices; all by default): the effects
+    accepted before are fitted again beside each new one, since the first took part of what a
+    later one explains. Returns ({name: values}, pooled SSE, at_bound) or (None,) * 3.
+    """
+    cands = [BY_NAME[name] for name, _ in held] + [cand]
+    starts = [{**dict(held), cand.name: start} for start in cand.starts(ctx)]
+    return fit_shared_together(states, directions, cands, starts, config, ctx, on)
+
+
+def fit_shared_together(states, directions: dict, cands: list[Candidate], starts: list[dict],
+                        config: DiagnosisConfig, ctx: Context, on=None):
+    """The parameters of every candidate of ``cands`` at once, from each start ({name: values}),
+    shared by the recordings ``on``, the nominal's directions shared by them too
+    (:class:`.shared_nominal.SharedDirections`): ({name: values}, pooled noise-normalised SSE,
+    the parameters at a bound joined by "; "), or (None,) * 3.
+    """
+    on = tuple(range(len(states))) if on is None else tuple(on)
+    profile = directions[on]
+    chosen = [states[i] for i in on]
+    params = [(c, p) for c in cands for p in c.params(ctx)]
 
     def values_of(z):
-        return {p.key: p.from_z(zi) for p, zi in zip(params, z)}
+        out = {c.name: {} for c in cands}
+        for (c, p), zi in zip(params, z):
+            out[c.name][p.key] = p.from_z(zi)
+        return out
 
     def residual(z):
         v = values_of(z)
-        return np.concatenate([states[i].profile.residual(
-            fixed[i] + cand.signature(states[i].nominal, v, states[i].context, states[i].split.n_train))
-            / states[i].noise_rms for i in on])
+        return profile.residual([effects_signature(st, [(c.name, v[c.name]) for c in cands], _train(st))
+                                 for st in chosen])
 
-    starts = [np.array([p.to_z(min(max(start[p.key], p.lower), p.upper)) for p in params])
-              for start in cand.starts(ctx)]
-    best, at_bound = least_squares_from_starts(residual, [(cand.name, p) for p in params], starts, config)
+    z_starts = [np.array([p.to_z(min(max(start[c.name][p.key], p.lower), p.upper)) for c, p in params])
+                for start in starts]
+    # From the two most promising starts: the recordings together cost as many fits again each.
+    best, at_bound = least_squares_from_starts(residual, [(c.name, p) for c, p in params], z_starts, config,
+                                               keep=JOINT_STARTS_KEPT)
     if best is None:
         return None, None, None
     return values_of(best.x), 2.0 * float(best.cost), "; ".join(at_bound)
@@ -178,26 +244,31 @@ def pooled(states, befores, afters, sse_before: float, sse_after: float, k: int,
                     delta_bic=bic(sse_after, k) - bic(sse_before, 0))
 
 
-def joint_trial(states, cand: Candidate, held: list, config: DiagnosisConfig, ctx: Context) -> JointTrial:
-    """``cand`` fitted on every recording's training part, judged within, jointly and across."""
+def joint_trial(states, directions: dict, cand: Candidate, held: list, config: DiagnosisConfig,
+                ctx: Context) -> JointTrial:
+    """``cand`` fitted on every recording's training part (the ``held`` effects again beside it),
+    judged within, jointly and across.
+    """
     reasons = [cand.unavailable(s.context) for s in states]
     if all(reasons):
         return JointTrial(cand, reason=f"not applicable: {reasons[0]}")
-    values, sse, at_bound = fit_shared(states, cand, held, config, ctx)
+    values, sse, at_bound = fit_shared(states, directions, cand, held, config, ctx)
     if values is None:
         return JointTrial(cand, reason="fit failed from every start")
-    predictions = tuple(predict(s, [*held, (cand.name, values)])[0] for s in states)
+    refitted = tuple((name, values[name]) for name, _ in held)
+    everyone = directions[tuple(range(len(states)))]
+    predictions = tuple(everyone.predict(signatures(states, [*refitted, (cand.name, values[cand.name])])))
     k = len(cand.params(ctx))
     per = tuple(compare(s.heldout, s.prediction, p, s.sse, s.sse, k, config) for s, p in zip(states, predictions))
-    sse_before = sum(s.sse / s.noise_rms ** 2 for s in states)
+    sse_before = everyone.sse(signatures(states, held, _train))
     joint = pooled(states, [s.prediction for s in states], predictions, sse_before, sse, k, config)
-    phase = [phase_evidence(s, cand, values, s.prediction, p, config) for s, p in zip(states, predictions)]
-    tr = decide(JointTrial(cand, values, predictions, sse, per, (), joint, at_bound,
-                           phase[0] if all(phase) else ""), config)
+    phase = [phase_evidence(s, cand, values[cand.name], s.prediction, p, config) for s, p in zip(states, predictions)]
+    tr = decide(JointTrial(cand, values[cand.name], predictions, sse, per, (), joint, at_bound,
+                           phase[0] if all(phase) else "", held=refitted), config)
     if not tr.passed:
         return tr
     # Across recordings only for what passed jointly (the fits cost as many joint fits again).
-    cross = tuple(_across(states, i, cand, held, config, ctx) for i in range(len(states)))
+    cross = tuple(_across(states, directions, i, cand, held, config, ctx) for i in range(len(states)))
     tr = dataclasses.replace(tr, cross=cross)
     worse = [i for i, ev in enumerate(cross) if _clearly_worse(ev, config)]
     if worse:
@@ -207,14 +278,18 @@ def joint_trial(states, cand: Candidate, held: list, config: DiagnosisConfig, ct
     return tr
 
 
-def _across(states, i: int, cand: Candidate, held: list, config: DiagnosisConfig, ctx: Context) -> Evidence:
-    """``cand`` fitted on every recording but ``i``, predicting recording ``i``'s held-out part."""
-    others = [j for j in range(len(states)) if j != i]
-    values, _, _ = fit_shared(states, cand, held, config, ctx, on=others)
+def _across(states, directions: dict, i: int, cand: Candidate, held: list, config: DiagnosisConfig,
+            ctx: Context) -> Evidence:
+    """``cand`` (and the held effects) fitted on every recording but ``i``, predicting recording
+    ``i``'s held-out part (the nominal's directions re-fitted on all training parts).
+    """
+    others = tuple(j for j in range(len(states)) if j != i)
+    values, _, _ = fit_shared(states, directions, cand, held, config, ctx, on=others)
     s = states[i]
     if values is None:
         return Evidence()
-    prediction = predict(s, [*held, (cand.name, values)])[0]
+    effects = [(name, values[name]) for name, _ in held] + [(cand.name, values[cand.name])]
+    prediction = directions[tuple(range(len(states)))].predict(signatures(states, effects))[i]
     return compare(s.heldout, s.prediction, prediction, s.sse, s.sse, 0, config)
 
 
@@ -239,19 +314,21 @@ def _choose(passing: list[JointTrial], states, ctx: Context, config: DiagnosisCo
     return best, [tr.name for tr in group if tr is not best]
 
 
-def select_jointly(states: list[RecordingState], config: DiagnosisConfig, progress=None):
-    """Forward selection over every candidate with parameters shared by the recordings."""
+def select_jointly(states: list[RecordingState], config: DiagnosisConfig, progress=None, jobs: int = 1):
+    """Forward selection over every candidate with parameters shared by the recordings; a
+    round's candidates on ``jobs`` forked processes.
+    """
     progress = progress or (lambda msg: None)
     ctx = shared_context(states)
+    directions = directions_of(states, config)
+    states = nominal_states = with_models(states, directions, [])
     accepted, equivalent, tried = [], {}, {}
     pool = list(CANDIDATES)
     for round_no in range(config.max_effects):
         progress(f"joint round {round_no + 1}: {len(pool)} candidates on {len(states)} recordings")
         held = [(e.name, e.values) for e in accepted]
-        round_trials = []
-        for cand in pool:
-            progress(f"trying {cand.name} on all recordings")
-            round_trials.append(joint_trial(states, cand, held, config, ctx))
+        round_trials = try_candidates(_joint_trial_of, (states, directions, held, config, ctx), pool, jobs,
+                                      progress)
         tried.update((tr.name, tr) for tr in round_trials)
         passing = [tr for tr in round_trials if tr.passed]
         if not passing:
@@ -263,21 +340,34 @@ def select_jointly(states: list[RecordingState], config: DiagnosisConfig, progre
                 tried[tr.name] = dataclasses.replace(tr, reason=(
                     f"as good as {best.name} on the pooled held-out parts (equivalent)" if tr.name in tied
                     else f"passes, but explains less than {best.name}; tried again next round"))
+        # The effects accepted before take the values they were fitted again with beside it.
+        again = dict(best.held)
+        accepted = [dataclasses.replace(e, values=again.get(e.name, e.values)) for e in accepted]
+        tried.update((e.name, e) for e in accepted)
         accepted.append(tried[best.name])
         equivalent[best.name] = tied
-        states = [s.with_model(p, float(np.sum(s.profile.residual(
-            _training_signature(s, [*held, (best.name, best.values)])) ** 2)))
-            for s, p in zip(states, best.predictions)]
+        states = with_models(states, directions, [(e.name, e.values) for e in accepted])
         pool = [tr.candidate for tr in round_trials if tr.name != best.name and tr.name not in tied
                 and tr.values is not None and tr.evidence.p_value < config.retry_p]
         if not pool:
             break
-    return states, accepted, equivalent, tried
+    shared = directions[tuple(range(len(states)))].shared
+    return states, accepted, equivalent, tried, nominal_states, shared
 
 
-def _training_signature(state: RecordingState, effects: list) -> np.ndarray:
-    n = state.split.n_train
-    return sum((signature(state, name, values, n) for name, values in effects), np.zeros(n))
+def with_models(states, directions: dict, effects: list) -> list[RecordingState]:
+    """The states with ``effects`` as their current model, the nominal's directions re-fitted
+    jointly; each state's SSE its share of the pooled training residual (in its own unit).
+    """
+    everyone = directions[tuple(range(len(states)))]
+    predictions = everyone.predict(signatures(states, effects))
+    parts = everyone.residual_parts(signatures(states, effects, _train))
+    return [s.with_model(p, float(e @ e) * s.noise_rms ** 2) for s, p, e in zip(states, predictions, parts)]
+
+
+def _joint_trial_of(states, directions: dict, held: list, config: DiagnosisConfig, ctx: Context,
+                    cand: Candidate) -> JointTrial:
+    return joint_trial(states, directions, cand, held, config, ctx)
 
 
 def run_joint(signals_list: list[Signals], axis: str = "x", config: DiagnosisConfig = DiagnosisConfig(),
@@ -291,8 +381,9 @@ def run_joint(signals_list: list[Signals], axis: str = "x", config: DiagnosisCon
     for i, signals in enumerate(signals_list):
         progress(f"recording {i + 1} of {len(signals_list)}: its nominal")
         built.append(recording_state(signals, axis, config, progress, jobs))
-    nominal_states = tuple(s for s, _ in built)
-    states, accepted, equivalent, tried = select_jointly(list(nominal_states), config, progress)
+    # One stage: the user's simulation under one gain for all recordings, its directions shared.
+    calibrated, gain = calibrate_together([s for s, _ in built], config)
+    states, accepted, equivalent, tried, nominal_states, shared = select_jointly(calibrated, config, progress, jobs)
     return JointReport(tuple(sources or (f"recording {i + 1}" for i in range(len(states)))), tuple(states),
-                       nominal_states, tuple(k for _, k in built), tuple(accepted), equivalent, tried,
-                       time.perf_counter() - t0)
+                       tuple(nominal_states), tuple(k for _, k in built), tuple(accepted), equivalent, tried,
+                       time.perf_counter() - t0, gain, shared)

@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import multiprocessing
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -20,6 +19,7 @@ from scipy.optimize import least_squares
 
 from .candidates import BY_NAME, Candidate
 from .config import DiagnosisConfig
+from .forked import try_candidates
 from .profile import Profile
 from .state import HeldOut, RecordingState
 from .statistics import improvement_p_value, improvement_p_value_blocks
@@ -246,17 +246,28 @@ def fit_values(state: RecordingState, cands: list[Candidate], starts: list[dict]
     return values_of(best.x), 2.0 * float(best.cost), at_bound[-1] if at_bound else ""
 
 
-def least_squares_from_starts(residual, params: list, starts: list, config: DiagnosisConfig):
+def least_squares_from_starts(residual, params: list, starts: list, config: DiagnosisConfig,
+                              keep: int | None = None):
     """The bounded least-squares fit of ``residual`` over ``params`` ((effect name, Param) pairs,
     searched in their z scale) from each start (z vectors); the best solution (None if every
     start failed) and, for each parameter that ended within ``config.bound_tolerance`` of a
-    bound, why ("NAME KEY = V is at its bound [LO, HI]").
+    bound, why ("NAME KEY = V is at its bound [LO, HI]"). ``keep``: only from the ``keep``
+    starts of lowest cost (one evaluation each decides; the searches cost tens).
     """
     lo = np.array([p.to_z(p.lower) for _, p in params])
     hi = np.array([p.to_z(p.upper) for _, p in params])
+    starts = [np.clip(z0, lo + 1e-9 * (hi - lo), hi - 1e-9 * (hi - lo)) for z0 in starts]
+    if keep is not None and len(starts) > keep:
+        def cost(z0):
+            try:
+                r = residual(z0)
+            except (ValueError, FloatingPointError):
+                return np.inf
+            return float(r @ r) if np.all(np.isfinite(r)) else np.inf
+        costs = [cost(z0) for z0 in starts]
+        starts = [starts[i] for i in np.argsort(costs, kind="stable")[:keep]]
     best = None
     for z0 in starts:
-        z0 = np.clip(z0, lo + 1e-9 * (hi - lo), hi - 1e-9 * (hi - lo))
         try:
             sol = least_squares(residual, z0, bounds=(lo, hi), method="trf", diff_step=1e-3, max_nfev=60)
         except (ValueError, FloatingPointError):
@@ -319,33 +330,11 @@ def trial(state: RecordingState, cand: Candidate, fixed_spec: list, config: Diag
                   config)
 
 
-_ACTIVE: tuple | None = None      # (state, config) a forked worker runs trials for
-
-
-def _trial_in_worker(job):
-    name, fixed = job
-    state, config = _ACTIVE
-    return name, dataclasses.replace(trial(state, BY_NAME[name], fixed, config), candidate=None)
-
-
 def trials(state: RecordingState, pool: list[Candidate], fixed_spec: list, config: DiagnosisConfig, jobs: int = 1,
            progress=None) -> list[Trial]:
     """Every candidate of ``pool`` (each independent), on ``jobs`` forked processes; in ``pool``'s order."""
-    global _ACTIVE
-    progress = progress or (lambda msg: None)
-    if jobs == 1 or len(pool) == 1 or "fork" not in multiprocessing.get_all_start_methods():
-        out = []
-        for cand in pool:
-            progress(f"trying {cand.name}")
-            out.append(trial(state, cand, fixed_spec, config))
-        return out
-    _ACTIVE = (state, config)
-    try:
-        with multiprocessing.get_context("fork").Pool(jobs) as workers:
-            done = {}
-            for name, tr in workers.imap_unordered(_trial_in_worker, [(c.name, fixed_spec) for c in pool]):
-                progress(f"tried {name}")
-                done[name] = dataclasses.replace(tr, candidate=BY_NAME[name])
-    finally:
-        _ACTIVE = None
-    return [done[c.name] for c in pool]
+    return try_candidates(_trial_of, (state, fixed_spec, config), pool, jobs, progress)
+
+
+def _trial_of(state: RecordingState, fixed_spec: list, config: DiagnosisConfig, cand: Candidate) -> Trial:
+    return trial(state, cand, fixed_spec, config)

@@ -33,16 +33,33 @@ def joint(freqs, effect, seconds=6.0):
     return diagnose_jointly([r for r, _ in pairs], [s for _, s in pairs]).to_dict()
 
 
+def test_a_delay_and_a_low_pass_together_are_both_named_with_their_values():
+    """A 2 ms delay before a 15 Hz low-pass, under 1, 5 and 20 Hz sines: neither alone predicts
+    every rate. The simulation is calibrated with one gain for all recordings (re-fitted with
+    the effects), the delay acts on the low-passed drive, and the low-pass is fitted again
+    beside the delay: both come out within 1 %.
+    """
+    found = joint((1.0, 5.0, 20.0), lambda x: effects.FirstOrderLowPass(15.0, 1 / RATE)(
+        effects.TimeDelay(0.002, 1 / RATE)(x)))
+    values = {e["name"]: e["params"] for e in found["effects"]}
+    print("jointly:", values, found["nominal"])
+    assert set(values) == {"time_delay", "amplifier_bandwidth"}, found["verdict"]
+    assert values["time_delay"]["delay_s"] == pytest.approx(0.002, rel=0.01)
+    assert values["amplifier_bandwidth"]["cutoff_hz"] == pytest.approx(15.0, rel=0.01)
+    assert found["nominal"]["directions_shared"] and found["nominal"]["shared_gain"] == pytest.approx(1.0, abs=0.5)
+
+
 def test_a_low_pass_is_named_alone_across_rates_with_its_cutoff():
-    """In an 8 s run at 20 Hz alone the single diagnosis named this low-pass and a 0.18 ms delay; fitted
-    on the other rates, a delay predicts the 5 Hz run worse, so jointly the low-pass is alone.
+    """In an 8 s run at 20 Hz alone the single diagnosis named this low-pass and a 0.18 ms delay;
+    jointly the low-pass is alone, its cutoff within 1 % (38.8 Hz when each recording's simulation
+    had a gain of its own, which took up part of the attenuation at its rate).
     """
     found = joint((1.0, 5.0, 20.0), lambda x: effects.FirstOrderLowPass(40.0, 1 / RATE)(x))
     assert [e["name"] for e in found["effects"]] == ["amplifier_bandwidth"], found["verdict"]
     effect = found["effects"][0]
     print("jointly:", effect["params"], "per recording", effect["score_per_recording"], "across",
           effect["score_across_recordings"], {n: t["reason"][:90] for n, t in found["tried"].items()})
-    assert effect["params"]["cutoff_hz"] == pytest.approx(40.0, rel=0.05)
+    assert effect["params"]["cutoff_hz"] == pytest.approx(40.0, rel=0.01)
     assert len(effect["score_per_recording"]) == len(effect["score_across_recordings"]) == 3
     assert min(effect["score_across_recordings"]) > 0.3           # fitted on two rates, predicts the third
     assert len(found["recordings"]) == 3

@@ -3,6 +3,7 @@
 """The user's simulation as the nominal model (:class:`SimNominal`)."""
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 from typing import ClassVar
@@ -75,6 +76,18 @@ class SimNominal:
         both = noise_floor(y[train] - prediction[train])
         return cls(y_sim, float(gain), float(offset), options[best], errors[best], prediction,
                    noise_share=own / both if both > 0 else 0.0, measured_above=measured_above)
+
+    def calibrated(self, gain: float, offset: float, y: np.ndarray, train: slice) -> "SimNominal":
+        """The same simulation under another gain and offset (several recordings of one stage
+        share the gain: ``shared_nominal.calibrate_together``); the noise share again.
+        """
+        prediction = gain * self.y_sim + offset
+        own = abs(gain) * noise_floor(self.y_sim - self.surrogate.prediction)
+        both = noise_floor(y[train] - prediction[train])
+        return dataclasses.replace(self, gain=float(gain), offset=float(offset), prediction=prediction,
+                                   noise_share=own / both if both > 0 else 0.0,
+                                   name="the simulation as given, calibrated (one gain for all recordings, an "
+                                        "offset each, on their training parts)")
 
     @property
     def measured(self) -> bool:
