@@ -11,7 +11,7 @@ BUILD_STAMP := build/.piezo-built
 SOURCES     := $(shell find src test -type f \( -name '*.py' -o -name '*.msg' -o -name 'package.xml' \
                  -o -name 'CMakeLists.txt' -o -name 'setup.cfg' -o -name '*.yaml' \) 2>/dev/null)
 
-.PHONY: all venv build test demo bench load three-axes scans paths scale-out ten-khz blind blind-other blind-imperfect blind-real blind-proxy diagnose-real verify-ros2 interrupts lock clean distclean
+.PHONY: all venv build test demo bench load three-axes scans paths scale-out ten-khz blind blind-other blind-imperfect blind-real blind-multi blind-proxy diagnose-real verify-ros2 interrupts lock clean distclean
 all: build
 
 venv: $(VENV_STAMP)
@@ -113,6 +113,10 @@ blind-other: build
 blind-imperfect: build
 	$(IN_ENV) ros2 run piezo_diagnosis blind --cases 36 --seed 0 --mismatch 0.05,0.3 $(SCALE_OUT) \
 	    --out out/blind-imperfect
+# The own-family study again where the first report is a tie: the report's next_experiment.csv
+# run on the same hidden stage and simulation, both recordings diagnosed together (issue 28).
+blind-multi: build
+	$(IN_ENV) ros2 run piezo_diagnosis blind --multi --cases $(BLIND_CASES) --seed 0 $(SCALE_OUT) --out out/blind-multi
 blind-real: build
 	$(IN_ENV) ros2 run piezo_diagnosis blind_real --recording $(REAL_CSV) --cases 21 --seed 0 $(SCALE_OUT) \
 	    --out out/blind-real

@@ -2,7 +2,7 @@
 # SPDX-License-Identifier: Apache-2.0
 """Prove the diagnosis blind: hidden effects, concealed under noise and parameter mismatch.
 
-    blind --cases 72 --out DIR [--seed 0] [--jobs 2 | --scheduler tcp://host:8786]
+    blind --cases 72 --out DIR [--seed 0] [--jobs 2 | --scheduler tcp://host:8786] [--multi]
 
 For each case the generator draws a hidden effect (or none, or a mixture of two) with
 random parameters, applies it to a stage whose nominal parameters are a few per cent off
@@ -118,7 +118,8 @@ def make_case(index: int, seed: int, duration: float = 30.0, simulator: str = "o
     "other" -- a Bouc-Wen actuator (another hysteresis family, generators.py) fitted by least
     squares to the true stage's response without the effect, noise-free: it differs from the
     recording by far more than the effect. ``category``: the case's effect category (one of
-    :data:`CATEGORIES`) instead of the one its index gives.
+    :data:`CATEGORIES`) instead of the one its index gives. ``simulate(x)`` of the result
+    gives the same stage and simulation under another drive (the multi-experiment study).
     """
     rng = np.random.default_rng([seed, index])
     category = category or CATEGORIES[index % len(CATEGORIES)]
@@ -179,10 +180,11 @@ def make_case(index: int, seed: int, duration: float = 30.0, simulator: str = "o
     y_real = plant.sensor(plant.displacement_um(x, y_other_um))
     sim_plant = AxisPlant(dataclasses.replace(base, seed=int(rng.integers(2**31))))
     y_sim = sim_plant.sensor(sim_plant.displacement_um(x))
-    sim_error = None
+    sim_error = bouc_wen = None
     if simulator == "other":
         from piezo_hysteresis.sim.bouc_wen import fit_bouc_wen
-        y_sim = fit_bouc_wen(x, y_true0, SAMPLE_TIME).response(x, SAMPLE_TIME)
+        bouc_wen = fit_bouc_wen(x, y_true0, SAMPLE_TIME)
+        y_sim = bouc_wen.response(x, SAMPLE_TIME)
         sim_error = float(np.sqrt(np.mean((y_sim - y_true0) ** 2)))
     elif simulator != "own":
         raise ValueError(f"simulator {simulator!r}: choose own or other")
@@ -198,8 +200,28 @@ def make_case(index: int, seed: int, duration: float = 30.0, simulator: str = "o
         "nominal_mismatch": {k: v / getattr(base, k) - 1 for k, v in off.items()},
     }
     t = np.arange(n) * SAMPLE_TIME
+
+    def simulate(x_next: np.ndarray) -> dict:
+        """The same stage and the same simulation under another drive (a second experiment):
+        fresh sensor noise, the other axis under a drive of its own.
+        """
+        more = np.random.default_rng([seed, index, 1])
+        x_next = np.asarray(x_next, dtype=np.float64)
+        x_other_next = drive(more, x_next.shape[0])
+        other_next = AxisPlant(dataclasses.replace(other_true, seed=int(more.integers(2**31))))
+        other_um = other_next.displacement_um(x_other_next)
+        real_next = AxisPlant(dataclasses.replace(real_params, seed=int(more.integers(2**31))))
+        if bouc_wen is not None:
+            y_sim_next = bouc_wen.response(x_next, SAMPLE_TIME)
+        else:
+            sim_next = AxisPlant(dataclasses.replace(base, seed=int(more.integers(2**31))))
+            y_sim_next = sim_next.sensor(sim_next.displacement_um(x_next))
+        return {"t": np.arange(x_next.shape[0]) * SAMPLE_TIME, "x": x_next,
+                "y_real": real_next.sensor(real_next.displacement_um(x_next, other_um)), "y_sim": y_sim_next,
+                "x_other": x_other_next, "y_other": other_next.sensor(other_um), "truth": truth}
+
     return {"t": t, "x": x, "y_real": y_real, "y_sim": y_sim, "x_other": x_other, "y_other": y_other,
-            "truth": truth}
+            "truth": truth, "simulate": simulate}
 
 
 def write_case(case: dict, directory: pathlib.Path) -> tuple[pathlib.Path, pathlib.Path]:
@@ -277,9 +299,19 @@ def main(argv=None) -> int:
     ap.add_argument("--mismatch", type=_range, default=MISMATCH, metavar="LO,HI",
                     help="relative error of each nominal stage parameter against the simulation's "
                          f"(default {MISMATCH[0]:g},{MISMATCH[1]:g}; an imperfect simulation: 0.05,0.3)")
+    ap.add_argument("--multi", action="store_true",
+                    help="after a tie, run the report's next_experiment.csv on the same stage and diagnose both "
+                         "recordings together (studies/blind_multi.py)")
     ap.add_argument("--out", type=pathlib.Path, required=True)
     args = ap.parse_args(argv)
     scale_out.check_arguments(ap, args)
+    if args.multi:
+        from . import blind_multi
+        s = blind_multi.run_study(args.out, range(args.first, args.first + args.cases), args.seed, args.duration,
+                                  args.jobs, simulator=args.simulator, scheduler=args.scheduler,
+                                  mismatch=args.mismatch)
+        print((args.out / "summary.md").read_text())
+        return 0
     s = run_study(args.out, range(args.first, args.first + args.cases), args.seed, args.duration, args.jobs,
                   simulator=args.simulator, scheduler=args.scheduler, mismatch=args.mismatch)
     print(json.dumps({k: v for k, v in s.items() if k != "confusion"}, indent=2))
