@@ -14,6 +14,8 @@
    actuator fitted to the drive, far from the recording (9-51x the noise); an effect must still be named, and
    the case without effect must stay silent.
 3. Semi-real: effects concealed in the shared real recording (skipped without it).
+4. Multi-experiment (`make blind-multi`): one case whose first report is a tie, decided by the
+   experiment the report designed.
 """
 import json
 import os
@@ -62,6 +64,20 @@ def test_an_imperfect_simulation_with_nothing_missing_stays_silent(tmp_path):
     s = run_study(tmp_path, [9, 10, 21], seed=3, duration=20.0, jobs=2, progress=False, mismatch=(0.05, 0.3))
     _print(tmp_path)
     assert s["none_cases"] == 3 and s["false_alarms"] == 0
+
+
+def test_a_tie_is_decided_by_the_experiment_its_report_designed(tmp_path):
+    """Multi-experiment study, one case (own family, seed 0, case 0: a 1.9 ms delay at 6.7 x the
+    noise, which one recording names a low-pass with the delay as its equivalent): the report's
+    next_experiment.csv run on the same hidden stage, both recordings diagnosed together.
+    """
+    from piezo_diagnosis.studies import blind_multi
+    s = blind_multi.run_study(tmp_path, [0], seed=0, duration=30.0, jobs=0, progress=False)
+    print((tmp_path / "summary.md").read_text())
+    case = json.loads((tmp_path / "results.json").read_text())["cases"][0]
+    assert case["designed"] and s["designed"] == 1
+    assert case["multi"]["names_right"] and case["multi"]["params_right"], case["multi"]
+    assert case["single"]["named_or_equivalent"]          # the first report called it a tie
 
 
 def test_effects_concealed_in_the_real_recording(tmp_path):
