@@ -116,7 +116,7 @@ blind-imperfect: build
 # The own-family study again where the first report is a tie: the report's next_experiment.csv
 # run on the same hidden stage and simulation, both recordings diagnosed together (issue 28).
 blind-multi: build
-	$(IN_ENV) ros2 run piezo_diagnosis blind --multi --cases $(BLIND_CASES) --seed 0 $(SCALE_OUT) --out out/blind-multi
+	$(IN_ENV) ros2 run piezo_diagnosis blind_multi --cases $(BLIND_CASES) --seed 0 $(SCALE_OUT) --out out/blind-multi
 blind-real: build
 	$(IN_ENV) ros2 run piezo_diagnosis blind_real --recording $(REAL_CSV) --cases 21 --seed 0 $(SCALE_OUT) \
 	    --out out/blind-real

@@ -24,5 +24,6 @@ setup(
         "diagnose = piezo_diagnosis.cli:main",
         "blind = piezo_diagnosis.studies.blind:main",
         "blind_real = piezo_diagnosis.studies.blind_real:main",
+        "blind_multi = piezo_diagnosis.studies.blind_multi:main",
     ]},
 )

@@ -2,7 +2,7 @@
 # SPDX-License-Identifier: Apache-2.0
 """Prove the diagnosis blind: hidden effects, concealed under noise and parameter mismatch.
 
-    blind --cases 72 --out DIR [--seed 0] [--jobs 2 | --scheduler tcp://host:8786] [--multi]
+    blind --cases 72 --out DIR [--seed 0] [--jobs 2 | --scheduler tcp://host:8786]
 
 For each case the generator draws a hidden effect (or none, or a mixture of two) with
 random parameters, applies it to a stage whose nominal parameters are a few per cent off
@@ -287,8 +287,9 @@ def _range(text: str) -> tuple[float, float]:
     return lo, hi
 
 
-def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="blind", description=__doc__.splitlines()[0])
+def study_arguments(prog: str, description: str) -> argparse.ArgumentParser:
+    """The options of a generated study (``blind``, ``blind_multi``)."""
+    ap = argparse.ArgumentParser(prog=prog, description=description)
     ap.add_argument("--cases", type=int, default=72)
     ap.add_argument("--first", type=int, default=0, help="first case index")
     ap.add_argument("--seed", type=int, default=0)
@@ -299,19 +300,14 @@ def main(argv=None) -> int:
     ap.add_argument("--mismatch", type=_range, default=MISMATCH, metavar="LO,HI",
                     help="relative error of each nominal stage parameter against the simulation's "
                          f"(default {MISMATCH[0]:g},{MISMATCH[1]:g}; an imperfect simulation: 0.05,0.3)")
-    ap.add_argument("--multi", action="store_true",
-                    help="after a tie, run the report's next_experiment.csv on the same stage and diagnose both "
-                         "recordings together (studies/blind_multi.py)")
     ap.add_argument("--out", type=pathlib.Path, required=True)
+    return ap
+
+
+def main(argv=None) -> int:
+    ap = study_arguments("blind", __doc__.splitlines()[0])
     args = ap.parse_args(argv)
     scale_out.check_arguments(ap, args)
-    if args.multi:
-        from . import blind_multi
-        s = blind_multi.run_study(args.out, range(args.first, args.first + args.cases), args.seed, args.duration,
-                                  args.jobs, simulator=args.simulator, scheduler=args.scheduler,
-                                  mismatch=args.mismatch)
-        print((args.out / "summary.md").read_text())
-        return 0
     s = run_study(args.out, range(args.first, args.first + args.cases), args.seed, args.duration, args.jobs,
                   simulator=args.simulator, scheduler=args.scheduler, mismatch=args.mismatch)
     print(json.dumps({k: v for k, v in s.items() if k != "confusion"}, indent=2))

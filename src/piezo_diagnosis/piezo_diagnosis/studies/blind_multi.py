@@ -2,7 +2,7 @@
 # SPDX-License-Identifier: Apache-2.0
 """The blind study with a second experiment (issue 28): the designed drive run after a tie.
 
-    blind --multi --cases 36 --out DIR [--seed 0] [--simulator other] [--jobs 2]
+    blind_multi --cases 72 --out DIR [--seed 0] [--simulator other] [--jobs 2 | --scheduler ADDRESS]
 
 Every case of the blind study (:mod:`.blind`, the same generator and scorer) is diagnosed
 from its one recording first. Where that report leaves candidates tied (equivalents, or
@@ -20,12 +20,13 @@ from __future__ import annotations
 
 import json
 import pathlib
+import sys
 
 import numpy as np
 
 from .. import scale_out
 from ..api import diagnose, diagnose_jointly
-from .blind import MISMATCH, make_case, write_case
+from .blind import MISMATCH, make_case, study_arguments, write_case
 from .blind_scores import score
 
 
@@ -152,3 +153,17 @@ def run_study(out: pathlib.Path, cases, seed: int = 0, duration: float = 30.0, j
            f"multi-experiment study, {'another simulator' if simulator == 'other' else 'own stage family'}: "
            f"{len(results)} cases, seed {seed}")
     return summary
+
+
+def main(argv=None) -> int:
+    ap = study_arguments("blind_multi", __doc__.splitlines()[0])
+    args = ap.parse_args(argv)
+    scale_out.check_arguments(ap, args)
+    run_study(args.out, range(args.first, args.first + args.cases), args.seed, args.duration, args.jobs,
+              simulator=args.simulator, scheduler=args.scheduler, mismatch=args.mismatch)
+    print((args.out / "summary.md").read_text())
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
