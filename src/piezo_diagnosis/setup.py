@@ -25,5 +25,6 @@ setup(
         "blind = piezo_diagnosis.studies.blind:main",
         "blind_real = piezo_diagnosis.studies.blind_real:main",
         "blind_multi = piezo_diagnosis.studies.blind_multi:main",
+        "blind_pair = piezo_diagnosis.studies.blind_pair:main",
     ]},
 )

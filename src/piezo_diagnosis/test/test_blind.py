@@ -16,6 +16,7 @@
 3. Semi-real: effects concealed in the shared real recording (skipped without it).
 4. Multi-experiment (`make blind-multi`): one case whose first report is a tie, decided by the
    experiment the report designed.
+5. Semi-real pairs (`make blind-pair`): the shared recording against a repeat-like copy of itself.
 """
 import json
 import os
@@ -103,3 +104,18 @@ def test_effects_concealed_in_the_real_recording(tmp_path):
     delay = next(e for e in report["effects"] if e["name"] == "time_delay")
     assert [q["name"] for q in delay["equivalent"] if q.get("unconfirmed")] == ["amplifier_bandwidth"], delay
     assert "step" in delay["equivalent"][-1]["separating_drive"]
+
+
+def test_a_real_recording_against_a_repeat_like_copy_of_itself(tmp_path):
+    """Semi-real pair study (`make blind-pair`), two cases: the shared recording as the
+    simulation and a copy of it with fresh noise of the recorded kind as the real run; a drift
+    of 7 x the noise concealed in one copy is named with its rate, the copy alone stays silent.
+    """
+    if not RECORDING.is_file():
+        pytest.skip(f"real recording not present at {RECORDING} (it lives in the workplace's shared/data)")
+    from piezo_diagnosis.studies import blind_pair
+    s = blind_pair.run_study(RECORDING, tmp_path, 24, seed=0, jobs=0, only=(1, 3), progress=False)
+    print(blind_pair.markdown(s))
+    rows = {r["index"]: r for r in s["rows"]}
+    assert rows[1]["effect"] == "output_drift" and rows[1]["named_right"] and rows[1]["param_ok"]
+    assert rows[3]["effect"] is None and rows[3]["named"] == []
