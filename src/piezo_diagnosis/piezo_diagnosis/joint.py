@@ -147,8 +147,7 @@ def directions_of(states, config: DiagnosisConfig) -> dict:
     all but one (the across-recordings check); keyed by the tuple of indices.
     """
     everyone = tuple(range(len(states)))
-    subsets = [everyone] + [tuple(j for j in everyone if j != i) for i in everyone] if len(states) > 2 else \
-        [everyone] + [(j,) for j in everyone]
+    subsets = [everyone] + [tuple(j for j in everyone if j != i) for i in everyone]
     return {on: SharedDirections([states[i] for i in on], config.profile_rcond) for on in subsets}
 
 
@@ -360,8 +359,9 @@ def with_models(states, directions: dict, effects: list) -> list[RecordingState]
     jointly; each state's SSE its share of the pooled training residual (in its own unit).
     """
     everyone = directions[tuple(range(len(states)))]
-    predictions = everyone.predict(signatures(states, effects))
-    parts = everyone.residual_parts(signatures(states, effects, _train))
+    full = signatures(states, effects)
+    predictions = everyone.predict(full)
+    parts = everyone.residual_parts([sig[:_train(s)] for s, sig in zip(states, full)])
     return [s.with_model(p, float(e @ e) * s.noise_rms ** 2) for s, p, e in zip(states, predictions, parts)]
 
 
