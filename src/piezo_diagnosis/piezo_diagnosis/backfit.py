@@ -9,8 +9,8 @@ linearised profile under-estimates an effect (a 1-sample delay fitted at 0.84) a
 the nominal's distortion for later rounds to "explain" with effects that are not there.
 Here the nominal is identified again (its creep eigenvalues selected again on the first
 identification) with the candidate in place, and the candidate re-fitted on that nominal's
-profile (with the accepted effects that stay signatures), until its parameters move by
-less than ``backfit_tolerance``:
+profile (with the accepted effects that stay signatures), until its signature moves by
+less than ``backfit_tolerance`` of its size (:func:`signature_moved`):
 
 - a drive-side effect that transforms the drive goes *inside* the nominal: N' is identified
   on E_theta[x] (the other effects' signatures taken off the output);
@@ -31,7 +31,7 @@ import numpy as np
 
 from .config import DiagnosisConfig
 from .judge import Backfit, Trial, compare, fit_values, model
-from .state import RecordingState
+from .state import RecordingState, Split
 
 
 def backfit(state: RecordingState, tr: Trial, free: list, config: DiagnosisConfig, progress=None) -> Trial:
@@ -41,10 +41,9 @@ def backfit(state: RecordingState, tr: Trial, free: list, config: DiagnosisConfi
     values), held beside it and re-fitted on each new nominal.
     """
     progress = progress or (lambda msg: None)
-    cand, ctx, sig = tr.candidate, state.context, state.signals
+    cand, ctx = tr.candidate, state.context
     inside_drive = cand.drive is not None
-    base, x0 = state.nominal, state.nominal.x
-    n = state.split.n
+    x0 = state.nominal.x
     if inside_drive:
         # theta's signature on N_k = N(E_theta_k[x0]): N_k(E_theta[x0]) - N_k(E_theta_k[x0])
         fitted_cand = dataclasses.replace(cand, signature=lambda nom, v, c, m: nom.surrogate_difference(
@@ -54,31 +53,15 @@ def backfit(state: RecordingState, tr: Trial, free: list, config: DiagnosisConfi
     cands = [fitted_cand, *(e.candidate for e in free)]
     values = {e.name: e.values for e in free}
     values[cand.name] = tr.values
-    nominal, used, eigenvalues = base, None, None     # (selected again on the first identification only)
     progress("identifying the nominal again " + ("with " + cand.name + " in its drive" if inside_drive
                                                  else "beside " + cand.name))
     try:
-        for _ in range(config.backfit_iterations):
-            used = values
-            # The output without the signatures that stay outside the nominal, on the current nominal.
-            outside = np.zeros(n)
-            for c in cands:
-                if c is not fitted_cand or not inside_drive:
-                    outside += c.signature(nominal, values[c.name], ctx, n)
-            drive = cand.drive(values[cand.name], ctx, x0) if inside_drive else x0
-            nominal = base.through(drive, sig.y - outside, state.split.train, state.sample_time,
-                                   cand.name if inside_drive else "", n_eigenvalues=eigenvalues)
-            eigenvalues = nominal.creep_eigenvalue_count
-            candidate_state = state.with_nominal(nominal, config)
-            values, _, at_bound = fit_values(candidate_state, cands, [values], np.zeros(state.split.n_train), config)
-            if values is None or at_bound:
-                return tr
-            step = max(abs(p.to_z(values[c.name][p.key]) - p.to_z(used[c.name][p.key]))
-                       for c in cands for p in c.params(ctx))
-            if step < config.backfit_tolerance:
-                break
-        if inside_drive:
-            values[cand.name] = used[cand.name]          # the theta inside N'
+        values, candidate_state, stopped = alternate(
+            state, cands, values, config, inside=fitted_cand if inside_drive else None,
+            drive_of=(lambda v: cand.drive(v[cand.name], ctx, x0)) if inside_drive else None,
+            label=cand.name if inside_drive else "")
+        if stopped:
+            return tr
         outside_spec = [(c.name, values[c.name]) for c in cands if c is not fitted_cand or not inside_drive]
         prediction, sse = model(candidate_state, outside_spec)
     except (ValueError, RuntimeError) as exc:
@@ -94,3 +77,65 @@ def backfit(state: RecordingState, tr: Trial, free: list, config: DiagnosisConfi
         tr, values=values[cand.name], prediction=prediction, sse_train=sse,
         evidence=dataclasses.replace(evidence, delta_bic=tr.evidence.delta_bic),
         backfit=Backfit(candidate_state, inside_drive, {e.name: values[e.name] for e in free}))
+
+
+def alternate(state: RecordingState, cands: list, values: dict, config: DiagnosisConfig, inside=None,
+              drive_of=None, split: Split | None = None, label: str = "", eigenvalues: int | None = None):
+    """Backfitting proper: the nominal identified again on ``split``'s training part (the
+    state's unless given) with the signatures of ``cands`` (at ``values``, name -> values)
+    taken off the output, and ``cands`` fitted again on its profile, until no signature moves
+    by more than ``backfit_tolerance`` of its size (at most ``backfit_iterations`` times).
+
+    ``inside``: the candidate folded into the drive, ``drive_of(values)`` giving that drive
+    (it is no signature beside the nominal, and keeps the values it was identified with);
+    ``eigenvalues``: the number of creep eigenvalues, else selected again on the first
+    identification and kept. The Huber weights of each profile come from the residual beside
+    the signatures held, so the samples where an effect is largest do not weigh least in its
+    own estimate.
+
+    Returns (values, the state under the last nominal, "" or why the iteration stopped short:
+    a fit that failed, a parameter at its bound). Raises what the identification raises.
+    """
+    split = split or state.split
+    n, ctx, y = split.n, state.context, state.signals.y
+    base = state.nominal
+    outside_of = [c for c in cands if c is not inside]
+    nominal, current = base, state
+    for _ in range(config.backfit_iterations):
+        used = values
+        outside = sum((c.signature(nominal, values[c.name], ctx, n) for c in outside_of), np.zeros(n))
+        drive = drive_of(values) if drive_of is not None else base.x
+        nominal = base.through(drive, y - outside, split.train, state.sample_time, label, n_eigenvalues=eigenvalues)
+        eigenvalues = nominal.creep_eigenvalue_count
+        beside = sum((c.signature(nominal, values[c.name], ctx, n) for c in outside_of), np.zeros(n))
+        current = RecordingState.under(state.signals, split, state.noise_rms, nominal, config, state.phases, ctx,
+                                       explained=beside)
+        values, _, at_bound = fit_values(current, cands, [used], np.zeros(split.n_train), config)
+        if values is None:
+            return used, current, "the fit failed"
+        if at_bound:
+            return used, current, at_bound
+        if signature_moved(current, cands, used, values) < config.backfit_tolerance:
+            break
+    if inside is not None:
+        values = {**values, inside.name: used[inside.name]}      # the theta inside the last nominal
+    return values, current, ""
+
+
+def signature_moved(state: RecordingState, cands: list, before: dict, after: dict) -> float:
+    """How far the candidates' signatures on ``state``'s nominal moved from the values
+    ``before`` to ``after`` (name -> values): the largest ||s_after - s_before|| / ||s_after||
+    over the candidates, on the training part.
+
+    A measure without a unit, alike for a delay, a drift or a clipping level (a step in the
+    parameters themselves is relative only for log-scaled ones: 0.02 V/s is no step for a
+    drift of 0.04 V/s, and stopped its backfit after one identification).
+    """
+    n, ctx = state.split.n_train, state.context
+    moved = 0.0
+    for c in cands:
+        s_after = c.signature(state.nominal, after[c.name], ctx, n)
+        change = float(np.linalg.norm(s_after - c.signature(state.nominal, before[c.name], ctx, n)))
+        size = float(np.linalg.norm(s_after))
+        moved = max(moved, change / size if size > 0 else (0.0 if change == 0 else np.inf))
+    return moved

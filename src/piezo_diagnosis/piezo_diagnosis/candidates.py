@@ -111,6 +111,9 @@ class Candidate:
     #: A drive-side effect that is a transform of the drive: (values, context, x) -> E_theta[x]
     #: (the diagnosis may re-identify the nominal on it), or None.
     drive: Callable | None = None
+    #: On a simulation that is a measurement, a shift of its output: fitted beside its offset
+    #: and gain alone, as a model-free check would measure it (``RecordingState.fitting_profile``).
+    shift: bool = False
 
 
 def _grid(**axes):
@@ -210,7 +213,7 @@ CANDIDATES: tuple[Candidate, ...] = (
     Candidate("time_delay", "drive",
               lambda c: [Param("delay_s", 0.05 * c.sample_time, 50 * c.sample_time, log=True)],
               lambda c: _grid(delay_s=np.array([0.5, 2.0, 6.0, 20.0]) * c.sample_time),
-              _delay, key="delay_s", drive=delayed),
+              _delay, key="delay_s", drive=delayed, shift=True),
     Candidate("amplifier_bandwidth", "drive",
               lambda c: [Param("cutoff_hz", 0.2 / c.duration, 0.45 / c.sample_time, log=True)],
               lambda c: _grid(cutoff_hz=np.array([0.002, 0.01, 0.05, 0.2]) / c.sample_time),

@@ -35,7 +35,7 @@ class DiagnosisConfig:
         starts, but at least this many samples before its end.
     Backfitting (the nominal identified again beside a candidate)
         ``backfit_iterations``: identifications at most; ``backfit_tolerance``: stop when no
-        parameter moves by more than this (in its search scale: relative for log-scaled ones).
+        effect's signature moves by more than this fraction of its size.
     The nominal
         ``min_creep_time_constant``: its shortest creep time constant [s]: creep elements of a
         few samples act like an input lag and would absorb the delays, low-passes and rate

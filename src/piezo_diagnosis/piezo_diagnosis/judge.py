@@ -10,12 +10,13 @@ NRMSE before and after, the p-values of the improvement, the training BIC change
 """
 from __future__ import annotations
 
+import copy
 import dataclasses
 import math
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.optimize import least_squares
+from scipy.optimize import least_squares, minimize_scalar
 
 from .candidates import BY_NAME, Candidate
 from .config import DiagnosisConfig
@@ -101,24 +102,31 @@ class Trial:
 
 
 def compare(heldout: HeldOut, before: np.ndarray, after: np.ndarray, sse_before: float, sse_after: float,
-            extra_params: int, config: DiagnosisConfig) -> Evidence:
+            extra_params: int, config: DiagnosisConfig, before_noise_rms: float = 0.0) -> Evidence:
     """Held-out NRMSE before and after, the p-values of the improvement, the BIC change.
 
     Two tests: against the sensor noise (powerful when the residual is noise; must reach
     alpha) and a t-test over blocks of the held-out part (honest when the residual is
     structured: a candidate that merely bends towards the nominal's own error improves some
     blocks and worsens others; must reach block_alpha). ``extra_params`` is what ``after``
-    has more than ``before`` (the BIC's penalty).
+    has more than ``before`` (the BIC's penalty). ``before_noise_rms``: noise ``before``
+    carries of its own and ``after`` does not (a simulation that is a measurement, against a
+    model identified on the recording): its share is taken off every measure of ``before``.
     """
     ho = heldout.split.holdout
     n = heldout.split.n_train
     y = heldout.y
     bic = lambda sse, k: n * math.log(max(sse, 1e-300) / n) + k * math.log(n)   # noqa: E731
+    own = before_noise_rms ** 2
+    nrmse_before = heldout.nrmse(before)
+    if own > 0:
+        spread = float(np.mean((y[ho] - y[ho].mean()) ** 2))
+        nrmse_before = math.sqrt(max(nrmse_before ** 2 - own / spread, 0.0)) if spread > 0 else nrmse_before
     return Evidence(
-        nrmse_before=heldout.nrmse(before), nrmse_after=heldout.nrmse(after),
-        p_value=improvement_p_value(y[ho], before[ho], after[ho], heldout.noise_rms),
-        block_p=improvement_p_value_blocks(y[ho], before[ho], after[ho], config.holdout_blocks),
-        delta_bic=bic(sse_after, extra_params) - bic(sse_before, 0))
+        nrmse_before=nrmse_before, nrmse_after=heldout.nrmse(after),
+        p_value=improvement_p_value(y[ho], before[ho], after[ho], heldout.noise_rms, before_noise_rms),
+        block_p=improvement_p_value_blocks(y[ho], before[ho], after[ho], config.holdout_blocks, before_noise_rms),
+        delta_bic=bic(sse_after, extra_params) - bic(max(sse_before - n * own, 1e-300), 0))
 
 
 def decide(tr: Trial, config: DiagnosisConfig) -> Trial:
@@ -215,11 +223,12 @@ def fit_values(state: RecordingState, cands: list[Candidate], starts: list[dict]
                config: DiagnosisConfig, profile: Profile | None = None):
     """Least squares of the profile residual over the candidates' parameters (jointly).
 
-    ``profile``: the training part's unless another (``fixed_train``, the signature of the
-    effects held, has its length). Returns (values by candidate, SSE, the parameter at a
-    bound or ""), or (None, None, None) if the fit failed from every start.
+    ``profile``: the state's for these candidates (``RecordingState.fitting_profile``) unless
+    another (``fixed_train``, the signature of the effects held, has its length). Returns
+    (values by candidate, SSE, the parameter at a bound or ""), or (None, None, None) if the
+    fit failed from every start.
     """
-    profile = profile or state.profile
+    profile = profile or state.fitting_profile(cands)
     ctx = state.context
     params = [(c, p) for c in cands for p in c.params(ctx)]
     n = fixed_train.shape[0]
@@ -276,9 +285,42 @@ def least_squares_from_starts(residual, params: list, starts: list, config: Diag
             best = sol
     if best is None:
         return None, []
+    if len(params) == 1:
+        best = polished(residual, best, [float(z[0]) for z in starts], float(lo[0]), float(hi[0]))
     tol = config.bound_tolerance * (hi - lo)
     return best, [f"{name} {p.key} = {p.from_z(z):.4g} is at its bound [{p.lower:.4g}, {p.upper:.4g}]"
                   for (name, p), z, a, b, t in zip(params, best.x, lo, hi, tol) if z <= a + t or z >= b - t]
+
+
+def polished(residual, best, grid: list[float], lo: float, hi: float):
+    """A one-parameter fit polished by Brent's method on the cost itself, between the starts
+    (or bounds) on either side of the least-squares solution ``best``; ``best`` with the lower cost.
+
+    Gauss-Newton stalls where the residual's Jacobian carries noise the parameter moves: a
+    simulation that is a second real run, shifted by a delay, shifts its own noise, whose
+    derivative (seven times the motion's on the shared recording) makes the curvature it
+    assumes far larger than the cost's. A 6-sample lag stopped at its start ("xtol") while
+    the cost still fell towards 6.75.
+    """
+    z = float(best.x[0])
+    below = [g for g in grid if g < z - 1e-12]
+    above = [g for g in grid if g > z + 1e-12]
+    a, b = (max(below) if below else lo), (min(above) if above else hi)
+
+    def cost(v):
+        try:
+            r = residual(np.array([v]))
+        except (ValueError, FloatingPointError):
+            return np.inf
+        return float(r @ r) if np.all(np.isfinite(r)) else np.inf
+    if not b > a:
+        return best
+    found = minimize_scalar(cost, bounds=(a, b), method="bounded", options={"xatol": 1e-4 * (hi - lo)})
+    if not (found.success and found.fun < 2.0 * best.cost):
+        return best
+    out = copy.copy(best)
+    out.x, out.cost = np.array([float(found.x)]), 0.5 * float(found.fun)
+    return out
 
 
 def predict(state: RecordingState, effects: list[tuple[str, dict]]) -> tuple[np.ndarray, np.ndarray]:
@@ -320,7 +362,10 @@ def trial(state: RecordingState, cand: Candidate, fixed_spec: list, config: Diag
         return Trial(cand, reason=f"fit failed: {exc}")
     if values is None:
         return Trial(cand, reason="fit failed from every start")
-    prediction, _ = predict(state, [*fixed_spec, (cand.name, values[cand.name])])
+    prediction, signature_train = predict(state, [*fixed_spec, (cand.name, values[cand.name])])
+    if state.fitting_profile([cand]) is not state.profile:
+        e = state.profile.residual(signature_train)     # (the SSE the BIC compares: on the state's profile)
+        sse = float(e @ e)
     k = len(cand.params(state.context))
     why_not, shown = where_shown(state, cand, values[cand.name], before, prediction, config)
     return decide(Trial(cand, values[cand.name], prediction, sse,

@@ -31,6 +31,7 @@ class Profile:
     def __init__(self, residual: np.ndarray, jacobian: np.ndarray, weights: np.ndarray, rows: slice = slice(None),
                  rcond: float = 1e-6):
         self.n = residual.shape[0]             # the length a signature must have
+        self.rcond = rcond
         self.rows = rows
         self.r = residual[rows]
         self.sw = np.sqrt(weights[rows])

@@ -7,11 +7,12 @@ from __future__ import annotations
 
 import dataclasses
 
+from .backfit import alternate
 from .candidates import separating_drive
 from .config import DiagnosisConfig
 from .judge import model, trial
-from .profile import Profile
 from .selection import Effect, Selection, fit_jointly, fixed_spec, free, report_params
+from .state import RecordingState, Split
 
 #: What would decide an unconfirmed candidate (see :func:`unconfirmed`).
 UNCONFIRMED_DRIVE = ("a recording whose held-out part has what its training part had (steps, a second frequency, "
@@ -21,27 +22,33 @@ UNCONFIRMED_DRIVE = ("a recording whose held-out part has what its training part
 
 def estimate_on_whole_recording(selection: Selection, config: DiagnosisConfig, progress=None) -> list[Effect]:
     """Selection on the split, estimation on all of it: the accepted effects' parameters
-    re-fitted together on the whole driven recording (the profile over every row), from
-    their training-part values.
+    re-fitted together on the whole driven recording, from their training-part values.
 
     The held-out part decided *which* effects are there; what it holds about their size
     (a drift's slope over the later seconds, a lag seen at other amplitudes) should not be
-    thrown away once that decision is made. The verdicts, every held-out error and the
-    figures stay those of the training-part fit; report.json gives both estimates
-    (``params``: whole recording, ``params_training``), and sim_params.yaml the first. An
-    estimate at a bound, or a fit that fails, keeps the training-part values.
+    thrown away once that decision is made. A nominal identified on the recording is
+    identified again on all of it beside them (:func:`identified_on_whole`): the one
+    identified on the training part alone has bent towards what that part shows of them (a
+    free-weight MPI followed 58 % of a drift's slope over 3 s of a 1 Hz sine, and nothing of
+    it over the whole recording). The verdicts, every held-out error and the figures stay
+    those of the training-part fit; report.json gives both estimates (``params``: whole
+    recording, ``params_training``), and sim_params.yaml the first. An estimate at a bound,
+    or a fit that fails, keeps the training-part values.
     """
     state, effects = selection.state, selection.effects
     if not effects:
         return effects
     progress = progress or (lambda msg: None)
-    n = state.split.n
     progress("estimating the accepted effects' parameters on the whole recording")
-    whole = Profile(state.y - state.nominal.prediction, state.jacobian, state.huber,
-                    slice(state.profile.rows.start, n), config.profile_rcond)
     held = free(effects)
-    values, _, at_bound = fit_jointly(state, held, config, whole) if held else ({}, 0.0, "")
-    kept = "the fit failed" if values is None else at_bound
+    if not held:
+        values, kept, whole = {}, "", state
+    elif state.nominal.reidentifiable:
+        values, kept, whole = identified_on_whole(state, held, config)
+    else:
+        whole = whole_recording_state(state, state.nominal, config)
+        values, _, at_bound = fit_jointly(whole, held, config)
+        kept = "the fit failed" if values is None else at_bound
     out = []
     for e in effects:
         if e.inside_nominal:
@@ -49,9 +56,41 @@ def estimate_on_whole_recording(selection: Selection, config: DiagnosisConfig, p
         elif kept:
             estimated_on, params = f"training part (on the whole recording {kept})", e.params
         else:
-            estimated_on, params = "whole recording", report_params(state, e.name, values[e.name])
+            estimated_on = "whole recording" + (", the nominal identified again on all of it beside the effects"
+                                                if state.nominal.reidentifiable else "")
+            params = report_params(whole, e.name, values[e.name])
         out.append(dataclasses.replace(e, params=params, params_training=e.params, estimated_on=estimated_on))
     return out
+
+
+def whole_recording_state(state: RecordingState, nominal, config: DiagnosisConfig) -> RecordingState:
+    """``state``'s recording judged against ``nominal`` with every sample as the training part."""
+    return RecordingState.under(state.signals, Split(state.split.n, state.split.n), state.noise_rms, nominal, config,
+                                state.phases, state.context)
+
+
+def identified_on_whole(state: RecordingState, held: list[Effect], config: DiagnosisConfig):
+    """Backfitting on the whole recording (``backfit.alternate``): the nominal identified again
+    on all of it beside the held effects (its drive, with any effect folded into it, and its
+    number of creep eigenvalues kept), the effects re-fitted on its profile.
+
+    (Re-fitting the effects beside an offset alone, as plain alternating least squares would,
+    took a drift's estimate 1-2 % closer on the shared recording but left a concealed 4.4 ms
+    delay at its training value, 3.9 ms: a free-weight MPI identified again beside a lag
+    under a sine widens its loop by what is left of it. The profile's directions let the
+    delay move, to 4.7 ms.)
+
+    Returns (values by effect name, why the training values are kept or "", the state of the
+    last nominal).
+    """
+    values = {e.name: e.values for e in held}
+    try:
+        values, whole, stopped = alternate(state, [e.candidate for e in held], values, config,
+                                           split=Split(state.split.n, state.split.n),
+                                           eigenvalues=state.nominal.creep_eigenvalue_count)
+    except (ValueError, RuntimeError) as exc:
+        return values, f"the nominal could not be identified on it ({exc})", state
+    return values, stopped, whole
 
 
 def unconfirmed(selection: Selection, config: DiagnosisConfig) -> list[dict]:

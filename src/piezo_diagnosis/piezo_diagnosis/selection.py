@@ -18,8 +18,7 @@ import numpy as np
 from .backfit import backfit
 from .candidates import CANDIDATES, KEYS, Candidate, separating_drive
 from .config import DiagnosisConfig
-from .judge import Trial, fit_values, predict, trials
-from .profile import Profile
+from .judge import Trial, fit_values, model, trials
 from .signals import Signals
 from .state import RecordingState
 from .statistics import improvement_p_value
@@ -144,10 +143,10 @@ def choose(state: RecordingState, passing: list[Trial], config: DiagnosisConfig)
     return dataclasses.replace(best, chosen_by=chosen_by), [tr for tr in group if tr is not best]
 
 
-def fit_jointly(state: RecordingState, effects: list[Effect], config: DiagnosisConfig, profile: Profile):
-    """The effects' parameters fitted together on ``profile``'s rows, from their current values."""
+def fit_jointly(state: RecordingState, effects: list[Effect], config: DiagnosisConfig):
+    """The effects' parameters fitted together on the state's training part, from their current values."""
     start = {e.name: e.values for e in effects}
-    return fit_values(state, [e.candidate for e in effects], [start], np.zeros(profile.n), config, profile=profile)
+    return fit_values(state, [e.candidate for e in effects], [start], np.zeros(state.split.n_train), config)
 
 
 def refit_jointly(state: RecordingState, effects: list[Effect], config: DiagnosisConfig, progress
@@ -158,10 +157,12 @@ def refit_jointly(state: RecordingState, effects: list[Effect], config: Diagnosi
     """
     progress("refitting the accepted effects together")
     held = free(effects)
-    values, sse, at_bound = fit_jointly(state, held, config, state.profile)
-    if values is None or at_bound or sse >= held[-1].trial.sse_train:
+    values, _, at_bound = fit_jointly(state, held, config)
+    if values is None or at_bound:
         return effects, state
-    prediction, _ = predict(state, [(e.name, values[e.name]) for e in held])
+    prediction, sse = model(state, [(e.name, values[e.name]) for e in held])     # (on the state's profile)
+    if sse >= held[-1].trial.sse_train:
+        return effects, state
     refitted = [dataclasses.replace(e, values=values[e.name], params=report_params(state, e.name, values[e.name]))
                 if e in held else e for e in effects]
     return refitted, state.with_model(prediction, sse)

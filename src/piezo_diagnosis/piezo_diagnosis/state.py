@@ -122,19 +122,32 @@ class RecordingState:
 
     @classmethod
     def under(cls, signals: Signals, split: Split, noise_rms: float, nominal: Nominal, config: DiagnosisConfig,
-              phases: np.ndarray | None = None, context: Context | None = None) -> "RecordingState":
+              phases: np.ndarray | None = None, context: Context | None = None,
+              explained: np.ndarray | None = None) -> "RecordingState":
         """The recording judged against ``nominal``: its Huber weights, Jacobian and training
         profile, and the current model = the nominal re-fitted in its own directions.
+
+        ``explained`` (N,): what effects already known add to the nominal, taken off the
+        residual the Huber weights are computed from (else the samples where those effects
+        are largest would weigh least in their own estimate).
         """
         n_train = split.n_train
         residual = signals.y - nominal.prediction
+        weighed = residual if explained is None else residual - explained
         r_train = residual[:n_train]
         lead = driven_from(signals.x, split.train, config.lead_margin)
-        fitted = r_train[lead:]
+        fitted = weighed[lead:n_train]
         # The Huber weights of the nominal's own refinement, so that with no effect the profile
         # re-fit moves the nominal by (almost) nothing.
         sigma = 1.4826 * float(np.median(np.abs(fitted - np.median(fitted)))) or 1.0
-        huber = np.minimum(1.0, config.huber_k * sigma / np.maximum(np.abs(residual), 1e-300))   # whole recording
+        huber = np.minimum(1.0, config.huber_k * sigma / np.maximum(np.abs(weighed), 1e-300))   # whole recording
+        if getattr(nominal, "measured", False):
+            # A simulation that is a second real run has noise of its own in every sample:
+            # weights fixed where that noise peaks move against it as soon as an effect shifts
+            # the simulation (a delay), and pull the fit back to no shift (a 5.9-sample lag
+            # between two runs of the shared recording came out at its bound, 0.05 samples;
+            # with equal weights 6.0).
+            huber = np.ones_like(huber)
         jacobian = nominal.jacobian()
         profile = Profile(r_train, jacobian[:n_train], huber[:n_train], slice(lead, n_train), config.profile_rcond)
         d0 = profile.coefficients(np.zeros(n_train))
@@ -146,6 +159,23 @@ class RecordingState:
         """The same recording judged against another nominal (its current model the nominal's own)."""
         return RecordingState.under(self.signals, self.split, self.noise_rms, nominal, config, self.phases,
                                     self.context)
+
+    def fitting_profile(self, cands) -> Profile:
+        """The profile the parameters of ``cands`` are fitted on: the state's own, except that a
+        shift (``Candidate.shift``) of a simulation that is a measurement is fitted beside the
+        simulation's offset and gain alone, as a model-free check would measure it.
+
+        Both runs are the same actuator: the simulation's surrogate directions mimic a lag
+        (under a 20 Hz sine they took 99.7 % of a 4.4-sample lag's signature), and what they
+        leave is too little, beside two runs' noise, to place it (4.15 samples, or 1.4 once a
+        model identified on the recording had replaced the run). The effect is still judged
+        with those directions re-fitted beside it (``judge.predict``).
+        """
+        if not (getattr(self.nominal, "measured", False) and any(c.shift for c in cands)):
+            return self.profile
+        n = self.split.n_train
+        return Profile(self.y[:n] - self.nominal.prediction[:n], self.nominal.calibration_directions()[:n],
+                       self.huber[:n], self.profile.rows, self.profile.rcond)
 
     def with_model(self, prediction: np.ndarray, sse: float) -> "RecordingState":
         """The same nominal with another current model (effects accepted)."""

@@ -48,7 +48,8 @@ def spectral_noise_floor(residual: np.ndarray, segment: int = 256) -> float:
     return float(math.sqrt(np.median(density[1:-1]) / 2.0))
 
 
-def improvement_p_value(y: np.ndarray, before: np.ndarray, after: np.ndarray, noise_rms: float) -> float:
+def improvement_p_value(y: np.ndarray, before: np.ndarray, after: np.ndarray, noise_rms: float,
+                        before_noise_rms: float = 0.0) -> float:
     """One-sided p-value of "after is closer to y than before", given the sensor noise.
 
     Under the null hypothesis the candidate effect is absent, so ``y = before + e`` with
@@ -60,17 +61,26 @@ def improvement_p_value(y: np.ndarray, before: np.ndarray, after: np.ndarray, no
     candidate does not explain (a second effect) does not weaken the test, which is why it
     is preferred here to a HAC Diebold-Mariano test, which loses its power whenever
     anything else is still unexplained.
+
+    ``before_noise_rms``: noise ``before`` carries of its own (a simulation that is a
+    measurement) and ``after`` does not. Of ``delta`` a part of N before_noise_rms^2 is that
+    noise, which ``after`` gains by without being any better: it is taken off the loss
+    differential, and off ``sum delta^2`` where that stands for what the candidate learnt.
     """
     delta = after - before
     ss = float(delta @ delta)
     if ss == 0 or not noise_rms > 0:
         return 1.0
-    gain = float(np.sum((y - before) ** 2 - (y - after) ** 2))
-    z = (gain + ss) / (2.0 * noise_rms * math.sqrt(ss))
+    own = y.shape[0] * before_noise_rms ** 2
+    gain = float(np.sum((y - before) ** 2 - (y - after) ** 2)) - own
+    # (that noise's own sum of squares, of spread sqrt(2 N) before_noise_rms^2, is in both terms)
+    spread = math.sqrt(4.0 * noise_rms ** 2 * ss + 8.0 * y.shape[0] * before_noise_rms ** 4)
+    z = (gain + max(ss - own, 0.0)) / spread
     return float(stats.norm.sf(z))
 
 
-def improvement_p_value_blocks(y: np.ndarray, before: np.ndarray, after: np.ndarray, blocks: int = 10) -> float:
+def improvement_p_value_blocks(y: np.ndarray, before: np.ndarray, after: np.ndarray, blocks: int = 10,
+                               before_noise_rms: float = 0.0) -> float:
     """One-sided p-value of "after is closer to y than before", consistent over the held-out part.
 
     The held-out loss differential ``(y - before)^2 - (y - after)^2`` is summed over
@@ -78,9 +88,9 @@ def improvement_p_value_blocks(y: np.ndarray, before: np.ndarray, after: np.ndar
     Blocks of a second or more are close to independent even when the residual is structured
     (an imperfect nominal model), so a candidate that only bends towards that structure --
     better in some blocks, worse in others -- does not pass, while a real effect improves
-    nearly every block that excites it.
+    nearly every block that excites it. (``before_noise_rms``: as in :func:`improvement_p_value`.)
     """
-    d = (y - before) ** 2 - (y - after) ** 2
+    d = (y - before) ** 2 - (y - after) ** 2 - before_noise_rms ** 2
     parts = np.array([p.sum() for p in np.array_split(d, blocks)])
     if not np.any(parts) or np.all(parts == parts[0]):
         return 1.0 if parts[0] <= 0 else 0.0

@@ -214,3 +214,25 @@ def test_a_perfect_simulation_is_told_nothing_is_missing(tmp_path, seed):
     print(report["verdict"], [(e["name"], e["nrmse_after"]) for e in report["effects"]])
     assert report["effects"] == [] and report["hysteresis_model"] in (None, {}), report["verdict"]
     assert report["verdict"] == "no significant mismatch"
+
+
+def test_a_reference_with_noise_of_its_own_is_judged_without_it():
+    """A simulation that is a measurement carries noise a model identified on the recording
+    lacks: counted, the noise-free model always "wins"; taken off, it wins only where it is
+    better (here: where the reference lags).
+    """
+    rng = np.random.default_rng(5)
+    n, sigma = 4000, 1e-3
+    phase = np.linspace(0, 40, n)
+    truth = np.sin(phase)
+    ps_raw, ps_own = [], []
+    for _ in range(200):
+        y = truth + sigma * rng.standard_normal(n)
+        second_run = truth + sigma * rng.standard_normal(n)
+        ps_raw.append(statistics.improvement_p_value(y, second_run, truth, sigma))
+        ps_own.append(statistics.improvement_p_value(y, second_run, truth, sigma, before_noise_rms=sigma))
+    assert np.mean(np.array(ps_raw) < 1e-3) > 0.99
+    assert 0.01 < np.mean(np.array(ps_own) < 0.05) < 0.1 and np.mean(np.array(ps_own) < 1e-3) < 0.02
+    y = truth + sigma * rng.standard_normal(n)
+    lagging_run = np.sin(phase - 0.002) + sigma * rng.standard_normal(n)
+    assert statistics.improvement_p_value(y, lagging_run, truth, sigma, before_noise_rms=sigma) < 1e-6

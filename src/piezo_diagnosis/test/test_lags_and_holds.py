@@ -54,16 +54,19 @@ def test_a_recording_and_its_own_delayed_copy_give_the_lag_within_5_percent(freq
     assert delay_found(band_limited_delay(run, lag), run, t, x, rate) == pytest.approx(lag, rel=0.05)
 
 
-@pytest.mark.parametrize("freq,rate,periods", [(10.0, 1000.0, 40), (100.0, 10000.0, 150)])
-def test_two_runs_with_noise_of_their_own_give_the_lag_within_5_percent(freq, rate, periods):
+@pytest.mark.parametrize("freq,rate,periods,noise", [(10.0, 1000.0, 40, NOISE), (100.0, 10000.0, 150, NOISE),
+                                                     (20.0, 10000.0, 60, 3.3 * NOISE)])
+def test_two_runs_with_noise_of_their_own_give_the_lag_within_5_percent(freq, rate, periods, noise):
     """Two runs of one drive, each with its own sensor noise, one measured 4.4 samples later
     (0.44 ms at 10 kHz): a low-pass or a resonance that smooths the first run's noise does not
-    beat the delay.
+    beat the delay. At 20 Hz with 0.065 % of the span as noise in each run the simulation's
+    directions had taken all but 0.3 % of the lag (1.4 samples, not named, after a model
+    identified on the recording replaced the run for being free of noise).
     """
     t, x, y, rng = sine_recording(freq, rate, periods)
     lag = 4.4
-    first = y + NOISE * rng.standard_normal(y.size)
-    second = band_limited_delay(y, lag) + NOISE * rng.standard_normal(y.size)
+    first = y + noise * rng.standard_normal(y.size)
+    second = band_limited_delay(y, lag) + noise * rng.standard_normal(y.size)
     assert delay_found(second, first, t, x, rate) == pytest.approx(lag, rel=0.05)
 
 

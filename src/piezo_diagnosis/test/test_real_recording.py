@@ -27,3 +27,29 @@ def test_diagnosis_of_the_real_recording_runs_and_says_what_it_found(tmp_path):
     assert report["final"]["nrmse_holdout"] < 0.5 * report["baseline"]["plain_play_nrmse_holdout"]
     assert len(report["candidates"]) == 9
     assert (tmp_path / "sim_params.yaml").is_file() and (tmp_path / "weights.yaml").is_file()
+
+
+def test_a_drift_concealed_in_the_real_recording_is_estimated_on_all_of_it(tmp_path):
+    """The semi-real study's case 8 (a drift of 4.4 x the noise floor): the free-weight MPI
+    identified on the training part alone followed half of the drift's slope (training
+    estimate 0.019 of 0.037 V/s); identified again on the whole recording beside the drift it
+    follows almost none, and the estimate comes within 15 % (it was 17 % short when the whole
+    recording was fitted against the training part's MPI).
+    """
+    if not RECORDING.resolve().is_file():
+        pytest.skip(f"real recording not present at {RECORDING.resolve()} (it lives in the workplace's "
+                    "shared/data, outside the project)")
+    import numpy as np
+
+    from piezo_diagnosis.studies.blind_real import make_cases
+    case = make_cases(RECORDING.resolve(), 9, seed=0, only=[8])[-1]
+    assert case["effect"] == "output_drift"
+    report = diagnose({"t": case["t"], "x": case["x"], "y": case["y"]}, figures=False).to_dict()
+    found = {e["name"]: e for e in report["effects"]}
+    assert set(found) == {"output_drift"}
+    drift = found["output_drift"]
+    assert drift["estimated_on"].startswith("whole recording, the nominal identified again")
+    truth = case["params"]["drift_per_s"]
+    assert abs(drift["params"]["drift_per_s"] - truth) < 0.15 * truth
+    assert abs(drift["params_training"]["drift_per_s"] - truth) > abs(drift["params"]["drift_per_s"] - truth)
+    assert np.isfinite(report["final"]["nrmse_holdout"])

@@ -9,9 +9,12 @@ the nominal if it beats the reference (the simulation; the paper's 11/11 MPI wit
 as an effect must: otherwise the reference stays. A simulation is judged re-fitted in its
 own directions, and another model replaces it only if it also beats the simulation with the
 one candidate effect that helps it most: a missing lag makes any simulation look worse than a
-model identified on the recording, which absorbs part of it. A free-weight model that wins is a finding
-of its own (the simulation's hysteresis differs from the recording's, or the loop needs
-more operators); the stage model re-calibrated is parameter mismatch, not physics.
+model identified on the recording, which absorbs part of it. A simulation that is a
+measurement (a second real run, or a simulator that adds sensor noise) is compared without
+its own noise: a noise-free model would beat it by that noise alone. A free-weight model
+that wins is a finding of its own (the simulation's hysteresis differs from the
+recording's, or the loop needs more operators); the stage model re-calibrated is parameter
+mismatch, not physics.
 """
 from __future__ import annotations
 
@@ -89,8 +92,11 @@ def choose_nominal(signals: Signals, split: Split, axis: str, config: DiagnosisC
     r_base = y[train] - judged[reference][train]
     r_ch = y[train] - judged[best][train]
     extra = max(1, challenger.jacobian(slice(0, 2)).shape[1] - base.jacobian(slice(0, 2)).shape[1])
+    # A simulation with noise of its own (a second real run, or a simulator adding sensor
+    # noise) is compared without it: a noise-free model would beat it by that noise alone.
+    own = base.own_noise_rms if reference == "sim" and base.measured else 0.0
     evidence = compare(heldout, judged[reference], judged[best], float(r_base @ r_base),
-                       float(r_ch @ r_ch), extra, config)
+                       float(r_ch @ r_ch), extra, config, before_noise_rms=own)
     tr = Trial(HYSTERESIS_MODEL, {}, judged[best], evidence=evidence)
     chosen = dict(options=summary, mpi=options[mpi_key], mpi_key=mpi_key, sim_as_given=sim_as_given)
     if best == reference:
@@ -107,7 +113,7 @@ def choose_nominal(signals: Signals, split: Split, axis: str, config: DiagnosisC
             extra_rival = max(1, extra - len(rival.values))
             against = decide(Trial(HYSTERESIS_MODEL, {}, judged[best], evidence=compare(
                 heldout, rival.prediction, judged[best], float(r_rival @ r_rival), float(r_ch @ r_ch), extra_rival,
-                config)), config)
+                config, before_noise_rms=own)), config)
             if not against.passed:
                 # A missing lag makes any simulation look worse than a model identified on the
                 # recording, which absorbs part of it: that is no finding about the hysteresis.

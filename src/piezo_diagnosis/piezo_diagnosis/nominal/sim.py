@@ -55,6 +55,8 @@ class SimNominal:
     noise_share: float = 0.0
     #: Above this share the simulation is treated as a measurement (DiagnosisConfig.sim_noise_share).
     measured_above: float = 0.1
+    #: The simulation's own noise floor, calibrated (|gain| x that of y_sim about its surrogate).
+    own_noise_rms: float = 0.0
     name: str = "the simulation as given, calibrated (gain and offset on the training part)"
     reidentifiable: ClassVar[bool] = False   # the user's model, not one identified on the recording
 
@@ -75,7 +77,7 @@ class SimNominal:
         own = abs(gain) * noise_floor(y_sim - options[best].prediction)
         both = noise_floor(y[train] - prediction[train])
         return cls(y_sim, float(gain), float(offset), options[best], errors[best], prediction,
-                   noise_share=own / both if both > 0 else 0.0, measured_above=measured_above)
+                   noise_share=own / both if both > 0 else 0.0, measured_above=measured_above, own_noise_rms=own)
 
     def calibrated(self, gain: float, offset: float, y: np.ndarray, train: slice) -> "SimNominal":
         """The same simulation under another gain and offset (several recordings of one stage
@@ -85,7 +87,7 @@ class SimNominal:
         own = abs(gain) * noise_floor(self.y_sim - self.surrogate.prediction)
         both = noise_floor(y[train] - prediction[train])
         return dataclasses.replace(self, gain=float(gain), offset=float(offset), prediction=prediction,
-                                   noise_share=own / both if both > 0 else 0.0,
+                                   noise_share=own / both if both > 0 else 0.0, own_noise_rms=own,
                                    name="the simulation as given, calibrated (one gain for all recordings, an "
                                         "offset each, on their training parts)")
 
@@ -131,6 +133,10 @@ class SimNominal:
         """
         j = self.surrogate.jacobian(rows)
         return np.column_stack([np.ones(j.shape[0]), self.gain * j])
+
+    def calibration_directions(self) -> np.ndarray:
+        """(N, 2) the offset and the gain, the latter along the surrogate's output (see :meth:`jacobian`)."""
+        return np.column_stack([np.ones(self.surrogate.prediction.shape[0]), self.surrogate.prediction])
 
     def surrogate_difference(self, drive: np.ndarray, n: int | None = None) -> np.ndarray:
         """The simulator's change for a modified drive, through its surrogate (scaled by the gain)."""
