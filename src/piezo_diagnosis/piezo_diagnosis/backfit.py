@@ -115,7 +115,16 @@ def alternate(state: RecordingState, cands: list, values: dict, config: Diagnosi
             return used, current, "the fit failed"
         if at_bound:
             return used, current, at_bound
-        if signature_moved(current, cands, used, values) < config.backfit_tolerance:
+        moved = signature_moved(current, outside_of, used, values)
+        if inside is not None:
+            # The drive's effect as the nominal now carries it is 0 at ``used``: its step is the
+            # signature of the new values against the whole effect, N(E_new[x0]) - N(x0).
+            m = split.n_train
+            step = inside.signature(nominal, values[inside.name], ctx, m)
+            whole = step - nominal.surrogate_difference(base.x[:m], m)
+            size = float(np.linalg.norm(whole))
+            moved = max(moved, float(np.linalg.norm(step)) / size if size > 0 else 0.0)
+        if moved < config.backfit_tolerance:
             break
     if inside is not None:
         values = {**values, inside.name: used[inside.name]}      # the theta inside the last nominal
