@@ -91,7 +91,8 @@ def alternate(state: RecordingState, cands: list, values: dict, config: Diagnosi
     ``eigenvalues``: the number of creep eigenvalues, else selected again on the first
     identification and kept. The Huber weights of each profile come from the residual beside
     the signatures held, so the samples where an effect is largest do not weigh least in its
-    own estimate.
+    own estimate. A nominal that is not identified on the recording (the user's simulation)
+    stays as it is: only the effects and those weights are iterated.
 
     Returns (values, the state under the last nominal, "" or why the iteration stopped short:
     a fit that failed, a parameter at its bound). Raises what the identification raises.
@@ -104,9 +105,11 @@ def alternate(state: RecordingState, cands: list, values: dict, config: Diagnosi
     for _ in range(config.backfit_iterations):
         used = values
         outside = sum((c.signature(nominal, values[c.name], ctx, n) for c in outside_of), np.zeros(n))
-        drive = drive_of(values) if drive_of is not None else base.x
-        nominal = base.through(drive, y - outside, split.train, state.sample_time, label, n_eigenvalues=eigenvalues)
-        eigenvalues = nominal.creep_eigenvalue_count
+        if base.reidentifiable:
+            drive = drive_of(values) if drive_of is not None else base.x
+            nominal = base.through(drive, y - outside, split.train, state.sample_time, label,
+                                   n_eigenvalues=eigenvalues)
+            eigenvalues = nominal.creep_eigenvalue_count
         beside = sum((c.signature(nominal, values[c.name], ctx, n) for c in outside_of), np.zeros(n))
         current = RecordingState.under(state.signals, split, state.noise_rms, nominal, config, state.phases, ctx,
                                        explained=beside)

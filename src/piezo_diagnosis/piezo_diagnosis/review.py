@@ -11,7 +11,7 @@ from .backfit import alternate
 from .candidates import separating_drive
 from .config import DiagnosisConfig
 from .judge import model, trial
-from .selection import Effect, Selection, fit_jointly, fixed_spec, free, report_params
+from .selection import Effect, Selection, fixed_spec, free, report_params
 from .state import RecordingState, Split
 
 #: What would decide an unconfirmed candidate (see :func:`unconfirmed`).
@@ -41,14 +41,7 @@ def estimate_on_whole_recording(selection: Selection, config: DiagnosisConfig, p
     progress = progress or (lambda msg: None)
     progress("estimating the accepted effects' parameters on the whole recording")
     held = free(effects)
-    if not held:
-        values, kept, whole = {}, "", state
-    elif state.nominal.reidentifiable:
-        values, kept, whole = identified_on_whole(state, held, config)
-    else:
-        whole = whole_recording_state(state, state.nominal, config)
-        values, _, at_bound = fit_jointly(whole, held, config)
-        kept = "the fit failed" if values is None else at_bound
+    values, kept, whole = identified_on_whole(state, held, config) if held else ({}, "", state)
     out = []
     for e in effects:
         if e.inside_nominal:
@@ -63,16 +56,13 @@ def estimate_on_whole_recording(selection: Selection, config: DiagnosisConfig, p
     return out
 
 
-def whole_recording_state(state: RecordingState, nominal, config: DiagnosisConfig) -> RecordingState:
-    """``state``'s recording judged against ``nominal`` with every sample as the training part."""
-    return RecordingState.under(state.signals, Split(state.split.n, state.split.n), state.noise_rms, nominal, config,
-                                state.phases, state.context)
-
-
 def identified_on_whole(state: RecordingState, held: list[Effect], config: DiagnosisConfig):
     """Backfitting on the whole recording (``backfit.alternate``): the nominal identified again
     on all of it beside the held effects (its drive, with any effect folded into it, and its
-    number of creep eigenvalues kept), the effects re-fitted on its profile.
+    number of creep eigenvalues kept), the effects re-fitted on its profile; a simulation is
+    not identified again, but its profile's Huber weights are those of the residual beside the
+    effects (from the nominal's own residual they down-weighted a drift's later samples, and
+    left concealed drifts 13-20 % short between two copies of the shared recording).
 
     (Re-fitting the effects beside an offset alone, as plain alternating least squares would,
     took a drift's estimate 1-2 % closer on the shared recording but left a concealed 4.4 ms

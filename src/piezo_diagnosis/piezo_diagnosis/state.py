@@ -141,13 +141,6 @@ class RecordingState:
         # re-fit moves the nominal by (almost) nothing.
         sigma = 1.4826 * float(np.median(np.abs(fitted - np.median(fitted)))) or 1.0
         huber = np.minimum(1.0, config.huber_k * sigma / np.maximum(np.abs(weighed), 1e-300))   # whole recording
-        if getattr(nominal, "measured", False):
-            # A simulation that is a second real run has noise of its own in every sample:
-            # weights fixed where that noise peaks move against it as soon as an effect shifts
-            # the simulation (a delay), and pull the fit back to no shift (a 5.9-sample lag
-            # between two runs of the shared recording came out at its bound, 0.05 samples;
-            # with equal weights 6.0).
-            huber = np.ones_like(huber)
         jacobian = nominal.jacobian()
         profile = Profile(r_train, jacobian[:n_train], huber[:n_train], slice(lead, n_train), config.profile_rcond)
         d0 = profile.coefficients(np.zeros(n_train))
@@ -169,13 +162,19 @@ class RecordingState:
         (under a 20 Hz sine they took 99.7 % of a 4.4-sample lag's signature), and what they
         leave is too little, beside two runs' noise, to place it (4.15 samples, or 1.4 once a
         model identified on the recording had replaced the run). The effect is still judged
-        with those directions re-fitted beside it (``judge.predict``).
+        with those directions re-fitted beside it (``judge.predict``). And without Huber
+        weights: the run has noise of its own in every sample, and weights fixed where that
+        noise peaks move against it as soon as the run is shifted, pulling the fit back to no
+        shift (a 5.9-sample lag between two copies of the shared recording was fitted at its
+        bound, 0.05 samples; with equal weights 6.0). Other effects keep them: without, a
+        drift between those copies was fitted at a quarter of its slope, the samples where the
+        two runs' switch-on steps differ by volts outweighing the rest.
         """
         if not (getattr(self.nominal, "measured", False) and any(c.shift for c in cands)):
             return self.profile
         n = self.split.n_train
         return Profile(self.y[:n] - self.nominal.prediction[:n], self.nominal.calibration_directions()[:n],
-                       self.huber[:n], self.profile.rows, self.profile.rcond)
+                       np.ones(n), self.profile.rows, self.profile.rcond)
 
     def with_model(self, prediction: np.ndarray, sse: float) -> "RecordingState":
         """The same nominal with another current model (effects accepted)."""
