@@ -109,7 +109,8 @@ def test_effects_concealed_in_the_real_recording(tmp_path):
 def test_a_real_recording_against_a_repeat_like_copy_of_itself(tmp_path):
     """Semi-real pair study (`make blind-pair`), two cases: the shared recording as the
     simulation and a copy of it with fresh noise of the recorded kind as the real run; a drift
-    of 7 x the noise concealed in one copy is named with its rate, the copy alone stays silent.
+    of 7 x the noise concealed in one copy is named with its rate (within 8 %), the copy alone
+    stays silent.
     """
     if not RECORDING.is_file():
         pytest.skip(f"real recording not present at {RECORDING} (it lives in the workplace's shared/data)")
@@ -118,4 +119,8 @@ def test_a_real_recording_against_a_repeat_like_copy_of_itself(tmp_path):
     print(blind_pair.markdown(s))
     rows = {r["index"]: r for r in s["rows"]}
     assert rows[1]["effect"] == "output_drift" and rows[1]["named_right"] and rows[1]["param_ok"]
+    # Estimated on the whole recording with Huber weights from the residual beside the drift
+    # (from the simulation's own residual they had left it 13 % short).
+    truth, found = rows[1]["params"]["drift_per_s"], rows[1]["found"]["output_drift"]["drift_per_s"]
+    assert abs(found - truth) < 0.08 * truth
     assert rows[3]["effect"] is None and rows[3]["named"] == []
