@@ -223,12 +223,17 @@ def fit_values(state: RecordingState, cands: list[Candidate], starts: list[dict]
                config: DiagnosisConfig, profile: Profile | None = None):
     """Least squares of the profile residual over the candidates' parameters (jointly).
 
-    ``profile``: the state's for these candidates (``RecordingState.fitting_profile``) unless
-    another (``fixed_train``, the signature of the effects held, has its length). Returns
-    (values by candidate, SSE, the parameter at a bound or ""), or (None, None, None) if the
-    fit failed from every start.
+    ``profile``: the state's own unless another is given (``fixed_train``, the signature of the
+    effects held, has its length); for a shift of a simulation that is a measurement, the
+    better of two fits (:func:`shift_fit`). Returns (values by candidate, SSE on the profile
+    fitted, the parameter at a bound or ""), or (None, None, None) if the fit failed from
+    every start.
     """
-    profile = profile or state.fitting_profile(cands)
+    if profile is None:
+        beside_calibration = state.fitting_profile(cands)
+        if beside_calibration is not state.profile:
+            return shift_fit(state, cands, starts, fixed_train, config, beside_calibration)
+        profile = state.profile
     ctx = state.context
     params = [(c, p) for c in cands for p in c.params(ctx)]
     n = fixed_train.shape[0]
@@ -253,6 +258,43 @@ def fit_values(state: RecordingState, cands: list[Candidate], starts: list[dict]
     if best is None:
         return None, None, None
     return values_of(best.x), 2.0 * float(best.cost), at_bound[-1] if at_bound else ""
+
+
+def shift_fit(state: RecordingState, cands: list[Candidate], starts: list[dict], fixed_train: np.ndarray,
+              config: DiagnosisConfig, beside_calibration: Profile):
+    """A shift of a simulation that is a measurement, fitted twice: beside the simulation's
+    offset and gain alone (``RecordingState.fitting_profile``), as a model-free check measures
+    it, and beside all its directions; the second only if those directions earn their keep
+    beside the first shift (the training BIC, on equal weights, lower with them at that
+    shift). Compared at one shift: with the directions taking the lag's signature the cost
+    hardly bends in the shift, and the cross-term of two runs' noise (0.7 % of it over 19 000
+    samples) moved a 4.4-sample lag to 3.8 at a lower cost.
+
+    A second run of the actuator differs from the recording by the lag and its noise: the
+    directions then add nothing at the lag the first fit finds, and would only let a wider
+    loop take most of it (99.7 % of a 4.4-sample lag under a 20 Hz sine). A noisy simulation
+    whose parameters are a few per cent off needs them: fitted without, the delay takes up
+    that mismatch, and a low-pass fitted with them had beaten it (own-family blind study,
+    three delays of 4.7-5.0 x the noise).
+    """
+    calibrated = fit_values(state, cands, starts, fixed_train, config, profile=beside_calibration)
+    directed = fit_values(state, cands, starts, fixed_train, config, profile=state.profile)
+    if calibrated[0] is None or directed[0] is None:
+        return directed if calibrated[0] is None else calibrated
+    rows, n = state.profile.rows, state.split.n_train
+    even = Profile(state.y[:n] - state.nominal.prediction[:n], state.jacobian[:n], np.ones(n), rows,
+                   state.profile.rcond)
+
+    def sse(profile, values):
+        s = fixed_train + sum(c.signature(state.nominal, values[c.name], state.context, n) for c in cands)
+        e = profile.residual(s)
+        return float(e @ e)
+    m = even.r.shape[0]
+    extra = even.q.shape[1] - beside_calibration.q.shape[1]
+    sse_c, sse_d = sse(beside_calibration, calibrated[0]), sse(even, calibrated[0])
+    if sse_c > 0 and sse_d > 0 and m * math.log(sse_d / sse_c) + extra * math.log(m) < 0:
+        return directed
+    return calibrated
 
 
 def least_squares_from_starts(residual, params: list, starts: list, config: DiagnosisConfig,

@@ -156,7 +156,8 @@ class RecordingState:
     def fitting_profile(self, cands) -> Profile:
         """The profile the parameters of ``cands`` are fitted on: the state's own, except that a
         shift (``Candidate.shift``) of a simulation that is a measurement is fitted beside the
-        simulation's offset and gain alone, as a model-free check would measure it.
+        simulation's offset and gain alone, as a model-free check would measure it (and beside
+        all its directions too, the training BIC choosing: ``judge.shift_fit``).
 
         Both runs are the same actuator: the simulation's surrogate directions mimic a lag
         (under a 20 Hz sine they took 99.7 % of a 4.4-sample lag's signature), and what they
