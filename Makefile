@@ -11,7 +11,7 @@ BUILD_STAMP := build/.piezo-built
 SOURCES     := $(shell find src test -type f \( -name '*.py' -o -name '*.msg' -o -name 'package.xml' \
                  -o -name 'CMakeLists.txt' -o -name 'setup.cfg' -o -name '*.yaml' \) 2>/dev/null)
 
-.PHONY: all venv build test demo bench load three-axes scans paths scale-out ten-khz blind blind-other blind-imperfect blind-real blind-multi blind-multi-other blind-pair blind-proxy diagnose-real verify-ros2 interrupts lock clean distclean
+.PHONY: all venv build test demo bench load three-axes scans paths scale-out ten-khz blind blind-other blind-imperfect blind-real blind-multi blind-pair blind-proxy diagnose-real verify-ros2 interrupts lock clean distclean
 all: build
 
 venv: $(VENV_STAMP)
@@ -117,10 +117,6 @@ blind-imperfect: build
 # run on the same hidden stage and simulation, both recordings diagnosed together (issue 28).
 blind-multi: build
 	$(IN_ENV) ros2 run piezo_diagnosis blind_multi --cases $(BLIND_CASES) --seed 0 $(SCALE_OUT) --out out/blind-multi
-# The same on the other simulator's cases (Bouc-Wen fitted to the drive as the hidden stage).
-blind-multi-other: build
-	$(IN_ENV) ros2 run piezo_diagnosis blind_multi --cases 36 --seed 0 --simulator other $(SCALE_OUT) \
-	    --out out/blind-multi-other
 # The shared recording as the simulation, a repeat-like copy of it (fresh noise of the recorded
 # kind) with a fractional lag, a drift or a saturation concealed as the real run, and copies
 # alone as the no-effect cases (issue 28; about 3 min).
