@@ -111,8 +111,7 @@ def alternate(state: RecordingState, cands: list, values: dict, config: Diagnosi
                                    n_eigenvalues=eigenvalues)
             eigenvalues = nominal.creep_eigenvalue_count
         beside = sum((c.signature(nominal, values[c.name], ctx, n) for c in outside_of), np.zeros(n))
-        current = RecordingState.under(state.signals, split, state.noise_rms, nominal, config, state.phases, ctx,
-                                       explained=beside)
+        current = state.with_nominal(nominal, config, split, explained=beside)
         values, _, at_bound = fit_values(current, cands, [used], np.zeros(split.n_train), config)
         if values is None:
             return used, current, "the fit failed"

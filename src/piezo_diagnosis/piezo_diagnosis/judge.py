@@ -230,9 +230,8 @@ def fit_values(state: RecordingState, cands: list[Candidate], starts: list[dict]
     every start.
     """
     if profile is None:
-        beside_calibration = state.fitting_profile(cands)
-        if beside_calibration is not state.profile:
-            return shift_fit(state, cands, starts, fixed_train, config, beside_calibration)
+        if state.fits_shift_apart(cands):
+            return shift_fit(state, cands, starts, fixed_train, config, state.fitting_profile(cands))
         profile = state.profile
     ctx = state.context
     params = [(c, p) for c in cands for p in c.params(ctx)]
@@ -405,7 +404,7 @@ def trial(state: RecordingState, cand: Candidate, fixed_spec: list, config: Diag
     if values is None:
         return Trial(cand, reason="fit failed from every start")
     prediction, signature_train = predict(state, [*fixed_spec, (cand.name, values[cand.name])])
-    if state.fitting_profile([cand]) is not state.profile:
+    if state.fits_shift_apart([cand]):
         e = state.profile.residual(signature_train)     # (the SSE the BIC compares: on the state's profile)
         sse = float(e @ e)
     k = len(cand.params(state.context))

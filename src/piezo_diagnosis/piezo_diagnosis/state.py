@@ -148,10 +148,17 @@ class RecordingState:
         return cls(signals, split, noise_rms, nominal, huber, jacobian, profile, nominal.prediction + jacobian @ d0,
                    float(e0 @ e0), phases, context)
 
-    def with_nominal(self, nominal: Nominal, config: DiagnosisConfig) -> "RecordingState":
-        """The same recording judged against another nominal (its current model the nominal's own)."""
-        return RecordingState.under(self.signals, self.split, self.noise_rms, nominal, config, self.phases,
-                                    self.context)
+    def with_nominal(self, nominal: Nominal, config: DiagnosisConfig, split: Split | None = None,
+                     explained: np.ndarray | None = None) -> "RecordingState":
+        """The same recording judged against another nominal (its current model the nominal's
+        own), on ``split`` if given (see :meth:`under` for ``explained``).
+        """
+        return RecordingState.under(self.signals, split or self.split, self.noise_rms, nominal, config, self.phases,
+                                    self.context, explained)
+
+    def fits_shift_apart(self, cands) -> bool:
+        """Whether ``cands`` are fitted on a profile of their own (:meth:`fitting_profile`)."""
+        return bool(getattr(self.nominal, "measured", False) and any(c.shift for c in cands))
 
     def fitting_profile(self, cands) -> Profile:
         """The profile the parameters of ``cands`` are fitted on: the state's own, except that a
@@ -171,7 +178,7 @@ class RecordingState:
         drift between those copies was fitted at a quarter of its slope, the samples where the
         two runs' switch-on steps differ by volts outweighing the rest.
         """
-        if not (getattr(self.nominal, "measured", False) and any(c.shift for c in cands)):
+        if not self.fits_shift_apart(cands):
             return self.profile
         n = self.split.n_train
         return Profile(self.y[:n] - self.nominal.prediction[:n], self.nominal.calibration_directions()[:n],
