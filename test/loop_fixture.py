@@ -109,14 +109,18 @@ class LoopInThread:
         return {int(i) for i in re.findall(r"database (\d+):", log.read_text())} if log.exists() else set()
 
     def finish(self, more_databases: int = 4, timeout: float = 120.0) -> tuple[LoopBag, dict[str, str]]:
-        """Let the loop go on until the identifier has logged ``more_databases`` databases past
-        the last it had logged (samples, not wall seconds: a loaded machine runs the loop
-        slower), stop it and return its bag and logs.
+        """Let the loop go on until the identifier has logged ``more_databases`` consecutive
+        databases past the last it had logged (samples, not wall seconds: a loaded machine runs
+        the loop slower), stop it and return its bag and logs.
+
+        Consecutive: a loaded identifier lags the loop by a database or two, and after a pause
+        (a compensator deactivated) those logged late come before a gap in the indices; only the
+        run after the newest gap counts (a CI run had stopped two databases after a pause).
         """
         assert self.running, "the loop ended before the test had acted on it"
         last = max(self.databases_seen(), default=-1)
         deadline = time.monotonic() + timeout
-        while (self.running and len({i for i in self.databases_seen() if i > last}) < more_databases
+        while (self.running and newest_run(self.databases_seen(), last) < more_databases
                and time.monotonic() < deadline):
             time.sleep(0.2)
         assert self.running, "the loop ended before it had gone on after the test's last action"
@@ -124,6 +128,14 @@ class LoopInThread:
         self._thread.join()
         assert "run" in self._result, "the loop did not finish (see the assertion above in the thread's output)"
         return self._result["run"]
+
+
+def newest_run(indices: set[int], last: int) -> int:
+    """How many consecutive indices above ``last`` end at the largest of ``indices``."""
+    run, top = 0, max(indices, default=last)
+    while top - run > last and top - run in indices:
+        run += 1
+    return run
 
 
 def run_loop_command(out: pathlib.Path, *args, timeout: float = 180.0) -> pathlib.Path:
