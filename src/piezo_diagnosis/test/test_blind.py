@@ -107,20 +107,25 @@ def test_effects_concealed_in_the_real_recording(tmp_path):
 
 
 def test_a_real_recording_against_a_repeat_like_copy_of_itself(tmp_path):
-    """Semi-real pair study (`make blind-pair`), two cases: the shared recording as the
+    """Semi-real pair study (`make blind-pair`), three cases: the shared recording as the
     simulation and a copy of it with fresh noise of the recorded kind as the real run; a drift
-    of 7 x the noise concealed in one copy is named with its rate (within 8 %), the copy alone
-    stays silent.
+    of 7.7 x the noise concealed in one copy is named with its rate (within 8 %), a lag of 16.9
+    samples (6.5 x) in another with its value (within 5 %), the copy alone stays silent.
     """
     if not RECORDING.is_file():
         pytest.skip(f"real recording not present at {RECORDING} (it lives in the workplace's shared/data)")
     from piezo_diagnosis.studies import blind_pair
-    s = blind_pair.run_study(RECORDING, tmp_path, 24, seed=0, jobs=0, only=(1, 3), progress=False)
+    s = blind_pair.run_study(RECORDING, tmp_path, 24, seed=0, jobs=2, only=(3, 5, 12), progress=False)
     print(blind_pair.markdown(s))
     rows = {r["index"]: r for r in s["rows"]}
-    assert rows[1]["effect"] == "output_drift" and rows[1]["named_right"] and rows[1]["param_ok"]
+    assert rows[5]["effect"] == "output_drift" and rows[5]["named_right"] and rows[5]["param_ok"]
     # Estimated on the whole recording with Huber weights from the residual beside the drift
     # (from the simulation's own residual they had left it 13 % short).
-    truth, found = rows[1]["params"]["drift_per_s"], rows[1]["found"]["output_drift"]["drift_per_s"]
+    truth, found = rows[5]["params"]["drift_per_s"], rows[5]["found"]["output_drift"]["drift_per_s"]
     assert abs(found - truth) < 0.08 * truth
+    # The copy keeps the switch-on step's ringing as a repeat run would (randomised with the
+    # noise before 2026-12-21, it hid every lag): a shift of the simulation finds the lag.
+    assert rows[12]["effect"] == "time_delay" and rows[12]["named_right"] and not rows[12]["false_alarm"]
+    truth, found = rows[12]["params"]["delay_s"], rows[12]["found"]["time_delay"]["delay_s"]
+    assert abs(found - truth) < 0.05 * truth
     assert rows[3]["effect"] is None and rows[3]["named"] == []

@@ -35,13 +35,31 @@ def calibration(y_sim: np.ndarray, y: np.ndarray) -> tuple[float, float]:
     return gain, float(y.mean() - gain * y_sim.mean())
 
 
+def robust_error(x: np.ndarray, y: np.ndarray, prediction: np.ndarray) -> float:
+    """The typical size of ``y - prediction`` (1.4826 x its MAD) where the drive ``x`` moves,
+    over the spread of ``y``.
+
+    How the simulator's surrogate is chosen: a recording's switch-on step rings in a way a
+    free-weight MPI cannot follow, and over that one second its rms dwarfs the rest (the shared
+    recording: 1.1 um there, 0.057 elsewhere, the noise); by rms the stage model won, 0.45 um off
+    everywhere else, and an effect passed through it (a saturation of the tops) came out with a
+    drift beside it. Where the drive moves: a hold of most of the recording would make the
+    median a measure of the hold alone.
+    """
+    moving = np.flatnonzero(np.abs(np.diff(x)) > 1e-9 * max(float(np.ptp(x)), 1e-300)) + 1
+    rows = moving if moving.size >= 16 else np.arange(y.shape[0])
+    r = y[rows] - prediction[rows]
+    return float(1.4826 * np.median(np.abs(r - np.median(r))) / max(float(np.std(y)), 1e-300))
+
+
 @dataclass
 class SimNominal:
     """The user's simulation, calibrated by a gain and an offset; a surrogate for drive effects.
 
     For effects on the drive side it carries a surrogate of the simulator (the better of a
     free-weight MPI and the project's stage model of the axis, identified from the drive and
-    the simulated output, its error reported), through which a modified drive is passed.
+    the simulated output; better by :func:`robust_error`, its NRMSE reported), through which a
+    modified drive is passed.
     """
 
     y_sim: np.ndarray
@@ -72,7 +90,7 @@ class SimNominal:
         except (ValueError, RuntimeError):
             pass
         errors = [nrmse_centred(y_sim, o.prediction) for o in options]
-        best = int(np.argmin(errors))
+        best = int(np.argmin([robust_error(x, y_sim, o.prediction) for o in options]))
         prediction = gain * y_sim + offset
         own = abs(gain) * noise_floor(y_sim - options[best].prediction)
         both = noise_floor(y[train] - prediction[train])

@@ -10,11 +10,16 @@ effect concealed: a fractional lag (the output shifted by a fraction of samples,
 a drift, or a saturation of the actuator's motion. The no-effect cases are the copy alone:
 they must stay silent. Sizes are drawn at 0.5-10 times the recording's noise floor.
 
-A **repeat-like copy** keeps what the actuator did and replaces the sensor noise: the part of
-the recording above ``NOISE_BAND`` times its drive frequency (where a 1 Hz drive's motion has
-no energy left) is taken as its noise, and a new realisation with the same amplitude spectrum
-and random phases (a phase-randomised surrogate) takes its place. The lag is written here by
-the phase of the DFT of the copy and its mirror image, apart from the diagnosis' own code.
+A **repeat-like copy** keeps what the actuator did, its switch-on step and ringing included
+(a second run of the same drive repeats them), and adds fresh sensor noise: Gaussian, shaped
+to the Welch spectrum of the recording's noise (over its longest hold, where the output is
+noise about a constant; without a hold, the residual of an MPI fit above ``NOISE_BAND`` times
+the drive frequency), at sqrt(2) times its rms, so that the copy and the recording differ by
+as much noise as two independent runs do. (Until 2026-12-21 the copy replaced everything above
+``NOISE_BAND`` times the drive frequency by random phases: that randomised the switch-on step's
+ringing and its spectral leakage too, 5 x the noise floor, and hid every lag.) The lag is
+written here by the phase of the DFT of the recording and its mirror image, apart from the
+diagnosis' own code; it shifts the recording's own noise too.
 
 Scoring: the concealed effect named, its key parameter within 20 % (a lag within 5 % or 0.1
 sample, a saturation's level within 20 % of its depth below the largest motion); anything named
@@ -29,6 +34,7 @@ import pathlib
 import sys
 
 import numpy as np
+from scipy import signal
 
 from piezo_recordings.recording import load_csv
 
@@ -40,23 +46,35 @@ from .blind_real import drive_frequency
 
 EFFECTS = ("time_delay", "output_drift", "saturation", "none")
 RATIO_RANGE = (0.5, 10.0)
-#: Above this multiple of the drive frequency the recording is taken as noise.
+#: Without a hold, the residual of an MPI fit above this multiple of the drive frequency is taken as noise.
 NOISE_BAND = 20.0
+#: The shortest hold (samples) whose output is taken as the recording's noise.
+MIN_HOLD = 1024
 
 
-def repeat_like(y: np.ndarray, sample_time: float, f_drive: float, rng) -> np.ndarray:
-    """``y`` with its noise (above NOISE_BAND x the drive frequency) replaced by a new realisation
-    of the same amplitude spectrum (random phases).
+def recorded_noise(x: np.ndarray, y: np.ndarray, motion: np.ndarray, sample_time: float) -> np.ndarray:
+    """Samples of the recording's sensor noise: ``y`` detrended over its longest hold (``x``
+    constant for at least ``MIN_HOLD`` samples), else the residual ``y - motion`` above
+    ``NOISE_BAND`` times the drive frequency.
     """
-    spectrum = np.fft.rfft(y)
+    moving = np.flatnonzero(np.abs(np.diff(x)) > 1e-9 * max(np.ptp(x), 1e-300))
+    edges = np.concatenate([[-1], moving, [x.size - 1]])
+    longest = int(np.argmax(np.diff(edges)))
+    start, stop = edges[longest] + 2, edges[longest + 1]          # the hold's samples, the step's left out
+    if stop - start >= MIN_HOLD:
+        return signal.detrend(y[start:stop])
     f = np.fft.rfftfreq(y.size, sample_time)
-    noisy = f > NOISE_BAND * f_drive
-    phases = np.exp(2j * np.pi * rng.random(int(noisy.sum())))
-    fresh = spectrum.copy()
-    fresh[noisy] = np.abs(spectrum[noisy]) * phases
-    if y.size % 2 == 0:
-        fresh[-1] = abs(fresh[-1])          # the Nyquist bin of a real signal is real
-    return np.fft.irfft(fresh, y.size)
+    spectrum = np.fft.rfft(y - motion)
+    spectrum[f <= NOISE_BAND * drive_frequency(x, sample_time)] = 0.0
+    return np.fft.irfft(spectrum, y.size)
+
+
+def fresh_noise(noise: np.ndarray, size: int, rms: float, rng) -> np.ndarray:
+    """``size`` samples of Gaussian noise of rms ``rms``, its spectrum shaped to the Welch spectrum of ``noise``."""
+    f_noise, density = signal.welch(noise, nperseg=min(noise.size, 1024))
+    spectrum = np.fft.rfft(rng.standard_normal(size)) * np.sqrt(np.interp(np.fft.rfftfreq(size), f_noise, density))
+    shaped = np.fft.irfft(spectrum, size)
+    return shaped * (rms / float(np.sqrt(np.mean(shaped ** 2))))
 
 
 def lagged(y: np.ndarray, samples: float) -> np.ndarray:
@@ -67,7 +85,7 @@ def lagged(y: np.ndarray, samples: float) -> np.ndarray:
 
 
 def conceal(name: str, t, copy, motion, strength: float):
-    """(y', parameters): the copy with the effect of ``strength`` (its own scale)."""
+    """(y', parameters): ``copy`` (the recording's output) with the effect of ``strength`` (its own scale)."""
     if name == "time_delay":
         return lagged(copy, strength), {"delay_s": strength * float(t[1] - t[0])}
     if name == "output_drift":
@@ -95,18 +113,18 @@ def make_cases(path, n_cases: int, seed: int) -> list[dict]:
     """``n_cases`` pairs: the recording (the simulation) and a repeat-like copy with an effect or none."""
     rec = load_csv(path)
     t, x, y, ts = rec.t - rec.t[0], rec.x, rec.y, rec.sample_time
-    f_drive = drive_frequency(x, ts)
     noise = noise_floor(y)
     motion = MPINominal.fit(x, y, slice(0, x.shape[0]), ts).predict(x)
-    rng = np.random.default_rng(seed)
+    recorded = recorded_noise(x, y, motion, ts)
+    rng, noise_rng = np.random.default_rng(seed), np.random.default_rng([seed, 1])    # sizes apart from noise
     cases = []
     for i in range(n_cases):
         name = EFFECTS[i % len(EFFECTS)]
         ratio = float(math.exp(rng.uniform(math.log(RATIO_RANGE[0]), math.log(RATIO_RANGE[1]))))
-        copy = repeat_like(y, ts, f_drive, rng)
-        strength = _strength(name, ratio * noise, t, copy, motion)
-        real, params = conceal(name, t, copy, motion, strength)
-        size = float(np.sqrt(np.mean((real - copy) ** 2)))
+        strength = _strength(name, ratio * noise, t, y, motion)
+        changed, params = conceal(name, t, y, motion, strength)
+        size = float(np.sqrt(np.mean((changed - y) ** 2)))
+        real = changed + fresh_noise(recorded, y.size, math.sqrt(2.0) * float(np.std(recorded)), noise_rng)
         cases.append({"index": i, "effect": None if name == "none" else name, "t": t, "x": x, "sim": y, "real": real,
                       "params": params, "ratio": size / noise, "motion_max": float(np.max(motion)),
                       "sample_time": ts})
