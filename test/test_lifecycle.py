@@ -69,5 +69,6 @@ def test_while_inactive_the_amplifier_holds_and_the_loop_goes_on_after(paused_ru
     # the last complete one may have been on its way at the stop).
     n_k = SETTINGS["database_size"]
     after, last = int(missing[-1]) // n_k + 1, x.shape[0] // n_k - 1
-    print(f"databases after the pause: {sorted(i for i, _, _ in bag.databases if i >= after - 1)}, samples {x.shape[0]}")
+    resumed = sorted(i for i, _, _ in bag.databases if i >= after - 1)
+    print(f"databases after the pause: {resumed}, samples {x.shape[0]}")
     assert last - after >= 3 and {i for i, _, _ in bag.databases} >= set(range(after, last)), bag.databases
