@@ -247,10 +247,7 @@ CANDIDATES: tuple[Candidate, ...] = (
               evidence=lambda v, c: ("dwell", v["time_constant_s"])),
     Candidate("saturation", "output",
               lambda c: [Param("limit", c.y_min - 0.05 * (c.y_max - c.y_min), c.y_max + 0.05 * (c.y_max - c.y_min))],
-              # Starts at 1, 4 and 10 % of the span inside either extreme: with the calibration's gain
-              # beside it, a clip 4 % deep stayed at a start 1 % deep (a semi-real pair, 5.8 x noise).
-              lambda c: _grid(limit=[edge + sign * depth * (c.y_max - c.y_min) for edge, sign in
-                                     ((c.y_max, -1.0), (c.y_min, 1.0)) for depth in (0.01, 0.04, 0.1)]),
+              lambda c: _grid(limit=[c.y_max - 0.01 * (c.y_max - c.y_min), c.y_min + 0.01 * (c.y_max - c.y_min)]),
               _saturation, key="limit"),
     Candidate("output_drift", "output",
               lambda c: [Param("drift_per_s", -c.y_span / c.duration, c.y_span / c.duration)],

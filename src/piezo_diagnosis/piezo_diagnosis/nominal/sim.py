@@ -39,12 +39,13 @@ def robust_error(x: np.ndarray, y: np.ndarray, prediction: np.ndarray) -> float:
     """The typical size of ``y - prediction`` (1.4826 x its MAD) where the drive ``x`` moves,
     over the spread of ``y``.
 
-    How the simulator's surrogate is chosen: a recording's switch-on step rings in a way a
-    free-weight MPI cannot follow, and over that one second its rms dwarfs the rest (the shared
-    recording: 1.1 um there, 0.057 elsewhere, the noise); by rms the stage model won, 0.45 um off
-    everywhere else, and an effect passed through it (a saturation of the tops) came out with a
-    drift beside it. Where the drive moves: a hold of most of the recording would make the
-    median a measure of the hold alone.
+    How the surrogate of a simulation that is a measurement is chosen: a recording's switch-on
+    step rings in a way a free-weight MPI cannot follow, and over that one second its rms dwarfs
+    the rest (the shared recording: 1.1 um there, 0.057 elsewhere, the noise); by rms the stage
+    model won, 0.45 um off everywhere else, and a saturation acting on it came out with a drift
+    beside it. Where the drive moves: a hold of most of the recording would make the median a
+    measure of the hold alone. (For a simulator's output, rms stays the test: chosen so, four
+    cases of the other-simulator study changed surrogate and two of them gained a second effect.)
     """
     moving = np.flatnonzero(np.abs(np.diff(x)) > 1e-9 * max(float(np.ptp(x)), 1e-300)) + 1
     rows = moving if moving.size >= 16 else np.arange(y.shape[0])
@@ -58,8 +59,8 @@ class SimNominal:
 
     For effects on the drive side it carries a surrogate of the simulator (the better of a
     free-weight MPI and the project's stage model of the axis, identified from the drive and
-    the simulated output; better by :func:`robust_error`, its NRMSE reported), through which a
-    modified drive is passed.
+    the simulated output; better by NRMSE, or by :func:`robust_error` for a simulation that is a
+    measurement; its NRMSE reported), through which a modified drive is passed.
     """
 
     y_sim: np.ndarray
@@ -90,10 +91,15 @@ class SimNominal:
         except (ValueError, RuntimeError):
             pass
         errors = [nrmse_centred(y_sim, o.prediction) for o in options]
-        best = int(np.argmin([robust_error(x, y_sim, o.prediction) for o in options]))
+        best = int(np.argmin(errors))
         prediction = gain * y_sim + offset
         own = abs(gain) * noise_floor(y_sim - options[best].prediction)
         both = noise_floor(y[train] - prediction[train])
+        if both > 0 and own / both > measured_above:
+            # A second real run: the surrogate stands in for its noise-free output, where output
+            # effects act (effect_output), and must be right where most of the samples are.
+            best = int(np.argmin([robust_error(x, y_sim, o.prediction) for o in options]))
+            own = abs(gain) * noise_floor(y_sim - options[best].prediction)
         return cls(y_sim, float(gain), float(offset), options[best], errors[best], prediction,
                    noise_share=own / both if both > 0 else 0.0, measured_above=measured_above, own_noise_rms=own)
 
