@@ -37,6 +37,13 @@ class Signals:
     others: dict | None = None
 
 
+def drive_changes(x: np.ndarray) -> np.ndarray:
+    """Indices k at which the drive changes from sample k to k + 1 (by more than 1e-9 of its
+    span): between two of them, and before the first, it holds.
+    """
+    return np.flatnonzero(np.abs(np.diff(x)) > 1e-9 * max(float(np.ptp(x)), 1e-300))
+
+
 def driven_from(x: np.ndarray, train: slice, margin: int) -> int:
     """The first training sample a fit uses: where the drive starts (an idle lead-in before it
     only advances the operator state), but at least ``margin`` samples before the training part ends.

@@ -12,6 +12,7 @@ import numpy as np
 
 from piezo_hysteresis.metrics import nrmse_centred
 
+from ..signals import drive_changes
 from ..statistics import noise_floor
 from .mpi import MPINominal
 from .protocol import Nominal
@@ -47,10 +48,15 @@ def robust_error(x: np.ndarray, y: np.ndarray, prediction: np.ndarray) -> float:
     measure of the hold alone. (For a simulator's output, rms stays the test: chosen so, four
     cases of the other-simulator study changed surrogate and two of them gained a second effect.)
     """
-    moving = np.flatnonzero(np.abs(np.diff(x)) > 1e-9 * max(float(np.ptp(x)), 1e-300)) + 1
+    moving = drive_changes(x) + 1
     rows = moving if moving.size >= 16 else np.arange(y.shape[0])
     r = y[rows] - prediction[rows]
     return float(1.4826 * np.median(np.abs(r - np.median(r))) / max(float(np.std(y)), 1e-300))
+
+
+def calibrated_noise_floor(gain: float, y_sim: np.ndarray, surrogate: Nominal) -> float:
+    """The simulation's own noise floor, calibrated: |gain| x that of ``y_sim`` about its surrogate."""
+    return abs(gain) * noise_floor(y_sim - surrogate.prediction)
 
 
 @dataclass
@@ -93,13 +99,13 @@ class SimNominal:
         errors = [nrmse_centred(y_sim, o.prediction) for o in options]
         best = int(np.argmin(errors))
         prediction = gain * y_sim + offset
-        own = abs(gain) * noise_floor(y_sim - options[best].prediction)
+        own = calibrated_noise_floor(gain, y_sim, options[best])
         both = noise_floor(y[train] - prediction[train])
         if both > 0 and own / both > measured_above:
             # A second real run: the surrogate stands in for its noise-free output, where output
             # effects act (effect_output), and must be right where most of the samples are.
             best = int(np.argmin([robust_error(x, y_sim, o.prediction) for o in options]))
-            own = abs(gain) * noise_floor(y_sim - options[best].prediction)
+            own = calibrated_noise_floor(gain, y_sim, options[best])
         return cls(y_sim, float(gain), float(offset), options[best], errors[best], prediction,
                    noise_share=own / both if both > 0 else 0.0, measured_above=measured_above, own_noise_rms=own)
 
@@ -108,7 +114,7 @@ class SimNominal:
         share the gain: ``shared_nominal.calibrate_together``); the noise share again.
         """
         prediction = gain * self.y_sim + offset
-        own = abs(gain) * noise_floor(self.y_sim - self.surrogate.prediction)
+        own = calibrated_noise_floor(gain, self.y_sim, self.surrogate)
         both = noise_floor(y[train] - prediction[train])
         return dataclasses.replace(self, gain=float(gain), offset=float(offset), prediction=prediction,
                                    noise_share=own / both if both > 0 else 0.0, own_noise_rms=own,

@@ -41,6 +41,7 @@ from piezo_recordings.recording import load_csv
 from .. import scale_out
 from ..api import diagnose
 from ..nominal import MPINominal
+from ..signals import drive_changes
 from ..statistics import noise_floor
 from .blind_real import drive_frequency
 
@@ -57,8 +58,7 @@ def recorded_noise(x: np.ndarray, y: np.ndarray, motion: np.ndarray, sample_time
     constant for at least ``MIN_HOLD`` samples), else the residual ``y - motion`` above
     ``NOISE_BAND`` times the drive frequency.
     """
-    moving = np.flatnonzero(np.abs(np.diff(x)) > 1e-9 * max(np.ptp(x), 1e-300))
-    edges = np.concatenate([[-1], moving, [x.size - 1]])
+    edges = np.concatenate([[-1], drive_changes(x), [x.size - 1]])
     longest = int(np.argmax(np.diff(edges)))
     start, stop = edges[longest] + 2, edges[longest + 1]          # the hold's samples, the step's left out
     if stop - start >= MIN_HOLD:
