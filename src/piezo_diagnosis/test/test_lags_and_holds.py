@@ -8,7 +8,7 @@ import pytest
 
 from piezo_diagnosis import diagnose, statistics
 from piezo_diagnosis.candidates import shifted
-from piezo_diagnosis.nominal.sim import calibration
+from piezo_diagnosis.nominal.sim import calibration, robust_error
 from piezo_diagnosis.state import Split
 from piezo_hysteresis.sim.stage import DEFAULT_AXES, noise_free_output
 from piezo_recordings.recording import RecordingError
@@ -134,3 +134,23 @@ def test_a_drive_that_never_moves_is_a_clear_error():
     t = np.arange(5000) * 1e-3
     with pytest.raises(RecordingError, match="constant"):
         diagnose({"t": t, "x": np.full(t.size, -90.0), "y": np.zeros(t.size)})
+
+
+def test_a_second_runs_surrogate_is_judged_by_its_typical_error_where_the_drive_moves():
+    """How the surrogate of a simulation that is a measurement is chosen (nominal.sim.robust_error):
+    a burst over 2 % of the samples (a switch-on's ringing) weighs less than an error everywhere
+    else, and a hold of 70 % of the recording does not make the median a measure of the hold.
+    """
+    n = 10000
+    t = np.arange(n) * 1e-3
+    x = np.where(t < 7.0, 0.0, np.sin(2 * np.pi * (t - 7.0)))
+    y = 2.0 * x
+    rng = np.random.default_rng(0)
+    ringing = y.copy()
+    ringing[7000:7200] += 1.0 * rng.standard_normal(200)
+    off_everywhere = y + 0.05 * rng.standard_normal(n)
+    rms = lambda p: float(np.sqrt(np.mean((y - p) ** 2)))  # noqa: E731
+    assert rms(ringing) > rms(off_everywhere)
+    assert robust_error(x, y, ringing) < robust_error(x, y, off_everywhere)
+    off_while_moving = y + np.where(x != 0.0, 0.1, 0.0) * rng.standard_normal(n)
+    assert robust_error(x, y, off_while_moving) > robust_error(x, y, off_everywhere)
