@@ -21,7 +21,7 @@ from .config import DiagnosisConfig
 from .judge import Trial, fit_values, model, trials
 from .signals import Signals
 from .state import RecordingState
-from .statistics import improvement_p_value
+from .statistics import improvement_p_value, relocated_noise_rms
 
 
 @dataclass(frozen=True, eq=False)
@@ -109,18 +109,33 @@ def equivalents(state: RecordingState, best: Trial, passing: list[Trial], config
     (p >= equivalence_p), or by less than the margin an accepted effect must gain
     (min_improvement): against a structured residual the noise-based test calls a 0.2 %
     difference significant, and a margin too small to accept an effect is too small to
-    prefer one.
+    prefer one. On a simulation that is a measurement the test allows for the run's noise a
+    shift carries with it (:func:`relocated_noise`).
     """
     ho = state.split.holdout
     out = []
     for tr in passing:
         if tr is best:
             continue
-        p = improvement_p_value(state.y[ho], tr.prediction[ho], best.prediction[ho], state.noise_rms)
+        p = improvement_p_value(state.y[ho], tr.prediction[ho], best.prediction[ho], state.noise_rms,
+                                relocated_noise(state, tr, best))
         closer = 1.0 - best.nrmse_after / tr.nrmse_after < config.min_improvement
         if p >= config.equivalence_p or closer:
             out.append(tr)
     return out
+
+
+def relocated_noise(state: RecordingState, a: Trial, b: Trial) -> float:
+    """The noise of a simulation that is a measurement that trials ``a`` and ``b`` carry
+    relocated against each other (``statistics.relocated_noise_rms``): a shift
+    (``Candidate.shift``) moves the run's noise with it, every other effect acts through its
+    noise-free surrogate and leaves it where it is. 0 for a simulation that is a model.
+    """
+    own = getattr(state.nominal, "own_noise_rms", 0.0) if getattr(state.nominal, "measured", False) else 0.0
+    if not own > 0:
+        return 0.0
+    lag = lambda tr: tr.values.get("delay_s", 0.0) / state.sample_time if tr.candidate.shift else 0.0  # noqa: E731
+    return relocated_noise_rms(own, lag(a) - lag(b))
 
 
 def choose(state: RecordingState, passing: list[Trial], config: DiagnosisConfig) -> tuple[Trial, list[Trial]]:

@@ -79,6 +79,21 @@ def improvement_p_value(y: np.ndarray, before: np.ndarray, after: np.ndarray, no
     return float(stats.norm.sf(z))
 
 
+def relocated_noise_rms(own_rms: float, samples: float) -> float:
+    """The ``before_noise_rms`` of :func:`improvement_p_value` for two predictions that both carry
+    a measured simulation's white noise of rms ``own_rms``, one of them shifted by ``samples``
+    (band-limited) against the other.
+
+    Their difference then holds that noise relocated, of variance 2 own^2 (1 - sinc(samples))
+    per sample: under "neither is better" the loss differential has mean 0, not the -sum
+    delta^2 the test assumes for a delta learnt from noise. Counting half of that variance as
+    the noise ``before`` carries alone gives the test that mean. Without it two candidates of a
+    1 Hz drive, a 4.4-sample delay of the run and a low-pass through its surrogate, 2.7 %
+    apart in held-out NRMSE (the noise of 4200 samples), differed at p = 1e-239.
+    """
+    return float(own_rms * math.sqrt(max(1.0 - float(np.sinc(samples)), 0.0)))
+
+
 def improvement_p_value_blocks(y: np.ndarray, before: np.ndarray, after: np.ndarray, blocks: int = 10,
                                before_noise_rms: float = 0.0) -> float:
     """One-sided p-value of "after is closer to y than before", consistent over the held-out part.

@@ -70,6 +70,44 @@ def test_two_runs_with_noise_of_their_own_give_the_lag_within_5_percent(freq, ra
     assert delay_found(second, first, t, x, rate) == pytest.approx(lag, rel=0.05)
 
 
+def test_under_a_slow_drive_two_noisy_runs_leave_a_delay_and_a_low_pass_tied():
+    """At 1 Hz a 4.4-sample lag and a 33 Hz low-pass differ by less than the two runs' noise
+    (the phase is the same, the low-pass's loss 0.04 %): the report may name either, but must
+    hold the other as its equivalent, the lag within 5 %, so that the next experiment is
+    designed. Both predictions carry the first run's noise, the delay's moved by 4.4 samples;
+    taken for a learnt difference it had made the low-pass better at p = 1e-239 (seed 0).
+    """
+    t, x, y, rng = sine_recording(1.0, 1000.0, 12)
+    lag = 4.4
+    first = y + NOISE * rng.standard_normal(y.size)
+    second = band_limited_delay(y, lag) + NOISE * rng.standard_normal(y.size)
+    report = diagnose({"t": t, "x": x, "y": second}, {"t": t, "x": x, "y": first}, figures=False)
+    assert len(report.effects) == 1, report.verdict
+    named = report.effects[0]
+    group = {named["name"]: named["params"], **{e["name"]: e["params"] for e in named["equivalent"]}}
+    assert {"time_delay", "amplifier_bandwidth"} <= set(group), (report.verdict, group)
+    assert group["time_delay"]["delay_s"] * 1000.0 == pytest.approx(lag, rel=0.05)
+
+
+def test_a_shifted_runs_noise_is_not_taken_for_a_better_fit():
+    """Two predictions equally good but for the simulation's noise, once shifted by 4.4
+    samples: with the relocated noise allowed for, "one is better" at 5 % in about 5 % of
+    draws; without, in every draw.
+    """
+    rng = np.random.default_rng(3)
+    n, own, sensor = 4000, 1.0, 1.0
+    with_it, without = [], []
+    for _ in range(200):
+        run = own * rng.standard_normal(n)
+        y = sensor * rng.standard_normal(n)
+        a, b = run, shifted(run, 4.4)
+        both = np.hypot(own, sensor)
+        with_it.append(statistics.improvement_p_value(y, a, b, both, statistics.relocated_noise_rms(own, 4.4)))
+        without.append(statistics.improvement_p_value(y, a, b, both))
+    assert np.mean(np.array(with_it) < 0.05) < 0.12
+    assert np.mean(np.array(without) < 0.05) > 0.95
+
+
 def test_the_shift_is_an_all_pass_at_every_fraction():
     rng = np.random.default_rng(3)
     noise = rng.standard_normal(20000)
