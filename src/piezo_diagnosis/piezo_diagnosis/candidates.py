@@ -111,9 +111,13 @@ class Candidate:
     #: A drive-side effect that is a transform of the drive: (values, context, x) -> E_theta[x]
     #: (the diagnosis may re-identify the nominal on it), or None.
     drive: Callable | None = None
-    #: On a simulation that is a measurement, a shift of its output: fitted beside its offset
-    #: and gain alone, as a model-free check would measure it (``RecordingState.fitting_profile``).
+    #: On a simulation that is a measurement, a shift of its output (it moves the run's noise
+    #: with it: ``selection.relocated_noise``).
     shift: bool = False
+    #: On a simulation that is a measurement, fitted and judged beside its offset and gain alone
+    #: unless its other directions earn their keep (``judge.fit_apart``): a change a second run
+    #: of the same actuator does not make, and that those directions would take (a shift, a clip).
+    apart: bool = False
 
 
 def _grid(**axes):
@@ -213,7 +217,7 @@ CANDIDATES: tuple[Candidate, ...] = (
     Candidate("time_delay", "drive",
               lambda c: [Param("delay_s", 0.05 * c.sample_time, 50 * c.sample_time, log=True)],
               lambda c: _grid(delay_s=np.array([0.5, 2.0, 6.0, 20.0]) * c.sample_time),
-              _delay, key="delay_s", drive=delayed, shift=True),
+              _delay, key="delay_s", drive=delayed, shift=True, apart=True),
     Candidate("amplifier_bandwidth", "drive",
               lambda c: [Param("cutoff_hz", 0.2 / c.duration, 0.45 / c.sample_time, log=True)],
               lambda c: _grid(cutoff_hz=np.array([0.002, 0.01, 0.05, 0.2]) / c.sample_time),
@@ -248,7 +252,7 @@ CANDIDATES: tuple[Candidate, ...] = (
     Candidate("saturation", "output",
               lambda c: [Param("limit", c.y_min - 0.05 * (c.y_max - c.y_min), c.y_max + 0.05 * (c.y_max - c.y_min))],
               lambda c: _grid(limit=[c.y_max - 0.01 * (c.y_max - c.y_min), c.y_min + 0.01 * (c.y_max - c.y_min)]),
-              _saturation, key="limit"),
+              _saturation, key="limit", apart=True),
     Candidate("output_drift", "output",
               lambda c: [Param("drift_per_s", -c.y_span / c.duration, c.y_span / c.duration)],
               lambda c: [{"drift_per_s": 0.0}],

@@ -225,13 +225,13 @@ def fit_values(state: RecordingState, cands: list[Candidate], starts: list[dict]
 
     ``profile``: the state's own unless another is given (``fixed_train``, the signature of the
     effects held, has its length); for a shift of a simulation that is a measurement, the
-    better of two fits (:func:`shift_fit`). Returns (values by candidate, SSE on the profile
+    better of two fits (:func:`fit_apart`). Returns (values by candidate, SSE on the profile
     fitted, the parameter at a bound or ""), or (None, None, None) if the fit failed from
     every start.
     """
     if profile is None:
-        if state.fits_shift_apart(cands):
-            return shift_fit(state, cands, starts, fixed_train, config, state.fitting_profile(cands))
+        if state.fits_apart(cands):
+            return fit_apart(state, cands, starts, fixed_train, config)[:3]
         profile = state.profile
     ctx = state.context
     params = [(c, p) for c in cands for p in c.params(ctx)]
@@ -259,13 +259,16 @@ def fit_values(state: RecordingState, cands: list[Candidate], starts: list[dict]
     return values_of(best.x), 2.0 * float(best.cost), at_bound[-1] if at_bound else ""
 
 
-def shift_fit(state: RecordingState, cands: list[Candidate], starts: list[dict], fixed_train: np.ndarray,
-              config: DiagnosisConfig, beside_calibration: Profile):
-    """A shift of a simulation that is a measurement, fitted twice: beside the simulation's
-    offset and gain alone (``RecordingState.fitting_profile``), as a model-free check measures
-    it, and beside all its directions; the second only if those directions earn their keep
-    beside the first shift (the training BIC, on equal weights, lower with them at that
-    shift). Compared at one shift: with the directions taking the lag's signature the cost
+def fit_apart(state: RecordingState, cands: list[Candidate], starts: list[dict], fixed_train: np.ndarray,
+              config: DiagnosisConfig):
+    """A shift or a clip (``Candidate.apart``) of a simulation that is a measurement, fitted
+    twice: beside the simulation's offset and gain alone (``RecordingState.fitting_profile``),
+    as a model-free check measures it, and beside all its directions; the second only if those
+    directions earn their keep beside the first fit (the training BIC, on equal weights, lower
+    with them at its values). Returns :func:`fit_values`' triple and whether the calibration
+    alone was chosen: the effect is then judged beside it too (:func:`predict`).
+
+    Compared at one shift: with the directions taking the lag's signature the cost
     hardly bends in the shift, and the cross-term of two runs' noise (0.7 % of it over 19 000
     samples) moved a 4.4-sample lag to 3.8 at a lower cost.
 
@@ -275,11 +278,17 @@ def shift_fit(state: RecordingState, cands: list[Candidate], starts: list[dict],
     whose parameters are a few per cent off needs them: fitted without, the delay takes up
     that mismatch, and a low-pass fitted with them had beaten it (own-family blind study,
     three delays of 4.7-5.0 x the noise).
+
+    A clip is the same case: a free-weight MPI surrogate's superposition weights are a static
+    nonlinearity, and they flatten its top on the training part; judged with them re-fitted
+    beside it, a saturation 5.8 x the noise between two copies of the shared recording
+    improved the held-out part by 0.3 % (missed), judged beside the calibration it was named.
     """
+    beside_calibration = state.calibration_profile()
     calibrated = fit_values(state, cands, starts, fixed_train, config, profile=beside_calibration)
     directed = fit_values(state, cands, starts, fixed_train, config, profile=state.profile)
     if calibrated[0] is None or directed[0] is None:
-        return directed if calibrated[0] is None else calibrated
+        return (*directed, False) if calibrated[0] is None else (*calibrated, True)
     rows, n = state.profile.rows, state.split.n_train
     even = Profile(state.y[:n] - state.nominal.prediction[:n], state.jacobian[:n], np.ones(n), rows,
                    state.profile.rcond)
@@ -292,8 +301,8 @@ def shift_fit(state: RecordingState, cands: list[Candidate], starts: list[dict],
     extra = even.q.shape[1] - beside_calibration.q.shape[1]
     sse_c, sse_d = sse(beside_calibration, calibrated[0]), sse(even, calibrated[0])
     if sse_c > 0 and sse_d > 0 and m * math.log(sse_d / sse_c) + extra * math.log(m) < 0:
-        return directed
-    return calibrated
+        return (*directed, False)
+    return (*calibrated, True)
 
 
 def least_squares_from_starts(residual, params: list, starts: list, config: DiagnosisConfig,
@@ -364,16 +373,19 @@ def polished(residual, best, grid: list[float], lo: float, hi: float):
     return out
 
 
-def predict(state: RecordingState, effects: list[tuple[str, dict]]) -> tuple[np.ndarray, np.ndarray]:
+def predict(state: RecordingState, effects: list[tuple[str, dict]], calibration_only: bool = False
+            ) -> tuple[np.ndarray, np.ndarray]:
     """Whole-recording prediction of the nominal with ``effects`` and its re-fitted own
-    directions; and the training signature.
+    directions (or its offset and gain alone: :func:`fit_apart`); and the training signature.
     """
     n, total = state.split.n, state.split.n_train
     s_full = np.zeros(n)
     for name, values in effects:
         s_full += signature(state, name, values, n)
-    d = state.profile.coefficients(s_full[:total])
-    return state.nominal.prediction + s_full + state.jacobian @ d, s_full[:total]
+    profile, jacobian = ((state.calibration_profile(), state.nominal.calibration_directions()) if calibration_only
+                         else (state.profile, state.jacobian))
+    d = profile.coefficients(s_full[:total])
+    return state.nominal.prediction + s_full + jacobian @ d, s_full[:total]
 
 
 def model(state: RecordingState, effects: list[tuple[str, dict]]) -> tuple[np.ndarray, float]:
@@ -396,15 +408,19 @@ def trial(state: RecordingState, cand: Candidate, fixed_spec: list, config: Diag
     fixed_train = np.zeros(n_train)
     for name, values in fixed_spec:
         fixed_train += signature(state, name, values, n_train)
+    starts = [{cand.name: s} for s in cand.starts(state.context)]
+    calibration_only = False
     try:
-        values, sse, at_bound = fit_values(state, [cand], [{cand.name: s} for s in cand.starts(state.context)],
-                                           fixed_train, config)
+        if state.fits_apart([cand]):
+            values, sse, at_bound, calibration_only = fit_apart(state, [cand], starts, fixed_train, config)
+        else:
+            values, sse, at_bound = fit_values(state, [cand], starts, fixed_train, config)
     except ValueError as exc:
         return Trial(cand, reason=f"fit failed: {exc}")
     if values is None:
         return Trial(cand, reason="fit failed from every start")
-    prediction, signature_train = predict(state, [*fixed_spec, (cand.name, values[cand.name])])
-    if state.fits_shift_apart([cand]):
+    prediction, signature_train = predict(state, [*fixed_spec, (cand.name, values[cand.name])], calibration_only)
+    if state.fits_apart([cand]):
         e = state.profile.residual(signature_train)     # (the SSE the BIC compares: on the state's profile)
         sse = float(e @ e)
     k = len(cand.params(state.context))

@@ -156,15 +156,15 @@ class RecordingState:
         return RecordingState.under(self.signals, split or self.split, self.noise_rms, nominal, config, self.phases,
                                     self.context, explained)
 
-    def fits_shift_apart(self, cands) -> bool:
+    def fits_apart(self, cands) -> bool:
         """Whether ``cands`` are fitted on a profile of their own (:meth:`fitting_profile`)."""
-        return bool(getattr(self.nominal, "measured", False) and any(c.shift for c in cands))
+        return bool(getattr(self.nominal, "measured", False) and any(c.apart for c in cands))
 
     def fitting_profile(self, cands) -> Profile:
         """The profile the parameters of ``cands`` are fitted on: the state's own, except that a
-        shift (``Candidate.shift``) of a simulation that is a measurement is fitted beside the
-        simulation's offset and gain alone, as a model-free check would measure it (and beside
-        all its directions too, the training BIC choosing: ``judge.shift_fit``).
+        shift or a clip (``Candidate.apart``) of a simulation that is a measurement is fitted
+        beside the simulation's offset and gain alone, as a model-free check would measure it
+        (and beside all its directions too, the training BIC choosing: ``judge.fit_apart``).
 
         Both runs are the same actuator: the simulation's surrogate directions mimic a lag
         (under a 20 Hz sine they took 99.7 % of a 4.4-sample lag's signature), and what they
@@ -178,8 +178,10 @@ class RecordingState:
         drift between those copies was fitted at a quarter of its slope, the samples where the
         two runs' switch-on steps differ by volts outweighing the rest.
         """
-        if not self.fits_shift_apart(cands):
-            return self.profile
+        return self.calibration_profile() if self.fits_apart(cands) else self.profile
+
+    def calibration_profile(self) -> Profile:
+        """The training residual against the simulation's offset and gain alone, equal weights."""
         n = self.split.n_train
         return Profile(self.y[:n] - self.nominal.prediction[:n], self.nominal.calibration_directions()[:n],
                        np.ones(n), self.profile.rows, self.profile.rcond)

@@ -107,15 +107,16 @@ def test_effects_concealed_in_the_real_recording(tmp_path):
 
 
 def test_a_real_recording_against_a_repeat_like_copy_of_itself(tmp_path):
-    """Semi-real pair study (`make blind-pair`), three cases: the shared recording as the
+    """Semi-real pair study (`make blind-pair`), four cases: the shared recording as the
     simulation and a copy of it with fresh noise of the recorded kind as the real run; a drift
     of 7.7 x the noise concealed in one copy is named with its rate (within 8 %), a lag of 16.9
-    samples (6.5 x) in another with its value (within 5 %), the copy alone stays silent.
+    samples (6.5 x) in another with its value (within 5 %), a saturation of 4.4 x in a third
+    with its level, the copy alone stays silent.
     """
     if not RECORDING.is_file():
         pytest.skip(f"real recording not present at {RECORDING} (it lives in the workplace's shared/data)")
     from piezo_diagnosis.studies import blind_pair
-    s = blind_pair.run_study(RECORDING, tmp_path, 24, seed=0, jobs=2, only=(3, 5, 12), progress=False)
+    s = blind_pair.run_study(RECORDING, tmp_path, 24, seed=0, jobs=2, only=(3, 5, 12, 14), progress=False)
     print(blind_pair.markdown(s))
     rows = {r["index"]: r for r in s["rows"]}
     assert rows[5]["effect"] == "output_drift" and rows[5]["named_right"] and rows[5]["param_ok"]
@@ -128,4 +129,7 @@ def test_a_real_recording_against_a_repeat_like_copy_of_itself(tmp_path):
     assert rows[12]["effect"] == "time_delay" and rows[12]["named_right"] and not rows[12]["false_alarm"]
     truth, found = rows[12]["params"]["delay_s"], rows[12]["found"]["time_delay"]["delay_s"]
     assert abs(found - truth) < 0.05 * truth
+    # Fitted and judged beside the simulation's offset and gain alone (``judge.fit_apart``):
+    # with the MPI surrogate's weights re-fitted beside it, which flatten its top, it was missed.
+    assert rows[14]["effect"] == "saturation" and rows[14]["named_right"] and rows[14]["param_ok"]
     assert rows[3]["effect"] is None and rows[3]["named"] == []
