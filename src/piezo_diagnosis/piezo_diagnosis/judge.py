@@ -224,8 +224,8 @@ def fit_values(state: RecordingState, cands: list[Candidate], starts: list[dict]
     """Least squares of the profile residual over the candidates' parameters (jointly).
 
     ``profile``: the state's own unless another is given (``fixed_train``, the signature of the
-    effects held, has its length); for a shift of a simulation that is a measurement, the
-    better of two fits (:func:`fit_apart`). Returns (values by candidate, SSE on the profile
+    effects held, has its length); for a shift or a clip of a simulation that is a measurement
+    (``Candidate.apart``), the better of two fits (:func:`fit_apart`). Returns (values by candidate, SSE on the profile
     fitted, the parameter at a bound or ""), or (None, None, None) if the fit failed from
     every start.
     """
@@ -262,7 +262,7 @@ def fit_values(state: RecordingState, cands: list[Candidate], starts: list[dict]
 def fit_apart(state: RecordingState, cands: list[Candidate], starts: list[dict], fixed_train: np.ndarray,
               config: DiagnosisConfig):
     """A shift or a clip (``Candidate.apart``) of a simulation that is a measurement, fitted
-    twice: beside the simulation's offset and gain alone (``RecordingState.fitting_profile``),
+    twice: beside the simulation's offset and gain alone (``RecordingState.calibration_profile``),
     as a model-free check measures it, and beside all its directions; the second only if those
     directions earn their keep beside the first fit (the training BIC, on equal weights, lower
     with them at its values). Returns :func:`fit_values`' triple and whether the calibration

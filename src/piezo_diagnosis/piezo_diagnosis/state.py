@@ -157,31 +157,26 @@ class RecordingState:
                                     self.context, explained)
 
     def fits_apart(self, cands) -> bool:
-        """Whether ``cands`` are fitted on a profile of their own (:meth:`fitting_profile`)."""
+        """Whether ``cands`` are fitted apart (:meth:`calibration_profile`, ``judge.fit_apart``)."""
         return bool(getattr(self.nominal, "measured", False) and any(c.apart for c in cands))
 
-    def fitting_profile(self, cands) -> Profile:
-        """The profile the parameters of ``cands`` are fitted on: the state's own, except that a
-        shift or a clip (``Candidate.apart``) of a simulation that is a measurement is fitted
-        beside the simulation's offset and gain alone, as a model-free check would measure it
-        (and beside all its directions too, the training BIC choosing: ``judge.fit_apart``).
+    def calibration_profile(self) -> Profile:
+        """The training residual against the simulation's offset and gain alone, with equal
+        weights: what a shift or a clip (``Candidate.apart``) of a simulation that is a
+        measurement is fitted and judged beside, as a model-free check would measure it (and
+        beside all its directions too, the training BIC choosing: ``judge.fit_apart``).
 
         Both runs are the same actuator: the simulation's surrogate directions mimic a lag
         (under a 20 Hz sine they took 99.7 % of a 4.4-sample lag's signature), and what they
         leave is too little, beside two runs' noise, to place it (4.15 samples, or 1.4 once a
-        model identified on the recording had replaced the run). The effect is still judged
-        with those directions re-fitted beside it (``judge.predict``). And without Huber
-        weights: the run has noise of its own in every sample, and weights fixed where that
-        noise peaks move against it as soon as the run is shifted, pulling the fit back to no
-        shift (a 5.9-sample lag between two copies of the shared recording was fitted at its
-        bound, 0.05 samples; with equal weights 6.0). Other effects keep them: without, a
-        drift between those copies was fitted at a quarter of its slope, the samples where the
-        two runs' switch-on steps differ by volts outweighing the rest.
+        model identified on the recording had replaced the run). Without Huber weights: the
+        run has noise of its own in every sample, and weights fixed where that noise peaks
+        move against it as soon as the run is shifted, pulling the fit back to no shift (a
+        5.9-sample lag between two copies of the shared recording was fitted at its bound,
+        0.05 samples; with equal weights 6.0). Other effects keep them: without, a drift
+        between those copies was fitted at a quarter of its slope, the samples where the two
+        runs' switch-on steps differ by volts outweighing the rest.
         """
-        return self.calibration_profile() if self.fits_apart(cands) else self.profile
-
-    def calibration_profile(self) -> Profile:
-        """The training residual against the simulation's offset and gain alone, equal weights."""
         n = self.split.n_train
         return Profile(self.y[:n] - self.nominal.prediction[:n], self.nominal.calibration_directions()[:n],
                        np.ones(n), self.profile.rows, self.profile.rcond)
