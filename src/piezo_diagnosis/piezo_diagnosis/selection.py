@@ -16,7 +16,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .backfit import backfit
-from .candidates import CANDIDATES, KEYS, Candidate, separating_drive
+from .candidates import BY_NAME, CANDIDATES, KEYS, Candidate, separating_drive
 from .config import DiagnosisConfig
 from .judge import Trial, fit_values, model, trials
 from .signals import Signals
@@ -65,15 +65,35 @@ class Selection:
 def report_params(state: RecordingState, name: str, values: dict) -> dict:
     """An effect's parameters as report.json gives them (on ``state``'s nominal)."""
     if name == "saturation":
-        # Clipping level, and its distance from the output at the drive's centre (the
-        # stage's symmetric saturation_limit).
-        level = float(values["limit"])
+        # Clipping level in the recording's frame, and its distance from the output at the
+        # drive's centre (the stage's symmetric saturation_limit).
+        level = float(values["limit"]) + calibration_shift_at_clip(state, values)
         ctx = state.context
         return {"limit": abs(level - state.nominal.output_centre), "level": level,
                 "side": "upper" if level > 0.5 * (ctx.y_min + ctx.y_max) else "lower"}
     if name == "cross_coupling":
         return {"gain": float(values["gain"]), "axis": state.signals.coupling_axis}
     return {k: float(values[k]) for k in KEYS[name]}
+
+
+def calibration_shift_at_clip(state: RecordingState, values: dict) -> float:
+    """How far the offset and gain fitted beside a saturation of a simulation that is a
+    measurement (``judge.fit_apart``) move the output where it starts to clip; 0 elsewhere.
+
+    The saturation clips the calibrated surrogate at ``limit``, and the offset d0 and the gain
+    d1 along the surrogate fitted beside it move the clipped output too: the level in the
+    recording's frame is limit + d0 + d1 s, s the surrogate where its calibrated output reaches
+    the limit. Between two copies of the shared recording the limit alone lay 6-19 % of the
+    clip's depth too deep (17.90 um for 18.154 concealed; 18.144 with the shift). The effects
+    held beside it are left out of this fit of d.
+    """
+    cand = BY_NAME["saturation"]
+    nominal = state.nominal
+    if not state.fits_apart([cand]) or not nominal.gain:
+        return 0.0
+    n = state.split.n_train
+    d = state.calibration_profile().coefficients(cand.signature(nominal, values, state.context, n))
+    return float(d[0] + d[1] * (float(values["limit"]) - nominal.offset) / nominal.gain)
 
 
 def free(effects: list[Effect]) -> list[Effect]:

@@ -111,7 +111,7 @@ def test_a_real_recording_against_a_repeat_like_copy_of_itself(tmp_path):
     simulation and a copy of it with fresh noise of the recorded kind as the real run; a drift
     of 7.7 x the noise concealed in one copy is named with its rate (within 8 %), a lag of 16.9
     samples (6.5 x) in another with its value (within 5 %), a saturation of 4.4 x in a third
-    with its level, the copy alone stays silent.
+    with its level (within 3 % of its depth), the copy alone stays silent.
     """
     if not RECORDING.is_file():
         pytest.skip(f"real recording not present at {RECORDING} (it lives in the workplace's shared/data)")
@@ -132,4 +132,8 @@ def test_a_real_recording_against_a_repeat_like_copy_of_itself(tmp_path):
     # Fitted and judged beside the simulation's offset and gain alone (``judge.fit_apart``):
     # with the MPI surrogate's weights re-fitted beside it, which flatten its top, it was missed.
     assert rows[14]["effect"] == "saturation" and rows[14]["named_right"] and rows[14]["param_ok"]
+    # Its level in the recording's frame (``selection.calibration_shift_at_clip``): within 3 %
+    # of the clip's depth (the limit alone, without the offset and gain beside it: 17 % deep).
+    truth, found = rows[14]["params"]["level"], rows[14]["found"]["saturation"]["level"]
+    assert abs(found - truth) < 0.03 * (rows[14]["motion_max"] - truth)
     assert rows[3]["effect"] is None and rows[3]["named"] == []
