@@ -284,14 +284,12 @@ def fit_apart(state: RecordingState, cands: list[Candidate], starts: list[dict],
     beside it, a saturation 5.8 x the noise between two copies of the shared recording
     improved the held-out part by 0.3 % (missed), judged beside the calibration it was named.
     """
-    beside_calibration = state.calibration_profile()
+    beside_calibration = state.calibration_profile
     calibrated = fit_values(state, cands, starts, fixed_train, config, profile=beside_calibration)
-    directed = fit_values(state, cands, starts, fixed_train, config, profile=state.profile)
-    if calibrated[0] is None or directed[0] is None:
-        return (*directed, False) if calibrated[0] is None else (*calibrated, True)
-    rows, n = state.profile.rows, state.split.n_train
-    even = Profile(state.y[:n] - state.nominal.prediction[:n], state.jacobian[:n], np.ones(n), rows,
-                   state.profile.rcond)
+    if calibrated[0] is None:
+        return (*fit_values(state, cands, starts, fixed_train, config, profile=state.profile), False)
+    n = state.split.n_train
+    even = state.equal_weight_profile
 
     def sse(profile, values):
         s = fixed_train + sum(c.signature(state.nominal, values[c.name], state.context, n) for c in cands)
@@ -301,7 +299,10 @@ def fit_apart(state: RecordingState, cands: list[Candidate], starts: list[dict],
     extra = even.q.shape[1] - beside_calibration.q.shape[1]
     sse_c, sse_d = sse(beside_calibration, calibrated[0]), sse(even, calibrated[0])
     if sse_c > 0 and sse_d > 0 and m * math.log(sse_d / sse_c) + extra * math.log(m) < 0:
-        return (*directed, False)
+        # (fitted only now: where the calibration suffices, as for a second run, it is not needed)
+        directed = fit_values(state, cands, starts, fixed_train, config, profile=state.profile)
+        if directed[0] is not None:
+            return (*directed, False)
     return (*calibrated, True)
 
 
@@ -382,7 +383,7 @@ def predict(state: RecordingState, effects: list[tuple[str, dict]], calibration_
     s_full = np.zeros(n)
     for name, values in effects:
         s_full += signature(state, name, values, n)
-    profile, jacobian = ((state.calibration_profile(), state.nominal.calibration_directions()) if calibration_only
+    profile, jacobian = ((state.calibration_profile, state.nominal.calibration_directions()) if calibration_only
                          else (state.profile, state.jacobian))
     d = profile.coefficients(s_full[:total])
     return state.nominal.prediction + s_full + jacobian @ d, s_full[:total]

@@ -92,7 +92,7 @@ def calibration_shift_at_clip(state: RecordingState, values: dict) -> float:
     if not state.fits_apart([cand]) or not nominal.gain:
         return 0.0
     n = state.split.n_train
-    d = state.calibration_profile().coefficients(cand.signature(nominal, values, state.context, n))
+    d = state.calibration_profile.coefficients(cand.signature(nominal, values, state.context, n))
     return float(d[0] + d[1] * (float(values["limit"]) - nominal.offset) / nominal.gain)
 
 

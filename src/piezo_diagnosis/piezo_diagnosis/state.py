@@ -10,6 +10,7 @@ backfitting or accepting an effect makes a new one, nothing edits it.
 from __future__ import annotations
 
 import dataclasses
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -160,6 +161,7 @@ class RecordingState:
         """Whether ``cands`` are fitted apart (:meth:`calibration_profile`, ``judge.fit_apart``)."""
         return bool(getattr(self.nominal, "measured", False) and any(c.apart for c in cands))
 
+    @functools.cached_property
     def calibration_profile(self) -> Profile:
         """The training residual against the simulation's offset and gain alone, with equal
         weights: what a shift or a clip (``Candidate.apart``) of a simulation that is a
@@ -180,6 +182,15 @@ class RecordingState:
         n = self.split.n_train
         return Profile(self.y[:n] - self.nominal.prediction[:n], self.nominal.calibration_directions()[:n],
                        np.ones(n), self.profile.rows, self.profile.rcond)
+
+    @functools.cached_property
+    def equal_weight_profile(self) -> Profile:
+        """The state's profile (all its directions) with equal weights: where ``judge.fit_apart``
+        asks whether those directions earn their keep beside the calibration.
+        """
+        n = self.split.n_train
+        return Profile(self.y[:n] - self.nominal.prediction[:n], self.jacobian[:n], np.ones(n), self.profile.rows,
+                       self.profile.rcond)
 
     def with_model(self, prediction: np.ndarray, sse: float) -> "RecordingState":
         """The same nominal with another current model (effects accepted)."""
