@@ -25,11 +25,21 @@ def chunked(process, signal, sizes=(7, 1, 33, 10)):
 
 
 @pytest.mark.parametrize("cutoff", [0.5, 30.0, 450.0])
-def test_the_low_pass_is_inverted_exactly_in_chunks(cutoff):
-    rng = np.random.default_rng(1)
-    target = np.cumsum(rng.standard_normal(3000)) * 0.01
+def test_the_low_pass_inverse_leads_its_lag_in_chunks_and_holds_a_level_exactly(cutoff):
+    """Through the inverse and then the low-pass (scipy's butter(1), written independently), a
+    sine at a sixth of the cutoff comes out within 1 % of itself, a level exactly, chunked or not.
+    """
+    from scipy import signal
+    b, a = signal.butter(1, cutoff, fs=1 / TS)
+    n = 40_000
+    t = np.arange(n) * TS
+    target = np.sin(2 * np.pi * cutoff / 6 * t)
     u = chunked(DriveInverse(Dynamics(TS, amplifier_cutoff_hz=cutoff)), target)
-    np.testing.assert_allclose(FirstOrderLowPass(cutoff, TS)(u), target, atol=1e-9)
+    np.testing.assert_allclose(u, DriveInverse(Dynamics(TS, amplifier_cutoff_hz=cutoff))(target), atol=1e-12)
+    settled = slice(n // 2, n)
+    assert np.max(np.abs(signal.lfilter(b, a, u)[settled] - target[settled])) < 0.01
+    level = chunked(DriveInverse(Dynamics(TS, amplifier_cutoff_hz=cutoff), initial=2.0), np.full(500, 2.0))
+    np.testing.assert_allclose(FirstOrderLowPass(cutoff, TS, initial=2.0)(level), 2.0, atol=1e-12)
 
 
 def test_a_delay_is_compensated_by_commanding_exactly_d_samples_ahead():

@@ -45,6 +45,18 @@ def test_delay_shifts_by_whole_and_fractional_samples():
     np.testing.assert_allclose(effects.TimeDelay(0.5e-3, TS)(x)[1:], np.arange(9) + 0.5)
 
 
+def test_lowpass_is_scipys_first_order_butterworth_from_rest():
+    from scipy import signal
+    rng = np.random.default_rng(3)
+    u = 2.0 + rng.standard_normal(500)
+    b, a = signal.butter(1, 60.0, fs=1 / TS)
+    expected = signal.lfilter(b, a, u - 2.0) + 2.0
+    lp = effects.FirstOrderLowPass(60.0, TS, initial=2.0)
+    np.testing.assert_allclose(np.concatenate([lp(u[:7]), lp(u[7:])]), expected, atol=1e-12)
+    with pytest.raises(ModelError, match="Nyquist"):
+        effects.FirstOrderLowPass(500.0, TS)
+
+
 def test_lowpass_has_unity_dc_gain_and_its_time_constant():
     fc = 10.0
     y = effects.FirstOrderLowPass(fc, TS)(np.ones(2000))

@@ -10,9 +10,12 @@ the MPI actuator Γ::
 With y_d known ahead (the planner has it), each is inverted so that y follows y_d:
 
 - the **delay** exactly, by commanding ``d = round(delay / T_s)`` samples ahead;
-- the **first-order low-pass** ``v(k) = a v(k-1) + (1 - a) u(k)`` exactly: it has a direct
-  feed-through, so ``u(k) = (v(k) - a v(k-1)) / (1 - a)`` is causal and, being FIR, stable for
-  every cutoff;
+- the **first-order low-pass** ``1 / (1 + s / w_c)``, sampled by the bilinear transform
+  prewarped at the cutoff (:func:`first_order_low_pass`, what ``scipy.signal.butter(1, f_c, fs=...)``
+  gives: -3 dB and 45 degrees of lag at f_c, the continuous lag at low frequencies), by its
+  derivative form ``u = x + tau dx/dt`` in backward differences, tau the low-pass' lag at DC:
+  causal, FIR and stable for every cutoff (the exact inverse has its pole at z = -1), exact at
+  DC in gain and lag, within 0.5 % at a sixth of the cutoff;
 - the **resonance** (``w_n^2 / (s^2 + 2 zeta w_n s + w_n^2)``, zero-order hold) with the
   zero-phase-error tracking controller (ZPETC, Tomizuka 1987): sampled, it is
   ``z^-1 B(z^-1) / A(z^-1)`` with one zero of B near -1 (the sampling zero; at 1 kHz and
@@ -35,6 +38,25 @@ from dataclasses import dataclass
 import numpy as np
 
 from piezo_hysteresis._checks import ModelError
+
+
+def first_order_low_pass(cutoff_hz: float, sample_time: float) -> tuple[np.ndarray, np.ndarray]:
+    """(b, a) of the first-order low-pass ``1 / (1 + s / (2 pi f_c))`` by the bilinear transform
+    prewarped at f_c, a[0] = 1: ``scipy.signal.butter(1, f_c, fs=1 / T_s)``, written out.
+
+    Unity DC gain, -3 dB and 45 degrees of lag at f_c exactly, the continuous lag
+    ``1 / (2 pi f_c)`` at low frequencies. (A one-pole ``a v(k-1) + (1 - a) u(k)`` with
+    ``a = exp(-2 pi f_c T_s)`` lags half a sample less: fitted to a real low-pass its cutoff
+    comes out 16 % low at 60 Hz and 1 kHz, 50 % at 300 Hz.)
+    """
+    wc = math.tan(math.pi * cutoff_hz * sample_time)
+    k, p = wc / (1.0 + wc), (1.0 - wc) / (1.0 + wc)
+    return np.array([k, k]), np.array([1.0, -p])
+
+
+def low_pass_lag_samples(cutoff_hz: float, sample_time: float) -> float:
+    """The DC group delay of :func:`first_order_low_pass` [samples]: 1 / (2 tan(pi f_c T_s))."""
+    return 0.5 / math.tan(math.pi * cutoff_hz * sample_time)
 
 
 def sampled_resonance(resonance_hz: float, damping_ratio: float, sample_time: float):
@@ -124,7 +146,7 @@ class Dynamics:
         if self.delay_s:
             parts.append(f"delay {1e3 * self.delay_s:.3g} ms ({self.delay_samples} samples ahead)")
         if self.amplifier_cutoff_hz:
-            parts.append(f"amplifier low-pass {self.amplifier_cutoff_hz:.4g} Hz (exact inverse)")
+            parts.append(f"amplifier low-pass {self.amplifier_cutoff_hz:.4g} Hz (its lag led)")
         if self.resonance_hz:
             parts.append(f"resonance {self.resonance_hz:.4g} Hz, damping {self.damping_ratio:.3g} (ZPETC, 2 samples "
                          "preview)")
@@ -142,11 +164,13 @@ class Dynamics:
         return np.convolve(forward, a)                       # times (1 + a1 z^-1 + a2 z^-2)
 
     def drive_fir(self) -> np.ndarray:
-        """g such that ``u(k) = g[0] x*(k) + g[1] x*(k-1)`` inverts the low-pass; [1] without."""
+        """g such that ``u(k) = g[0] x*(k) + g[1] x*(k-1)`` inverts the low-pass (``x + tau dx/dt``
+        in backward differences, tau its DC lag); [1] without.
+        """
         if not self.amplifier_cutoff_hz:
             return np.array([1.0])
-        a = math.exp(-2 * math.pi * self.amplifier_cutoff_hz * self.sample_time)
-        return np.array([1.0, -a]) / (1.0 - a)
+        lag = low_pass_lag_samples(self.amplifier_cutoff_hz, self.sample_time)
+        return np.array([1.0 + lag, -lag])
 
     def tracking_response(self, frequencies_hz: np.ndarray) -> np.ndarray:
         """The output chain G ∘ G^-1 at these frequencies (complex): 1 where it is exact."""
@@ -195,7 +219,9 @@ class OutputInverse:
 
 
 class DriveInverse:
-    """Stateful L^-1 (the amplifier low-pass) over a stream of x* samples (exact, causal, FIR)."""
+    """Stateful L^-1 (the amplifier low-pass) over a stream of x* samples (causal, FIR:
+    :meth:`Dynamics.drive_fir`).
+    """
 
     def __init__(self, dynamics: Dynamics, initial: float = 0.0):
         self.g = dynamics.drive_fir()
@@ -211,20 +237,25 @@ class DriveInverse:
 
 
 class DriveForward:
-    """The amplifier low-pass L itself (``v(k) = a v(k-1) + (1 - a) u(k)``): what the actuator's
+    """The amplifier low-pass L itself (:func:`first_order_low_pass`): what the actuator's
     hysteresis gets from commands u, clipped ones included; the identity without a cutoff.
     """
 
     def __init__(self, dynamics: Dynamics, initial: float = 0.0):
-        self.a = (math.exp(-2 * math.pi * dynamics.amplifier_cutoff_hz * dynamics.sample_time)
-                  if dynamics.amplifier_cutoff_hz else 0.0)
-        self.last = float(initial)
+        self.ba = (first_order_low_pass(dynamics.amplifier_cutoff_hz, dynamics.sample_time)
+                   if dynamics.amplifier_cutoff_hz else None)
+        self.rest(initial)
+
+    def rest(self, value: float) -> None:
+        """The low-pass at rest at ``value`` (its input and output there)."""
+        self.zi = None if self.ba is None else np.array([(self.ba[0][1] - self.ba[1][1]) * float(value)])
+        self.last = float(value)
 
     def __call__(self, u: np.ndarray) -> np.ndarray:
         u = np.asarray(u, dtype=np.float64)
-        if not self.a or u.size == 0:
+        if self.ba is None or u.size == 0:
             return u.copy()
         from scipy import signal
-        v, zi = signal.lfilter([1.0 - self.a], [1.0, -self.a], u, zi=[self.a * self.last])
+        v, self.zi = signal.lfilter(*self.ba, u, zi=self.zi)
         self.last = float(v[-1])
         return v

@@ -119,7 +119,7 @@ class PreviewChain:
         """
         held = min(max(float(held), self.x_limits[0]), self.x_limits[1])
         self.last_command = held
-        self.forward.last = held
+        self.forward.rest(held)
 
     def reset_target_history(self) -> None:
         """After a gap in y_d: the next chunk's first sample stands for the one before it."""

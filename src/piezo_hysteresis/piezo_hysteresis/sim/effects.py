@@ -25,7 +25,7 @@ import numpy as np
 
 from piezo_hysteresis import _kernels
 from piezo_hysteresis._checks import ModelError
-from piezo_hysteresis.model.dynamics import sampled_resonance
+from piezo_hysteresis.model.dynamics import first_order_low_pass, sampled_resonance
 
 
 def _signal():
@@ -97,12 +97,18 @@ class TimeDelay:
 
 
 class FirstOrderLowPass:
-    """``v(k) = a v(k-1) + (1 - a) u(k)``, ``a = exp(-2 pi f_c T_s)``: unity DC gain."""
+    """The amplifier's ``1 / (1 + s / (2 pi f_c))``, bilinear and prewarped at f_c
+    (:func:`~piezo_hysteresis.model.dynamics.first_order_low_pass`, as ``scipy.signal.butter(1,
+    f_c, fs=...)``): unity DC gain, -3 dB at f_c.
+    """
 
     def __init__(self, cutoff_hz: float, sample_time: float, initial: float = 0.0):
-        a = math.exp(-2 * math.pi * _positive(cutoff_hz, "cutoff_hz") * _positive(sample_time, "sample time"))
-        self.b, self.a = np.array([1.0 - a]), np.array([1.0, -a])
-        self.zi = np.array([a * float(initial)])
+        cutoff_hz, sample_time = _positive(cutoff_hz, "cutoff_hz"), _positive(sample_time, "sample time")
+        if cutoff_hz * sample_time >= 0.5:
+            raise ModelError(f"cutoff_hz {cutoff_hz} is at or above the Nyquist frequency {0.5 / sample_time} Hz")
+        self.b, self.a = first_order_low_pass(cutoff_hz, sample_time)
+        # At rest at `initial`: input and output there (lfilter's direct form II transposed state).
+        self.zi = np.array([(self.b[1] - self.a[1]) * float(initial)])
 
     def __call__(self, u: np.ndarray) -> np.ndarray:
         v, self.zi = _signal().lfilter(self.b, self.a, np.asarray(u, dtype=np.float64), zi=self.zi)
