@@ -58,7 +58,7 @@ def test_the_resonance_inverse_is_stable_and_zero_phase_for_every_reportable_mod
     """
     d = Dynamics(TS, resonance_hz=resonance, damping_ratio=damping)
     h = d.output_fir()
-    assert h.size == 4 and np.all(np.isfinite(h))
+    assert h.size == 7 and np.all(np.isfinite(h))
     f = np.linspace(0.0, 499.0, 300)
     response = d.tracking_response(f)
     np.testing.assert_allclose(response.imag, 0.0, atol=1e-6)

@@ -16,14 +16,16 @@ With y_d known ahead (the planner has it), each is inverted so that y follows y_
   derivative form ``u = x + tau dx/dt`` in backward differences, tau the low-pass' lag at DC:
   causal, FIR and stable for every cutoff (the exact inverse has its pole at z = -1), exact at
   DC in gain and lag, within 0.5 % at a sixth of the cutoff;
-- the **resonance** (``w_n^2 / (s^2 + 2 zeta w_n s + w_n^2)``, zero-order hold) with the
-  zero-phase-error tracking controller (ZPETC, Tomizuka 1987): sampled, it is
-  ``z^-1 B(z^-1) / A(z^-1)`` with one zero of B near -1 (the sampling zero; at 1 kHz and
-  100 Hz it is at -0.97), whose exact inverse would be a pole near -1 ringing at the Nyquist
-  frequency on any model error. ZPETC cancels A exactly and B's phase with ``B(z) / B(1)^2``:
-  the tracking transfer is ``B(z^-1) B(z) / B(1)^2``, real and positive (no phase error),
-  unity at DC, falling only towards the Nyquist frequency. Two samples of preview; FIR,
-  so stable for every resonance and damping.
+- the **resonance** (``w_n^2 / (s^2 + 2 zeta w_n s + w_n^2)``, bilinear and prewarped at the
+  resonance: :func:`sampled_resonance`) with the zero-phase-error tracking controller (ZPETC,
+  Tomizuka 1987): sampled, it is ``B(z^-1) / A(z^-1)`` with B's double zero at -1, whose exact
+  inverse would be a double pole there, ringing at the Nyquist frequency on any model error.
+  ZPETC cancels A exactly and B's phase with ``B(z) / B(1)^2``, whose gain
+  ``((1 + cos w) / 2)^2`` it then raises with the zero-phase ``1 + (1 - cos w)`` (the gain
+  compensation of Torfs et al. 1992): the tracking transfer ``(1 - u/2)^2 (1 + u)``,
+  u = 1 - cos w, is real, positive and <= 1 (no phase error), 1 - 3 u^2 / 4 near DC: 0.9999
+  at 10 Hz and 1 kHz, 0.975 at 100 Hz. Three samples of preview; FIR, so stable for every
+  resonance and damping.
 
 The chain a compensator applies to y_d is therefore
 ``w = G^-1[y_d]`` (:meth:`Dynamics.output_inverse`) -> ``x* = Γ^-1[w]`` -> ``u = L^-1[x*]``
@@ -60,12 +62,18 @@ def low_pass_lag_samples(cutoff_hz: float, sample_time: float) -> float:
 
 
 def sampled_resonance(resonance_hz: float, damping_ratio: float, sample_time: float):
-    """(b, a) of ``w_n^2 / (s^2 + 2 zeta w_n s + w_n^2)`` held by a zero-order hold, a[0] = 1
-    (the simulated stage's SecondOrderDynamics and its inverse here use the same).
+    """(b, a) of ``w_n^2 / (s^2 + 2 zeta w_n s + w_n^2)`` by the bilinear transform prewarped at
+    the resonance, a[0] = 1 (the simulated stage's SecondOrderDynamics and its inverse here
+    use the same).
+
+    Its peak sits at f_r exactly and it adds no lag of its own. (Held by a zero-order hold, the
+    mode lagged half a sample more than a mode of the displacement does: fitted to one, the
+    lag pushed the frequency to the top of its range, and a delay was named instead.)
     """
     from scipy import signal
     wn = 2 * math.pi * resonance_hz
-    b, a, _ = signal.cont2discrete(([wn**2], [1.0, 2 * damping_ratio * wn, wn**2]), sample_time, method="zoh")
+    warped = 2.0 / sample_time * math.tan(wn * sample_time / 2.0)
+    b, a = signal.bilinear([warped ** 2], [1.0, 2 * damping_ratio * warped, warped ** 2], fs=1.0 / sample_time)
     b, a = np.ravel(b), np.ravel(a)
     return b / a[0], a / a[0]
 
@@ -129,8 +137,8 @@ class Dynamics:
 
     @property
     def output_preview(self) -> int:
-        """Samples of y_d ahead the output inverse needs (0 or 2)."""
-        return 2 if self.resonance_hz else 0
+        """Samples of y_d ahead the output inverse needs (0 or 3)."""
+        return 3 if self.resonance_hz else 0
 
     @property
     def preview(self) -> int:
@@ -148,20 +156,27 @@ class Dynamics:
         if self.amplifier_cutoff_hz:
             parts.append(f"amplifier low-pass {self.amplifier_cutoff_hz:.4g} Hz (its lag led)")
         if self.resonance_hz:
-            parts.append(f"resonance {self.resonance_hz:.4g} Hz, damping {self.damping_ratio:.3g} (ZPETC, 2 samples "
-                         "preview)")
+            parts.append(f"resonance {self.resonance_hz:.4g} Hz, damping {self.damping_ratio:.3g} (ZPETC, "
+                         f"{self.output_preview} samples preview)")
         return ", ".join(parts) or "none"
 
     # ------------------------------------------------------------------ filters
     def output_fir(self) -> np.ndarray:
-        """h such that ``w(k) = sum_i h[i] y_d(k + 2 - i)`` (i = 0..3) inverts G with ZPETC; [1] without."""
+        """h such that ``w(k) = sum_i h[i] y_d(k + 3 - i)`` (i = 0..6) inverts G with ZPETC and
+        its gain compensation; [1] without.
+        """
         if not self.resonance_hz:
             return np.array([1.0])
         b, a = sampled_resonance(self.resonance_hz, self.damping_ratio, self.sample_time)
-        b1, b2 = b[1], b[2]              # b[0] = 0: the hold's one-sample delay
-        # w = A(z^-1) (b1 y_d(k+1) + b2 y_d(k+2)) / B(1)^2, written as one FIR in y_d(k+2 - i).
-        forward = np.array([b2, b1]) / (b1 + b2) ** 2       # on y_d(k+2), y_d(k+1)
-        return np.convolve(forward, a)                       # times (1 + a1 z^-1 + a2 z^-2)
+        # w = A(z^-1) B(z) C(z) y_d / B(1)^2, B(z) = b0 + b1 z + b2 z^2, C = 2 - (z + z^-1) / 2.
+        forward = b[::-1] / float(np.sum(b)) ** 2              # on y_d(k+2), y_d(k+1), y_d(k)
+        gain = np.array([-0.5, 2.0, -0.5])                       # on y_d(k+1), y_d(k), y_d(k-1)
+        return np.convolve(np.convolve(forward, gain), a)       # times (1 + a1 z^-1 + a2 z^-2)
+
+    @property
+    def output_history(self) -> int:
+        """Samples of y_d before the one inverted that the output inverse needs (0 or 3)."""
+        return self.output_fir().size - 1 - self.output_preview
 
     def drive_fir(self) -> np.ndarray:
         """g such that ``u(k) = g[0] x*(k) + g[1] x*(k-1)`` inverts the low-pass (``x + tau dx/dt``
@@ -181,14 +196,14 @@ class Dynamics:
         w = 2 * np.pi * np.asarray(frequencies_hz, dtype=float) * self.sample_time
         _, g = signal.freqz(b, a, worN=w)
         _, h = signal.freqz(self.output_fir(), [1.0], worN=w)
-        return g * h * np.exp(2j * w)        # h is applied 2 samples ahead
+        return g * h * np.exp(1j * self.output_preview * w)        # h is applied that many samples ahead
 
 
 class OutputInverse:
     """Stateful G^-1 with preview over a stream of y_d chunks.
 
     ``feed(y)`` takes the next y_d samples and returns w for the samples whose preview is now
-    complete (2 samples behind what was fed); ``flush()`` ends the stream, holding the last
+    complete (``output_preview`` samples behind what was fed); ``flush()`` ends the stream, holding the last
     y_d for the missing preview. Before the first sample y_d was at rest at ``initial``.
     """
 
@@ -203,7 +218,7 @@ class OutputInverse:
         if self.h.size == 1:
             return self.h[0] * y
         full = np.concatenate([self.history, y])
-        # Output n uses full[n + 3] as y_d(k + 2): the first `ahead` of the stream are for k < 0.
+        # Output n uses full[n + h.size - 1] as y_d(k + ahead): the first `ahead` of the stream are for k < 0.
         w = np.convolve(full, self.h, mode="valid")
         self.history = full[-(self.h.size - 1):]
         if not self.started and y.size:

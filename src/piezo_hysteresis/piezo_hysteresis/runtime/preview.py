@@ -15,7 +15,7 @@ compensator's streams do with it, chunk by chunk, in one index convention:
   databases, the boundary states and the weight swaps all stay in the core index, and the
   identifier fits Γ alone, without the delay or the low-pass;
 - with a resonance the measurement is ``G[Γ[...]]``: it goes into the databases through the
-  same ZPETC inverse (two samples later), so that the identifier fits Γ and not G ∘ Γ (which
+  same ZPETC inverse (its preview later), so that the identifier fits Γ and not G ∘ Γ (which
   the compensator would then invert on top of G^-1: measured, that made tracking worse than
   no dynamics compensation at all).
 
@@ -55,7 +55,8 @@ class PreviewChain:
         self.forward = DriveForward(dynamics, rest)
         self.max_step = float(slew_rate) * dynamics.sample_time if slew_rate else None
         self.last_command = rest
-        self.previous_y: float | None = None       # y_d(first - 1) of the next chunk
+        self.behind = dynamics.output_history
+        self.previous_y: np.ndarray | None = None  # y_d(first - 1 - behind .. first - 1) of the next chunk
         self._measured_inverse: OutputInverse | None = None
         self._measured_next = 0                    # the next measured sample it expects
         self._out_next = 0                         # the index of its next filtered output
@@ -74,13 +75,15 @@ class PreviewChain:
             self.short_preview += 1
             last = ahead[-1] if ahead.size else y[-1]
             ahead = np.concatenate([ahead, np.full(self.preview - ahead.shape[0], last)])
-        before = y[0] if self.previous_y is None else self.previous_y
-        full = np.concatenate([[before], y, ahead])         # full[i] is y_d(first - 1 + i)
-        self.previous_y = float(y[-1])
+        keep = self.behind
+        before = np.full(keep, y[0]) if self.previous_y is None else self.previous_y
+        full = np.concatenate([before, y, ahead])            # full[keep + m] is y_d(first + m)
+        seen = np.concatenate([before, y])
+        self.previous_y = seen[seen.shape[0] - keep:]
         d = self.delay
         if self.h.size == 1:
-            return full[1 + d:1 + d + n]
-        # w(j) = sum_i h[i] y_d(j + 2 - i); for j = first + d + m that is full[d + m + 3 - i].
+            return full[keep + d:keep + d + n]
+        # w(j) = sum_i h[i] y_d(j + P - i), P the preview; for j = first + d + m the newest is full[keep + d + m + P].
         return np.convolve(full, self.h, mode="valid")[d:d + n]
 
     def commands(self, x_core: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -98,7 +101,7 @@ class PreviewChain:
 
     def measured(self, first: int, y: np.ndarray) -> tuple[int, np.ndarray]:
         """The measurement as the databases take it: through G^-1 (ZPETC) with a resonance, so
-        that they hold Γ's output; (first index, values), two samples behind what came. A gap
+        that they hold Γ's output; (first index, values), its preview behind what came. A gap
         in the measurements starts the filter again there.
         """
         y = np.asarray(y, dtype=np.float64)

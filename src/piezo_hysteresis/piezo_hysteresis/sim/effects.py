@@ -174,7 +174,8 @@ class LongCreep:
 
 
 class SecondOrderDynamics:
-    """Actuator mechanics ``w_n^2 / (s^2 + 2 zeta w_n s + w_n^2)``, zero-order-hold discretised.
+    """Actuator mechanics ``w_n^2 / (s^2 + 2 zeta w_n s + w_n^2)``, bilinear and prewarped at the
+    resonance (:func:`~piezo_hysteresis.model.dynamics.sampled_resonance`).
 
     Unity DC gain, so the hysteresis sets the static response and this only the transients.
     """
