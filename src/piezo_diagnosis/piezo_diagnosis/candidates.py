@@ -111,6 +111,9 @@ class Candidate:
     #: A drive-side effect that is a transform of the drive: (values, context, x) -> E_theta[x]
     #: (the diagnosis may re-identify the nominal on it), or None.
     drive: Callable | None = None
+    #: A linear time-invariant drive transform (a delay, a low-pass): it commutes with a linear
+    #: stage, so the simulation itself is filtered (``Nominal.linear_drive_difference``).
+    linear: bool = False
     #: On a simulation that is a measurement, a shift of its output (it moves the run's noise
     #: with it: ``selection.relocated_noise``).
     shift: bool = False
@@ -145,6 +148,16 @@ def _through(transform):
     """Signature of a drive-side effect over the first n samples: N(E_theta[x]) - N(x)."""
     def signature(nominal, v, c, n):
         return nominal.surrogate_difference(transform(v, c, nominal.x[:n]), n)
+    return signature
+
+
+def _commuting(transform):
+    """Signature of a linear drive-side filter over the first n samples
+    (``Nominal.linear_drive_difference``): the simulation filtered itself, beside what its
+    hysteresis does not commute with.
+    """
+    def signature(nominal, v, c, n):
+        return nominal.linear_drive_difference(lambda u: transform(v, c, u), n)
     return signature
 
 
@@ -217,11 +230,11 @@ CANDIDATES: tuple[Candidate, ...] = (
     Candidate("time_delay", "drive",
               lambda c: [Param("delay_s", 0.05 * c.sample_time, 50 * c.sample_time, log=True)],
               lambda c: _grid(delay_s=np.array([0.5, 2.0, 6.0, 20.0]) * c.sample_time),
-              _delay, key="delay_s", drive=delayed, shift=True, apart=True),
+              _delay, key="delay_s", drive=delayed, shift=True, apart=True, linear=True),
     Candidate("amplifier_bandwidth", "drive",
               lambda c: [Param("cutoff_hz", 0.2 / c.duration, 0.45 / c.sample_time, log=True)],
               lambda c: _grid(cutoff_hz=np.array([0.002, 0.01, 0.05, 0.2]) / c.sample_time),
-              _through(low_passed), key="cutoff_hz", drive=low_passed),
+              _commuting(low_passed), key="cutoff_hz", drive=low_passed, linear=True),
     Candidate("slew_rate_limit", "drive",
               lambda c: [Param("slew_v_per_s", 0.02 * c.max_rate, 1.2 * c.max_rate, log=True)],
               lambda c: _grid(slew_v_per_s=np.array([0.3, 0.7, 0.95]) * c.max_rate),

@@ -40,7 +40,7 @@ from .config import DiagnosisConfig
 from .forked import try_candidates
 from .judge import Evidence, compare, decide, least_squares_from_starts, phase_evidence, signature
 from .nominal.choice import choose_nominal
-from .selection import report_params
+from .selection import report_params, simplest
 from .shared_nominal import SharedDirections, calibrate_together
 from .signals import Signals
 from .state import RecordingState, Split
@@ -166,10 +166,14 @@ def effects_signature(state: RecordingState, effects: list, n: int) -> np.ndarra
         if not (composed and BY_NAME[name].drive is not None):
             total += signature(state, name, values, n)
     if composed:
-        x = state.nominal.x[:n]
-        for cand, values in drives:
-            x = cand.drive(values, state.context, x)
-        total += state.nominal.surrogate_difference(x, n)
+        def compose(u):
+            for cand, values in drives:
+                u = cand.drive(values, state.context, u)
+            return u
+        if all(cand.linear for cand, _ in drives):
+            total += state.nominal.linear_drive_difference(compose, n)
+        else:
+            total += state.nominal.surrogate_difference(compose(state.nominal.x[:n]), n)
     return total
 
 
@@ -309,7 +313,7 @@ def _choose(passing: list[JointTrial], states, ctx: Context, config: DiagnosisCo
         return closer or pooled(states, tr.predictions, top.predictions, 0.0, 0.0, 0, config).p_value \
             >= config.equivalence_p
     group = [tr for tr in passing if tied(tr)]
-    best = min(group, key=lambda tr: (len(tr.candidate.params(ctx)), tr.evidence.delta_bic))
+    best = simplest(group, lambda tr: len(tr.candidate.params(ctx)))
     return best, [tr.name for tr in group if tr is not best]
 
 

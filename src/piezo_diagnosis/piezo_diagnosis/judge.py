@@ -250,10 +250,11 @@ def fit_values(state: RecordingState, cands: list[Candidate], starts: list[dict]
             s += c.signature(state.nominal, vals[c.name], ctx, n)
         return profile.residual(s)
 
-    best, at_bound = least_squares_from_starts(
-        residual, [(c.name, p) for c, p in params],
-        [np.array([p.to_z(min(max(start[c.name][p.key], p.lower), p.upper)) for c, p in params]) for start in starts],
-        config)
+    given = [np.array([p.to_z(min(max(start[c.name][p.key], p.lower), p.upper)) for c, p in params])
+             for start in starts]
+    grid = scan_starts([p for _, p in params]) if len(cands) == 1 else []
+    best, at_bound = least_squares_from_starts(residual, [(c.name, p) for c, p in params], given + grid, config,
+                                               keep=len(given) if grid else None)
     if best is None:
         return None, None, None
     return values_of(best.x), 2.0 * float(best.cost), at_bound[-1] if at_bound else ""
@@ -304,6 +305,25 @@ def fit_apart(state: RecordingState, cands: list[Candidate], starts: list[dict],
         if directed[0] is not None:
             return (*directed, False)
     return (*calibrated, True)
+
+
+#: Points per parameter of the scan over a candidate's whole range (one or two parameters).
+SCAN_POINTS = {1: 16, 2: (10, 5)}
+
+
+def scan_starts(params: list) -> list[np.ndarray]:
+    """z vectors on a grid over the whole range of ``params`` (Param, in their search scale):
+    a fit searched only from a few fixed starts ended at a bound of its range wherever the cost
+    had a second valley nearer them (a mode fitted at 450 Hz and the bound of its damping).
+    The lowest-cost points of the scan and of the candidate's own starts are searched from.
+    """
+    counts = SCAN_POINTS.get(len(params))
+    if counts is None:
+        return []
+    counts = (counts,) if len(params) == 1 else counts
+    axes = [p.to_z(p.lower) + (np.arange(k) + 0.5) / k * (p.to_z(p.upper) - p.to_z(p.lower))
+            for p, k in zip(params, counts)]
+    return [np.array(z) for z in np.array(np.meshgrid(*axes, indexing="ij")).reshape(len(params), -1).T]
 
 
 def least_squares_from_starts(residual, params: list, starts: list, config: DiagnosisConfig,
@@ -386,7 +406,7 @@ def predict(state: RecordingState, effects: list[tuple[str, dict]], calibration_
     profile, jacobian = ((state.calibration_profile, state.nominal.calibration_directions()) if calibration_only
                          else (state.profile, state.jacobian))
     d = profile.coefficients(s_full[:total])
-    return state.nominal.prediction + s_full + jacobian @ d, s_full[:total]
+    return state.nominal.prediction + profile.scale(s_full[:total]) * s_full + jacobian @ d, s_full[:total]
 
 
 def model(state: RecordingState, effects: list[tuple[str, dict]]) -> tuple[np.ndarray, float]:

@@ -140,9 +140,22 @@ def equivalents(state: RecordingState, best: Trial, passing: list[Trial], config
         p = improvement_p_value(state.y[ho], tr.prediction[ho], best.prediction[ho], state.noise_rms,
                                 relocated_noise(state, tr, best))
         closer = 1.0 - best.nrmse_after / tr.nrmse_after < config.min_improvement
-        if p >= config.equivalence_p or closer:
+        if (p >= config.equivalence_p or closer) and alike(state.prediction[ho], tr.prediction[ho],
+                                                            best.prediction[ho]):
             out.append(tr)
     return out
+
+
+def alike(before: np.ndarray, a: np.ndarray, b: np.ndarray) -> bool:
+    """Whether predictions ``a`` and ``b`` change ``before`` (shape (n,) each) alike: the two
+    changes point the same way (cosine at least 1/2). Two candidates that explain as much but
+    different things are not alternatives: on the shared recording a 1.9 kHz amplifier
+    low-pass (the switch-on step it rounds) and a concealed 4.4 ms delay (a lag held out)
+    explained as much, the delay was called the low-pass' equivalent and never tried again.
+    """
+    da, db = a - before, b - before
+    norms = float(np.linalg.norm(da)) * float(np.linalg.norm(db))
+    return norms > 0 and float(da @ db) >= 0.5 * norms
 
 
 def relocated_noise(state: RecordingState, a: Trial, b: Trial) -> float:
@@ -158,22 +171,28 @@ def relocated_noise(state: RecordingState, a: Trial, b: Trial) -> float:
     return relocated_noise_rms(own, lag(a) - lag(b))
 
 
-def choose(state: RecordingState, passing: list[Trial], config: DiagnosisConfig) -> tuple[Trial, list[Trial]]:
-    """The round's effect and the passing candidates equivalent to it.
+def simplest(group: list, n_params) -> object:
+    """Among trials the held-out part cannot tell apart, the one named: fewest parameters (a
+    delay's one against a resonance's two), then the held-out error (the single and the joint
+    diagnosis alike). A held-out tie is no evidence for the richer model; the training BIC
+    does not break it either: against a residual the nominal leaves structured it is
+    overconfident (the own family's case 0, a 6.7 x noise delay: a resonance 11 lower in BIC,
+    held-out equal to four digits; with its designed experiment beside it, a 1.9 ms delay
+    0.2 % ahead held out lost to a low-pass by the BIC).
+    """
+    return min(group, key=lambda tr: (n_params(tr), -tr.score))
 
-    The held-out part ranks the candidates; those it cannot tell from the best are
-    equivalent (:func:`equivalents`), and among that group the simplest is named: fewest
-    parameters (a delay's one against a resonance's two), then the training BIC. A held-out
-    tie is no evidence for the richer model, and the training BIC alone is not enough
-    either: against a residual the nominal leaves structured it is overconfident (the own
-    family's case 0, a 6.7 x noise delay: a resonance 11 lower in BIC, held-out equal to
-    four digits).
+
+def choose(state: RecordingState, passing: list[Trial], config: DiagnosisConfig) -> tuple[Trial, list[Trial]]:
+    """The round's effect and the passing candidates equivalent to it: the held-out part ranks
+    the candidates, those it cannot tell from the best are equivalent (:func:`equivalents`),
+    and among that group the :func:`simplest` is named.
     """
     top = max(passing, key=lambda tr: tr.score)
     group = [top, *equivalents(state, top, passing, config)]
-    best = min(group, key=lambda tr: (len(tr.candidate.params(state.context)), tr.delta_bic))
+    best = simplest(group, lambda tr: len(tr.candidate.params(state.context)))
     chosen_by = "held-out error" if best is top else (
-        f"fewest parameters, then the training BIC, among candidates the held-out part cannot tell apart "
+        f"fewest parameters among candidates the held-out part cannot tell apart "
         f"({top.name} held-out {top.nrmse_after:.4g}, this {best.nrmse_after:.4g})")
     return dataclasses.replace(best, chosen_by=chosen_by), [tr for tr in group if tr is not best]
 

@@ -143,7 +143,8 @@ class RecordingState:
         sigma = 1.4826 * float(np.median(np.abs(fitted - np.median(fitted)))) or 1.0
         huber = np.minimum(1.0, config.huber_k * sigma / np.maximum(np.abs(weighed), 1e-300))   # whole recording
         jacobian = nominal.jacobian()
-        profile = Profile(r_train, jacobian[:n_train], huber[:n_train], slice(lead, n_train), config.profile_rcond)
+        profile = Profile(r_train, jacobian[:n_train], huber[:n_train], slice(lead, n_train), config.profile_rcond,
+                          nominal.gain_direction(n_train))
         d0 = profile.coefficients(np.zeros(n_train))
         e0 = profile.residual(np.zeros(n_train))
         return cls(signals, split, noise_rms, nominal, huber, jacobian, profile, nominal.prediction + jacobian @ d0,
@@ -181,7 +182,7 @@ class RecordingState:
         """
         n = self.split.n_train
         return Profile(self.y[:n] - self.nominal.prediction[:n], self.nominal.calibration_directions()[:n],
-                       np.ones(n), self.profile.rows, self.profile.rcond)
+                       np.ones(n), self.profile.rows, self.profile.rcond, self.nominal.gain_direction(n))
 
     @functools.cached_property
     def equal_weight_profile(self) -> Profile:
@@ -190,7 +191,7 @@ class RecordingState:
         """
         n = self.split.n_train
         return Profile(self.y[:n] - self.nominal.prediction[:n], self.jacobian[:n], np.ones(n), self.profile.rows,
-                       self.profile.rcond)
+                       self.profile.rcond, self.nominal.gain_direction(n))
 
     def with_model(self, prediction: np.ndarray, sse: float) -> "RecordingState":
         """The same nominal with another current model (effects accepted)."""
@@ -206,7 +207,9 @@ class RecordingState:
         dx = np.abs(np.diff(signals.x, prepend=signals.x[:1])) / signals.sample_time
         context = Context(
             sample_time=signals.sample_time, duration=float(self.split.n * signals.sample_time),
-            max_rate=float(np.quantile(dx[phases != "step"], 0.999)) or 1.0,
+            # Steps included: a slew limit bites where the drive is fastest (a drive of 3 ms steps
+            # left a 3000 V/s limit above a range cut at 1.2 x the rate of its dwells' creep).
+            max_rate=float(np.quantile(dx, 0.999)) or 1.0,
             y_span=float(np.ptp(signals.y)), y_min=float(np.min(y0)), y_max=float(np.max(y0)),
             coupling_axis=signals.coupling_axis, coupled=signals.y_other,
             min_creep_time_constant=config.min_creep_time_constant)

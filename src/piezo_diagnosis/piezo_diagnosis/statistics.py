@@ -37,6 +37,21 @@ def noise_floor(residual: np.ndarray) -> float:
     return min(by_differences, spectral_noise_floor(r))
 
 
+def difference_noise_floor(y: np.ndarray, order: int = 3) -> float:
+    """White-noise rms of ``y`` itself from its ``order``-th differences (robust: MAD), no model
+    needed: white noise of rms sigma has differences of rms sigma sqrt(C(2 order, order)),
+    while a signal sampled well above its bandwidth has differences that shrink as
+    (2 pi f T_s)^order (a 190 Hz line at 10 kHz: 2e-3 of its amplitude at order 3).
+
+    What tells a simulator's smooth output from a second real run without a surrogate, whose
+    own error (a free-weight MPI under a fast multisine at 10 kHz) would read as noise.
+    """
+    d = np.diff(np.asarray(y, dtype=np.float64), n=order)
+    if d.size == 0:
+        return 0.0
+    return float(1.4826 * np.median(np.abs(d - np.median(d))) / math.sqrt(math.comb(2 * order, order)))
+
+
 def spectral_noise_floor(residual: np.ndarray, segment: int = 256) -> float:
     """White-noise rms from the median of the residual's Welch spectrum (one-sided, fs = 1:
     white noise of rms sigma has the density 2 sigma^2), DC and Nyquist left out.

@@ -88,22 +88,19 @@ def test_effects_concealed_in_the_real_recording(tmp_path):
     summary = blind_real.run_study(RECORDING, tmp_path, 11, seed=0, only=(1, 6, 8), progress=False)
     print(blind_real.markdown(summary))
     untouched = summary["baseline"]
-    assert untouched["named"] == [] and untouched["nrmse_final"] < untouched["nrmse_plain"]
+    # The recording's own: its amplifier's bandwidth (test_real_recording.py), no false alarm.
+    assert untouched["named"] == ["amplifier_bandwidth"] and untouched["nrmse_final"] < untouched["nrmse_plain"]
     rows = {r["index"]: r for r in summary["rows"]}
-    # The two largest concealed effects of this draw: a 22-sample delay (8x the noise) and a
-    # drift (4.4x); both are named, neither brings an effect the recording does not have.
-    assert all(rows[i]["named_right"] and not rows[i]["false_alarm"] for i in (6, 8))
-    # A 7-sample delay (3.9x) that the steady sine cannot confirm: listed as possible, with
-    # its value on top of the recording's own lag within a sample (a long creep is also
-    # accepted there, one of the study's false alarms: docs/diagnosis.md).
-    assert rows[1]["named_possible"] and rows[1]["param_ok"], rows[1]["unconfirmed_params"]
-    # The 22-sample delay: the held-out part confirms it, the training part prefers a drive
-    # low-pass (unconfirmed), on top of which the delay no longer passes: the low-pass is
-    # listed as its equivalent, with the drive that would separate them.
-    report = json.loads((tmp_path / "case_006" / "report" / "report.json").read_text())
-    delay = next(e for e in report["effects"] if e["name"] == "time_delay")
-    assert [q["name"] for q in delay["equivalent"] if q.get("unconfirmed")] == ["amplifier_bandwidth"], delay
-    assert "step" in delay["equivalent"][-1]["separating_drive"]
+    # A drift (4.4x) is named beside the recording's own bandwidth; nothing is a false alarm.
+    assert rows[8]["named_right"] and not any(r["false_alarm"] for r in rows.values())
+    # A 22-sample delay (8x) is among the possible, within 3 samples: on top of the recording's
+    # low-pass its held-out improvement under the one 1 Hz sine is 0.84 %, below the 1 % an
+    # accepted effect must make (named at 5202d32, the low-pass then its equivalent: the old
+    # one-pole low-pass could not round the switch-on step).
+    found = rows[6]["unconfirmed_params"]["time_delay"]["delay_s"]
+    assert "time_delay" in rows[6]["unconfirmed"] and abs(found - 0.0044) < 3 * 2e-4, rows[6]
+    # A 7-sample delay (3.9x): not named (it was listed as possible before).
+    assert not rows[1]["named"]
 
 
 def test_a_real_recording_against_a_repeat_like_copy_of_itself(tmp_path):

@@ -15,14 +15,17 @@ RECORDING = SHARED / "data" / "smarthysteresis_150V_1Hz" / "piezo_150V_1Hz.csv"
 
 def test_diagnosis_of_the_real_recording_runs_and_says_what_it_found(tmp_path):
     """docs/diagnosis.md: on this recording the paper's 11/11 MPI is too coarse (the hysteresis
-    model is the finding), no effect is named, and the final model beats the plain play fit.
+    model is the finding), the amplifier's bandwidth (1-2.25 kHz at 5 kHz sampling: the 87 V
+    switch-on step it rounds, which a model without it steps at once) is the one effect named,
+    and the final model beats the plain play fit.
     """
     if not RECORDING.resolve().is_file():
         pytest.skip(f"real recording not present at {RECORDING.resolve()} (it lives in the workplace's "
                     "shared/data, outside the project)")
     report = diagnose(RECORDING.resolve(), out=tmp_path, figures=False).to_dict()
     # What docs/diagnosis.md reports for this recording; a change of method must update both.
-    assert not report["mismatch"] and report["effects"] == []
+    assert [e["name"] for e in report["effects"]] == ["amplifier_bandwidth"]
+    assert 1000.0 < report["effects"][0]["params"]["cutoff_hz"] < 2250.0
     assert report["hysteresis_model"] and report["hysteresis_model"]["name"] == "hysteresis_model"
     assert report["final"]["nrmse_holdout"] < 0.5 * report["baseline"]["plain_play_nrmse_holdout"]
     assert len(report["candidates"]) == 9
@@ -46,7 +49,7 @@ def test_a_drift_concealed_in_the_real_recording_is_estimated_on_all_of_it(tmp_p
     assert case["effect"] == "output_drift"
     report = diagnose({"t": case["t"], "x": case["x"], "y": case["y"]}, figures=False).to_dict()
     found = {e["name"]: e for e in report["effects"]}
-    assert set(found) == {"output_drift"}
+    assert set(found) == {"output_drift", "amplifier_bandwidth"}     # the recording's own bandwidth beside it
     drift = found["output_drift"]
     assert drift["estimated_on"].startswith("whole recording, the nominal identified again")
     truth = case["params"]["drift_per_s"]

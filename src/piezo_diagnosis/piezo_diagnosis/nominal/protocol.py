@@ -45,8 +45,24 @@ class Nominal(Protocol):
     def jacobian(self, rows: slice | None = None) -> np.ndarray:
         """d prediction / d own parameters, shape (N, p) (or the rows given), an offset column included."""
 
+    def gain_direction(self, n: int) -> tuple[np.ndarray, float] | None:
+        """``(v, g)`` over the first n samples if the prediction is a simulation scaled by a
+        calibrated gain g along v, whose effects scale with it (``profile.Profile``); else None.
+        """
+
     def surrogate_difference(self, drive: np.ndarray, n: int | None = None) -> np.ndarray:
         """(n,) change of the prediction over the first n samples when the drive is ``drive``."""
+
+    def linear_drive_difference(self, transform, n: int | None = None) -> np.ndarray:
+        """(n,) change of the prediction over the first n samples when the drive passes through
+        ``transform``, a linear time-invariant filter with unity DC gain from rest (a low-pass:
+        ``transform(signal) -> signal``, shape (n,) -> (n,)).
+
+        A model identified on the recording takes the filtered drive. The user's simulation is
+        filtered itself, as a delay shifts it (exact for a linear stage), and the surrogate
+        adds only what hysteresis does not commute with: ``E[y_sim] - y_sim + g (S(E[x]) -
+        E[S(x)])``, S the surrogate, so its own error enters to second order only.
+        """
 
     def delay_difference(self, samples: float, n: int | None = None) -> np.ndarray:
         """(n,) change of the prediction over the first n samples when the stage acts ``samples``

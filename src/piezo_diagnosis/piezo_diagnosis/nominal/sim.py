@@ -13,7 +13,7 @@ import numpy as np
 from piezo_hysteresis.metrics import nrmse_centred
 
 from ..signals import drive_changes
-from ..statistics import noise_floor
+from ..statistics import difference_noise_floor, noise_floor
 from .mpi import MPINominal
 from .protocol import Nominal
 from .stage import StageNominal
@@ -55,8 +55,14 @@ def robust_error(x: np.ndarray, y: np.ndarray, prediction: np.ndarray) -> float:
 
 
 def calibrated_noise_floor(gain: float, y_sim: np.ndarray, surrogate: Nominal) -> float:
-    """The simulation's own noise floor, calibrated: |gain| x that of ``y_sim`` about its surrogate."""
-    return abs(gain) * noise_floor(y_sim - surrogate.prediction)
+    """The simulation's own noise floor, calibrated: |gain| x the smallest of that of ``y_sim``
+    about its surrogate and those of its own third and fifth differences
+    (``difference_noise_floor``: a surrogate's error is not the simulation's noise; the fifth
+    differences of a 190 Hz multisine at 10 kHz are 4e-6 of it, the third 1e-3; white noise
+    reads the same in all: 0.043, 0.043, 0.043 in the shared recording's longest hold).
+    """
+    return abs(gain) * min(noise_floor(y_sim - surrogate.prediction), difference_noise_floor(y_sim, 3),
+                           difference_noise_floor(y_sim, 5))
 
 
 @dataclass
@@ -159,10 +165,16 @@ class SimNominal:
         weights scaled), not along ``y_sim``: a simulation that is a second real run has noise
         of its own, and a re-fit that could trade ``y_sim`` for its noise-free surrogate would
         favour the effects passed through the surrogate over those acting on ``y_sim`` (a
-        delay) by removing that noise.
+        delay) by removing that noise. A stage model's parameters scale it only roughly, so the
+        surrogate's output is a direction itself.
         """
         j = self.surrogate.jacobian(rows)
-        return np.column_stack([np.ones(j.shape[0]), self.gain * j])
+        s = self.surrogate.prediction if rows is None else self.surrogate.prediction[rows]
+        return np.column_stack([np.ones(j.shape[0]), s, self.gain * j])
+
+    def gain_direction(self, n: int) -> tuple[np.ndarray, float]:
+        """The surrogate's output and the calibrated gain: the effects scale with the gain."""
+        return self.surrogate.prediction[:n], self.gain
 
     def calibration_directions(self) -> np.ndarray:
         """(N, 2) the offset and the gain, the latter along the surrogate's output (see :meth:`jacobian`)."""
@@ -171,6 +183,17 @@ class SimNominal:
     def surrogate_difference(self, drive: np.ndarray, n: int | None = None) -> np.ndarray:
         """The simulator's change for a modified drive, through its surrogate (scaled by the gain)."""
         return self.gain * self.surrogate.surrogate_difference(drive, n)
+
+    def linear_drive_difference(self, transform, n: int | None = None) -> np.ndarray:
+        """The simulation filtered itself, and the surrogate's share that does not commute:
+        ``E[y] - y + g (S(E[x]) - E[S(x)])`` (``Nominal.linear_drive_difference``); y the output
+        the output-side effects act on (the noise-free surrogate of a measured simulation, where
+        this is the surrogate's difference alone).
+        """
+        n = self.x.shape[0] if n is None else n
+        y, s = self.effect_output[:n], self.surrogate.prediction[:n]
+        return (transform(y) - y) + self.gain * (self.surrogate.surrogate_difference(transform(self.x[:n]), n)
+                                                 - (transform(s) - s))
 
     def delay_difference(self, samples: float, n: int | None = None) -> np.ndarray:
         """The calibrated simulation shifted by ``samples`` (band-limited: ``candidates.shifted``)."""

@@ -104,6 +104,15 @@ class StageNominal:
         n = self.x.shape[0] if n is None else n
         return noise_free_output(self.params, drive[:n], fast=True) - self.prediction[:n]
 
+    def gain_direction(self, n: int) -> None:
+        """None: the model is identified on the recording, its gain among its own parameters."""
+        return None
+
+    def linear_drive_difference(self, transform, n: int | None = None) -> np.ndarray:
+        """The filtered drive through this model (it is its own surrogate)."""
+        x = self.x if n is None else self.x[:n]
+        return self.surrogate_difference(transform(x), n)
+
     def delay_difference(self, samples: float, n: int | None = None) -> np.ndarray:
         """The drive delayed as the stage's physics delays it (``effects.TimeDelay``)."""
         x = self.x if n is None else self.x[:n]

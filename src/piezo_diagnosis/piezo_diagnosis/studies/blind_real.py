@@ -83,10 +83,12 @@ def conceal(name: str, t, x, y, strength: float, sample_time: float, f_drive: fl
         return x, np.concatenate([np.full(k, y[0]), y[:-k]]), {"delay_s": k * sample_time}
     if name == "amplifier_bandwidth":
         fc = strength * f_drive
-        a = math.exp(-2 * math.pi * fc * sample_time)
-        # LP: v(k) = a v(k-1) + (1 - a) u(k)  ->  u(k) = (v(k) - a v(k-1)) / (1 - a), from rest at x(0)
-        v_prev = np.concatenate([[x[0]], x[:-1]])
-        return (x - a * v_prev) / (1 - a), y, {"cutoff_hz": fc}
+        from scipy import signal
+
+        from piezo_hysteresis.model.dynamics import first_order_low_pass
+        b, a = first_order_low_pass(fc, sample_time)
+        # LP[u] = x: u = LP^-1[x] (numerator and denominator swapped), from rest at x(0)
+        return signal.lfilter(a, b, x - x[0]) + x[0], y, {"cutoff_hz": fc}
     if name == "output_drift":
         return x, y + strength * t, {"drift_per_s": strength}
     if name == "saturation":
