@@ -11,7 +11,7 @@ BUILD_STAMP := build/.piezo-built
 SOURCES     := $(shell find src test -type f \( -name '*.py' -o -name '*.msg' -o -name 'package.xml' \
                  -o -name 'CMakeLists.txt' -o -name 'setup.cfg' -o -name '*.yaml' \) 2>/dev/null)
 
-.PHONY: all venv build test demo bench load three-axes scans paths scale-out ten-khz blind blind-other blind-imperfect blind-real blind-multi blind-pair blind-proxy diagnose-real verify-ros2 interrupts lock clean distclean
+.PHONY: all venv build test demo bench load three-axes scans paths scale-out ten-khz blind blind-other blind-imperfect blind-real blind-multi blind-pair blind-matrix blind-proxy diagnose-real verify-ros2 interrupts lock clean distclean
 all: build
 
 venv: $(VENV_STAMP)
@@ -123,6 +123,11 @@ blind-multi: build
 blind-pair: build
 	$(IN_ENV) ros2 run piezo_diagnosis blind_pair --recording $(REAL_CSV) --cases 24 --seed 0 $(SCALE_OUT) \
 	    --out out/blind-pair
+# The recovery matrix: every effect crossed with drive families (sines, triangles, quintic
+# moves, steps with dwells, multisines), 1 and 10 kHz, 2 and 8 mV of noise; the effects written
+# with scipy's filters, not the stage's code (200 cells, about 25 min on 2 cores).
+blind-matrix: build
+	$(IN_ENV) ros2 run piezo_diagnosis blind_matrix --seed 0 $(SCALE_OUT) --out out/blind-matrix
 blind-real: build
 	$(IN_ENV) ros2 run piezo_diagnosis blind_real --recording $(REAL_CSV) --cases 21 --seed 0 $(SCALE_OUT) \
 	    --out out/blind-real

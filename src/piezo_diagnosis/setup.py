@@ -26,5 +26,6 @@ setup(
         "blind_real = piezo_diagnosis.studies.blind_real:main",
         "blind_multi = piezo_diagnosis.studies.blind_multi:main",
         "blind_pair = piezo_diagnosis.studies.blind_pair:main",
+        "blind_matrix = piezo_diagnosis.studies.blind_matrix:main",
     ]},
 )
