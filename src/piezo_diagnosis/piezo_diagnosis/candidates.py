@@ -70,13 +70,20 @@ class Context:
 
     sample_time: float
     duration: float
-    max_rate: float          # max |dx/dt| of the drive [V/s]
+    max_rate: float          # max |dx/dt| of the drive [V/s], steps included (a slew limit's range)
     y_span: float            # peak-to-peak output
     y_min: float             # smallest and largest nominal prediction (output unit)
     y_max: float
     coupling_axis: str = ""  # another axis with a recorded output, or ""
+    move_rate: float = 0.0   # the drive's fast rate outside steps (99.9 % quantile) [V/s]
     coupled: np.ndarray | None = None      # (N,) that axis' recorded output, or None
     min_creep_time_constant: float = 0.02  # [s] the nominal's shortest creep (DiagnosisConfig)
+
+
+    @property
+    def rate_scale(self) -> float:
+        """The rate rate-dependent hysteresis is scaled by: the moves', or the fastest's."""
+        return self.move_rate or self.max_rate
 
 
 @dataclass(frozen=True)
@@ -240,8 +247,9 @@ CANDIDATES: tuple[Candidate, ...] = (
               lambda c: _grid(slew_v_per_s=np.array([0.3, 0.7, 0.95]) * c.max_rate),
               _through(slewed), key="slew_v_per_s", drive=slewed),
     Candidate("rate_dependent_hysteresis", "drive",
-              lambda c: [Param("rate_gain_s_per_v", 1e-5 / c.max_rate, 10.0 / c.max_rate, log=True)],
-              lambda c: _grid(rate_gain_s_per_v=np.array([0.003, 0.03, 0.3]) / c.max_rate),
+              # Scaled by the rate of the moves: a widening at the rate of a step is no hysteresis.
+              lambda c: [Param("rate_gain_s_per_v", 1e-5 / c.rate_scale, 10.0 / c.rate_scale, log=True)],
+              lambda c: _grid(rate_gain_s_per_v=np.array([0.003, 0.03, 0.3]) / c.rate_scale),
               _rate_play, key="rate_gain_s_per_v"),
     Candidate("actuator_dynamics", "output",
               lambda c: [Param("resonance_hz", min(2.0, 0.01 / c.sample_time), 0.45 / c.sample_time, log=True),

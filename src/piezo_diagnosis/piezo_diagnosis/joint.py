@@ -133,8 +133,8 @@ def shared_context(states) -> Context:
     cs = [s.context for s in states]
     return dataclasses.replace(
         cs[0], duration=max(c.duration for c in cs), max_rate=max(c.max_rate for c in cs),
-        y_span=max(c.y_span for c in cs), y_min=min(c.y_min for c in cs), y_max=max(c.y_max for c in cs),
-        coupling_axis="", coupled=None)
+        move_rate=max(c.move_rate for c in cs), y_span=max(c.y_span for c in cs),
+        y_min=min(c.y_min for c in cs), y_max=max(c.y_max for c in cs), coupling_axis="", coupled=None)
 
 
 # --------------------------------------------------------------------------- fitting

@@ -207,9 +207,11 @@ class RecordingState:
         dx = np.abs(np.diff(signals.x, prepend=signals.x[:1])) / signals.sample_time
         context = Context(
             sample_time=signals.sample_time, duration=float(self.split.n * signals.sample_time),
-            # Steps included: a slew limit bites where the drive is fastest (a drive of 3 ms steps
-            # left a 3000 V/s limit above a range cut at 1.2 x the rate of its dwells' creep).
-            max_rate=float(np.quantile(dx, 0.999)) or 1.0,
+            # The fastest sample, steps included: a slew limit bites where the drive is fastest
+            # (a drive of 3 ms steps left a 3000 V/s limit above a range cut at 1.2 x the rate
+            # of its slower moves, and above its 99.9 % quantile).
+            max_rate=float(np.max(dx)) or 1.0,
+            move_rate=float(np.quantile(moving, 0.999)) if (moving := dx[phases != "step"]).size else 0.0,
             y_span=float(np.ptp(signals.y)), y_min=float(np.min(y0)), y_max=float(np.max(y0)),
             coupling_axis=signals.coupling_axis, coupled=signals.y_other,
             min_creep_time_constant=config.min_creep_time_constant)
