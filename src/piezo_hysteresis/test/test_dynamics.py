@@ -58,7 +58,7 @@ def test_the_resonance_inverse_is_stable_and_zero_phase_for_every_reportable_mod
     """
     d = Dynamics(TS, resonance_hz=resonance, damping_ratio=damping)
     h = d.output_fir()
-    assert h.size == 7 and np.all(np.isfinite(h))
+    assert h.size == 5 and np.all(np.isfinite(h))
     f = np.linspace(0.0, 499.0, 300)
     response = d.tracking_response(f)
     np.testing.assert_allclose(response.imag, 0.0, atol=1e-6)
@@ -78,7 +78,8 @@ def test_the_resonance_inverse_tracks_a_scan_line_through_the_stages_mechanics()
     rms = lambda e: float(np.sqrt(np.mean(e[500:] ** 2)))           # noqa: E731
     print(f"5 Hz sine through a 120 Hz mode: error rms {rms(plain - y_d):.2e} plain, {rms(inverted - y_d):.2e} "
           "inverted")
-    assert rms(inverted - y_d) < rms(plain - y_d) / 20
+    # ZPETC's gain at 5 Hz and 1 kHz is ((1 + cos w) / 2)^2 = 1 - 4.9e-4: what is left of the error.
+    assert rms(inverted - y_d) < min(rms(plain - y_d) / 5, 6e-4)
 
 
 def test_dynamics_from_the_diagnosis_effects_and_bad_values():

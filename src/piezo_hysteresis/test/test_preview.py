@@ -82,7 +82,7 @@ def test_the_dynamics_file_round_trip_and_refusals(tmp_path):
     write_dynamics(path, {"time_delay": {"delay_s": 0.002}, "output_drift": {"drift_per_s": 1e-3},
                           "actuator_dynamics": {"resonance_hz": 200.0, "damping_ratio": 0.05}}, "x", "rec.csv")
     d = read_dynamics(path, TS)
-    assert (d.delay_samples, d.resonance_hz, d.damping_ratio, d.preview) == (2, 200.0, 0.05, 5)
+    assert (d.delay_samples, d.resonance_hz, d.damping_ratio, d.preview) == (2, 200.0, 0.05, 4)
     assert "output_drift" not in path.read_text()             # only what a compensator can invert
     (tmp_path / "bad.yaml").write_text("effects: [1, 2]\n")
     with pytest.raises(ModelError, match="expected a mapping"):

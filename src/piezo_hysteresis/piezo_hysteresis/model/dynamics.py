@@ -20,12 +20,13 @@ With y_d known ahead (the planner has it), each is inverted so that y follows y_
   resonance: :func:`sampled_resonance`) with the zero-phase-error tracking controller (ZPETC,
   Tomizuka 1987): sampled, it is ``B(z^-1) / A(z^-1)`` with B's double zero at -1, whose exact
   inverse would be a double pole there, ringing at the Nyquist frequency on any model error.
-  ZPETC cancels A exactly and B's phase with ``B(z) / B(1)^2``, whose gain
-  ``((1 + cos w) / 2)^2`` it then raises with the zero-phase ``1 + (1 - cos w)`` (the gain
-  compensation of Torfs et al. 1992): the tracking transfer ``(1 - u/2)^2 (1 + u)``,
-  u = 1 - cos w, is real, positive and <= 1 (no phase error), 1 - 3 u^2 / 4 near DC: 0.9999
-  at 10 Hz and 1 kHz, 0.975 at 100 Hz. Three samples of preview; FIR, so stable for every
-  resonance and damping.
+  ZPETC cancels A exactly and B's phase with ``B(z) / B(1)^2``: the tracking transfer is
+  ``B(z^-1) B(z) / B(1)^2 = ((1 + cos w) / 2)^2``, real and positive (no phase error), unity at
+  DC, 0.95 at 50 Hz and 1 kHz, falling towards the Nyquist frequency. (Its gain raised again
+  with the zero-phase ``1 + (1 - cos w)``, Torfs et al. 1992, the raster scans got worse: the
+  measured path through the same inverse amplified the sensor noise, and learning at 50
+  lines/s and 10 kHz went from 0.0004 to 0.029.) Two samples of preview; FIR, so stable for
+  every resonance and damping.
 
 The chain a compensator applies to y_d is therefore
 ``w = G^-1[y_d]`` (:meth:`Dynamics.output_inverse`) -> ``x* = Γ^-1[w]`` -> ``u = L^-1[x*]``
@@ -137,8 +138,8 @@ class Dynamics:
 
     @property
     def output_preview(self) -> int:
-        """Samples of y_d ahead the output inverse needs (0 or 3)."""
-        return 3 if self.resonance_hz else 0
+        """Samples of y_d ahead the output inverse needs (0 or 2)."""
+        return 2 if self.resonance_hz else 0
 
     @property
     def preview(self) -> int:
@@ -162,20 +163,17 @@ class Dynamics:
 
     # ------------------------------------------------------------------ filters
     def output_fir(self) -> np.ndarray:
-        """h such that ``w(k) = sum_i h[i] y_d(k + 3 - i)`` (i = 0..6) inverts G with ZPETC and
-        its gain compensation; [1] without.
-        """
+        """h such that ``w(k) = sum_i h[i] y_d(k + 2 - i)`` (i = 0..4) inverts G with ZPETC; [1] without."""
         if not self.resonance_hz:
             return np.array([1.0])
         b, a = sampled_resonance(self.resonance_hz, self.damping_ratio, self.sample_time)
-        # w = A(z^-1) B(z) C(z) y_d / B(1)^2, B(z) = b0 + b1 z + b2 z^2, C = 2 - (z + z^-1) / 2.
+        # w = A(z^-1) B(z) y_d / B(1)^2, B(z) = b0 + b1 z + b2 z^2: one FIR in y_d(k+2 - i).
         forward = b[::-1] / float(np.sum(b)) ** 2              # on y_d(k+2), y_d(k+1), y_d(k)
-        gain = np.array([-0.5, 2.0, -0.5])                       # on y_d(k+1), y_d(k), y_d(k-1)
-        return np.convolve(np.convolve(forward, gain), a)       # times (1 + a1 z^-1 + a2 z^-2)
+        return np.convolve(forward, a)                           # times (1 + a1 z^-1 + a2 z^-2)
 
     @property
     def output_history(self) -> int:
-        """Samples of y_d before the one inverted that the output inverse needs (0 or 3)."""
+        """Samples of y_d before the one inverted that the output inverse needs (0 or 2)."""
         return self.output_fir().size - 1 - self.output_preview
 
     def drive_fir(self) -> np.ndarray:
