@@ -22,8 +22,16 @@ class DiagnosisConfig:
         no parameter within this fraction of its bound interval (not physical).
     Ties and what is tried again
         ``equivalence_p``: a passing candidate the winner does not beat at this level is its
-        equivalent; ``retry_p``: candidates of a round that improved at this level are tried
-        again in the next; ``max_effects``: rounds at most.
+        equivalent, if the two change the prediction alike (the cosine of their changes on the
+        held-out part at least ``alike_cosine``); ``retry_p``: candidates of a round that
+        improved at this level are tried again in the next; ``max_effects``: rounds at most.
+    The candidates' fits
+        ``scan_points``: points per parameter of the scan over a one-parameter candidate's whole
+        range, and per each of a two-parameter one's (``judge.scan_starts``; least squares then
+        searches from as many of the lowest-cost points as the candidate has starts of its own);
+        ``joint_starts_searched``: the starts a joint fit over several recordings searches from
+        (each costs a fit per recording); ``search_evaluations``: residual evaluations per
+        search at most.
     The verdict
         ``structure_ratio``: a final residual above this times the noise floor is "structure
         that no candidate explains"; ``flag_ratio``: segments above this times the noise floor
@@ -58,6 +66,10 @@ class DiagnosisConfig:
     equivalence_p: float = 0.05
     retry_p: float = 0.05
     max_effects: int = 3
+    alike_cosine: float = 0.5
+    scan_points: tuple[int, tuple[int, int]] = (16, (10, 5))
+    joint_starts_searched: int = 2
+    search_evaluations: int = 60
     structure_ratio: float = 1.5
     flag_ratio: float = 3.0
     huber_k: float = 1.345

@@ -138,10 +138,6 @@ def shared_context(states) -> Context:
 
 
 # --------------------------------------------------------------------------- fitting
-#: Starts a joint fit searches from (the lowest-cost ones; least_squares_from_starts).
-JOINT_STARTS_KEPT = 2
-
-
 def directions_of(states, config: DiagnosisConfig) -> dict:
     """The shared-directions profiles the fits need: over all recordings, and over each set of
     all but one (the across-recordings check); keyed by the tuple of indices.
@@ -223,9 +219,9 @@ def fit_shared_together(states, directions: dict, cands: list[Candidate], starts
 
     z_starts = [np.array([p.to_z(min(max(start[c.name][p.key], p.lower), p.upper)) for c, p in params])
                 for start in starts]
-    # From the two most promising starts: the recordings together cost as many fits again each.
+    # From the most promising starts only: the recordings together cost as many fits again each.
     best, at_bound = least_squares_from_starts(residual, [(c.name, p) for c, p in params], z_starts, config,
-                                               keep=JOINT_STARTS_KEPT)
+                                               keep=config.joint_starts_searched)
     if best is None:
         return None, None, None
     return values_of(best.x), 2.0 * float(best.cost), "; ".join(at_bound)

@@ -133,7 +133,9 @@ def decide(tr: Trial, config: DiagnosisConfig) -> Trial:
     """``tr`` passed, or the first reason it does not."""
     ev = tr.evidence
     if tr.at_bound:
-        reason = f"not physical: {tr.at_bound}"
+        # Searched from a scan of the whole range, a fit that still ends on a bound wants to go
+        # beyond it: the effect is another one that it mimics, or lies outside its physical range.
+        reason = f"not physical: {tr.at_bound} (the truth may lie outside this range)"
     elif ev.p_value >= config.alpha:
         reason = f"held-out error does not fall significantly (p = {ev.p_value:.2g} >= {config.alpha:g})"
     elif ev.block_p >= config.block_alpha:
@@ -252,7 +254,7 @@ def fit_values(state: RecordingState, cands: list[Candidate], starts: list[dict]
 
     given = [np.array([p.to_z(min(max(start[c.name][p.key], p.lower), p.upper)) for c, p in params])
              for start in starts]
-    grid = scan_starts([p for _, p in params]) if len(cands) == 1 else []
+    grid = scan_starts([p for _, p in params], config) if len(cands) == 1 else []
     best, at_bound = least_squares_from_starts(residual, [(c.name, p) for c, p in params], given + grid, config,
                                                keep=len(given) if grid else None)
     if best is None:
@@ -307,20 +309,16 @@ def fit_apart(state: RecordingState, cands: list[Candidate], starts: list[dict],
     return (*calibrated, True)
 
 
-#: Points per parameter of the scan over a candidate's whole range (one or two parameters).
-SCAN_POINTS = {1: 16, 2: (10, 5)}
-
-
-def scan_starts(params: list) -> list[np.ndarray]:
+def scan_starts(params: list, config: DiagnosisConfig) -> list[np.ndarray]:
     """z vectors on a grid over the whole range of ``params`` (Param, in their search scale):
     a fit searched only from a few fixed starts ended at a bound of its range wherever the cost
     had a second valley nearer them (a mode fitted at 450 Hz and the bound of its damping).
-    The lowest-cost points of the scan and of the candidate's own starts are searched from.
+    The lowest-cost points of the scan and of the candidate's own starts are searched from
+    (``config.scan_points``: per parameter of one, and of two; none for more).
     """
-    counts = SCAN_POINTS.get(len(params))
-    if counts is None:
+    if len(params) not in (1, 2):
         return []
-    counts = (counts,) if len(params) == 1 else counts
+    counts = (config.scan_points[0],) if len(params) == 1 else config.scan_points[1]
     axes = [p.to_z(p.lower) + (np.arange(k) + 0.5) / k * (p.to_z(p.upper) - p.to_z(p.lower))
             for p, k in zip(params, counts)]
     return [np.array(z) for z in np.array(np.meshgrid(*axes, indexing="ij")).reshape(len(params), -1).T]
@@ -349,7 +347,8 @@ def least_squares_from_starts(residual, params: list, starts: list, config: Diag
     best = None
     for z0 in starts:
         try:
-            sol = least_squares(residual, z0, bounds=(lo, hi), method="trf", diff_step=1e-3, max_nfev=60)
+            sol = least_squares(residual, z0, bounds=(lo, hi), method="trf", diff_step=1e-3,
+                                max_nfev=config.search_evaluations)
         except (ValueError, FloatingPointError):
             continue
         if best is None or sol.cost < best.cost:

@@ -141,21 +141,21 @@ def equivalents(state: RecordingState, best: Trial, passing: list[Trial], config
                                 relocated_noise(state, tr, best))
         closer = 1.0 - best.nrmse_after / tr.nrmse_after < config.min_improvement
         if (p >= config.equivalence_p or closer) and alike(state.prediction[ho], tr.prediction[ho],
-                                                            best.prediction[ho]):
+                                                            best.prediction[ho], config.alike_cosine):
             out.append(tr)
     return out
 
 
-def alike(before: np.ndarray, a: np.ndarray, b: np.ndarray) -> bool:
+def alike(before: np.ndarray, a: np.ndarray, b: np.ndarray, min_cosine: float) -> bool:
     """Whether predictions ``a`` and ``b`` change ``before`` (shape (n,) each) alike: the two
-    changes point the same way (cosine at least 1/2). Two candidates that explain as much but
+    changes point the same way (cosine at least ``min_cosine``). Two candidates that explain as much but
     different things are not alternatives: on the shared recording a 1.9 kHz amplifier
     low-pass (the switch-on step it rounds) and a concealed 4.4 ms delay (a lag held out)
     explained as much, the delay was called the low-pass' equivalent and never tried again.
     """
     da, db = a - before, b - before
     norms = float(np.linalg.norm(da)) * float(np.linalg.norm(db))
-    return norms > 0 and float(da @ db) >= 0.5 * norms
+    return norms > 0 and float(da @ db) >= min_cosine * norms
 
 
 def relocated_noise(state: RecordingState, a: Trial, b: Trial) -> float:
@@ -164,7 +164,7 @@ def relocated_noise(state: RecordingState, a: Trial, b: Trial) -> float:
     (``Candidate.shift``) moves the run's noise with it, every other effect acts through its
     noise-free surrogate and leaves it where it is. 0 for a simulation that is a model.
     """
-    own = getattr(state.nominal, "own_noise_rms", 0.0) if getattr(state.nominal, "measured", False) else 0.0
+    own = state.nominal.own_noise_rms if state.nominal.measured else 0.0
     if not own > 0:
         return 0.0
     lag = lambda tr: tr.values.get("delay_s", 0.0) / state.sample_time if tr.candidate.shift else 0.0  # noqa: E731

@@ -24,7 +24,6 @@ import math
 
 import numpy as np
 
-from .nominal.sim import SimNominal
 from .statistics import noise_floor
 
 
@@ -32,9 +31,9 @@ def calibrate_together(states, config):
     """The states again with their simulations calibrated by one shared gain, or as they were
     when not every nominal is the user's simulation (returns (states, gain or None)).
     """
-    if not all(isinstance(s.nominal, SimNominal) for s in states):
+    if any(s.nominal.raw_output is None for s in states):
         return list(states), None
-    ys = [s.nominal.y_sim[s.split.train] for s in states]
+    ys = [s.nominal.raw_output[s.split.train] for s in states]
     yr = [s.y[s.split.train] for s in states]
     spread_sim = sum(float(np.sum((a - a.mean()) ** 2)) for a in ys)
     spread_real = sum(float(np.sum((b - b.mean()) ** 2)) for b in yr)
@@ -67,7 +66,7 @@ class SharedDirections:
         self.states = list(states)
         jacobians = [s.jacobian[:s.split.n_train][s.profile.rows] for s in self.states]
         constant = [np.all(np.ptp(j, axis=0, keepdims=True) == 0, axis=0) for j in jacobians]
-        kinds = {(type(s.nominal), type(getattr(s.nominal, "surrogate", None)), j.shape[1], tuple(c))
+        kinds = {(s.nominal.directions_kind, j.shape[1], tuple(c))
                  for s, j, c in zip(self.states, jacobians, constant)}
         self.shared = len(kinds) == 1 and len(self.states) > 1
         self.scale = [s.profile.sw / s.noise_rms for s in self.states]

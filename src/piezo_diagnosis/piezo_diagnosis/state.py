@@ -160,7 +160,7 @@ class RecordingState:
 
     def fits_apart(self, cands) -> bool:
         """Whether ``cands`` are fitted apart (:meth:`calibration_profile`, ``judge.fit_apart``)."""
-        return bool(getattr(self.nominal, "measured", False) and any(c.apart for c in cands))
+        return bool(self.nominal.measured and any(c.apart for c in cands))
 
     @functools.cached_property
     def calibration_profile(self) -> Profile:

@@ -12,6 +12,7 @@ from piezo_diagnosis import localise, selection
 from piezo_diagnosis.candidates import BY_NAME, Context
 from piezo_diagnosis.config import DiagnosisConfig
 from piezo_diagnosis.judge import Evidence, Trial, phase_evidence
+from piezo_diagnosis.nominal.protocol import Identified
 from piezo_diagnosis.review import unconfirmed
 from piezo_diagnosis.selection import Effect, Selection, choose, refit_jointly
 from piezo_diagnosis.signals import Signals
@@ -23,14 +24,15 @@ CONFIG = DiagnosisConfig()
 
 def _state(y, x, noise=0.01, sample_time=1e-3) -> RecordingState:
     """A recording judged on its second half, with its drive phases; no nominal fitted (these
-    decisions read only the recording, the split, the noise floor and the trials).
+    decisions read only the recording, the split, the noise floor, the trials, and that the
+    nominal carries no noise of its own: ``protocol.Identified``'s answer).
     """
     n = y.shape[0]
     signals = Signals(np.arange(n) * sample_time, x, y, sample_time)
     context = Context(sample_time=sample_time, duration=n * sample_time, max_rate=1.0, y_span=2.0,
                       y_min=-1.0, y_max=1.0)
     empty = np.zeros(0)
-    return RecordingState(signals, Split(n, n // 2), noise, None, empty, empty, None, np.zeros(n), 0.0,
+    return RecordingState(signals, Split(n, n // 2), noise, Identified(), empty, empty, None, np.zeros(n), 0.0,
                           localise.drive_phases(x, sample_time), context)
 
 

@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass, field
-from typing import ClassVar
 
 import numpy as np
 
@@ -17,6 +16,7 @@ from piezo_hysteresis.sim.effects import TimeDelay
 
 from ..config import DiagnosisConfig
 from ..signals import driven_from
+from .protocol import Identified
 
 _DEFAULTS = DiagnosisConfig()
 
@@ -27,7 +27,7 @@ def creep_first_decade(sample_time: float, min_time_constant: float = _DEFAULTS.
 
 
 @dataclass
-class MPINominal:
+class MPINominal(Identified):
     """A free-weight MPI on the drive: prediction, Jacobian in its weights, modified drives.
 
     The weights are identified by the paper's QP and refined on the output error
@@ -43,7 +43,6 @@ class MPINominal:
     theta: np.ndarray = field(default=None, repr=False)       # the refinement's parameters of ``weights``
     options: dict = field(default_factory=dict, repr=False)   # the structure options it was identified with
     lead_margin: int = _DEFAULTS.lead_margin                  # (signals.driven_from)
-    reidentifiable: ClassVar[bool] = True
 
     @classmethod
     def fit(cls, x: np.ndarray, y: np.ndarray, train: slice, sample_time: float, progress=None,
@@ -133,10 +132,6 @@ class MPINominal:
         """
         n = self.drive.shape[0] if n is None else n
         return self.predict(drive[:n], fast=True) - self.prediction[:n]
-
-    def gain_direction(self, n: int) -> None:
-        """None: the model is identified on the recording, its gain among its own parameters."""
-        return None
 
     def linear_drive_difference(self, transform, n: int | None = None) -> np.ndarray:
         """The filtered drive through this model (it is its own surrogate)."""

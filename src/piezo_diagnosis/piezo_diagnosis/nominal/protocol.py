@@ -22,6 +22,31 @@ class Nominal(Protocol):
     #: Identified on the recording itself, so it can be identified again beside a candidate
     #: (backfitting, ``through``); a user's simulation is not.
     reidentifiable: ClassVar[bool]
+    #: The calibration y = gain y_raw + offset of a simulation (1 and 0 for a model identified
+    #: on the recording, whose gain is among its own parameters).
+    gain: float
+    offset: float
+    #: The simulation's own noise floor, calibrated (0 for a noise-free model).
+    own_noise_rms: float
+
+    @property
+    def measured(self) -> bool:
+        """The prediction carries measurement noise of its own (a second real run as the
+        simulation): shifts and clips are then fitted beside its calibration alone
+        (``RecordingState.fits_apart``) and the noise they relocate is accounted for.
+        """
+
+    @property
+    def raw_output(self) -> np.ndarray | None:
+        """(N,) the simulation's output before calibration (several recordings of one stage
+        share its gain: ``shared_nominal.calibrate_together``); None for an identified model.
+        """
+
+    @property
+    def directions_kind(self) -> tuple:
+        """What the Jacobian's columns mean: nominals of one kind may share their non-constant
+        directions across recordings (``shared_nominal.SharedDirections``).
+        """
 
     @property
     def x(self) -> np.ndarray:
@@ -44,6 +69,12 @@ class Nominal(Protocol):
 
     def jacobian(self, rows: slice | None = None) -> np.ndarray:
         """d prediction / d own parameters, shape (N, p) (or the rows given), an offset column included."""
+
+    def calibration_directions(self) -> np.ndarray:
+        """(N, 2) the offset and the gain direction of the calibration alone."""
+
+    def calibrated(self, gain: float, offset: float, y: np.ndarray, train: slice) -> "Nominal":
+        """The same simulation under another gain and offset (only if ``raw_output`` is not None)."""
 
     def gain_direction(self, n: int) -> tuple[np.ndarray, float] | None:
         """``(v, g)`` over the first n samples if the prediction is a simulation scaled by a
@@ -80,3 +111,31 @@ class Nominal(Protocol):
 
     def describe(self) -> dict:
         """Further report.json fields of the nominal (``{}`` if none)."""
+
+
+class Identified:
+    """What a model identified on the recording answers to the questions a simulation's
+    calibration raises (mixed into :class:`~.mpi.MPINominal` and :class:`~.stage.StageNominal`).
+    """
+
+    reidentifiable: ClassVar[bool] = True
+    gain: ClassVar[float] = 1.0
+    offset: ClassVar[float] = 0.0
+    own_noise_rms: ClassVar[float] = 0.0
+    measured: ClassVar[bool] = False
+    raw_output: ClassVar[None] = None
+
+    @property
+    def directions_kind(self) -> tuple:
+        return (type(self).__name__,)
+
+    def calibration_directions(self) -> np.ndarray:
+        """The offset and the model's own output."""
+        return np.column_stack([np.ones(self.prediction.shape[0]), self.prediction])
+
+    def calibrated(self, gain, offset, y, train):
+        raise TypeError(f"{self.name}: identified on the recording, not a simulation to calibrate")
+
+    def gain_direction(self, n: int) -> None:
+        """None: the model is identified on the recording, its gain among its own parameters."""
+        return None

@@ -133,6 +133,14 @@ class SimNominal:
         return self.noise_share > self.measured_above
 
     @property
+    def raw_output(self) -> np.ndarray:
+        return self.y_sim
+
+    @property
+    def directions_kind(self) -> tuple:
+        return (type(self).__name__, *self.surrogate.directions_kind)
+
+    @property
     def effect_output(self) -> np.ndarray:
         if self.measured:
             return self.gain * self.surrogate.prediction + self.offset

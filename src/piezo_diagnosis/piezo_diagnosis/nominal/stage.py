@@ -5,13 +5,13 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass
-from typing import ClassVar
 
 import numpy as np
 
 from piezo_hysteresis.sim.effects import TimeDelay
 from piezo_hysteresis.sim.stage import DEFAULT_AXES, noise_free_output
 
+from .protocol import Identified
 from .stage_model import StageModel, fit, nominal_free
 
 
@@ -37,7 +37,7 @@ def stage_base_parameters(axis: str, x: np.ndarray, sample_time: float):
 
 
 @dataclass
-class StageNominal:
+class StageNominal(Identified):
     """The project's stage physics of one axis with its MPI + creep parameters re-calibrated
     on the training part (stroke, play weight and decay, asymmetry, stiffening, creep, offset).
     """
@@ -48,7 +48,6 @@ class StageNominal:
     prediction: np.ndarray
     axis: str = "x"
     name: str = "the project's stage model re-calibrated on the recording"
-    reidentifiable: ClassVar[bool] = True
 
     @classmethod
     def fit(cls, x: np.ndarray, y: np.ndarray, train: slice, sample_time: float, axis: str = "x") -> "StageNominal":
@@ -103,10 +102,6 @@ class StageNominal:
     def surrogate_difference(self, drive: np.ndarray, n: int | None = None) -> np.ndarray:
         n = self.x.shape[0] if n is None else n
         return noise_free_output(self.params, drive[:n], fast=True) - self.prediction[:n]
-
-    def gain_direction(self, n: int) -> None:
-        """None: the model is identified on the recording, its gain among its own parameters."""
-        return None
 
     def linear_drive_difference(self, transform, n: int | None = None) -> np.ndarray:
         """The filtered drive through this model (it is its own surrogate)."""
