@@ -15,8 +15,10 @@ start values. Its *signature* is the change it makes to the nominal prediction:
   act on the nominal prediction itself: ``O_theta[y_N] - y_N`` (on its noise-free surrogate
   where the simulation is a measurement with noise of its own: ``Nominal.effect_output``).
 
-The stage physics of :mod:`piezo_hysteresis.sim.effects` is the same code the simulated stage
-runs, so a fitted effect written to ``sim_params.yaml`` simulates what was seen.
+Each signature runs the class of :mod:`piezo_hysteresis.sim.effects` that the simulated stage
+runs, so a fitted effect written to ``sim_params.yaml`` simulates what was seen; the saturation
+and the coupling act in the recording's frame instead (a clip on one side of the reading, the
+other axis' reading), as the stage's sensor offset and gain are not known from a recording.
 """
 from __future__ import annotations
 
@@ -211,24 +213,30 @@ def resonance_band(resonance_hz: float, damping_ratio: float) -> tuple[float, fl
 
 
 def _long_creep(nominal, v, c, n):
+    """The stage's ``effects.LongCreep`` on the nominal output, from rest at its first sample."""
     y0 = nominal.effect_output[:n]
-    a = math.exp(-c.sample_time / v["time_constant_s"])
-    from scipy import signal
-    lp = signal.lfilter([1.0 - a], [1.0, -a], y0 - y0[0])[0:n] + y0[0]
-    return v["gain"] * (lp - y0)
+    return effects.LongCreep(v["time_constant_s"], v["gain"], c.sample_time)(y0 - y0[0]) - (y0 - y0[0])
 
 
 def _saturation(nominal, v, c, n):
+    """A clip at ``limit`` on the side of the output it lies on: the level in the recording's
+    frame (the stage's ``effects.Saturation`` is symmetric about the sensor offset, which the
+    recording does not give; ``selection.Effect`` reports the side).
+    """
     y0 = nominal.effect_output[:n]
     level = v["limit"]
     return (np.minimum(y0, level) if level > 0.5 * (c.y_min + c.y_max) else np.maximum(y0, level)) - y0
 
 
 def _drift(nominal, v, c, n):
-    return v["drift_per_s"] * np.arange(n) * c.sample_time
+    """The stage's ``effects.Drift``: a ramp from the first sample."""
+    return effects.Drift(v["drift_per_s"], c.sample_time)(np.zeros(n))
 
 
 def _coupling(nominal, v, c, n):
+    """The other axis' recorded output, scaled (the stage adds its displacement; the recording
+    gives its reading, the same up to the sensor's gain and offset).
+    """
     other = c.coupled[:n]
     return v["gain"] * (other - other.mean())
 
