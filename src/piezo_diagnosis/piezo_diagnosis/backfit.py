@@ -46,8 +46,9 @@ def backfit(state: RecordingState, tr: Trial, free: list, config: DiagnosisConfi
     x0 = state.nominal.x
     if inside_drive:
         # theta's signature on N_k = N(E_theta_k[x0]): N_k(E_theta[x0]) - N_k(E_theta_k[x0])
+        # (a signature on N_k now, no transform of its drive to compose with another's)
         fitted_cand = dataclasses.replace(cand, signature=lambda nom, v, c, m: nom.surrogate_difference(
-            cand.drive(v, c, x0[:m]), m))
+            cand.drive(v, c, x0[:m]), m), drive=None, linear=False)
     else:
         fitted_cand = cand
     cands = [fitted_cand, *(e.candidate for e in free)]
@@ -112,7 +113,7 @@ def alternate(state: RecordingState, cands: list, values: dict, config: Diagnosi
             eigenvalues = nominal.creep_eigenvalue_count
         beside = sum((c.signature(nominal, values[c.name], ctx, n) for c in outside_of), np.zeros(n))
         current = state.with_nominal(nominal, config, split, explained=beside)
-        values, _, at_bound = fit_values(current, cands, [used], np.zeros(split.n_train), config)
+        values, _, at_bound = fit_values(current, cands, [used], [], config)
         if values is None:
             return used, current, "the fit failed"
         if at_bound:

@@ -38,7 +38,8 @@ import numpy as np
 from .candidates import BY_NAME, CANDIDATES, Candidate, Context
 from .config import DiagnosisConfig
 from .forked import try_candidates
-from .judge import Evidence, compare, decide, least_squares_from_starts, phase_evidence, signature
+from .judge import (Evidence, compare, decide, effects_signature, least_squares_from_starts, phase_evidence,
+                    scan_starts, signatures)
 from .nominal.choice import choose_nominal
 from .selection import report_params, simplest
 from .shared_nominal import SharedDirections, calibrate_together
@@ -147,37 +148,6 @@ def directions_of(states, config: DiagnosisConfig) -> dict:
     return {on: SharedDirections([states[i] for i in on], config.profile_rcond) for on in subsets}
 
 
-def effects_signature(state: RecordingState, effects: list, n: int) -> np.ndarray:
-    """(n,) the change ``effects`` ((name, values)) make to the state's nominal together.
-
-    Transforms of the drive act one after the other (a delay of a low-passed drive: the
-    delay acts on the attenuated signal), so two or more of them are composed and passed
-    through the nominal once; one alone keeps its own signature (a delay shifts the user's
-    simulation itself); the output-side effects add their signatures.
-    """
-    drives = [(BY_NAME[name], values) for name, values in effects if BY_NAME[name].drive is not None]
-    composed = len(drives) > 1
-    total = np.zeros(n)
-    for name, values in effects:
-        if not (composed and BY_NAME[name].drive is not None):
-            total += signature(state, name, values, n)
-    if composed:
-        def compose(u):
-            for cand, values in drives:
-                u = cand.drive(values, state.context, u)
-            return u
-        if all(cand.linear for cand, _ in drives):
-            total += state.nominal.linear_drive_difference(compose, n)
-        else:
-            total += state.nominal.surrogate_difference(compose(state.nominal.x[:n]), n)
-    return total
-
-
-def signatures(states, effects: list, n_of=lambda s: s.split.n) -> list[np.ndarray]:
-    """Per recording, the change of ``effects`` ((name, values)) over its first n samples."""
-    return [effects_signature(s, effects, n_of(s)) for s in states]
-
-
 def _train(s) -> int:
     return s.split.n_train
 
@@ -219,8 +189,11 @@ def fit_shared_together(states, directions: dict, cands: list[Candidate], starts
 
     z_starts = [np.array([p.to_z(min(max(start[c.name][p.key], p.lower), p.upper)) for c, p in params])
                 for start in starts]
-    # From the most promising starts only: the recordings together cost as many fits again each.
-    best, at_bound = least_squares_from_starts(residual, [(c.name, p) for c, p in params], z_starts, config,
+    # One candidate alone is scanned over its whole range, as in a single recording's fit
+    # (judge.fit_values); searched from the most promising starts only: the recordings together
+    # cost as many fits again each.
+    grid = scan_starts([p for _, p in params], config) if len(cands) == 1 else []
+    best, at_bound = least_squares_from_starts(residual, [(c.name, p) for c, p in params], z_starts + grid, config,
                                                keep=config.joint_starts_searched)
     if best is None:
         return None, None, None

@@ -221,23 +221,60 @@ def signature(state: RecordingState, name: str, values: dict, n: int) -> np.ndar
     return BY_NAME[name].signature(state.nominal, values, state.context, n)
 
 
-def fit_values(state: RecordingState, cands: list[Candidate], starts: list[dict], fixed_train: np.ndarray,
-               config: DiagnosisConfig, profile: Profile | None = None):
-    """Least squares of the profile residual over the candidates' parameters (jointly).
+def effects_signature(state: RecordingState, effects: list, n: int) -> np.ndarray:
+    """(n,) the change ``effects`` ((name or Candidate, values)) make to the state's nominal together.
 
-    ``profile``: the state's own unless another is given (``fixed_train``, the signature of the
-    effects held, has its length); for a shift or a clip of a simulation that is a measurement
-    (``Candidate.apart``), the better of two fits (:func:`fit_apart`). Returns (values by candidate, SSE on the profile
-    fitted, the parameter at a bound or ""), or (None, None, None) if the fit failed from
-    every start.
+    Transforms of the drive act one after the other (a delay of a low-passed drive: the
+    delay acts on the attenuated signal), so two or more of them are composed and passed
+    through the nominal once; one alone keeps its own signature (a delay shifts the user's
+    simulation itself); the output-side effects add their signatures.
+    """
+    pairs = [(BY_NAME[c] if isinstance(c, str) else c, values) for c, values in effects]
+    drives = [(cand, values) for cand, values in pairs if cand.drive is not None]
+    composed = len(drives) > 1
+    total = np.zeros(n)
+    for cand, values in pairs:
+        if not (composed and cand.drive is not None):
+            total += cand.signature(state.nominal, values, state.context, n)
+    if composed:
+        def compose(u):
+            for cand, values in drives:
+                u = cand.drive(values, state.context, u)
+            return u
+        if all(cand.linear for cand, _ in drives):
+            total += state.nominal.linear_drive_difference(compose, n)
+        else:
+            total += state.nominal.surrogate_difference(compose(state.nominal.x[:n]), n)
+    return total
+
+
+def signatures(states, effects: list, n_of=lambda s: s.split.n) -> list[np.ndarray]:
+    """Per recording, the change of ``effects`` ((name, values)) over its first n samples."""
+    return [effects_signature(s, effects, n_of(s)) for s in states]
+
+
+def fit_values(state: RecordingState, cands: list[Candidate], starts: list[dict], fixed_spec: list,
+               config: DiagnosisConfig, profile: Profile | None = None):
+    """Least squares of the profile residual over the candidates' parameters (jointly), the
+    ``fixed_spec`` effects ((name, values)) held beside them.
+
+    Held and fitted effects change the nominal together (:func:`effects_signature`): two
+    transforms of the drive are composed, so a held drive effect is passed through the nominal
+    again with each trial value of a fitted one; the rest of what is held is computed once.
+    ``profile``: the state's own unless another is given; for a shift or a clip of a
+    simulation that is a measurement (``Candidate.apart``), the better of two fits
+    (:func:`fit_apart`). Returns (values by candidate, SSE on the profile fitted, the parameter
+    at a bound or ""), or (None, None, None) if the fit failed from every start.
     """
     if profile is None:
         if state.fits_apart(cands):
-            return fit_apart(state, cands, starts, fixed_train, config)[:3]
+            return fit_apart(state, cands, starts, fixed_spec, config)[:3]
         profile = state.profile
     ctx = state.context
     params = [(c, p) for c in cands for p in c.params(ctx)]
-    n = fixed_train.shape[0]
+    n = state.split.n_train
+    composed, once = _held_apart(fixed_spec, cands)
+    fixed_train = effects_signature(state, once, n)
 
     def values_of(z):
         out = {c.name: {} for c in cands}
@@ -247,10 +284,8 @@ def fit_values(state: RecordingState, cands: list[Candidate], starts: list[dict]
 
     def residual(z):
         vals = values_of(z)
-        s = fixed_train.copy()
-        for c in cands:
-            s += c.signature(state.nominal, vals[c.name], ctx, n)
-        return profile.residual(s)
+        return profile.residual(fixed_train + effects_signature(
+            state, [*composed, *((c, vals[c.name]) for c in cands)], n))
 
     given = [np.array([p.to_z(min(max(start[c.name][p.key], p.lower), p.upper)) for c, p in params])
              for start in starts]
@@ -262,7 +297,17 @@ def fit_values(state: RecordingState, cands: list[Candidate], starts: list[dict]
     return values_of(best.x), 2.0 * float(best.cost), at_bound[-1] if at_bound else ""
 
 
-def fit_apart(state: RecordingState, cands: list[Candidate], starts: list[dict], fixed_train: np.ndarray,
+def _held_apart(fixed_spec: list, cands: list[Candidate]) -> tuple[list, list]:
+    """The held effects split into those evaluated with every trial value (drive transforms,
+    where with the candidates' there are two or more to compose) and those computed once.
+    """
+    drive_held = [e for e in fixed_spec if BY_NAME[e[0]].drive is not None]
+    if len(drive_held) + sum(c.drive is not None for c in cands) > 1:
+        return drive_held, [e for e in fixed_spec if BY_NAME[e[0]].drive is None]
+    return [], list(fixed_spec)
+
+
+def fit_apart(state: RecordingState, cands: list[Candidate], starts: list[dict], fixed_spec: list,
               config: DiagnosisConfig):
     """A shift or a clip (``Candidate.apart``) of a simulation that is a measurement, fitted
     twice: beside the simulation's offset and gain alone (``RecordingState.calibration_profile``),
@@ -288,22 +333,21 @@ def fit_apart(state: RecordingState, cands: list[Candidate], starts: list[dict],
     improved the held-out part by 0.3 % (missed), judged beside the calibration it was named.
     """
     beside_calibration = state.calibration_profile
-    calibrated = fit_values(state, cands, starts, fixed_train, config, profile=beside_calibration)
+    calibrated = fit_values(state, cands, starts, fixed_spec, config, profile=beside_calibration)
     if calibrated[0] is None:
-        return (*fit_values(state, cands, starts, fixed_train, config, profile=state.profile), False)
+        return (*fit_values(state, cands, starts, fixed_spec, config, profile=state.profile), False)
     n = state.split.n_train
     even = state.equal_weight_profile
 
     def sse(profile, values):
-        s = fixed_train + sum(c.signature(state.nominal, values[c.name], state.context, n) for c in cands)
-        e = profile.residual(s)
+        e = profile.residual(effects_signature(state, [*fixed_spec, *((c, values[c.name]) for c in cands)], n))
         return float(e @ e)
     m = even.r.shape[0]
     extra = even.q.shape[1] - beside_calibration.q.shape[1]
     sse_c, sse_d = sse(beside_calibration, calibrated[0]), sse(even, calibrated[0])
     if sse_c > 0 and sse_d > 0 and m * math.log(sse_d / sse_c) + extra * math.log(m) < 0:
         # (fitted only now: where the calibration suffices, as for a second run, it is not needed)
-        directed = fit_values(state, cands, starts, fixed_train, config, profile=state.profile)
+        directed = fit_values(state, cands, starts, fixed_spec, config, profile=state.profile)
         if directed[0] is not None:
             return (*directed, False)
     return (*calibrated, True)
@@ -399,9 +443,7 @@ def predict(state: RecordingState, effects: list[tuple[str, dict]], calibration_
     directions (or its offset and gain alone: :func:`fit_apart`); and the training signature.
     """
     n, total = state.split.n, state.split.n_train
-    s_full = np.zeros(n)
-    for name, values in effects:
-        s_full += signature(state, name, values, n)
+    s_full = effects_signature(state, effects, n)
     profile, jacobian = ((state.calibration_profile, state.nominal.calibration_directions()) if calibration_only
                          else (state.profile, state.jacobian))
     d = profile.coefficients(s_full[:total])
@@ -424,17 +466,13 @@ def trial(state: RecordingState, cand: Candidate, fixed_spec: list, config: Diag
     reason = cand.unavailable(state.context)
     if reason:
         return Trial(cand, reason=f"not applicable: {reason}")
-    n_train = state.split.n_train
-    fixed_train = np.zeros(n_train)
-    for name, values in fixed_spec:
-        fixed_train += signature(state, name, values, n_train)
     starts = [{cand.name: s} for s in cand.starts(state.context)]
     calibration_only = False
     try:
         if state.fits_apart([cand]):
-            values, sse, at_bound, calibration_only = fit_apart(state, [cand], starts, fixed_train, config)
+            values, sse, at_bound, calibration_only = fit_apart(state, [cand], starts, fixed_spec, config)
         else:
-            values, sse, at_bound = fit_values(state, [cand], starts, fixed_train, config)
+            values, sse, at_bound = fit_values(state, [cand], starts, fixed_spec, config)
     except ValueError as exc:
         return Trial(cand, reason=f"fit failed: {exc}")
     if values is None:

@@ -200,7 +200,7 @@ def choose(state: RecordingState, passing: list[Trial], config: DiagnosisConfig)
 def fit_jointly(state: RecordingState, effects: list[Effect], config: DiagnosisConfig):
     """The effects' parameters fitted together on the state's training part, from their current values."""
     start = {e.name: e.values for e in effects}
-    return fit_values(state, [e.candidate for e in effects], [start], np.zeros(state.split.n_train), config)
+    return fit_values(state, [e.candidate for e in effects], [start], [], config)
 
 
 def refit_jointly(state: RecordingState, effects: list[Effect], config: DiagnosisConfig, progress

@@ -192,3 +192,26 @@ def test_a_second_runs_surrogate_is_judged_by_its_typical_error_where_the_drive_
     assert robust_error(x, y, ringing) < robust_error(x, y, off_everywhere)
     off_while_moving = y + np.where(x != 0.0, 0.1, 0.0) * rng.standard_normal(n)
     assert robust_error(x, y, off_while_moving) > robust_error(x, y, off_everywhere)
+
+
+def test_a_delay_before_a_low_pass_in_one_recording_are_composed_and_both_named():
+    """A 2 ms delay (the drive's formula at t - tau) before a 15 Hz low-pass (scipy's butter) under
+    a 1 Hz + 20 Hz drive, 12 s at 1 kHz: the second drive effect is fitted through the first, as
+    the stage composes them. Added to the first's signature instead, the low-pass came out at
+    13.6 Hz beside rate-dependent hysteresis, and structure remained.
+    """
+    from scipy import signal
+    rate = 1000.0
+    t = np.arange(int(12 * rate)) / rate
+
+    def drive_at(s):
+        return (3.0 * np.sin(2 * np.pi * s) + 2.0 * np.sin(2 * np.pi * 20.0 * s + 0.3)) * np.clip(s / 2, 0, 1)
+    b, a = signal.butter(1, 15.0, fs=rate)
+    real = noise_free_output(DEFAULT_AXES["x"], signal.lfilter(b, a, drive_at(t - 0.002)))
+    real = real + NOISE * np.random.default_rng(4).standard_normal(t.size)
+    x = drive_at(t)
+    found = diagnose({"t": t, "x": x, "y": real}, sim={"t": t, "x": x, "y": noise_free_output(DEFAULT_AXES["x"], x)})
+    values = {e["name"]: e["params"] for e in found.effects}
+    assert set(values) == {"time_delay", "amplifier_bandwidth"}, found.verdict
+    assert values["time_delay"]["delay_s"] == pytest.approx(0.002, abs=0.3 / rate)
+    assert values["amplifier_bandwidth"]["cutoff_hz"] == pytest.approx(15.0, rel=0.05)
