@@ -9,9 +9,10 @@ baseline. Then each case conceals one effect in a copy of it, at 0.5-10 times th
 recording's noise floor, and the diagnosis sees only that copy (``--real`` alone):
 
 - ``time_delay``: the output delayed by k samples (y(t - k T_s));
-- ``amplifier_bandwidth``: a first-order low-pass between the recorded drive and the actuator,
-  written into the drive as its exact inverse (the recorded x becomes LP^-1[x], so LP[x]
-  is what the actuator saw: the recording's own drive);
+- ``amplifier_bandwidth``: a continuous first-order low-pass between the recorded drive and
+  the actuator, written into the drive as its inverse (the recorded x becomes
+  u = x + dx/dt / (2 pi f_c), band-limited, so LP[u] is what the actuator saw: the
+  recording's own drive);
 - ``output_drift``: y + d t;
 - ``saturation``: the actuator's motion clipped at a level below its largest value;
 - ``actuator_dynamics``: the actuator's motion through a second-order resonance (unity gain,
@@ -83,12 +84,15 @@ def conceal(name: str, t, x, y, strength: float, sample_time: float, f_drive: fl
         return x, np.concatenate([np.full(k, y[0]), y[:-k]]), {"delay_s": k * sample_time}
     if name == "amplifier_bandwidth":
         fc = strength * f_drive
-        from scipy import signal
-
-        from piezo_hysteresis.model.dynamics import first_order_low_pass
-        b, a = first_order_low_pass(fc, sample_time)
-        # LP[u] = x: u = LP^-1[x] (numerator and denominator swapped), from rest at x(0)
-        return signal.lfilter(a, b, x - x[0]) + x[0], y, {"cutoff_hz": fc}
+        # LP[u] = x for the continuous low-pass 1 / (1 + s / w_c): U = X (1 + j f / f_c), on the
+        # spectrum of x and its mirror image (continuous at both ends). A sampled low-pass' own
+        # inverse is no generator: the bilinear one's has its pole at z = -1, and the
+        # recording's switch-on step then alternated at the Nyquist rate to its end.
+        v = x - x[0]
+        mirrored = np.concatenate([v, v[::-1]])
+        f = np.fft.rfftfreq(mirrored.size, sample_time)
+        u = np.fft.irfft(np.fft.rfft(mirrored) * (1 + 1j * f / fc), mirrored.size)[:x.size]
+        return u + x[0], y, {"cutoff_hz": fc}
     if name == "output_drift":
         return x, y + strength * t, {"drift_per_s": strength}
     if name == "saturation":
