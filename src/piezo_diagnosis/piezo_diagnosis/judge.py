@@ -226,25 +226,34 @@ def effects_signature(state: RecordingState, effects: list, n: int) -> np.ndarra
 
     Transforms of the drive act one after the other (a delay of a low-passed drive: the
     delay acts on the attenuated signal), so two or more of them are composed and passed
-    through the nominal once; one alone keeps its own signature (a delay shifts the user's
-    simulation itself); the output-side effects add their signatures.
+    through the nominal once; a delay among them acts last, as the nominal delays
+    (``Nominal.delay_transform``), on the prediction the others changed: for a time-invariant
+    stage N(D R x) = D[N(R x)], and the delay is then the one judged alone (the user's
+    simulation shifted band-limited, not its surrogate's answer to an interpolated drive). One
+    transform alone keeps its own signature; the output-side effects add theirs.
     """
     pairs = [(BY_NAME[c] if isinstance(c, str) else c, values) for c, values in effects]
     drives = [(cand, values) for cand, values in pairs if cand.drive is not None]
-    composed = len(drives) > 1
     total = np.zeros(n)
     for cand, values in pairs:
-        if not (composed and cand.drive is not None):
+        if not (len(drives) > 1 and cand.drive is not None):
             total += cand.signature(state.nominal, values, state.context, n)
-    if composed:
-        def compose(u):
-            for cand, values in drives:
-                u = cand.drive(values, state.context, u)
-            return u
-        if all(cand.linear for cand, _ in drives):
-            total += state.nominal.linear_drive_difference(compose, n)
+    if len(drives) > 1:
+        delays = [values["delay_s"] for cand, values in drives if cand.shift]
+        rest = [(cand, values) for cand, values in drives if not cand.shift]
+        if len(rest) == 1:
+            changed = rest[0][0].signature(state.nominal, rest[0][1], state.context, n)
         else:
-            total += state.nominal.surrogate_difference(compose(state.nominal.x[:n]), n)
+            def compose(u):
+                for cand, values in rest:
+                    u = cand.drive(values, state.context, u)
+                return u
+            changed = (state.nominal.linear_drive_difference(compose, n) if all(c.linear for c, _ in rest)
+                       else state.nominal.surrogate_difference(compose(state.nominal.x[:n]), n))
+        if delays:
+            before = state.nominal.prediction[:n]
+            changed = state.nominal.delay_transform(sum(delays) / state.sample_time)(before + changed) - before
+        total += changed
     return total
 
 

@@ -12,7 +12,6 @@ from piezo_hysteresis import OperatorState
 from piezo_hysteresis.identification.recording_fit import fit_mpi
 from piezo_hysteresis.identification.refine import operator_outputs, refinement_parameters, weights_from_parameters
 from piezo_hysteresis.model.forward import output_from_operators
-from piezo_hysteresis.sim.effects import TimeDelay
 
 from ..config import DiagnosisConfig
 from ..signals import driven_from
@@ -137,11 +136,6 @@ class MPINominal(Identified):
         """The filtered drive through this model (it is its own surrogate)."""
         x = self.x if n is None else self.x[:n]
         return self.surrogate_difference(transform(x), n)
-
-    def delay_difference(self, samples: float, n: int | None = None) -> np.ndarray:
-        """The drive delayed as the stage's physics delays it (``effects.TimeDelay``)."""
-        x = self.x if n is None else self.x[:n]
-        return self.surrogate_difference(TimeDelay(samples, 1.0, initial=float(x[0]))(x), n)
 
     def rate_dependent_difference(self, rate_gain: float, n: int | None = None) -> np.ndarray:
         """Change of the prediction over the first n samples when the play thresholds widen

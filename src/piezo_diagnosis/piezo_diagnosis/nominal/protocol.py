@@ -7,6 +7,8 @@ from typing import ClassVar, Protocol, runtime_checkable
 
 import numpy as np
 
+from piezo_hysteresis.sim.effects import TimeDelay
+
 
 @runtime_checkable
 class Nominal(Protocol):
@@ -95,6 +97,12 @@ class Nominal(Protocol):
         E[S(x)])``, S the surrogate, so its own error enters to second order only.
         """
 
+    def delay_transform(self, samples: float):
+        """How this nominal delays a signal by ``samples`` (fractional): ``signal -> signal``,
+        (n,) -> (n,), the delay :meth:`delay_difference` makes; a delay composed with other
+        drive effects acts on the prediction they changed with it (``judge.effects_signature``).
+        """
+
     def delay_difference(self, samples: float, n: int | None = None) -> np.ndarray:
         """(n,) change of the prediction over the first n samples when the stage acts ``samples``
         (fractional) later. A model identified on the recording takes the delayed drive; the
@@ -139,3 +147,12 @@ class Identified:
     def gain_direction(self, n: int) -> None:
         """None: the model is identified on the recording, its gain among its own parameters."""
         return None
+
+    def delay_transform(self, samples: float):
+        """The stage's own delay of the drive (``effects.TimeDelay``), at rest before it."""
+        return lambda u: TimeDelay(samples, 1.0, initial=float(u[0]))(u)
+
+    def delay_difference(self, samples: float, n: int | None = None) -> np.ndarray:
+        """The drive delayed as the stage's physics delays it (:meth:`delay_transform`)."""
+        x = self.x if n is None else self.x[:n]
+        return self.surrogate_difference(self.delay_transform(samples)(x), n)

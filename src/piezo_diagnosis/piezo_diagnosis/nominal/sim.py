@@ -203,11 +203,15 @@ class SimNominal:
         return (transform(y) - y) + self.gain * (self.surrogate.surrogate_difference(transform(self.x[:n]), n)
                                                  - (transform(s) - s))
 
-    def delay_difference(self, samples: float, n: int | None = None) -> np.ndarray:
-        """The calibrated simulation shifted by ``samples`` (band-limited: ``candidates.shifted``)."""
+    def delay_transform(self, samples: float):
+        """The band-limited shift (``candidates.shifted``): an all-pass at every fraction."""
         from ..candidates import shifted
+        return lambda u: shifted(u, samples)
+
+    def delay_difference(self, samples: float, n: int | None = None) -> np.ndarray:
+        """The calibrated simulation shifted by ``samples`` (:meth:`delay_transform`)."""
         y = self.prediction if n is None else self.prediction[:n]
-        return shifted(y, samples) - y
+        return self.delay_transform(samples)(y) - y
 
     def rate_dependent_difference(self, rate_gain: float, n: int | None = None) -> np.ndarray:
         return self.gain * self.surrogate.rate_dependent_difference(rate_gain, n)

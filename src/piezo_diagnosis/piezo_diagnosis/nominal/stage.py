@@ -8,7 +8,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from piezo_hysteresis.sim.effects import TimeDelay
 from piezo_hysteresis.sim.stage import DEFAULT_AXES, noise_free_output
 
 from .protocol import Identified
@@ -107,11 +106,6 @@ class StageNominal(Identified):
         """The filtered drive through this model (it is its own surrogate)."""
         x = self.x if n is None else self.x[:n]
         return self.surrogate_difference(transform(x), n)
-
-    def delay_difference(self, samples: float, n: int | None = None) -> np.ndarray:
-        """The drive delayed as the stage's physics delays it (``effects.TimeDelay``)."""
-        x = self.x if n is None else self.x[:n]
-        return self.surrogate_difference(TimeDelay(samples, 1.0, initial=float(x[0]))(x), n)
 
     def rate_dependent_difference(self, rate_gain: float, n: int | None = None) -> np.ndarray:
         n = self.x.shape[0] if n is None else n
