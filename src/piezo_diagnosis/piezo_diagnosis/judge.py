@@ -216,11 +216,6 @@ def band_evidence(state: RecordingState, band: tuple[float, float], before: np.n
     return "", f"between {lo:.3g} and {hi:.3g} Hz of the held-out part (p = {p:.2g} there)"
 
 
-def signature(state: RecordingState, name: str, values: dict, n: int) -> np.ndarray:
-    """(n,) the change effect ``name`` with ``values`` makes to the state's nominal."""
-    return BY_NAME[name].signature(state.nominal, values, state.context, n)
-
-
 def effects_signature(state: RecordingState, effects: list, n: int) -> np.ndarray:
     """(n,) the change ``effects`` ((name or Candidate, values)) make to the state's nominal together.
 
