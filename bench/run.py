@@ -305,9 +305,9 @@ def _diagnose_case(name: str, index: int, seed: int, duration: float) -> dict:
     what was hidden, what was named, the wall time.
     """
     from piezo_diagnosis import diagnose
-    from piezo_diagnosis.studies.blind import make_case, write_case
+    from piezo_diagnosis.studies.blind import case_key, make_case, write_case
     d = pathlib.Path(f"/tmp/piezo-bench-diagnosis/{name}")
-    case = make_case(index, seed=seed, duration=duration)
+    case = make_case(*case_key(index), seed=seed, duration=duration, index=index)
     real, sim = write_case(case, d / "input")
     t0 = time.perf_counter()
     report = diagnose(real, sim, out=d / "report", jobs=2)
@@ -331,7 +331,7 @@ def bench_joint(duration=60.0):
     s each at 1 kHz) diagnosed together, 2 processes as `diagnose` defaults to.
     """
     from piezo_diagnosis import diagnose_jointly
-    from piezo_hysteresis.sim import effects
+    from piezo_hysteresis.physics import processors as effects
     from piezo_hysteresis.sim.stage import DEFAULT_AXES, noise_free_output
     pairs = []
     for i, f in enumerate((1.0, 5.0, 20.0)):

@@ -32,7 +32,7 @@ from ten_khz import tracking  # noqa: E402
 
 from piezo_experiments.scan_study import PHYSICS  # noqa: E402
 from piezo_hysteresis.runtime.preview import write_dynamics  # noqa: E402
-from piezo_hysteresis.sim.effects import STAGE_FIELDS  # noqa: E402
+from piezo_hysteresis import physics  # noqa: E402
 
 #: (stage of make scans, chunk): 1 kHz in the default chunks of 10, 10 kHz in chunks of 100.
 STAGES = (("1 kHz", 10), ("10 kHz", 100))
@@ -43,14 +43,15 @@ PHYSICS_KEYS = ("delay_s", "amplifier_cutoff_hz", "resonance_hz", "damping_ratio
 def write_files(case: dict, folder: pathlib.Path) -> tuple[pathlib.Path, pathlib.Path]:
     """The stage's hidden physics (a parameter file for the stage node) and the same physics as
     the dynamics.yaml the compensator inverts (the diagnosis' writer, its effect names by the
-    stage's own table).
+    effects' own stage fields).
     """
     stage = folder / "stage_physics.yaml"
     stage.write_text(yaml.safe_dump({"stage": {"ros__parameters": {"x": {k: case[k] for k in PHYSICS_KEYS}}}}))
     effects = {}
-    for (effect, key), field in STAGE_FIELDS.items():
-        if field in PHYSICS_KEYS:
-            effects.setdefault(effect, {})[key] = case[field]
+    for effect in physics.registered():
+        for key, field in effect.stage_fields.items():
+            if field in PHYSICS_KEYS:
+                effects.setdefault(effect.name, {})[key] = case[field]
     dynamics = folder / "dynamics.yaml"
     write_dynamics(dynamics, effects, "x", "bench/scan_loop.py")
     return stage, dynamics

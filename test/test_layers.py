@@ -5,7 +5,8 @@
 Every import in the packages' code counts, lazy ones inside functions too. Bottom up:
 
 - the core, ``piezo_hysteresis``: ``model`` (the operators, Gamma and its inverse) imports
-  no other layer; ``identification`` no ``runtime`` or ``sim``; ``runtime`` no ``sim``; the
+  no other layer; ``physics`` (the effects) only ``model``; ``identification`` no ``runtime``
+  or ``sim``; ``runtime`` no ``sim``; the
   core imports no other package of the project and nothing of ROS;
 - ``piezo_recordings`` (files) and ``piezo_diagnosis`` are ROS-free too, on the core;
 - ``piezo_experiments`` (offline) on the core and the recordings, no ROS node or bring-up;
@@ -35,7 +36,8 @@ ALLOWED = {
     "piezo_bringup": (PROJECT | ROS) - {"piezo_bringup"},
 }
 #: Within the core: layer -> the layers it must not import.
-CORE_FORBIDDEN = {"model": {"identification", "runtime", "sim"}, "identification": {"runtime", "sim"},
+CORE_FORBIDDEN = {"model": {"physics", "identification", "runtime", "sim"},
+                  "physics": {"identification", "runtime", "sim"}, "identification": {"runtime", "sim"},
                   "runtime": {"sim"}}
 CORE_MODULES = {p.stem for p in (SRC / "piezo_hysteresis" / "piezo_hysteresis").iterdir()}
 

@@ -14,7 +14,8 @@ from __future__ import annotations
 import os
 import pathlib
 
-from piezo_hysteresis.runtime.preview import INVERTIBLE, write_dynamics
+from piezo_hysteresis.physics import invertible
+from piezo_hysteresis.runtime.preview import write_dynamics
 from piezo_recordings.recording import Recording
 
 from . import files
@@ -115,10 +116,10 @@ def write(report: Report, out, figures: bool = True, sources: dict | None = None
     files.write_json(report, out / "report.json")
     files.write_sim_params(report, out / "sim_params.yaml")
     files.write_weights(report, out / "weights.yaml")
-    invertible = {e["name"]: e["params"] for e in report.effects if e["name"] in INVERTIBLE}
-    if invertible:
+    inverted = {e["name"]: e["params"] for e in report.effects if e["name"] in invertible()}
+    if inverted:
         # What the compensator can invert with preview (its dynamics_file), only the accepted effects.
-        write_dynamics(out / "dynamics.yaml", invertible, report.axis, (sources or {}).get("real", ""))
+        write_dynamics(out / "dynamics.yaml", inverted, report.axis, (sources or {}).get("real", ""))
     if report.next_experiment is not None:
         write_csv(report.next_experiment, out / "next_experiment.csv")
     if figures:

@@ -9,7 +9,7 @@ import pathlib
 
 import yaml
 
-from .candidates import STAGE_FIELDS
+from .candidates import stage_field
 from .report import Report
 
 
@@ -31,7 +31,7 @@ def sim_params(report: Report) -> dict:
     fields = {"sensor_noise": float(report.noise_rms)}
     for e in report.effects:
         for key, value in e["params"].items():
-            field = STAGE_FIELDS.get((e["name"], key))
+            field = stage_field(e["name"], key)
             if field is None:
                 continue
             fields[field] = float(value)

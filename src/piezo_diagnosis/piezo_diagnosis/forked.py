@@ -12,14 +12,14 @@ import dataclasses
 import multiprocessing
 from typing import Callable
 
-from .candidates import BY_NAME, Candidate
+from .candidates import Candidate, by_name
 
 _ACTIVE: tuple | None = None      # (function, shared arguments) a forked worker runs
 
 
 def _in_worker(name: str):
     function, shared = _ACTIVE
-    return name, dataclasses.replace(function(*shared, BY_NAME[name]), candidate=None)
+    return name, dataclasses.replace(function(*shared, by_name(name)), candidate=None)
 
 
 def try_candidates(function: Callable, shared: tuple, pool: list[Candidate], jobs: int = 1, progress=None) -> list:
@@ -40,7 +40,7 @@ def try_candidates(function: Callable, shared: tuple, pool: list[Candidate], job
             done = {}
             for name, result in workers.imap_unordered(_in_worker, [c.name for c in pool]):
                 progress(f"tried {name}")
-                done[name] = dataclasses.replace(result, candidate=BY_NAME[name])
+                done[name] = dataclasses.replace(result, candidate=by_name(name))
     finally:
         _ACTIVE = None
     return [done[c.name] for c in pool]

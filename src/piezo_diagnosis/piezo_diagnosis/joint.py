@@ -35,7 +35,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .candidates import BY_NAME, CANDIDATES, Candidate, Context
+from .candidates import Candidate, Context, by_name, pool as candidate_pool
 from .config import DiagnosisConfig
 from .forked import try_candidates
 from .judge import (Evidence, compare, decide, effects_signature, least_squares_from_starts, phase_evidence,
@@ -159,7 +159,7 @@ def fit_shared(states, directions: dict, cand: Candidate, held: list, config: Di
     accepted before are fitted again beside each new one, since the first took part of what a
     later one explains. Returns ({name: values}, pooled SSE, at_bound) or (None,) * 3.
     """
-    cands = [BY_NAME[name] for name, _ in held] + [cand]
+    cands = [by_name(name) for name, _ in held] + [cand]
     starts = [{**dict(held), cand.name: start} for start in cand.starts(ctx)]
     return fit_shared_together(states, directions, cands, starts, config, ctx, on)
 
@@ -295,7 +295,7 @@ def select_jointly(states: list[RecordingState], config: DiagnosisConfig, progre
     directions = directions_of(states, config)
     states = nominal_states = with_models(states, directions, [])
     accepted, equivalent, tried = [], {}, {}
-    pool = list(CANDIDATES)
+    pool = candidate_pool()
     for round_no in range(config.max_effects):
         progress(f"joint round {round_no + 1}: {len(pool)} candidates on {len(states)} recordings")
         held = [(e.name, e.values) for e in accepted]

@@ -18,7 +18,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.optimize import least_squares, minimize_scalar
 
-from .candidates import BY_NAME, Candidate
+from .candidates import Candidate, by_name
 from .config import DiagnosisConfig
 from .forked import try_candidates
 from .profile import Profile
@@ -227,7 +227,7 @@ def effects_signature(state: RecordingState, effects: list, n: int) -> np.ndarra
     simulation shifted band-limited, not its surrogate's answer to an interpolated drive). One
     transform alone keeps its own signature; the output-side effects add theirs.
     """
-    pairs = [(BY_NAME[c] if isinstance(c, str) else c, values) for c, values in effects]
+    pairs = [(by_name(c) if isinstance(c, str) else c, values) for c, values in effects]
     drives = [(cand, values) for cand, values in pairs if cand.drive is not None]
     total = np.zeros(n)
     for cand, values in pairs:
@@ -305,9 +305,9 @@ def _held_apart(fixed_spec: list, cands: list[Candidate]) -> tuple[list, list]:
     """The held effects split into those evaluated with every trial value (drive transforms,
     where with the candidates' there are two or more to compose) and those computed once.
     """
-    drive_held = [e for e in fixed_spec if BY_NAME[e[0]].drive is not None]
+    drive_held = [e for e in fixed_spec if by_name(e[0]).drive is not None]
     if len(drive_held) + sum(c.drive is not None for c in cands) > 1:
-        return drive_held, [e for e in fixed_spec if BY_NAME[e[0]].drive is None]
+        return drive_held, [e for e in fixed_spec if by_name(e[0]).drive is None]
     return [], list(fixed_spec)
 
 

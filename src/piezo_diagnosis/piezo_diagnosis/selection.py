@@ -16,7 +16,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .backfit import backfit
-from .candidates import BY_NAME, CANDIDATES, KEYS, Candidate, separating_drive
+from .candidates import Candidate, by_name, keys, pool as candidate_pool, separating_drive
 from .config import DiagnosisConfig
 from .judge import Trial, fit_values, model, trials
 from .signals import Signals
@@ -73,7 +73,7 @@ def report_params(state: RecordingState, name: str, values: dict) -> dict:
                 "side": "upper" if level > 0.5 * (ctx.y_min + ctx.y_max) else "lower"}
     if name == "cross_coupling":
         return {"gain": float(values["gain"]), "axis": state.signals.coupling_axis}
-    return {k: float(values[k]) for k in KEYS[name]}
+    return {k: float(values[k]) for k in keys(name)}
 
 
 def calibration_shift_at_clip(state: RecordingState, values: dict) -> float:
@@ -87,7 +87,7 @@ def calibration_shift_at_clip(state: RecordingState, values: dict) -> float:
     clip's depth too deep (17.90 um for 18.154 concealed; 18.144 with the shift). The effects
     held beside it are left out of this fit of d.
     """
-    cand = BY_NAME["saturation"]
+    cand = by_name("saturation")
     nominal = state.nominal
     if not state.fits_apart([cand]) or not nominal.gain:
         return 0.0
@@ -251,7 +251,7 @@ def select(state: RecordingState, config: DiagnosisConfig, jobs: int = 1, progre
     progress = progress or (lambda msg: None)
     effects: list[Effect] = []
     tried: dict[str, Trial] = {}
-    pool = list(CANDIDATES)
+    pool = candidate_pool()
     for round_no in range(config.max_effects):
         progress(f"round {round_no + 1}: {len(pool)} candidates")
         round_trials = trials(state, pool, fixed_spec(effects), config, jobs, progress)

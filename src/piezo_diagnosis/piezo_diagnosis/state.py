@@ -214,7 +214,9 @@ class RecordingState:
             move_rate=float(np.quantile(moving, 0.999)) if (moving := dx[phases != "step"]).size else 0.0,
             y_span=float(np.ptp(signals.y)), y_min=float(np.min(y0)), y_max=float(np.max(y0)),
             coupling_axis=signals.coupling_axis, coupled=signals.y_other,
-            min_creep_time_constant=config.min_creep_time_constant)
+            min_creep_time_constant=config.min_creep_time_constant,
+            # (the model-free estimates read the training part alone)
+            reading=signals.y[:self.split.n_train], nominal=y0[:self.split.n_train])
         return dataclasses.replace(self, signals=signals, phases=phases, context=context)
 
     # ------------------------------------------------------------------ reading it

@@ -10,7 +10,7 @@ import yaml
 
 from piezo_diagnosis import localise, statistics
 from piezo_diagnosis.studies.blind import make_case, write_case
-from piezo_diagnosis.candidates import KEYS as EFFECT_KEYS
+from piezo_hysteresis import physics
 from piezo_diagnosis.cli import main
 from piezo_hysteresis.sim.stage import AxisPlant
 
@@ -22,9 +22,9 @@ def write_csv(path, t, x, y, header="t,x,y"):
 
 @pytest.fixture(scope="module")
 def case_files(tmp_path_factory):
-    """A short blind case with a hidden drift (index 5 of the categories), 12 s long."""
+    """A short blind case with a hidden drift, 12 s long."""
     d = tmp_path_factory.mktemp("case")
-    case = make_case(5, seed=7, duration=12.0)
+    case = make_case("output_drift", 0, seed=7, duration=12.0)
     real, sim = write_case(case, d)
     return real, sim, case["truth"]
 
@@ -93,11 +93,11 @@ def drift_report(case_files, tmp_path_factory):
 def test_report_json_has_the_documented_fields(drift_report):
     out, report, _ = drift_report
     assert set(report) >= {"mismatch", "effects", "candidates", "segments", "holdout"}
-    assert {c["name"] for c in report["candidates"]} == set(EFFECT_KEYS)
+    assert {c["name"] for c in report["candidates"]} == {e.name for e in physics.registered()}
     for c in report["candidates"]:
         assert set(c) >= {"name", "score", "accepted", "reason"} and c["reason"]
     for e in report["effects"]:
-        assert set(e["params"]) >= set(EFFECT_KEYS[e["name"]])
+        assert set(e["params"]) >= set(physics.get(e["name"]).keys)
         assert e["nrmse_after"] < e["nrmse_before"] and 0 <= e["p_value"] < 1e-3
     assert report["final"]["nrmse_holdout"] < report["baseline"]["plain_play_nrmse_holdout"]
     assert report["nominal"]["name"] and set(report["nominal"]["options"]) == {"mpi", "stage", "sim"}

@@ -8,7 +8,7 @@ import pytest
 
 from piezo_diagnosis import diagnose_jointly
 from piezo_diagnosis.cli import main as diagnose_cli
-from piezo_hysteresis.sim import effects
+from piezo_hysteresis.physics import processors as effects
 from piezo_hysteresis.sim.stage import DEFAULT_AXES, noise_free_output
 from piezo_recordings.recording import RecordingError
 

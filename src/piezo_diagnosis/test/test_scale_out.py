@@ -91,9 +91,9 @@ def test_an_empty_or_missing_folder_is_a_clear_error(tmp_path):
 
 def test_batch_serial_and_on_two_workers_bit_for_bit(tmp_path, scheduler):
     folder = tmp_path / "recordings"
-    # A recording with a concealed slew-rate limit and its simulation (own family, seed 3, case 4), and
+    # A recording with a concealed slew-rate limit and its simulation (own family, seed 3), and
     # a file too short to use: two jobs for the two workers.
-    write_case(make_case(4, 3, 10.0, "own"), folder / "case4")
+    write_case(make_case("slew_rate_limit", 0, 3, 10.0, "own"), folder / "case4")
     _touch(folder / "broken" / "short.csv", "t,x,y\n0,0,0\n0.001,1,1\n")
     reports = {}
     for where in ("serial", "cluster"):

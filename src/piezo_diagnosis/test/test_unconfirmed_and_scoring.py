@@ -9,7 +9,7 @@ its parts: which of the passing candidates is named and which are equivalent
 import numpy as np
 
 from piezo_diagnosis import localise, selection
-from piezo_diagnosis.candidates import BY_NAME, Context
+from piezo_diagnosis.candidates import Context, by_name
 from piezo_diagnosis.config import DiagnosisConfig
 from piezo_diagnosis.judge import Evidence, Trial, phase_evidence
 from piezo_diagnosis.nominal.protocol import Identified
@@ -38,7 +38,7 @@ def _state(y, x, noise=0.01, sample_time=1e-3) -> RecordingState:
 
 def _trial(name, values, train_score, delta_bic, heldout_score, reason="held-out NRMSE falls by only ...",
            at_bound=""):
-    return Trial(BY_NAME[name], values, prediction=np.zeros(3), reason=reason, at_bound=at_bound,
+    return Trial(by_name(name), values, prediction=np.zeros(3), reason=reason, at_bound=at_bound,
                  evidence=Evidence(1.0, 1.0 - heldout_score, delta_bic=delta_bic), train_score=train_score)
 
 
@@ -63,7 +63,7 @@ def test_refuted_weak_accepted_or_unphysical_candidates_are_not_possible():
     no_bic = _trial("long_creep", {"time_constant_s": 1.0, "gain": 0.01}, 0.05, -5.0, 0.0)
     at_bound = _trial("slew_rate_limit", {"slew_v_per_s": 10.0}, 0.3, -900.0, 0.0,
                       reason="not physical: slew_v_per_s at its bound", at_bound="slew_v_per_s at its bound")
-    no_fit = Trial(BY_NAME["saturation"], reason="fit failed from every start")      # no prediction
+    no_fit = Trial(by_name("saturation"), reason="fit failed from every start")      # no prediction
     taken = _trial("actuator_dynamics", {"resonance_hz": 50.0, "damping_ratio": 0.3}, 0.3, -900.0, 0.0)
     trials = [refuted, confirmed, weak, no_bic, at_bound, no_fit, taken]
     assert unconfirmed(_selection(trials, accepted=[taken]), CONFIG) == []
@@ -133,7 +133,7 @@ def test_semi_real_saturation_clips_the_motion_and_keeps_the_sensor_noise(tmp_pa
 
 
 def _passing(state, name, values, prediction, delta_bic):
-    return Trial(BY_NAME[name], values, prediction=prediction, passed=True,
+    return Trial(by_name(name), values, prediction=prediction, passed=True,
                  evidence=Evidence(1.0, state.holdout_nrmse(prediction), delta_bic=delta_bic))
 
 
@@ -164,7 +164,7 @@ def test_a_held_out_tie_names_the_candidate_with_fewer_parameters():
 def test_a_creep_needs_held_out_dwells_to_be_confirmed():
     rng = np.random.default_rng(1)
     t = np.arange(20000) * 1e-3
-    creep = BY_NAME["long_creep"]
+    creep = by_name("long_creep")
     values = {"time_constant_s": 0.5, "gain": 0.02}
     # A steady sine never rests: the held-out part cannot show creep.
     sine = np.sin(2 * np.pi * t)
@@ -181,7 +181,7 @@ def test_a_creep_needs_held_out_dwells_to_be_confirmed():
     moves_only = x + 0.05 * (state.phases == "dwell")
     assert "not in the dwells" in phase_evidence(state, creep, values, before, moves_only, CONFIG)
     # Other candidates need no particular phase.
-    assert phase_evidence(state, BY_NAME["time_delay"], {"delay_s": 0.002}, before, x, CONFIG) == ""
+    assert phase_evidence(state, by_name("time_delay"), {"delay_s": 0.002}, before, x, CONFIG) == ""
 
 
 def test_a_resonance_needs_its_improvement_near_its_frequency():
@@ -190,7 +190,7 @@ def test_a_resonance_needs_its_improvement_near_its_frequency():
     """
     rng = np.random.default_rng(2)
     t = np.arange(20000) * 1e-3
-    resonance = BY_NAME["actuator_dynamics"]
+    resonance = by_name("actuator_dynamics")
     values = {"resonance_hz": 60.0, "damping_ratio": 0.05}
     sine = np.sin(2 * np.pi * t)
     lagged = np.sin(2 * np.pi * (t - 0.004))

@@ -9,7 +9,8 @@ from hypothesis import given, settings, strategies as st
 
 from piezo_hysteresis import ModelError
 from piezo_hysteresis.model.dynamics import DriveInverse, Dynamics, OutputInverse
-from piezo_hysteresis.sim.effects import FirstOrderLowPass, SecondOrderDynamics, TimeDelay
+from piezo_hysteresis.physics import dynamics_of
+from piezo_hysteresis.physics.processors import FirstOrderLowPass, SecondOrderDynamics, TimeDelay
 
 TS = 1e-3
 
@@ -83,11 +84,11 @@ def test_the_resonance_inverse_tracks_a_scan_line_through_the_stages_mechanics()
 
 
 def test_dynamics_from_the_diagnosis_effects_and_bad_values():
-    d = Dynamics.from_effects({"time_delay": {"delay_s": 0.002}, "amplifier_bandwidth": {"cutoff_hz": 800.0}}, 1e-4)
+    d = dynamics_of({"time_delay": {"delay_s": 0.002}, "amplifier_bandwidth": {"cutoff_hz": 800.0}}, 1e-4)
     assert d.delay_samples == 20 and d.amplifier_cutoff_hz == 800.0 and d.output_preview == 0
     assert "delay 2 ms" in d.describe() and Dynamics(TS).empty
     with pytest.raises(ModelError, match="unknown effects"):
-        Dynamics.from_effects({"time_dleay": {"delay_s": 0.002}}, TS)
+        dynamics_of({"time_dleay": {"delay_s": 0.002}}, TS)
     for bad in (dict(delay_s=-1.0), dict(amplifier_cutoff_hz=600.0), dict(resonance_hz=100.0),
                 dict(resonance_hz=float("nan"), damping_ratio=0.1)):
         with pytest.raises(ModelError):

@@ -8,7 +8,7 @@ import pytest
 
 from piezo_hysteresis import ModelError
 from piezo_hysteresis.runtime.trajectory import PickAndPlace
-from piezo_hysteresis.sim import effects
+from piezo_hysteresis.physics import processors as effects
 from piezo_hysteresis.sim.stage import DEFAULT_AXES, AxisPlant, noise_free_output
 
 TS = 1e-3

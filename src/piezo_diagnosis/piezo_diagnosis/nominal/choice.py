@@ -143,10 +143,10 @@ def best_single_effect(state: RecordingState, config: DiagnosisConfig, jobs: int
     predicts the held-out part best (it passed its own tests), or None: what another model must
     beat before it replaces the user's.
     """
-    from ..candidates import CANDIDATES
+    from ..candidates import pool
     from ..judge import trials
     (progress or (lambda msg: None))("is the simulation worse only for want of one effect? trying each on it")
-    passing = [tr for tr in trials(state, list(CANDIDATES), [], config, jobs) if tr.passed]
+    passing = [tr for tr in trials(state, pool(), [], config, jobs) if tr.passed]
     return max(passing, key=lambda tr: tr.score) if passing else None
 
 

@@ -141,7 +141,7 @@ class MPINominal(Identified):
         """Change of the prediction over the first n samples when the play thresholds widen
         with the drive rate, r_i (1 + c |dx/dt|) (effects.RateDependentPlay).
         """
-        from piezo_hysteresis.sim.effects import RateDependentPlay
+        from piezo_hysteresis.physics.processors import RateDependentPlay
         n = self.drive.shape[0] if n is None else n
         s = self.weights.structure
         u = self.drive[:n] - s.input_centre

@@ -7,7 +7,7 @@ from typing import ClassVar, Protocol, runtime_checkable
 
 import numpy as np
 
-from piezo_hysteresis.sim.effects import TimeDelay
+from piezo_hysteresis.physics.processors import TimeDelay
 
 
 @runtime_checkable

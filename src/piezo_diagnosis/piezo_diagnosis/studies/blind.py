@@ -24,11 +24,12 @@ import json
 import math
 import pathlib
 import sys
+import zlib
 
 import numpy as np
 
 from piezo_hysteresis.runtime.trajectory import PickAndPlace
-from piezo_hysteresis.sim.effects import EFFECT_KEYS, STAGE_FIELDS
+from piezo_hysteresis import physics
 from piezo_hysteresis.sim.stage import DEFAULT_AXES, AxisPlant, noise_free_output
 
 from .. import scale_out
@@ -38,7 +39,7 @@ from .blind_scores import (EFFECTS, KEY_PARAM, SAMPLE_TIME, acceptance, paramete
 from .figures import blind_figure
 
 NOMINAL_FIELDS = ("stroke_um", "hysteresis_weight", "hysteresis_decay_v", "asymmetry", "stiffening", "creep_weight")
-#: Per case index modulo 12: the nine effects, two cases without effect, one mixture.
+#: The study's cases in turn, by name: the nine effects, two cases without effect, one mixture.
 CATEGORIES = EFFECTS + ("none", "none", "mixture")
 RATIO_RANGE = (0.5, 12.0)
 #: The relative error of each nominal parameter of the true stage against the simulation's.
@@ -109,20 +110,30 @@ def drive(rng, n: int, balanced: bool = False) -> np.ndarray:
     return x
 
 
-def make_case(index: int, seed: int, duration: float = 30.0, simulator: str = "own",
-              mismatch: tuple[float, float] = MISMATCH, category: str | None = None) -> dict:
-    """Draw case ``index`` of study ``seed``; returns the signals and the truth.
+def case_key(index: int) -> tuple[str, int]:
+    """The study's case ``index`` by name: (its category, which case of that category it is)."""
+    category = CATEGORIES[index % len(CATEGORIES)]
+    return category, sum(CATEGORIES[i % len(CATEGORIES)] == category for i in range(index))
+
+
+def make_case(category: str, k: int, seed: int, duration: float = 30.0, simulator: str = "own",
+              mismatch: tuple[float, float] = MISMATCH, index: int | None = None) -> dict:
+    """Draw case ``k`` of ``category`` (an effect's name, "none" or "mixture") in study ``seed``;
+    returns the signals and the truth. The draw depends on the name, ``k`` and ``seed`` alone
+    (``index``: the case's place in a study, for its tables).
 
     ``simulator``: "own" -- the simulation is the project's stage with its nominal parameters
     ``mismatch`` (a range of relative errors, each field's drawn in it with a random sign) off;
     "other" -- a Bouc-Wen actuator (another hysteresis family, generators.py) fitted by least
     squares to the true stage's response without the effect, noise-free: it differs from the
-    recording by far more than the effect. ``category``: the case's effect category (one of
-    :data:`CATEGORIES`) instead of the one its index gives. ``simulate(x)`` of the result
+    recording by far more than the effect. ``simulate(x)`` of the result
     gives the same stage and simulation under another drive (the multi-experiment study).
     """
-    rng = np.random.default_rng([seed, index])
-    category = category or CATEGORIES[index % len(CATEGORIES)]
+    if category not in CATEGORIES:
+        raise ValueError(f"category {category!r}: choose among {', '.join(dict.fromkeys(CATEGORIES))}")
+    name_code = zlib.crc32(category.encode())
+    rng = np.random.default_rng([seed, name_code, k])
+    label = f"{category} case {k}"
     if category == "mixture":
         names = [str(v) for v in rng.choice(EFFECTS, size=2, replace=False)]
     elif category == "none":
@@ -174,7 +185,7 @@ def make_case(index: int, seed: int, duration: float = 30.0, simulator: str = "o
                 all(c < nominal_error for c in contributions.values()):
             break
     else:
-        raise RuntimeError(f"case {index}: no concealed draw of {names} in 60 attempts")
+        raise RuntimeError(f"{label}: no concealed draw of {names} in 60 attempts")
     real_params = dataclasses.replace(true, **fields, seed=int(rng.integers(2**31)))
     plant = AxisPlant(real_params)
     y_real = plant.sensor(plant.displacement_um(x, y_other_um))
@@ -190,8 +201,8 @@ def make_case(index: int, seed: int, duration: float = 30.0, simulator: str = "o
         raise ValueError(f"simulator {simulator!r}: choose own or other")
     order = sorted(names, key=lambda nm: -contributions[nm])
     truth = {
-        "index": index, "seed": seed, "category": category, "effects": order,
-        "params": {nm: {k: float(real_params.__dict__[STAGE_FIELDS[(nm, k)]]) for k in EFFECT_KEYS[nm]}
+        "index": index, "case": k, "seed": seed, "category": category, "effects": order,
+        "params": {nm: {key: float(getattr(real_params, field)) for key, field in physics.get(nm).stage_fields.items()}
                    for nm in order},
         "effect_rms": {nm: contributions[nm] for nm in order},
         "ratio_to_noise": {nm: contributions[nm] / noise for nm in order},
@@ -205,7 +216,7 @@ def make_case(index: int, seed: int, duration: float = 30.0, simulator: str = "o
         """The same stage and the same simulation under another drive (a second experiment):
         fresh sensor noise, the other axis under a drive of its own.
         """
-        more = np.random.default_rng([seed, index, 1])
+        more = np.random.default_rng([seed, name_code, k, 1])
         x_next = np.asarray(x_next, dtype=np.float64)
         x_other_next = drive(more, x_next.shape[0])
         other_next = AxisPlant(dataclasses.replace(other_true, seed=int(more.integers(2**31))))
@@ -239,9 +250,10 @@ def write_case(case: dict, directory: pathlib.Path) -> tuple[pathlib.Path, pathl
 
 def run_case(args) -> dict:
     index, seed, out, duration, simulator, mismatch = args
-    directory = out / f"case_{index:03d}"
+    category, k = case_key(index)
+    directory = out / f"case_{index:03d}_{category}_{k}"
     try:
-        case = make_case(index, seed, duration, simulator, mismatch)
+        case = make_case(category, k, seed, duration, simulator, mismatch, index=index)
     except RuntimeError as exc:          # no concealed draw: counted, not hidden
         return {"index": index, "generator_failed": str(exc)}
     real, sim = write_case(case, directory / "input")

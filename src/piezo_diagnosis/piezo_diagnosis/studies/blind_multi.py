@@ -26,7 +26,7 @@ import numpy as np
 
 from .. import scale_out
 from ..api import diagnose, diagnose_jointly
-from .blind import MISMATCH, make_case, study_arguments, write_case
+from .blind import MISMATCH, case_key, make_case, study_arguments, write_case
 from .blind_scores import score
 
 
@@ -45,9 +45,10 @@ def scored_joint(joint: dict) -> dict:
 def run_case(args) -> dict:
     """One case: its single diagnosis and, after a tie, the joint one with the designed drive."""
     index, seed, out, duration, simulator, mismatch = args
-    directory = out / f"case_{index:03d}"
+    category, k = case_key(index)
+    directory = out / f"case_{index:03d}_{category}_{k}"
     try:
-        case = make_case(index, seed, duration, simulator, mismatch)
+        case = make_case(category, k, seed, duration, simulator, mismatch, index=index)
     except RuntimeError as exc:
         return {"index": index, "generator_failed": str(exc)}
     real, sim = write_case(case, directory / "input")

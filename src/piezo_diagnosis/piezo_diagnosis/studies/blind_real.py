@@ -53,12 +53,12 @@ import sys
 import numpy as np
 from scipy import signal
 
-from piezo_hysteresis.sim import effects
+from piezo_hysteresis.physics import processors as effects
 from piezo_recordings.recording import load_csv
 
 from .. import scale_out
 from ..api import diagnose
-from ..candidates import BY_NAME
+from ..candidates import by_name
 from ..nominal import MPINominal
 from ..statistics import noise_floor
 from .figures import blind_real_figure
@@ -204,7 +204,7 @@ def _moved(name: str, found: dict, own: dict, r: dict) -> bool:
     """An effect the untouched recording shows too, named with a key parameter that moved beyond
     the tolerance: the injected effect under a wrong name, a false alarm.
     """
-    key = BY_NAME[name].key
+    key = by_name(name).key
     if key not in found or key not in own:
         return False
     if name == "time_delay":

@@ -7,16 +7,17 @@ from __future__ import annotations
 
 import numpy as np
 
-from piezo_hysteresis.sim.effects import EFFECT_KEYS
-
-from ..candidates import CANDIDATES
+from piezo_hysteresis import physics
 
 SAMPLE_TIME = 1e-3                  # the study's recordings [s]
-EFFECTS = tuple(EFFECT_KEYS)
+#: The effects the generated studies hide, by name: the study's own list, so that its cases
+#: keep their meaning when an effect is registered or the registry's order changes.
+EFFECTS = ("time_delay", "amplifier_bandwidth", "actuator_dynamics", "rate_dependent_hysteresis", "slew_rate_limit",
+           "output_drift", "long_creep", "saturation", "cross_coupling")
 
 
 #: The parameter scored per effect: each candidate's own key.
-KEY_PARAM = {c.name: c.key for c in CANDIDATES}
+KEY_PARAM = {name: physics.get(name).key for name in EFFECTS}
 
 
 def parameter_ok(name: str, truth: float, found: float) -> tuple[bool, float]:

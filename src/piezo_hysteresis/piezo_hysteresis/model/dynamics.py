@@ -2,7 +2,7 @@
 # SPDX-License-Identifier: Apache-2.0
 """The dynamics around the hysteresis, and their inverse with preview (issue 30).
 
-The simulated stage (``sim/effects.py``) and the diagnosis put three linear elements around
+The simulated stage (``physics/processors.py``) and the diagnosis put three linear elements around
 the MPI actuator Γ::
 
     u -> delay d -> amplifier low-pass L -> Γ -> mechanics G (resonance) -> y
@@ -116,20 +116,6 @@ class Dynamics:
                 raise ModelError(f"resonance {self.resonance_hz} Hz is at or above the Nyquist frequency")
             if not 0 < self.damping_ratio:
                 raise ModelError("a resonance needs a damping ratio > 0")
-
-    @classmethod
-    def from_effects(cls, effects: dict, sample_time: float) -> "Dynamics":
-        """From the diagnosis' effect names and keys (dynamics.yaml): ``time_delay.delay_s``,
-        ``amplifier_bandwidth.cutoff_hz``, ``actuator_dynamics.resonance_hz`` / ``damping_ratio``.
-        Unknown names are refused (a typo must not pass silently as "no dynamics").
-        """
-        known = {"time_delay", "amplifier_bandwidth", "actuator_dynamics"}
-        unknown = set(effects) - known
-        if unknown:
-            raise ModelError(f"dynamics: unknown effects {sorted(unknown)} (known: {sorted(known)})")
-        get = lambda name, key: float(effects.get(name, {}).get(key, 0.0))   # noqa: E731
-        return cls(sample_time, get("time_delay", "delay_s"), get("amplifier_bandwidth", "cutoff_hz"),
-                   get("actuator_dynamics", "resonance_hz"), get("actuator_dynamics", "damping_ratio"))
 
     # ------------------------------------------------------------------ shape
     @property
@@ -272,3 +258,4 @@ class DriveForward:
         v, self.zi = signal.lfilter(*self.ba, u, zi=self.zi)
         self.last = float(v[-1])
         return v
+

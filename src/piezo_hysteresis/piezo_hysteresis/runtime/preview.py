@@ -27,6 +27,7 @@ import numpy as np
 
 from piezo_hysteresis import _kernels
 from piezo_hysteresis.model.dynamics import DriveForward, DriveInverse, Dynamics, OutputInverse
+from piezo_hysteresis.physics import dynamics_of, invertible
 
 
 class PreviewChain:
@@ -129,10 +130,6 @@ class PreviewChain:
         self.previous_y = None
 
 
-#: The effects of the diagnosis a compensator can invert (dynamics.yaml names them so).
-INVERTIBLE = ("time_delay", "amplifier_bandwidth", "actuator_dynamics")
-
-
 def read_dynamics(path, sample_time: float) -> Dynamics:
     """dynamics.yaml (``diagnose`` writes it; a user may write one): ``effects:`` maps effect names
     (time_delay, amplifier_bandwidth, actuator_dynamics) to their parameters as the diagnosis
@@ -150,7 +147,7 @@ def read_dynamics(path, sample_time: float) -> Dynamics:
         raise ModelError(f"dynamics file {path}: {exc}") from exc
     if not isinstance(doc, dict) or not isinstance(doc.get("effects", {}), dict):
         raise ModelError(f"dynamics file {path}: expected a mapping with 'effects: {{name: {{key: value}}}}'")
-    return Dynamics.from_effects(doc.get("effects") or {}, sample_time)
+    return dynamics_of(doc.get("effects") or {}, sample_time)
 
 
 def write_dynamics(path, effects: dict, axis: str, source: str = "") -> None:
@@ -158,7 +155,7 @@ def write_dynamics(path, effects: dict, axis: str, source: str = "") -> None:
     import pathlib
 
     import yaml
-    kept = {name: {k: float(v) for k, v in values.items()} for name, values in effects.items() if name in INVERTIBLE}
+    kept = {name: {k: float(v) for k, v in values.items()} for name, values in effects.items() if name in invertible()}
     text = ("# The dynamics around the hysteresis the diagnosis accepted, for the compensator's\n"
             "# dynamics_file (it inverts them with preview; runtime/preview.py)." + (f" From {source}." if source
                                                                                      else "") + "\n")

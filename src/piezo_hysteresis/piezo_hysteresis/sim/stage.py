@@ -23,7 +23,7 @@ Where the default numbers come from (see also docs/stage.md):
 - X and Y nearly point-symmetric (antagonistic pairs), Z (three actuators in parallel)
   more asymmetric.
 
-Beyond MPI + creep, every effect of :mod:`piezo_hysteresis.sim.effects` can be switched on
+Beyond MPI + creep, every effect of :mod:`piezo_hysteresis.physics` can be switched on
 through its field below (0 = off); the mismatch diagnosis fits them with
 :func:`noise_free_output`, which runs the streaming :class:`AxisPlant`'s stages once.
 """
@@ -33,6 +33,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from piezo_hysteresis import physics
 from piezo_hysteresis._checks import ModelError, finite_scalar, finite_vector
 from piezo_hysteresis.model.forward import output_from_operators
 from piezo_hysteresis.model.operators import creep_batch, play_and_creep_batch
@@ -40,7 +41,7 @@ from piezo_hysteresis.model.state import OperatorState
 from piezo_hysteresis.model.structure import ModelStructure
 from piezo_hysteresis.model.thresholds import creep_eigenvalues, superposition_thresholds
 from piezo_hysteresis.model.weights import MPIWeights
-from piezo_hysteresis.sim import effects
+from piezo_hysteresis.physics import processors as effects
 
 AXES = ("x", "y", "z")
 
@@ -191,32 +192,27 @@ def plant_weights(p: AxisParameters) -> MPIWeights:
     return MPIWeights(structure, play, sup, creep).validate()
 
 
+def _chain(p: AxisParameters, side: str) -> list:
+    """The processors the registered effects switched on in ``p`` run on ``side`` ("input":
+    the command, "output": the displacement [um]), in signal order (``Effect.stage_chain``).
+    """
+    rest = rest_input(p)
+    on = [(e.stage_chain[1], e, values) for e in physics.registered()
+          if e.stage_chain and e.stage_chain[0] == side and (values := e.stage_values(p)) is not None]
+    return [e.stage_processor(values, p, rest) for _, e, values in sorted(on, key=lambda item: item[0])]
+
+
 def input_chain(p: AxisParameters) -> list:
     """Processors between the commanded drive and the actuator (amplifier side), in order.
 
     Each starts at rest at :func:`rest_input`.
     """
-    chain = []
-    rest = rest_input(p)
-    if p.delay_s > 0:
-        chain.append(effects.TimeDelay(p.delay_s, p.sample_time_s, rest))
-    if p.slew_v_per_s > 0:
-        chain.append(effects.SlewRateLimit(p.slew_v_per_s, p.sample_time_s, rest))
-    if p.amplifier_cutoff_hz > 0:
-        chain.append(effects.FirstOrderLowPass(p.amplifier_cutoff_hz, p.sample_time_s, rest))
-    return chain
+    return _chain(p, "input")
 
 
 def output_chain(p: AxisParameters) -> list:
     """Processors on the actuator displacement [um] (mechanics side), in order."""
-    chain = []
-    if p.long_creep_time_constant_s > 0 and p.long_creep_gain:
-        chain.append(effects.LongCreep(p.long_creep_time_constant_s, p.long_creep_gain, p.sample_time_s))
-    if p.resonance_hz > 0:
-        chain.append(effects.SecondOrderDynamics(p.resonance_hz, p.damping_ratio, p.sample_time_s))
-    if p.saturation_limit > 0:
-        chain.append(effects.Saturation(p.saturation_limit / p.sensor_gain_per_um))
-    return chain
+    return _chain(p, "output")
 
 
 def applied_drive(p: AxisParameters, x: np.ndarray) -> np.ndarray:
@@ -257,7 +253,7 @@ class AxisPlant:
     ``run(x)`` advances the axis by ``len(x)`` samples and returns the position [m] and
     the sensor reading [output unit]; the noise generator is seeded, so equal inputs from equal
     seeds give equal outputs. The optional effects of ``params`` are applied in the order
-    of :mod:`piezo_hysteresis.sim.effects`, with their state carried across calls. The
+    of :mod:`piezo_hysteresis.physics`, with their state carried across calls. The
     stages -- :meth:`drive`, :meth:`operators`, :meth:`mechanics`, :meth:`reading` -- are
     also what the batch functions (:func:`noise_free_output`) run: one pipeline.
 

@@ -1,11 +1,12 @@
 # Copyright 2026 The piezo_mpi authors
 # SPDX-License-Identifier: Apache-2.0
-"""Optional stage physics beyond the MPI + creep model, each off by default.
+"""The signal processors of the optional stage physics beyond the MPI + creep model.
 
-These are the effects the mismatch diagnosis (``ros2 run piezo_diagnosis diagnose``) can name. The
-simulated stage (:mod:`piezo_hysteresis.sim.stage`) switches them on from its parameters and
-the diagnosis fits them with the very same code, so a fitted effect written to
-``sim_params.yaml`` simulates what the diagnosis saw.
+The effects themselves -- names, parameters, ranges, stage fields -- are the classes of
+:mod:`piezo_hysteresis.physics` beside this module, which run these processors: the simulated stage
+(:mod:`piezo_hysteresis.sim.stage`) switches them on from its parameters and the diagnosis
+fits them with the very same code, so a fitted effect written to ``sim_params.yaml``
+simulates what the diagnosis saw.
 
 Every processor is stateful and chunk-invariant: feeding a signal in pieces (the stage
 node gets 10 samples at a time) gives the same output as feeding it whole (tested).
@@ -34,36 +35,6 @@ def _signal():
     """
     from scipy import signal
     return signal
-
-#: Effect names and their parameter keys, as the diagnosis reports them.
-EFFECT_KEYS: dict[str, tuple[str, ...]] = {
-    "time_delay": ("delay_s",),
-    "amplifier_bandwidth": ("cutoff_hz",),
-    "actuator_dynamics": ("resonance_hz", "damping_ratio"),
-    "rate_dependent_hysteresis": ("rate_gain_s_per_v",),
-    "slew_rate_limit": ("slew_v_per_s",),
-    "output_drift": ("drift_per_s",),
-    "long_creep": ("time_constant_s", "gain"),
-    "saturation": ("limit",),
-    "cross_coupling": ("gain",),
-}
-
-#: The :class:`~piezo_hysteresis.sim.stage.AxisParameters` field behind each (effect, key).
-#: A field at 0 switches its effect off.
-STAGE_FIELDS: dict[tuple[str, str], str] = {
-    ("time_delay", "delay_s"): "delay_s",
-    ("amplifier_bandwidth", "cutoff_hz"): "amplifier_cutoff_hz",
-    ("actuator_dynamics", "resonance_hz"): "resonance_hz",
-    ("actuator_dynamics", "damping_ratio"): "damping_ratio",
-    ("rate_dependent_hysteresis", "rate_gain_s_per_v"): "rate_gain_s_per_v",
-    ("slew_rate_limit", "slew_v_per_s"): "slew_v_per_s",
-    ("output_drift", "drift_per_s"): "drift_per_s",
-    ("long_creep", "time_constant_s"): "long_creep_time_constant_s",
-    ("long_creep", "gain"): "long_creep_gain",
-    ("saturation", "limit"): "saturation_limit",
-    ("cross_coupling", "gain"): "coupling_gain",
-}
-
 
 def _positive(value: float, name: str) -> float:
     value = float(value)
