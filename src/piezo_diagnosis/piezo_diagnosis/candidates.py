@@ -21,18 +21,14 @@ Each runs the processors the simulated stage runs, so a fitted effect written to
 """
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass, field
 from typing import Callable
 
 import numpy as np
 
 from piezo_hysteresis import physics
-from piezo_hysteresis.physics import Context, Param, resonance_band  # noqa: F401  (re-exported)
-
-
-def separating_drive(a: str, b: str) -> str:
-    """The drive that tells candidates ``a`` and ``b`` apart (the effects' ``separating_drives``)."""
-    return physics.separating_drive(a, b)
+from piezo_hysteresis.physics import Context
 
 
 @dataclass(frozen=True)
@@ -51,7 +47,7 @@ class Candidate:
     #: Where the held-out part must show the effect, if anywhere in particular: (values, context)
     #: -> (drive phase, seconds of it needed) or ("band", (lo, hi) Hz), or None (see
     #: ``judge.phase_evidence``).
-    evidence: Callable | None = None
+    evidence: Callable = field(default=lambda v, c: None)
     #: A drive-side effect that is a transform of the drive: (values, context, x) -> E_theta[x]
     #: (the diagnosis may re-identify the nominal on it), or None.
     drive: Callable | None = None
@@ -65,19 +61,20 @@ class Candidate:
     #: unless its other directions earn their keep (``judge.fit_apart``): a change a second run
     #: of the same actuator does not make, and that those directions would take (a shift, a clip).
     apart: bool = False
-    keys: tuple = ()
 
 
+@functools.cache
 def of(effect: physics.Effect) -> Candidate:
-    """The candidate of a registered effect: its fixed starts and its model-free estimates."""
+    """The candidate of a registered effect: its fixed starts and its model-free estimates (one
+    per effect, so that a candidate is the same object in every round).
+    """
     def starts(c):
         return [*effect.starts(c), *effect.estimates(c)]
 
-    evidence = None if type(effect).evidence is physics.Effect.evidence else effect.evidence
     drive = effect.on_drive if effect.acts_on == "drive" else None
     return Candidate(effect.name, effect.side, effect.params, starts, _signature(effect), effect.unavailable,
-                     key=effect.key, evidence=evidence, drive=drive, linear=effect.linear, shift=effect.shift,
-                     apart=effect.apart, keys=tuple(effect.keys))
+                     key=effect.key, evidence=effect.evidence, drive=drive, linear=effect.linear, shift=effect.shift,
+                     apart=effect.apart)
 
 
 def _signature(effect: physics.Effect) -> Callable:
@@ -100,25 +97,14 @@ def _signature(effect: physics.Effect) -> Callable:
     return signature
 
 
-_POOL: dict[int, Candidate] = {}
-
-
 def pool() -> list[Candidate]:
     """The candidates of every registered effect, in registration order."""
-    out = []
-    for effect in physics.registered():
-        if id(effect) not in _POOL:
-            _POOL[id(effect)] = of(effect)
-        out.append(_POOL[id(effect)])
-    return out
+    return [of(effect) for effect in physics.registered()]
 
 
 def by_name(name: str) -> Candidate:
     """The candidate of the registered effect ``name`` (KeyError naming the known ones)."""
-    effect = physics.get(name)
-    if id(effect) not in _POOL:
-        _POOL[id(effect)] = of(effect)
-    return _POOL[id(effect)]
+    return of(physics.get(name))
 
 
 def keys(name: str) -> tuple[str, ...]:

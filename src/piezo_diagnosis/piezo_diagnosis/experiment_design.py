@@ -24,7 +24,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import signal
 
-from .candidates import separating_drive
+from piezo_hysteresis.physics import separating_drive
+
 
 #: The longest dwell [s]: a longer time constant is long creep or drift, told apart by the drift's persistence.
 MAX_DWELL_S = 10.0

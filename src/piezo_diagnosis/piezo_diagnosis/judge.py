@@ -172,9 +172,10 @@ def where_shown(state: RecordingState, cand: Candidate, values: dict, before: np
     a drive, near its own frequency; under slower drives a second-order element is a lag too.
     Its improvement must then be significant within the band (:func:`band_evidence`).
     """
-    if cand.evidence is None:
+    shown = cand.evidence(values, state.context)
+    if shown is None:
         return "", ""
-    phase, need = cand.evidence(values, state.context)
+    phase, need = shown
     if phase == "band":
         return band_evidence(state, need, before, after, config)
     seconds = need

@@ -7,8 +7,9 @@ from __future__ import annotations
 
 import dataclasses
 
+from piezo_hysteresis.physics import separating_drive
+
 from .backfit import alternate
-from .candidates import separating_drive
 from .config import DiagnosisConfig
 from .judge import model, trial
 from .selection import Effect, Selection, fixed_spec, free, report_params

@@ -15,8 +15,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from piezo_hysteresis.physics import separating_drive
+
 from .backfit import backfit
-from .candidates import Candidate, by_name, keys, pool as candidate_pool, separating_drive
+from .candidates import Candidate, by_name, keys, pool as candidate_pool
 from .config import DiagnosisConfig
 from .judge import Trial, fit_values, model, trials
 from .signals import Signals

@@ -74,7 +74,7 @@ def test_a_registry_refuses_a_taken_name_and_keys_it_does_not_have():
 
 
 def test_an_effect_that_exists_only_in_this_test_is_tried_and_named(tmp_path, hum):
-    assert by_name("mains_hum").keys == MainsHum.keys and pool()[-1].name == "mains_hum"
+    assert by_name("mains_hum").key == MainsHum.key and pool()[-1] is by_name("mains_hum")
     assert physics.separating_drive("output_drift", "mains_hum").startswith("a hold")
     ts, n = 1e-3, 12_000
     x = PickAndPlace(final_states=(-5.0, 2.0, -1.0, 6.0, 0.5), move_time=(0.05, 0.6), dwell_time=(0.2, 1.0),

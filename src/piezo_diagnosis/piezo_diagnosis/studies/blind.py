@@ -28,8 +28,8 @@ import zlib
 
 import numpy as np
 
-from piezo_hysteresis.runtime.trajectory import PickAndPlace
 from piezo_hysteresis import physics
+from piezo_hysteresis.runtime.trajectory import PickAndPlace
 from piezo_hysteresis.sim.stage import DEFAULT_AXES, AxisPlant, noise_free_output
 
 from .. import scale_out

@@ -258,4 +258,3 @@ class DriveForward:
         v, self.zi = signal.lfilter(*self.ba, u, zi=self.zi)
         self.last = float(v[-1])
         return v
-

@@ -14,6 +14,7 @@ one registration.
 from __future__ import annotations
 
 import contextlib
+import functools
 import math
 from dataclasses import dataclass
 from typing import ClassVar
@@ -45,6 +46,14 @@ class Context:
     def rate_scale(self) -> float:
         """The rate rate-dependent hysteresis is scaled by: the moves', or the fastest's."""
         return self.move_rate or self.max_rate
+
+    @functools.cached_property
+    def spectra(self):
+        """The training part's Welch spectra (:class:`.estimates.Spectra`, or None), computed once
+        for every effect's estimates.
+        """
+        from .estimates import spectra
+        return spectra(self.reading, self.nominal, self.sample_time)
 
 
 @dataclass(frozen=True)

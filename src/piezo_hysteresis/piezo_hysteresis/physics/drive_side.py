@@ -13,13 +13,28 @@ from . import estimates
 from .base import Context, Effect, Param, grid
 
 
-class TimeDelay(Effect):
+class DriveProcessor(Effect):
+    """A drive transform run by one processor of the stage, ``processor(value of key, sample
+    time, at rest at)``: the same processor in the diagnosis and on the simulated stage.
+    """
+
+    acts_on = "drive"
+    processor: type
+
+    def on_drive(self, values, c, x):
+        return self.processor(values[self.key], c.sample_time, initial=float(x[0]))(x)
+
+    def stage_processor(self, values, p, rest):
+        return self.processor(values[self.key], p.sample_time_s, rest)
+
+
+class TimeDelay(DriveProcessor):
     """``v(k) = x(k - tau / T_s)``: transport and conversion delay [s]."""
 
     name = "time_delay"
     keys = ("delay_s",)
     key = "delay_s"
-    acts_on = "drive"
+    processor = processors.TimeDelay
     stage_fields = {"delay_s": "delay_s"}
     dynamics_fields = {"delay_s": "delay_s"}
     stage_chain = ("input", 0)
@@ -42,20 +57,14 @@ class TimeDelay(Effect):
         tau = estimates.delay_s(c)
         return [{"delay_s": tau}] if tau else []
 
-    def on_drive(self, values, c, x):
-        return processors.TimeDelay(values["delay_s"], c.sample_time, initial=float(x[0]))(x)
 
-    def stage_processor(self, values, p, rest):
-        return processors.TimeDelay(values["delay_s"], p.sample_time_s, rest)
-
-
-class AmplifierBandwidth(Effect):
+class AmplifierBandwidth(DriveProcessor):
     """The amplifier's first-order low-pass ``1 / (1 + s / (2 pi f_c))`` (bilinear, prewarped)."""
 
     name = "amplifier_bandwidth"
     keys = ("cutoff_hz",)
     key = "cutoff_hz"
-    acts_on = "drive"
+    processor = processors.FirstOrderLowPass
     stage_fields = {"cutoff_hz": "amplifier_cutoff_hz"}
     dynamics_fields = {"cutoff_hz": "amplifier_cutoff_hz"}
     stage_chain = ("input", 2)
@@ -79,20 +88,14 @@ class AmplifierBandwidth(Effect):
         fc = estimates.low_pass_cutoff_hz(c)
         return [{"cutoff_hz": fc}] if fc else []
 
-    def on_drive(self, values, c, x):
-        return processors.FirstOrderLowPass(values["cutoff_hz"], c.sample_time, initial=float(x[0]))(x)
 
-    def stage_processor(self, values, p, rest):
-        return processors.FirstOrderLowPass(values["cutoff_hz"], p.sample_time_s, rest)
-
-
-class SlewRateLimit(Effect):
+class SlewRateLimit(DriveProcessor):
     """The amplifier's current limit: the drive moves at most ``s`` V/s."""
 
     name = "slew_rate_limit"
     keys = ("slew_v_per_s",)
     key = "slew_v_per_s"
-    acts_on = "drive"
+    processor = processors.SlewRateLimit
     stage_fields = {"slew_v_per_s": "slew_v_per_s"}
     stage_chain = ("input", 1)
 
@@ -101,12 +104,6 @@ class SlewRateLimit(Effect):
 
     def starts(self, c):
         return grid(slew_v_per_s=np.array([0.3, 0.7, 0.95]) * c.max_rate)
-
-    def on_drive(self, values, c, x):
-        return processors.SlewRateLimit(values["slew_v_per_s"], c.sample_time, initial=float(x[0]))(x)
-
-    def stage_processor(self, values, p, rest):
-        return processors.SlewRateLimit(values["slew_v_per_s"], p.sample_time_s, rest)
 
 
 class RateDependentHysteresis(Effect):

@@ -10,15 +10,49 @@ coherent are read); a lightly damped mode lifts the residual's spectrum near its
 """
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 MIN_COHERENCE = 0.9
 MIN_POWER = 1e-3         # of the strongest line's
 
 
+@dataclass(frozen=True)
+class Spectra:
+    """Welch spectra of a recording's training part: ``u`` the nominal prediction, ``y`` the
+    reading, ``r = y - u`` the residual; each of shape (F,) at frequencies ``f`` [Hz].
+    """
+
+    f: np.ndarray
+    p_uu: np.ndarray
+    p_uy: np.ndarray
+    coherence: np.ndarray
+    p_rr: np.ndarray
+
+
 def _segment(n: int) -> int:
     """Welch's segment: a quarter of the record (a power of two, at least 256 samples)."""
     return int(min(n, max(256, 2 ** int(np.log2(n / 4)))))
+
+
+def spectra(reading: np.ndarray | None, nominal: np.ndarray | None, sample_time: float) -> Spectra | None:
+    """The :class:`Spectra` of ``reading`` against ``nominal`` (both (n,)), or None for fewer
+    than 64 samples (``Context.spectra`` computes them once per recording).
+    """
+    if reading is None or nominal is None or reading.shape[0] < 64:
+        return None
+    from scipy import signal
+    u = nominal - nominal.mean()
+    y = reading - reading.mean()
+    fs = 1.0 / sample_time
+    nperseg = _segment(u.shape[0])
+    f, p_uy = signal.csd(u, y, fs=fs, nperseg=nperseg)
+    _, p_uu = signal.welch(u, fs=fs, nperseg=nperseg)
+    _, p_yy = signal.welch(y, fs=fs, nperseg=nperseg)
+    _, p_rr = signal.welch(reading - nominal, fs=fs, nperseg=nperseg)
+    # (scipy.signal.coherence's own formula, on the spectra it would compute again)
+    return Spectra(f, p_uu, p_uy, np.abs(p_uy) ** 2 / p_uu / p_yy, p_rr)
 
 
 def transfer(c) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
@@ -27,20 +61,13 @@ def transfer(c) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
     ``H`` is the transfer from the nominal prediction to the reading, ``weight`` the
     prediction's power there.
     """
-    if c.reading is None or c.nominal is None or c.reading.shape[0] < 64:
+    s = c.spectra
+    if s is None:
         return None
-    from scipy import signal
-    u = c.nominal - c.nominal.mean()
-    y = c.reading - c.reading.mean()
-    fs = 1.0 / c.sample_time
-    nperseg = _segment(u.shape[0])
-    f, p_uy = signal.csd(u, y, fs=fs, nperseg=nperseg)
-    _, p_uu = signal.welch(u, fs=fs, nperseg=nperseg)
-    _, coherence = signal.coherence(u, y, fs=fs, nperseg=nperseg)
-    keep = (f > 0) & (coherence > MIN_COHERENCE) & (p_uu > MIN_POWER * p_uu.max())
+    keep = (s.f > 0) & (s.coherence > MIN_COHERENCE) & (s.p_uu > MIN_POWER * s.p_uu.max())
     if not keep.any():
         return None
-    return f[keep], p_uy[keep] / p_uu[keep], p_uu[keep]
+    return s.f[keep], s.p_uy[keep] / s.p_uu[keep], s.p_uu[keep]
 
 
 def delay_s(c) -> float | None:
@@ -79,20 +106,15 @@ def resonance(c) -> tuple[float, float] | None:
     near 1 above it. Read only where both stand clear of the noise (10 x the residual's level
     above 0.4 f_s, where drives have little power); a peak below 1.5 is no mode.
     """
-    if c.reading is None or c.nominal is None or c.reading.shape[0] < 64:
+    s = c.spectra
+    if s is None:
         return None
-    from scipy import signal
-    fs = 1.0 / c.sample_time
-    u = c.nominal - c.nominal.mean()
-    nperseg = _segment(u.shape[0])
-    f, p_rr = signal.welch(c.reading - c.nominal, fs=fs, nperseg=nperseg)
-    _, p_uu = signal.welch(u, fs=fs, nperseg=nperseg)
-    floor = float(np.median(p_rr[f > 0.4 * fs]))
-    ok = (f > 0) & (p_uu > 10 * floor) & (p_rr > 10 * floor)
+    floor = float(np.median(s.p_rr[s.f > 0.4 / c.sample_time]))
+    ok = (s.f > 0) & (s.p_uu > 10 * floor) & (s.p_rr > 10 * floor)
     if not ok.any():
         return None
-    ratio = np.sqrt(np.where(ok, p_rr / np.maximum(p_uu, np.finfo(float).tiny), 0.0))
+    ratio = np.sqrt(np.where(ok, s.p_rr / np.maximum(s.p_uu, np.finfo(float).tiny), 0.0))
     i = int(np.argmax(ratio))
     if ratio[i] < 1.5:
         return None
-    return float(f[i]), float(min(max(1.0 / (2.0 * ratio[i]), 0.02), 1.0))
+    return float(s.f[i]), float(min(max(1.0 / (2.0 * ratio[i]), 0.02), 1.0))

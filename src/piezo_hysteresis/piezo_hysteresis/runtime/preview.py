@@ -155,7 +155,8 @@ def write_dynamics(path, effects: dict, axis: str, source: str = "") -> None:
     import pathlib
 
     import yaml
-    kept = {name: {k: float(v) for k, v in values.items()} for name, values in effects.items() if name in invertible()}
+    inverted = invertible()
+    kept = {name: {k: float(v) for k, v in values.items()} for name, values in effects.items() if name in inverted}
     text = ("# The dynamics around the hysteresis the diagnosis accepted, for the compensator's\n"
             "# dynamics_file (it inverts them with preview; runtime/preview.py)." + (f" From {source}." if source
                                                                                      else "") + "\n")
